@@ -1,0 +1,1 @@
+"""C code generation from the symbolic functions (SymForce-style: math, emitter, emitted files)."""

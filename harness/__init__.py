@@ -1,0 +1,1 @@
+"""The C harness driver and the independent numpy reference (``harness.reference``)."""

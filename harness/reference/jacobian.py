@@ -1,0 +1,40 @@
+"""Generalized Jacobian J_GJ (MATH.md section 3; Yoshida & Umetani 1989, paper ref. [11])."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._model import as_model, as_phi, as_quat
+from .kinematics import _frames, skew
+from .momentum import _momentum
+
+__all__ = ["gjacobian"]
+
+
+def _manipulator_jacobian(f: dict) -> np.ndarray:
+    """J_m = [J_Te; J_Re] of the end-effector point with the base held fixed."""
+    p, z, p_e = f["p"], f["z"], f["p_e"]
+    n = p.shape[0]
+    J_m = np.zeros((6, n))
+    for j in range(n):
+        J_m[0:3, j] = np.cross(z[j], p_e - p[j])
+        J_m[3:6, j] = z[j]
+    return J_m
+
+
+def _gjacobian(mdl: dict, f: dict, mom: dict | None = None) -> np.ndarray:
+    if mom is None:
+        mom = _momentum(mdl, f)
+    J_m = _manipulator_jacobian(f)
+    # J_b carries base motion to the end effector: v_e = v0 + w0 x (p_e - r_0).
+    J_b = np.eye(6)
+    J_b[0:3, 3:6] = -skew(f["p_e"] - f["r"][0])
+    # Zero momentum: [v0; w0] = -H_b^{-1} H_bphi phidot. Solve rather than invert.
+    return J_m - J_b @ np.linalg.solve(mom["H_b"], mom["H_bphi"])
+
+
+def gjacobian(model, quat, phi) -> dict:
+    """J (6, n) = J_m - J_b H_b^{-1} H_bphi; rows [v_e; w_e], inertial frame."""
+    mdl = as_model(model)
+    f = _frames(mdl, as_quat(quat), as_phi(phi, mdl["n"]))
+    return {"J": _gjacobian(mdl, f)}

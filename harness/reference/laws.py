@@ -1,0 +1,101 @@
+"""The five redundancy-resolution laws (MATH.md section 5; paper eqs. (6)-(14)).
+
+Each law(model, quat, phi, S, ell, param) returns the joint rates phidot (n,) and
+the base angular velocity w0 (3,) it causes under zero momentum,
+w0 = -Ht_w^{-1} Ht_wphi phidot (paper eq. (2)).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._model import as_model, as_phi, as_quat, as_scalar, as_vector
+from .closed_forms import _closed_forms
+from .jacobian import _gjacobian
+from .kinematics import _frames
+from .momentum import _momentum
+
+__all__ = ["pinv", "nullspace", "sc_pinv", "sc_nullspace", "dls", "LAWS"]
+
+
+def _setup(model, quat, phi, S, ell):
+    mdl = as_model(model)
+    f = _frames(mdl, as_quat(quat), as_phi(phi, mdl["n"]))
+    return mdl, f, as_vector(S, "S", 6), as_scalar(ell, "ell")
+
+
+def _require_seven(mdl: dict, law: str) -> None:
+    # The projection uses the cofactor null vector, defined for a 6 x 7 J only.
+    if mdl["n"] != 7:
+        raise ValueError(f"{law} requires n = 7 joints, model has n = {mdl['n']}")
+
+
+def _result(mom: dict, phidot: np.ndarray) -> dict:
+    w0 = -np.linalg.solve(mom["Ht_w"], mom["Ht_wphi"] @ phidot)
+    return {"phidot": phidot, "w0": w0}
+
+
+def pinv(model, quat, phi, S, ell, param=None) -> dict:
+    """phidot = J^T A^{-1} (ell S): paper eq. (6) with gamma = 0 and eq. (10) (typo fixed)."""
+    mdl, f, S, ell = _setup(model, quat, phi, S, ell)
+    mom = _momentum(mdl, f)
+    J = _gjacobian(mdl, f, mom)
+    phidot = J.T @ np.linalg.solve(J @ J.T, ell * S)
+    return _result(mom, phidot)
+
+
+def nullspace(model, quat, phi, S, ell, param=None) -> dict:
+    """phidot = (E - n c^T Ht_wphi / (c^T c)) J^T A^{-1} (ell S): paper eqs. (9), (11)."""
+    mdl, f, S, ell = _setup(model, quat, phi, S, ell)
+    _require_seven(mdl, "nullspace")
+    cf, J, mom = _closed_forms(mdl, f)
+    n_cof, c = cf["n_cof"], cf["c"]
+    phidot_p = J.T @ np.linalg.solve(J @ J.T, ell * S)
+    phidot = phidot_p - n_cof * (c @ (mom["Ht_wphi"] @ phidot_p)) / (c @ c)
+    return _result(mom, phidot)
+
+
+def sc_pinv(model, quat, phi, S, ell, param=None) -> dict:
+    """phidot = ell J^T adj(A) S: paper eq. (14) (adj(J J^T), typo fixed)."""
+    mdl, f, S, ell = _setup(model, quat, phi, S, ell)
+    cf, J, mom = _closed_forms(mdl, f)
+    phidot = ell * (J.T @ (cf["adj_A"] @ S))
+    return _result(mom, phidot)
+
+
+def sc_nullspace(model, quat, phi, S, ell, param) -> dict:
+    """phidot = ell (E - sbar n c^T Ht_wphi) J^T adj(A) S, sbar = 1/max(c^T c, eps): paper eq. (13).
+
+    param = eps. The clamp reads the paper's "restrict it when it reaches a certain
+    small value eps" as bounding sbar by 1/eps (MATH.md section 5).
+    """
+    mdl, f, S, ell = _setup(model, quat, phi, S, ell)
+    _require_seven(mdl, "sc_nullspace")
+    eps = as_scalar(param, "param")
+    if eps <= 0:
+        raise ValueError(f"param: sc_nullspace needs eps > 0, got {eps!r}")
+    cf, J, mom = _closed_forms(mdl, f)
+    n_cof, c = cf["n_cof"], cf["c"]
+    sbar = 1.0 / max(float(c @ c), eps)
+    phidot_sc = J.T @ (cf["adj_A"] @ S)
+    phidot = ell * (phidot_sc - sbar * n_cof * (c @ (mom["Ht_wphi"] @ phidot_sc)))
+    return _result(mom, phidot)
+
+
+def dls(model, quat, phi, S, ell, param) -> dict:
+    """phidot = J^T (A + lambda^2 E)^{-1} (ell S), lambda = param (baseline, paper refs. [8, 9])."""
+    mdl, f, S, ell = _setup(model, quat, phi, S, ell)
+    lam = as_scalar(param, "param")
+    mom = _momentum(mdl, f)
+    J = _gjacobian(mdl, f, mom)
+    phidot = J.T @ np.linalg.solve(J @ J.T + lam**2 * np.eye(6), ell * S)
+    return _result(mom, phidot)
+
+
+LAWS = {
+    "pinv": pinv,
+    "nullspace": nullspace,
+    "sc_pinv": sc_pinv,
+    "sc_nullspace": sc_nullspace,
+    "dls": dls,
+}

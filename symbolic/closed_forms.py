@@ -1,0 +1,146 @@
+"""Closed forms that never divide (paper eq. 12; MATH.md section 4).
+
+For J (m x n, n >= m; m = 6 here) and A = J J^T this module builds, with products and
+sums only:
+
+* the maximal minors of J, by Laplace expansion along rows with every lower-order minor
+  computed once (dynamic programming over column subsets, sum_k C(n,k) k products
+  instead of n!/(n-m)! per minor);
+* the cofactor null-space vector n_k = (-1)^(k+1) det(J without column k) (n = m + 1);
+* det(A) by the Cauchy-Binet formula, det(J J^T) = sum_K det(J[:, K])^2 over the
+  m-column subsets K (for n = m + 1 this is |n|^2): a sum of squares, never negative;
+* adj(A) by the generalized Cauchy-Binet formula for the (m-1)-minors of a product,
+  minor_{-j,-i}(J J^T) = sum_K minor_{-j,K}(J) minor_{-i,K}(J) over the (m-1)-column
+  subsets K, so adj(A)_{ij} = (-1)^(i+j) minor_{-j,-i}(A) = (W W^T)_{ij} with
+  W[i, K] = (-1)^i minor_{-i,K}(J). adj(A) is thereby symmetric positive semidefinite
+  by construction. The (m-1)-minors of J with row j deleted come from the
+  complementary-minor Laplace expansion (rows above j times rows below j).
+
+The functions work on nested lists of scalars of any ring (CasADi SX, float, SymPy), so
+the same construction is proven identically in ``tests/test_closed_forms_sympy.py``.
+"""
+
+from __future__ import annotations
+
+from itertools import combinations
+
+
+
+def _sgn(k: int) -> int:
+    return -1 if k % 2 else 1
+
+
+def top_minors(M: list[list], k_max: int) -> list[dict]:
+    """levels[k][C] = det(M[0:k, C]) for every sorted column tuple C with |C| = k <= k_max.
+
+    Laplace expansion along the last row of each k x k minor:
+    det(M[0:k, C]) = sum_idx (-1)^(k-1+idx) M[k-1][C_idx] det(M[0:k-1, C without C_idx]).
+    """
+    ncols = len(M[0])
+    levels: list[dict] = [{(): 1}]
+    for k in range(1, k_max + 1):
+        row = M[k - 1]
+        cur = {}
+        for C in combinations(range(ncols), k):
+            acc = 0
+            for idx, c in enumerate(C):
+                sub = levels[k - 1][C[:idx] + C[idx + 1:]]
+                term = row[c] * sub
+                acc = acc + term if _sgn(k - 1 + idx) > 0 else acc - term
+            cur[C] = acc
+        levels.append(cur)
+    return levels
+
+
+def bottom_minors(M: list[list], k_max: int) -> list[dict]:
+    """levels[k][C] = det(M[m-k:m, C]) (the last k rows), expanding along the first row."""
+    m, ncols = len(M), len(M[0])
+    levels: list[dict] = [{(): 1}]
+    for k in range(1, k_max + 1):
+        row = M[m - k]
+        cur = {}
+        for C in combinations(range(ncols), k):
+            acc = 0
+            for idx, c in enumerate(C):
+                term = row[c] * levels[k - 1][C[:idx] + C[idx + 1:]]
+                acc = acc + term if idx % 2 == 0 else acc - term
+            cur[C] = acc
+        levels.append(cur)
+    return levels
+
+
+def maximal_minors(M: list[list]) -> dict:
+    """{C: det(M[:, C])} over all m-column subsets C of the m x n matrix M."""
+    m = len(M)
+    return top_minors(M, m)[m]
+
+
+def cofactor_vector(M: list[list]) -> list:
+    """n_k = (-1)^(k+1) det(M without column k), k = 1..m+1, for an m x (m+1) matrix.
+
+    M n = 0 identically (each row i of M n is the determinant of M with row i repeated),
+    |n|^2 = det(M M^T) (Cauchy-Binet), and n = 0 exactly when rank M < m.
+    """
+    m, ncols = len(M), len(M[0])
+    if ncols != m + 1:
+        raise ValueError(f"the cofactor null-space vector needs an m x (m+1) matrix, got {m} x {ncols}")
+    mins = maximal_minors(M)
+    out = []
+    for k in range(ncols):
+        C = tuple(c for c in range(ncols) if c != k)
+        out.append(mins[C] if k % 2 == 0 else -mins[C])
+    return out
+
+
+def det_gram(M: list[list], minors: dict | None = None):
+    """det(M M^T) = sum_C det(M[:, C])^2 (Cauchy-Binet)."""
+    minors = maximal_minors(M) if minors is None else minors
+    acc = 0
+    for v in minors.values():
+        acc = acc + v * v
+    return acc
+
+
+def deleted_row_minors(M: list[list]) -> list[dict]:
+    """W[j][K] = (-1)^j det(M with row j deleted, columns K), |K| = m-1, j = 0..m-1.
+
+    Complementary-minor Laplace expansion along the j rows above the deleted row:
+    det(M[R_j, K]) = sum_{T subset K, |T| = j} (-1)^(j(j+1)/2 + sum pos_K(T))
+                     det(M[0:j, T]) det(M[j+1:m, K \\ T]),  pos 1-based.
+    """
+    m, ncols = len(M), len(M[0])
+    top = top_minors(M, m - 1)
+    bot = bottom_minors(M, m - 1)
+    W = []
+    for j in range(m):
+        row_sign = j * (j + 1) // 2
+        Wj = {}
+        for K in combinations(range(ncols), m - 1):
+            acc = 0
+            for pos in combinations(range(m - 1), j):
+                T = tuple(K[p] for p in pos)
+                rest = tuple(K[p] for p in range(m - 1) if p not in pos)
+                term = top[j][T] * bot[m - 1 - j][rest]
+                s = row_sign + sum(p + 1 for p in pos) + j   # + j: the (-1)^j of W
+                acc = acc + term if s % 2 == 0 else acc - term
+            Wj[K] = acc
+        W.append(Wj)
+    return W
+
+
+def adj_gram(M: list[list], W: list[dict] | None = None) -> list[list]:
+    """adj(M M^T) = W W^T (generalized Cauchy-Binet; see the module docstring)."""
+    W = deleted_row_minors(M) if W is None else W
+    m = len(M)
+    keys = list(W[0])
+    out = [[0] * m for _ in range(m)]
+    for i in range(m):
+        for j in range(i, m):
+            acc = 0
+            for K in keys:
+                acc = acc + W[i][K] * W[j][K]
+            out[i][j] = acc
+            out[j][i] = acc
+    return out
+
+

@@ -1,0 +1,187 @@
+"""The named ``casadi.Function`` objects: one list used by codegen, harness and tests.
+
+Inputs everywhere: ``quat`` (4: base attitude, unit quaternion w, x, y, z, base ->
+inertial) and ``phi`` (n joint angles, rad); the laws also take ``S`` (6: unit command
+screw [v; w], inertial frame), ``ell`` (command magnitude) and ``param`` (eps for
+sc_nullspace, lambda for dls, unused otherwise). Matrices are CasADi dense (column-major
+inside CasADi; the C API of ``codegen`` presents them row-major).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from . import closed_forms as cf
+from . import laws
+from .jacobian import generalized_jacobian
+from .kinematics import chain, quat_to_R
+from .model import Model
+from .momentum import inv3_spd, momentum
+
+INPUTS_STATE = ("quat", "phi")
+INPUTS_LAW = ("quat", "phi", "S", "ell", "param")
+
+
+class UnsupportedForModel(ValueError):
+    """A function the math defines only for n = 7 was requested for another n."""
+
+
+@dataclass
+class _Sym:
+    quat: ca.SX
+    phi: ca.SX
+    S: ca.SX
+    ell: ca.SX
+    param: ca.SX
+
+
+def _blockdiag_rot(R0: ca.SX) -> ca.SX:
+    Z = ca.SX.zeros(3, 3)
+    return ca.vertcat(ca.horzcat(R0, Z), ca.horzcat(Z, R0))
+
+
+def _as_rows(X: ca.SX) -> list[list]:
+    return [[X[i, j] for j in range(X.shape[1])] for i in range(X.shape[0])]
+
+
+class Builder:
+    """Builds every symbolic quantity once for a model; ``functions()`` wraps them."""
+
+    def __init__(self, model: Model):
+        self.model = model
+        n = model.n
+        s = _Sym(
+            quat=ca.SX.sym("quat", 4),
+            phi=ca.SX.sym("phi", n),
+            S=ca.SX.sym("S", 6),
+            ell=ca.SX.sym("ell"),
+            param=ca.SX.sym("param"),
+        )
+        self.sym = s
+        self.R0 = quat_to_R(s.quat)
+        self.D = _blockdiag_rot(self.R0)
+        self.ch = chain(model, s.phi)
+        self.mom = momentum(model, self.ch)
+        self.J_b = generalized_jacobian(self.ch, self.mom)          # base frame
+        rows = _as_rows(self.J_b)
+        self.minors6 = cf.maximal_minors(rows)
+        self.det_A = cf.det_gram(rows, self.minors6)                 # Cauchy-Binet
+        Wd = cf.deleted_row_minors(rows)
+        keys = list(Wd[0])
+        self.W_b = ca.vertcat(*[ca.horzcat(*[Wd[i][K] for K in keys]) for i in range(6)])
+        self.S_b = ca.mtimes(self.D.T, s.S)                          # D^T S
+        if n == 7:
+            self.n_cof = ca.vertcat(*cf.cofactor_vector(rows))
+            self.c_b = ca.mtimes(self.mom.Ht_wphi, self.n_cof)
+            self.cTc = ca.dot(self.c_b, self.c_b)
+
+    # -- helpers ---------------------------------------------------------------------
+
+    def _require7(self, name: str) -> None:
+        if self.model.n != 7:
+            raise UnsupportedForModel(
+                f"{name} needs the cofactor null-space vector, defined for n = 7 joints; "
+                f"model {self.model.name!r} has n = {self.model.n}"
+            )
+
+    def _w0(self, phidot: ca.SX) -> ca.SX:
+        """w0 = -Ht_w^{-1} Ht_wphi phidot (eq. 2), rotated to the inertial frame."""
+        w0_b = -ca.mtimes(inv3_spd(self.mom.Ht_w), ca.mtimes(self.mom.Ht_wphi, phidot))
+        return ca.mtimes(self.R0, w0_b)
+
+    # -- functions -------------------------------------------------------------------
+
+    def kinematics(self) -> ca.Function:
+        s, R0 = self.sym, self.R0
+        return ca.Function(
+            "kinematics",
+            [s.quat, s.phi],
+            [ca.mtimes(R0, self.ch.p_e), ca.mtimes(R0, self.ch.R_e), ca.mtimes(R0, self.mom.r_0g)],
+            list(INPUTS_STATE),
+            ["p_e", "R_e", "r_0g"],
+        )
+
+    def momentum(self) -> ca.Function:
+        s, R0, D, m = self.sym, self.R0, self.D, self.mom
+        return ca.Function(
+            "momentum",
+            [s.quat, s.phi],
+            [
+                ca.mtimes(ca.mtimes(D, m.H_b), D.T),
+                ca.mtimes(D, m.H_bphi),
+                ca.mtimes(ca.mtimes(R0, m.Ht_w), R0.T),
+                ca.mtimes(R0, m.Ht_wphi),
+            ],
+            list(INPUTS_STATE),
+            ["H_b", "H_bphi", "Ht_w", "Ht_wphi"],
+        )
+
+    def gjacobian(self) -> ca.Function:
+        s = self.sym
+        return ca.Function("gjacobian", [s.quat, s.phi], [ca.mtimes(self.D, self.J_b)],
+                           list(INPUTS_STATE), ["J"])
+
+    def closed_forms(self) -> ca.Function:
+        """det(A), adj(A) (inertial frame: D adj(A^B) D^T), and for n = 7 n, c, c^T c."""
+        s, D = self.sym, self.D
+        adj = ca.mtimes(ca.mtimes(D, ca.mtimes(self.W_b, self.W_b.T)), D.T)
+        outs, names = [self.det_A, adj], ["det_A", "adj_A"]
+        if self.model.n == 7:
+            outs += [self.n_cof, ca.mtimes(self.R0, self.c_b), self.cTc]
+            names += ["n_cof", "c", "cTc"]
+        return ca.Function("closed_forms", [s.quat, s.phi], outs, list(INPUTS_STATE), names)
+
+    def _law_function(self, name: str, phidot: ca.SX) -> ca.Function:
+        s = self.sym
+        return ca.Function(name, [s.quat, s.phi, s.S, s.ell, s.param], [phidot, self._w0(phidot)],
+                           list(INPUTS_LAW), ["phidot", "w0"])
+
+    def law(self, name: str) -> ca.Function:
+        s, J, W = self.sym, self.J_b, self.W_b
+        if name == "pinv":
+            phidot = laws.pinv(J, W, self.det_A, self.S_b, s.ell)
+        elif name == "sc_pinv":
+            phidot = laws.sc_pinv(J, W, self.S_b, s.ell)
+        elif name == "dls":
+            phidot = laws.dls(J, ca.mtimes(J, J.T), self.S_b, s.ell, s.param)
+        elif name == "nullspace":
+            self._require7(name)
+            phidot = laws.nullspace(J, W, self.det_A, self.n_cof, self.c_b, self.cTc,
+                                    self.mom.Ht_wphi, self.S_b, s.ell)
+        elif name == "sc_nullspace":
+            self._require7(name)
+            phidot = laws.sc_nullspace(J, W, self.n_cof, self.c_b, self.cTc, self.mom.Ht_wphi,
+                                       self.S_b, s.ell, s.param)
+        else:
+            raise KeyError(f"unknown law {name!r} (known: {', '.join(laws.LAW_NAMES)})")
+        return self._law_function(name, phidot)
+
+    def body_poses(self) -> ca.Function:
+        """Centroids r_k (3 x (n+1), base centroid at the origin) and attitudes R_k
+        (3 x 3(n+1), horizontally stacked), inertial frame. For tests and plotting."""
+        s, R0 = self.sym, self.R0
+        r = ca.horzcat(*[ca.mtimes(R0, rk) for rk in self.ch.r])
+        R = ca.horzcat(*[ca.mtimes(R0, Rk) for Rk in self.ch.R])
+        return ca.Function("body_poses", [s.quat, s.phi], [r, R], list(INPUTS_STATE), ["r", "R"])
+
+    def functions(self, include_unsupported: bool = False) -> dict[str, ca.Function]:
+        """The public functions, in their canonical order. For n != 7 the two nullspace
+        laws are left out (``law()`` raises UnsupportedForModel for them)."""
+        out = {
+            "kinematics": self.kinematics(),
+            "momentum": self.momentum(),
+            "gjacobian": self.gjacobian(),
+            "closed_forms": self.closed_forms(),
+        }
+        for name in laws.LAW_NAMES:
+            if name in laws.NULLSPACE_LAWS and self.model.n != 7:
+                continue
+            out[name] = self.law(name)
+        return out
+
+
+def build_functions(model: Model) -> dict[str, ca.Function]:
+    """All public functions of ``model`` (see ``Builder.functions``)."""
+    return Builder(model).functions()

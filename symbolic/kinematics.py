@@ -1,0 +1,138 @@
+"""Forward kinematics of the free-flying chain (MATH.md section 1, SpaceDyn ``calc_pos``).
+
+Everything is first computed in the **base frame** with the base centroid at the origin
+(r_0 = 0, R_0 = E); the attitude enters only through one rotation at the end. This is
+exact because a free-flying robot's configuration-dependent geometry is rigidly carried
+by the base: for a body k, r_k - r_0 = R_0 (r_k - r_0)|_{R_0=E} and R_k = R_0 R_k|_{R_0=E}.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .model import Model
+
+_SNAP = 4.0 * np.finfo(float).eps
+
+
+def _snap(a: np.ndarray) -> np.ndarray:
+    """Fold the rounding of cos(pi/2) etc. to exact 0 and +-1 (model constants only).
+
+    cos(pi/2) evaluates to 6.1e-17, a rounding of the angle, not a geometric offset;
+    keeping it would put dense, physically meaningless terms into the generated code.
+    The change is below 1e-15 absolute, far inside every tolerance of the project.
+    """
+    a = np.array(a, dtype=float)
+    for target in (0.0, 1.0, -1.0):
+        a[np.abs(a - target) < _SNAP] = target
+    return a
+
+
+def rot_x(t: float) -> np.ndarray:
+    c, s = np.cos(t), np.sin(t)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(t: float) -> np.ndarray:
+    c, s = np.cos(t), np.sin(t)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(t: float) -> np.ndarray:
+    c, s = np.cos(t), np.sin(t)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rpy(Q) -> np.ndarray:
+    """SpaceDyn roll-pitch-yaw as an active rotation: Rx(Q1) Ry(Q2) Rz(Q3)."""
+    return rot_x(Q[0]) @ rot_y(Q[1]) @ rot_z(Q[2])
+
+
+def skew(v) -> ca.SX:
+    """S(v): S(v) w = v x w."""
+    return ca.vertcat(
+        ca.horzcat(0, -v[2], v[1]),
+        ca.horzcat(v[2], 0, -v[0]),
+        ca.horzcat(-v[1], v[0], 0),
+    )
+
+
+def quat_to_R(quat) -> ca.SX:
+    """R_0 from the unit quaternion quat = [w, x, y, z] (base -> inertial, active)."""
+    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
+    return ca.vertcat(
+        ca.horzcat(1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        ca.horzcat(2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        ca.horzcat(2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )
+
+
+def _rz_sym(phi) -> ca.SX:
+    c, s = ca.cos(phi), ca.sin(phi)
+    return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+
+
+@dataclass
+class Chain:
+    """Base-frame kinematics of one configuration (r_0 = 0, R_0 = E).
+
+    R[i], r[i]: attitude and centroid of body i (i = 0 is the base); p[i], z[i]: position
+    and axis of joint i+1 (0-based list index i for joint i+1); p_e, R_e: end effector.
+    """
+
+    R: list
+    r: list
+    p: list
+    z: list
+    p_e: ca.SX
+    R_e: ca.SX
+
+
+def chain(model: Model, phi: ca.SX) -> Chain:
+    """Recursive kinematics, MATH.md section 1:
+    R_i = R_{i-1} Rx(Qi_1) Ry(Qi_2) Rz(Qi_3 + phi_i), p_1 = c0, r_i = p_i - R_i cc(:,i,i),
+    p_{i+1} = r_i + R_i cc(:,i,i+1), p_e = r_n + R_n ce, z_i = R_i e_z.
+    """
+    R_prev = ca.SX.eye(3)
+    R, r, p, z = [R_prev], [ca.SX.zeros(3, 1)], [], []
+    p_i = ca.SX(model.c0.reshape(3, 1))
+    for i, link in enumerate(model.links):
+        C = ca.SX(_snap(rpy(link.Qi)))
+        R_i = ca.mtimes(ca.mtimes(R_prev, C), _rz_sym(phi[i]))
+        r_i = p_i - ca.mtimes(R_i, ca.SX(link.cc_own.reshape(3, 1)))
+        R.append(R_i)
+        r.append(r_i)
+        p.append(p_i)
+        z.append(R_i[:, 2])
+        if link.cc_next is not None:
+            p_i = r_i + ca.mtimes(R_i, ca.SX(link.cc_next.reshape(3, 1)))
+        R_prev = R_i
+    p_e = r[-1] + ca.mtimes(R[-1], ca.SX(model.ce.reshape(3, 1)))
+    R_e = ca.mtimes(R[-1], ca.SX(_snap(rpy(model.Qe))))
+    return Chain(R=R, r=r, p=p, z=z, p_e=p_e, R_e=R_e)
+
+
+def centroid(model: Model, ch: Chain) -> ca.SX:
+    """r_0g = r_g - r_0 = (1/M) sum_i m_i r_0i (the base term is zero: r_00 = 0)."""
+    acc = ca.SX.zeros(3, 1)
+    for link, r_i in zip(model.links, ch.r[1:]):
+        acc = acc + link.mass * r_i
+    return acc / model.total_mass
+
+
+def point_jacobians(ch: Chain, body: int, point: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """J_T, J_R (3 x n) of a point fixed on link ``body`` (1..n), base held fixed:
+    column j <= body is z_j x (point - p_j), resp. z_j; zero beyond (MATH.md section 2)."""
+    n = len(ch.p)
+    JT, JR = [], []
+    for j in range(n):
+        if j < body:
+            JT.append(ca.cross(ch.z[j], point - ch.p[j]))
+            JR.append(ch.z[j])
+        else:
+            JT.append(ca.SX.zeros(3, 1))
+            JR.append(ca.SX.zeros(3, 1))
+    return ca.horzcat(*JT), ca.horzcat(*JR)

@@ -1,0 +1,95 @@
+"""The five velocity laws (MATH.md section 5; paper eqs. 6-14).
+
+Command xdot = ell S (S a unit screw [v; w] in the inertial frame, ell a scalar).
+All laws are evaluated in the base frame: with D = diag(R_0, R_0) orthogonal,
+J = D J^B, A = D A^B D^T, adj(A) = D adj(A^B) D^T, hence
+J^T adj(A) S = J^B^T adj(A^B) (D^T S), J^T A^{-1} S = J^B^T (A^B)^{-1} (D^T S), and the
+projector E - n c^T Ht_wphi / (c^T c) is attitude-free (c^T Ht_wphi = c^B^T Ht_wphi^B).
+Only S is rotated; joint rates need no rotation, w0 is rotated back by R_0.
+
+Singularity signalling of the non-SC laws (pinv, nullspace): they are the literal
+formulas with A^{-1} = adj(A)/det(A) and c^+ = c^T/(c^T c). At det(A) = 0 (resp.
+c^T c = 0) they return IEEE non-finite values; near it their magnitude grows like
+1/det(A) (resp. 1/(c^T c)). They exist as baselines to show that failure. The SC laws
+(sc_pinv, sc_nullspace) divide by nothing that can vanish: the only clamp is
+sbar = 1/max(c^T c, eps) with eps > 0 supplied by the caller. dls divides only by the
+pivots of A + lambda^2 E, which are >= lambda^2 > 0 for lambda != 0.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+LAW_NAMES = ("pinv", "nullspace", "sc_pinv", "sc_nullspace", "dls")
+NULLSPACE_LAWS = ("nullspace", "sc_nullspace")
+
+
+def adj_times(J: ca.SX, W: ca.SX, S: ca.SX) -> ca.SX:
+    """J^T adj(J J^T) S = J^T W (W^T S), without forming adj (closed_forms: adj = W W^T)."""
+    return ca.mtimes(J.T, ca.mtimes(W, ca.mtimes(W.T, S)))
+
+
+def ldl_solve_spd(A: ca.SX, b: ca.SX) -> ca.SX:
+    """Solve A x = b for symmetric positive-definite A by an unrolled LDL^T factorization.
+
+    Used for dls only, with A + lambda^2 E: every pivot d_k is >= the smallest
+    eigenvalue >= lambda^2, so no pivot vanishes for lambda != 0.
+    """
+    m = A.shape[0]
+    L = [[None] * m for _ in range(m)]
+    d = [None] * m
+    for j in range(m):
+        s = A[j, j]
+        for k in range(j):
+            s = s - L[j][k] * L[j][k] * d[k]
+        d[j] = s
+        for i in range(j + 1, m):
+            t = A[i, j]
+            for k in range(j):
+                t = t - L[i][k] * L[j][k] * d[k]
+            L[i][j] = t / d[j]
+    y = [None] * m
+    for i in range(m):
+        t = b[i]
+        for k in range(i):
+            t = t - L[i][k] * y[k]
+        y[i] = t
+    x = [None] * m
+    for i in reversed(range(m)):
+        t = y[i] / d[i]
+        for k in range(i + 1, m):
+            t = t - L[k][i] * x[k]
+        x[i] = t
+    return ca.vertcat(*x)
+
+
+def pinv(J, W, det_A, S_b, ell):
+    """Eqs. (6) with gamma = 0, (10): phidot = J^T A^{-1} (ell S) = ell J^T adj(A) S / det(A)."""
+    return ell * adj_times(J, W, S_b) / det_A
+
+
+def sc_pinv(J, W, S_b, ell):
+    """Eq. (14) (typo fixed, MATH.md section 5): phidot = ell J^T adj(J J^T) S."""
+    return ell * adj_times(J, W, S_b)
+
+
+def project(x, n_cof, c, Ht_wphi, sigma):
+    """(E - sigma n c^T Ht_wphi) x = x - n (sigma c^T (Ht_wphi x)), eqs. (9), (13)."""
+    return x - n_cof * (sigma * ca.dot(c, ca.mtimes(Ht_wphi, x)))
+
+
+def nullspace(J, W, det_A, n_cof, c, cTc, Ht_wphi, S_b, ell):
+    """Eqs. (9), (11): phidot = (E - n c^T Ht_wphi / (c^T c)) J^T A^{-1} (ell S)."""
+    return project(pinv(J, W, det_A, S_b, ell), n_cof, c, Ht_wphi, 1.0 / cTc)
+
+
+def sc_nullspace(J, W, n_cof, c, cTc, Ht_wphi, S_b, ell, eps):
+    """Eq. (13): phidot = ell (E - sbar n c^T Ht_wphi) J^T adj(A) S, sbar = 1/max(c^T c, eps)."""
+    sbar = 1.0 / ca.fmax(cTc, eps)
+    return project(sc_pinv(J, W, S_b, ell), n_cof, c, Ht_wphi, sbar)
+
+
+def dls(J, A, S_b, ell, lam):
+    """Damped least squares (refs [8, 9]): phidot = J^T (A + lambda^2 E)^{-1} (ell S)."""
+    m = A.shape[0]
+    return ca.mtimes(J.T, ldl_solve_spd(A + lam * lam * ca.SX.eye(m), ell * S_b))

@@ -1,0 +1,325 @@
+"""Robot model as data: TOML in SpaceDyn notation -> immutable :class:`Model`.
+
+The model is what the robot *is* (Pinocchio's Model/Data split): it is parsed once,
+validated, and passed to every symbolic or numeric evaluation. Field names in the file
+are self-explanatory; the SpaceDyn symbol of each is given in ``FIELDS`` and in README.
+
+File layout (see ``models/rrc7.toml``)::
+
+    [model]          name, description
+    [provenance]     source, reconstructed = ["base.centroid_to_joint1", ...]   (optional)
+    [base]           mass (m0), inertia (I0), centroid_to_joint1 (c0)
+    [[links]]        mass (m_i), inertia (I_i), centroid_to_joint (cc(:,i,i)),
+                     centroid_to_next_joint (cc(:,i,i+1), not on the last link),
+                     joint_rpy (Qi(:,i)), joint_type ("revolute")
+    [end_effector]   centroid_to_point (ce), point_rpy (Qe)
+
+Every validation failure raises :class:`ModelError` whose message is one line,
+``<file>: <field>: <what is wrong>``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "models" / "rrc7.toml"
+
+#: Minimum joint count: a 6-D end-effector task needs at least 6 joints.
+MIN_JOINTS = 6
+
+# section -> {key: (SpaceDyn symbol, meaning, required)}
+FIELDS: dict[str, dict[str, tuple[str, str, bool]]] = {
+    "model": {
+        "name": ("", "model name", True),
+        "description": ("", "free text", False),
+    },
+    "provenance": {
+        "source": ("", "where the numbers come from", False),
+        "reconstructed": ("", "fields that are reconstructions, not given by the source", False),
+    },
+    "base": {
+        "mass": ("m0", "base mass [kg]", True),
+        "inertia": ("I0", "base inertia about its centroid, base frame [kg m^2]", True),
+        "centroid_to_joint1": ("c0", "base centroid -> joint 1, base frame [m]", True),
+    },
+    "links": {
+        "mass": ("m(i)", "link mass [kg]", True),
+        "inertia": ("I(:,:,i)", "link inertia about its centroid, link frame [kg m^2]", True),
+        "centroid_to_joint": ("cc(:,i,i)", "centroid of link i -> joint i, link frame [m]", True),
+        "centroid_to_next_joint": ("cc(:,i,i+1)", "centroid of link i -> joint i+1 [m]", False),
+        "joint_rpy": ("Qi(:,i)", "roll-pitch-yaw of frame i in frame i-1 at phi_i = 0 [rad]", True),
+        "joint_type": ("J_type(i)", '"revolute" (about the link z axis)', True),
+    },
+    "end_effector": {
+        "centroid_to_point": ("ce", "centroid of link n -> end-effector point, link-n frame [m]", True),
+        "point_rpy": ("Qe", "roll-pitch-yaw of the end-effector frame in link n [rad]", False),
+    },
+}
+_REQUIRED_SECTIONS = ("model", "base", "links", "end_effector")
+
+
+class ModelError(ValueError):
+    """A model file is unreadable or invalid; ``str()`` is one line naming file and field."""
+
+    def __init__(self, path: str | Path, field: str, message: str):
+        self.path = str(path)
+        self.field = field
+        self.reason = message
+        super().__init__(f"{self.path}: {field}: {message}")
+
+
+@dataclass(frozen=True)
+class Link:
+    """Link i of the serial chain (SpaceDyn body i). Arrays are read-only."""
+
+    mass: float              # m_i
+    inertia: np.ndarray      # I_i (3x3)
+    cc_own: np.ndarray       # cc(:,i,i): centroid -> joint i
+    cc_next: np.ndarray | None  # cc(:,i,i+1): centroid -> joint i+1 (None on the last link)
+    Qi: np.ndarray           # roll, pitch, yaw of frame i in frame i-1
+    joint_type: str
+
+
+@dataclass(frozen=True)
+class Model:
+    """Immutable free-flying robot model in SpaceDyn notation (SI units, radians)."""
+
+    name: str
+    description: str
+    m0: float
+    I0: np.ndarray
+    c0: np.ndarray
+    links: tuple[Link, ...]
+    ce: np.ndarray
+    Qe: np.ndarray
+    reconstructed: tuple[str, ...]
+    source: str
+    path: str
+    sha256: str
+
+    @property
+    def n(self) -> int:
+        """Joint count."""
+        return len(self.links)
+
+    @property
+    def total_mass(self) -> float:
+        """M = m0 + sum m_i."""
+        return self.m0 + sum(link.mass for link in self.links)
+
+    def to_spacedyn(self) -> dict:
+        """The model as plain lists in SpaceDyn notation (the ``info --json`` keys)."""
+        return {
+            "m0": self.m0,
+            "I0": self.I0.tolist(),
+            "m": [link.mass for link in self.links],
+            "I": [link.inertia.tolist() for link in self.links],
+            "c0": self.c0.tolist(),
+            "cc_own": [link.cc_own.tolist() for link in self.links],
+            "cc_next": [link.cc_next.tolist() for link in self.links[:-1]],
+            "Qi": [link.Qi.tolist() for link in self.links],
+            "ce": self.ce.tolist(),
+            "Qe": self.Qe.tolist(),
+        }
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_spacedyn(), indent=2)
+
+
+# ---------------------------------------------------------------------------- parsing
+
+_ANGLE = re.compile(
+    r"^\s*(?P<sign>[+-])?\s*(?:(?P<k>\d+(?:\.\d*)?)\s*\*\s*)?pi\s*(?:/\s*(?P<d>\d+(?:\.\d*)?))?\s*$"
+)
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+class _Reader:
+    def __init__(self, path: Path):
+        self.path = path
+
+    def fail(self, field: str, message: str) -> ModelError:
+        return ModelError(self.path, field, message)
+
+    def number(self, value, field: str, angle: bool = False) -> float:
+        if isinstance(value, bool):
+            raise self.fail(field, f"expected a number, got boolean {value!r}")
+        if isinstance(value, (int, float)):
+            x = float(value)
+        elif angle and isinstance(value, str):
+            m = _ANGLE.match(value)
+            if not m:
+                raise self.fail(field, f"cannot read angle {value!r} (use a number or e.g. \"-pi/2\")")
+            x = math.pi * float(m["k"] or 1.0) / float(m["d"] or 1.0)
+            if m["d"] is not None and float(m["d"]) == 0.0:
+                raise self.fail(field, f"division by zero in angle {value!r}")
+            x = -x if m["sign"] == "-" else x
+        else:
+            raise self.fail(field, f"expected a number, got {type(value).__name__} {value!r}")
+        if not math.isfinite(x):
+            raise self.fail(field, f"must be finite, got {x!r}")
+        return x
+
+    def vector(self, value, field: str, length: int = 3, angle: bool = False) -> np.ndarray:
+        if not isinstance(value, list):
+            raise self.fail(field, f"expected a list of {length} numbers, got {type(value).__name__}")
+        if len(value) != length:
+            raise self.fail(field, f"expected {length} numbers, got {len(value)}")
+        return _frozen([self.number(v, f"{field}[{k}]", angle) for k, v in enumerate(value)])
+
+    def mass(self, value, field: str) -> float:
+        x = self.number(value, field)
+        if x <= 0.0:
+            raise self.fail(field, f"mass must be positive, got {x!r}")
+        return x
+
+    def inertia(self, value, field: str) -> np.ndarray:
+        """Diagonal [Ixx, Iyy, Izz] or full 3x3; symmetric, positive definite, physical."""
+        if isinstance(value, list) and len(value) == 3 and all(isinstance(r, list) for r in value):
+            rows = [self.vector(r, f"{field}[{k}]") for k, r in enumerate(value)]
+            I = np.array(rows)
+        elif isinstance(value, list) and len(value) == 3:
+            I = np.diag(self.vector(value, field))
+        else:
+            raise self.fail(field, "expected [Ixx, Iyy, Izz] or a 3x3 list of lists")
+        scale = max(np.abs(I).max(), 1e-300)
+        if np.abs(I - I.T).max() > 1e-12 * scale:
+            raise self.fail(field, "inertia must be symmetric")
+        lam = np.linalg.eigvalsh(I)
+        if lam[0] <= 0.0:
+            raise self.fail(field, f"inertia must be positive definite (eigenvalues {lam.tolist()})")
+        # A rigid body's principal moments obey the triangle inequality.
+        if lam[2] > lam[0] + lam[1] + 1e-9 * scale:
+            raise self.fail(
+                field, f"principal moments {lam.tolist()} violate the triangle inequality (not a rigid body)"
+            )
+        return _frozen(I)
+
+    def table(self, doc: dict, section: str, field: str) -> dict:
+        if section not in doc:
+            raise self.fail(field, "missing section")
+        t = doc[section]
+        if not isinstance(t, dict):
+            raise self.fail(field, f"expected a table, got {type(t).__name__}")
+        return t
+
+    def check_keys(self, t: dict, section: str, field: str) -> None:
+        spec = FIELDS[section]
+        for key in t:
+            if key not in spec:
+                raise self.fail(f"{field}.{key}", f"unknown key (allowed: {', '.join(spec)})")
+        for key, (_, _, required) in spec.items():
+            if required and key not in t:
+                raise self.fail(f"{field}.{key}", "missing required field")
+
+
+def load_model(path: str | Path | None = None) -> Model:
+    """Parse and validate a TOML model file (default: ``models/rrc7.toml``)."""
+    path = Path(path) if path is not None else DEFAULT_MODEL
+    rd = _Reader(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        raise ModelError(path, "(file)", f"cannot read: {e.strerror or e}") from None
+    try:
+        doc = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise ModelError(path, "(file)", "not UTF-8 text") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ModelError(path, "(toml)", f"bad TOML: {e}") from None
+
+    for key in doc:
+        if key not in FIELDS:
+            raise rd.fail(key, f"unknown section (allowed: {', '.join(FIELDS)})")
+    for section in _REQUIRED_SECTIONS:
+        if section not in doc:
+            raise rd.fail(section, "missing section")
+
+    meta = rd.table(doc, "model", "model")
+    rd.check_keys(meta, "model", "model")
+    if not isinstance(meta["name"], str) or not meta["name"]:
+        raise rd.fail("model.name", "expected a non-empty string")
+    description = meta.get("description", "")
+    if not isinstance(description, str):
+        raise rd.fail("model.description", "expected a string")
+
+    prov = doc.get("provenance", {})
+    if not isinstance(prov, dict):
+        raise rd.fail("provenance", "expected a table")
+    rd.check_keys(prov, "provenance", "provenance")
+    reconstructed = prov.get("reconstructed", [])
+    if not isinstance(reconstructed, list) or not all(isinstance(s, str) for s in reconstructed):
+        raise rd.fail("provenance.reconstructed", "expected a list of field names")
+    known = {f"{s}.{k}" for s, keys in FIELDS.items() for k in keys}
+    for s in reconstructed:
+        if s not in known:
+            raise rd.fail("provenance.reconstructed", f"names unknown field {s!r}")
+    source = prov.get("source", "")
+    if not isinstance(source, str):
+        raise rd.fail("provenance.source", "expected a string")
+
+    base = rd.table(doc, "base", "base")
+    rd.check_keys(base, "base", "base")
+    m0 = rd.mass(base["mass"], "base.mass")
+    I0 = rd.inertia(base["inertia"], "base.inertia")
+    c0 = rd.vector(base["centroid_to_joint1"], "base.centroid_to_joint1")
+
+    links_raw = doc["links"]
+    if not isinstance(links_raw, list) or not all(isinstance(t, dict) for t in links_raw):
+        raise rd.fail("links", "expected an array of tables ([[links]])")
+    if len(links_raw) < MIN_JOINTS:
+        raise rd.fail("links", f"need at least {MIN_JOINTS} joints for a 6-D task, got {len(links_raw)}")
+    links = []
+    for i, t in enumerate(links_raw, start=1):
+        f = f"links[{i}]"
+        rd.check_keys(t, "links", f)
+        last = i == len(links_raw)
+        if last and "centroid_to_next_joint" in t:
+            raise rd.fail(f"{f}.centroid_to_next_joint", "the last link has no next joint (use end_effector)")
+        if not last and "centroid_to_next_joint" not in t:
+            raise rd.fail(f"{f}.centroid_to_next_joint", "missing required field")
+        if t["joint_type"] != "revolute":
+            raise rd.fail(f"{f}.joint_type", f"unsupported joint type {t['joint_type']!r} (only \"revolute\")")
+        links.append(
+            Link(
+                mass=rd.mass(t["mass"], f"{f}.mass"),
+                inertia=rd.inertia(t["inertia"], f"{f}.inertia"),
+                cc_own=rd.vector(t["centroid_to_joint"], f"{f}.centroid_to_joint"),
+                cc_next=None if last else rd.vector(t["centroid_to_next_joint"], f"{f}.centroid_to_next_joint"),
+                Qi=rd.vector(t["joint_rpy"], f"{f}.joint_rpy", angle=True),
+                joint_type="revolute",
+            )
+        )
+
+    ee = rd.table(doc, "end_effector", "end_effector")
+    rd.check_keys(ee, "end_effector", "end_effector")
+    ce = rd.vector(ee["centroid_to_point"], "end_effector.centroid_to_point")
+    Qe = rd.vector(ee.get("point_rpy", [0.0, 0.0, 0.0]), "end_effector.point_rpy", angle=True)
+
+    return Model(
+        name=meta["name"],
+        description=description,
+        m0=m0,
+        I0=I0,
+        c0=c0,
+        links=tuple(links),
+        ce=ce,
+        Qe=Qe,
+        reconstructed=tuple(reconstructed),
+        source=source,
+        path=str(path),
+        sha256=hashlib.sha256(raw).hexdigest(),
+    )
