@@ -373,14 +373,9 @@ def test_nullspace_law_minimizes_coupling_momentum_over_the_null_space(quat, phi
     for gamma in gammas:
         other = mom["Ht_wphi"] @ (rates + gamma * cf["n_cof"])
         assert np.linalg.norm(h) <= np.linalg.norm(other) * (1 + 1e-12)
-    w0_pinv = LAWS["pinv"](model, quat, phi, S_PAPER, 3.0, None)["w0"]
-    w0_null = LAWS["nullspace"](model, quat, phi, S_PAPER, 3.0, None)["w0"]
-    # Base-centroidal inertia is positive definite and nearly isotropic-scale here, so
-    # a smaller coupling momentum should show up as a smaller base rate in practice.
-    assert np.linalg.norm(mom["Ht_wphi"] @ rates) <= np.linalg.norm(
-        mom["Ht_wphi"] @ LAWS["pinv"](model, quat, phi, S_PAPER, 3.0, None)["phidot"]
-    ) * (1 + 1e-12)
-    assert np.isfinite(w0_null).all() and np.isfinite(w0_pinv).all()
+    # The pinv law lies on the same line (same task motion), so it cannot do better.
+    pinv_rates = LAWS["pinv"](model, quat, phi, S_PAPER, 3.0, None)["phidot"]
+    assert np.linalg.norm(h) <= np.linalg.norm(mom["Ht_wphi"] @ pinv_rates) * (1 + 1e-12)
 
 
 @pytest.mark.parametrize("quat,phi", [(IDENTITY_QUAT, PHI1)] + list(random_configs(3, seed=16)))

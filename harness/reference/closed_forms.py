@@ -48,7 +48,10 @@ def _closed_forms(mdl: dict, f: dict) -> dict:
     mom = _momentum(mdl, f)
     J = _gjacobian(mdl, f, mom)
     A = J @ J.T
-    out = {"det_A": np.array(np.linalg.det(A)), "adj_A": adjugate(A)}
+    # det(J J^T) = prod sigma_i(J)^2: conditioned like J, not like A = J J^T (whose
+    # condition number is squared), so near singularities it stays accurate to eps*cond(J).
+    sigma = np.linalg.svd(J, compute_uv=False)
+    out = {"det_A": np.array(np.prod(sigma**2)), "adj_A": adjugate(A)}
     if mdl["n"] == 7:
         n_cof = cofactor_null_vector(J)
         c = mom["Ht_wphi"] @ n_cof

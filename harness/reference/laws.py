@@ -35,12 +35,25 @@ def _result(mom: dict, phidot: np.ndarray) -> dict:
     return {"phidot": phidot, "w0": w0}
 
 
+def _pinv_apply(J: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """J^+ x = J^T (J J^T)^{-1} x for full-row-rank J, via the SVD of J (J^+ = V S^-1 U^T).
+
+    Mathematically eq. (10); numerically conditioned like J rather than like J J^T, so
+    near singularities it stays within eps*cond(J) of the exact value. At an exactly
+    singular J it divides by a zero singular value and returns non-finite values, like
+    the literal formula.
+    """
+    U, s, Vt = np.linalg.svd(J, full_matrices=False)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return Vt.T @ ((U.T @ x) / s)
+
+
 def pinv(model, quat, phi, S, ell, param=None) -> dict:
     """phidot = J^T A^{-1} (ell S): paper eq. (6) with gamma = 0 and eq. (10) (typo fixed)."""
     mdl, f, S, ell = _setup(model, quat, phi, S, ell)
     mom = _momentum(mdl, f)
     J = _gjacobian(mdl, f, mom)
-    phidot = J.T @ np.linalg.solve(J @ J.T, ell * S)
+    phidot = _pinv_apply(J, ell * S)
     return _result(mom, phidot)
 
 
@@ -50,7 +63,7 @@ def nullspace(model, quat, phi, S, ell, param=None) -> dict:
     _require_seven(mdl, "nullspace")
     cf, J, mom = _closed_forms(mdl, f)
     n_cof, c = cf["n_cof"], cf["c"]
-    phidot_p = J.T @ np.linalg.solve(J @ J.T, ell * S)
+    phidot_p = _pinv_apply(J, ell * S)
     phidot = phidot_p - n_cof * (c @ (mom["Ht_wphi"] @ phidot_p)) / (c @ c)
     return _result(mom, phidot)
 

@@ -1,0 +1,105 @@
+"""Test configurations: random, near-singular and singular (shared by tests, compare).
+
+Singular configurations of a 6 x 7 generalized Jacobian form a set of codimension 2
+(rank-5 6 x 7 matrices), so det(J J^T) = |n|^2 touches zero without changing sign and a
+1-D root search does not find them. We solve n_cof(phi) = 0 by Gauss-Newton with
+least-squares steps (rank-deficient at the solution), which converges to a nearby point
+of the singular set, and then step back along a random direction to a chosen level
+det(A)/typical. det(A) and n do not depend on the base attitude (MATH.md section 3), so
+the attitude is drawn independently.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+
+def random_quat(rng: np.random.Generator, k: int) -> np.ndarray:
+    """k unit quaternions [w, x, y, z], uniform on SO(3) (normalized Gaussians)."""
+    q = rng.standard_normal((k, 4))
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def random_phi(rng: np.random.Generator, k: int, n: int) -> np.ndarray:
+    return rng.uniform(-np.pi, np.pi, (k, n))
+
+
+class SingularSearch:
+    """Gauss-Newton on the cofactor vector n(phi) = 0 (n = 7) or on the maximal minors."""
+
+    def __init__(self, builder):
+        phi = builder.sym.phi
+        self.n = builder.model.n
+        # the maximal minors of J vanish together exactly when rank J < 6 (any n >= 6)
+        minors = ca.vertcat(*builder.minors6.values())
+        self.f = ca.Function("minors", [phi], [minors, ca.jacobian(minors, phi), builder.det_A])
+
+    def det(self, phi: np.ndarray) -> float:
+        return float(self.f(phi)[2])
+
+    def typical_det(self, rng: np.random.Generator, k: int = 200) -> float:
+        """Median det(J J^T) over uniformly random joint angles."""
+        return float(np.median([self.det(p) for p in random_phi(rng, k, self.n)]))
+
+    def to_singular(self, phi0: np.ndarray, iters: int = 60, rel: float = 1e-24) -> np.ndarray | None:
+        phi = np.array(phi0, dtype=float)
+        scale = None
+        for _ in range(iters):
+            m, Jm, det = self.f(phi)
+            m, Jm, det = np.array(m).ravel(), np.array(Jm), float(det)
+            scale = det if scale is None else scale
+            if det <= rel * scale:
+                return phi
+            step = np.linalg.lstsq(Jm, -m, rcond=1e-12)[0]
+            phi = phi + step
+        return phi if self.det(phi) <= 1e3 * rel * scale else None
+
+    def near_singular(self, rng: np.random.Generator, k: int, lo: float = 1e-12, hi: float = 1e-8,
+                      typical: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """k configurations with det(A)/typical drawn log-uniformly in [lo, hi], and the
+        k singular points they were stepped out from."""
+        typical = self.typical_det(rng) if typical is None else typical
+        near, sing = [], []
+        while len(near) < k:
+            ps = self.to_singular(random_phi(rng, 1, self.n)[0])
+            if ps is None:
+                continue
+            target = typical * 10 ** rng.uniform(np.log10(lo), np.log10(hi))
+            u = rng.standard_normal(self.n)
+            u /= np.linalg.norm(u)
+            # det grows quadratically away from the set: bisection on t in log scale
+            t_lo, t_hi = 0.0, 1e-2
+            for _ in range(200):
+                t = 0.5 * (t_lo + t_hi)
+                if self.det(ps + t * u) < target:
+                    t_lo = t
+                else:
+                    t_hi = t
+            p = ps + 0.5 * (t_lo + t_hi) * u
+            ratio = self.det(p) / typical
+            if lo / 2 <= ratio <= 2 * hi:
+                near.append(p)
+                sing.append(ps)
+        return np.array(near), np.array(sing)
+
+
+class AlgorithmicSearch:
+    """Gauss-Newton on c(phi) = Ht_wphi n(phi) = 0 (3 equations in 7 unknowns, n = 7):
+    algorithmic singularities of the nullspace law (eq. 11) where J keeps full rank."""
+
+    def __init__(self, builder):
+        if builder.model.n != 7:
+            raise ValueError("algorithmic singularities (c = Ht_wphi n) need n = 7")
+        phi = builder.sym.phi
+        c = builder.c_b
+        self.f = ca.Function("c", [phi], [c, ca.jacobian(c, phi), builder.det_A, builder.cTc])
+
+    def solve(self, phi0: np.ndarray, iters: int = 60, tol: float = 1e-28) -> np.ndarray | None:
+        phi = np.array(phi0, dtype=float)
+        for _ in range(iters):
+            c, Jc, _, cTc = (np.array(v) for v in self.f(phi))
+            if cTc.item() <= tol:
+                return phi
+            phi = phi + np.linalg.lstsq(Jc, -c.ravel(), rcond=1e-12)[0]
+        return phi if float(self.f(phi)[3]) <= 1e3 * tol else None
