@@ -16,9 +16,9 @@ QI_X = ["0.0", "-pi/2", "pi/2", "-pi/2", "pi/2", "-pi/2", "pi/2"]
 def illustrative_model(tmp_path):
     text = DEFAULT_MODEL.read_text()
     rolls = iter(QI_X)
-    text = re.sub(r"joint_rpy = \[.*\]", lambda m: f'joint_rpy = ["{next(rolls)}", 0.0, 0.0]', text)
-    text = re.sub(r"centroid_to_joint1 = \[.*\]", "centroid_to_joint1 = [0.0, 0.0, 1.0]", text)
-    text = re.sub(r"centroid_to_point = \[.*\]", "centroid_to_point = [0.0, 0.0, 0.1]", text)
+    text = re.sub(r"joint_rpy = \[[^\]]*\]", lambda m: f'joint_rpy = ["{next(rolls)}", 0.0, 0.0]', text)
+    text = re.sub(r"centroid_to_joint1 = \[[^\]]*\]", "centroid_to_joint1 = [0.0, 0.0, 1.0]", text)
+    text = re.sub(r"centroid_to_point = \[[^\]]*\]", "centroid_to_point = [0.0, 0.0, 0.1]", text)
     path = tmp_path / "illustrative.toml"
     path.write_text(text)
     return load_model(path)
