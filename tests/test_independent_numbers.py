@@ -10,13 +10,18 @@ import numpy as np
 from symbolic import DEFAULT_MODEL, load_model
 from symbolic.functions import Builder
 
-QI_X = ["0.0", "-pi/2", "pi/2", "-pi/2", "pi/2", "-pi/2", "pi/2"]
+QI_X = ["0", "-pi/2", "pi/2", "-pi/2", "pi/2", "-pi/2", "pi/2"]
+
+
+def _rpy(roll: str) -> str:
+    roll = roll if roll == "0" else f'"{roll}"'
+    return f"joint_rpy = [{roll}, 0.0, 0.0]"
 
 
 def illustrative_model(tmp_path):
     text = DEFAULT_MODEL.read_text()
     rolls = iter(QI_X)
-    text = re.sub(r"joint_rpy = \[[^\]]*\]", lambda m: f'joint_rpy = ["{next(rolls)}", 0.0, 0.0]', text)
+    text = re.sub(r"joint_rpy = \[[^\]]*\]", lambda m: _rpy(next(rolls)), text)
     text = re.sub(r"centroid_to_joint1 = \[[^\]]*\]", "centroid_to_joint1 = [0.0, 0.0, 1.0]", text)
     text = re.sub(r"centroid_to_point = \[[^\]]*\]", "centroid_to_point = [0.0, 0.0, 0.1]", text)
     path = tmp_path / "illustrative.toml"
