@@ -46,6 +46,85 @@ def cmd_info(args) -> int:
     return 0
 
 
+def _progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def cmd_generate(args) -> int:
+    import time
+    from pathlib import Path
+
+    from symbolic import load_model
+
+    from .build import GENERATED
+    from .emit import emit, instruction_counts
+
+    t0 = time.perf_counter()
+    model = load_model(args.model)
+    out = Path(args.out) if args.out else GENERATED
+    if args.model is not None and args.out is None:
+        return _fail("--model needs --out (generated/ holds the default model's code)")
+    files = emit(model, out, progress=None if args.quiet else (lambda f: _progress(f"  emitting {f}")))
+    dt = time.perf_counter() - t0
+    counts = instruction_counts(model)
+    size = sum(f.stat().st_size for f in files)
+    print(f"generated {len(files)} files ({size / 1024:.0f} KiB) for model '{model.name}' in {out} ({dt:.1f} s)")
+    print("SX instructions: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+    return 0
+
+
+def cmd_build(args) -> int:
+    import time
+
+    from .build import BuildError, build
+
+    t0 = time.perf_counter()
+    try:
+        exe = build(sanitize=args.sanitize, generated=args.generated, quiet=not args.verbose)
+    except BuildError as e:
+        return _fail(str(e))
+    print(f"built {exe} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from harness.compare import main_compare
+    from symbolic import load_model
+
+    from .build import BuildError, ensure_built
+
+    if args.samples < 1:
+        return _fail("--samples must be at least 1")
+    model = load_model(args.model)
+    generated = args.generated
+    if args.model is not None and generated is None:
+        return _fail("--model needs --generated DIR (the folder `generate --model ... --out DIR` wrote)")
+    try:
+        exe = ensure_built(sanitize=args.sanitize, generated=generated)
+    except BuildError as e:
+        return _fail(str(e))
+    precisions = ["double", "float"] if args.precision == "both" else [args.precision]
+    ok = main_compare(model, exe, args.samples, precisions, seed=args.seed, quiet=args.quiet)
+    return 0 if ok else 1
+
+
+def cmd_all(args) -> int:
+    """The main job: regenerate, build, compare (and, as they land, the paper's runs)."""
+    ns = argparse.Namespace
+    steps = [
+        ("generate", cmd_generate, ns(model=None, out=None, quiet=True)),
+        ("build", cmd_build, ns(sanitize=False, generated=None, verbose=False)),
+        ("compare", cmd_compare, ns(model=None, generated=None, samples=args.samples, precision="both",
+                                    sanitize=False, seed=0, quiet=False)),
+    ]
+    for name, fn, a in steps:
+        _progress(f"== sc-teleop {name}")
+        rc = fn(a)
+        if rc != 0:
+            return rc
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sc-teleop", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -54,6 +133,32 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml)")
     info.add_argument("--json", action="store_true", help="print the parsed model in SpaceDyn notation as JSON")
     info.set_defaults(func=cmd_info)
+
+    gen = sub.add_parser("generate", help="emit C (double and float) for a model")
+    gen.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml)")
+    gen.add_argument("--out", default=None, help="output folder (default: generated/)")
+    gen.add_argument("--quiet", action="store_true")
+    gen.set_defaults(func=cmd_generate)
+
+    bld = sub.add_parser("build", help="build the harness and the generated library (CMake)")
+    bld.add_argument("--sanitize", action="store_true", help="build with -fsanitize=address,undefined")
+    bld.add_argument("--generated", default=None, help="generated folder (default: generated/)")
+    bld.add_argument("--verbose", action="store_true")
+    bld.set_defaults(func=cmd_build)
+
+    cmp_ = sub.add_parser("compare", help="C vs CasADi vs numpy reference: error table")
+    cmp_.add_argument("--samples", type=int, default=2000, help="random configurations (plus 10%% near-singular)")
+    cmp_.add_argument("--precision", choices=["double", "float", "both"], default="double")
+    cmp_.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml)")
+    cmp_.add_argument("--generated", default=None, help="folder generated for --model")
+    cmp_.add_argument("--sanitize", action="store_true", help="use the ASan/UBSan build of the harness")
+    cmp_.add_argument("--seed", type=int, default=0)
+    cmp_.add_argument("--quiet", action="store_true", help="no progress messages")
+    cmp_.set_defaults(func=cmd_compare)
+
+    al = sub.add_parser("all", help="the main job: generate, build, compare")
+    al.add_argument("--samples", type=int, default=2000)
+    al.set_defaults(func=cmd_all)
     return p
 
 

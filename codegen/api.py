@@ -1,0 +1,366 @@
+"""The public C API over CasADi's raw entry points: header, checked wrappers, function
+table and build files. Rendered as text from the one function table (``FunctionSpec``)."""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from symbolic.model import Model
+
+from . import VERSION
+from .spec import FUNCTION_DOC, INPUT_DOC, OUTPUT_DOC
+
+QUAT_TOL = "1e-5"
+
+STATUS = [
+    ("SCT_OK", 0, "success"),
+    ("SCT_E_NONFINITE", 1, "an input is NaN or infinite"),
+    ("SCT_E_QUAT", 2, "quat is not a unit quaternion (| |q|^2 - 1 | > SCT_QUAT_TOL)"),
+    ("SCT_E_PARAM", 3, "param out of range (eps <= 0 for sc_nullspace, lambda == 0 for dls)"),
+    ("SCT_E_SINGULAR", 4, "the result is not finite (a non-SC law at a singularity)"),
+    ("SCT_E_INDEX", 5, "no function with that index (generic call)"),
+]
+
+
+def _c_args(spec, R: str) -> str:
+    parts = []
+    for name, size in spec.inputs:
+        parts.append(f"{R} {name}" if size == 1 else f"const {R} {name}[{size}]")
+    for name, r, c in spec.outputs:
+        parts.append(f"{R} {name}[{r * c}]")
+    return ", ".join(parts)
+
+
+def _doc_block(spec, n: int) -> str:
+    lines = [f"/* {spec.name}: {FUNCTION_DOC[spec.name]}", " *"]
+    lines.append(" * Inputs:")
+    for name, size in spec.inputs:
+        doc, unit = INPUT_DOC[name]
+        lines.append(f" *   {name}[{size}]  {doc} [{unit}]")
+    lines.append(" * Outputs (every output is set; all zero when the status is not SCT_OK):")
+    for name, r, c in spec.outputs:
+        doc, unit = OUTPUT_DOC[name]
+        shape = f"{r * c}" if c == 1 else f"{r}*{c}"
+        lines.append(f" *   {name}[{shape}]  {doc} [{unit}]")
+    lines.append(" * Returns SCT_OK, SCT_E_NONFINITE, SCT_E_QUAT"
+                 + (", SCT_E_PARAM" if spec.name in ("sc_nullspace", "dls") else "")
+                 + ", or SCT_E_SINGULAR.")
+    lines.append(" */")
+    return "\n".join(lines)
+
+
+def render_header(model: Model, specs, flat: dict[str, ca.Function]) -> str:
+    n = model.n
+    out = [
+        "#ifndef SC_TELEOP_H",
+        "#define SC_TELEOP_H",
+        "",
+        "/* Singularity-consistent teleoperation laws for a redundant free-flying robot.",
+        " *",
+        " * Conventions: SI units, radians. Matrices are row-major. quat = [w, x, y, z] maps",
+        " * base to inertial coordinates. Vectors are in the inertial frame (the frame of the",
+        " * operator's command S) unless stated. Every function exists in double (sct_d_*) and",
+        " * float (sct_f_*); define SCT_FLOAT to make sct_real / SCT_FN() pick the float one.",
+        " *",
+        " * No function allocates: CasADi's SX code keeps its intermediates in locals.",
+        " * The functions are reentrant (no static state).",
+        " * The math: shared/spec/MATH.md; the SC laws never divide by a quantity that can",
+        " * vanish (sbar = 1/max(c^T c, eps) is the only clamp).",
+        " */",
+        "",
+        "#ifdef __cplusplus",
+        'extern "C" {',
+        "#endif",
+        "",
+        f'#define SCT_VERSION "{VERSION}"',
+        f'#define SCT_CASADI_VERSION "{ca.__version__}"',
+        f'#define SCT_MODEL_NAME "{model.name}"',
+        f'#define SCT_MODEL_SHA256 "{model.sha256}"',
+        f"#define SCT_N {n}              /* joint count */",
+        f"#define SCT_N_FUNCTIONS {len(specs)}",
+        f"#define SCT_QUAT_TOL {QUAT_TOL}     /* accepted | |q|^2 - 1 |; quat is normalized before use */",
+        "",
+        "/* Status codes */",
+    ]
+    for name, value, doc in STATUS:
+        out.append(f"#define {name} {value}   /* {doc} */")
+    out += [
+        "",
+        "typedef double sct_d_real;",
+        "typedef float sct_f_real;",
+        "",
+        "#if defined(SCT_FLOAT)",
+        "typedef sct_f_real sct_real;",
+        "#define SCT_FN(name) sct_f_##name",
+        "#else",
+        "typedef sct_d_real sct_real;",
+        "#define SCT_FN(name) sct_d_##name",
+        "#endif",
+        "",
+    ]
+    for i, spec in enumerate(specs):
+        up = spec.name.upper()
+        out.append(_doc_block(spec, n))
+        out.append(f"#define SCT_FN_{up} {i}")
+        out.append(f"#define SCT_{up}_N_IN {spec.in_total}    /* scalars in, concatenated */")
+        out.append(f"#define SCT_{up}_N_OUT {spec.out_total}   /* scalars out, concatenated */")
+        out.append(f"int sct_d_{spec.name}({_c_args(spec, 'sct_d_real')});")
+        out.append(f"int sct_f_{spec.name}({_c_args(spec, 'sct_f_real')});")
+        out.append("")
+    out += [
+        "/* Function table: names and sizes of inputs and outputs, in declared order. */",
+        "typedef struct {",
+        "    const char *name;",
+        "    int n_in;",
+        "    const char *const *in_names;",
+        "    const int *in_sizes;",
+        "    int n_out;",
+        "    const char *const *out_names;",
+        "    const int *out_rows;",
+        "    const int *out_cols;",
+        "    int in_total;",
+        "    int out_total;",
+        "} sct_function_info;",
+        "",
+        "extern const sct_function_info sct_functions[SCT_N_FUNCTIONS];",
+        "",
+        "/* Generic call by table index: inputs and outputs concatenated in declared order. */",
+        "int sct_d_call(int index, const sct_d_real *in, sct_d_real *out);",
+        "int sct_f_call(int index, const sct_f_real *in, sct_f_real *out);",
+        "",
+        "/* A short English description of a status code. */",
+        "const char *sct_status_string(int status);",
+        "",
+        "#ifdef __cplusplus",
+        "}",
+        "#endif",
+        "",
+        "#endif /* SC_TELEOP_H */",
+        "",
+    ]
+    return "\n".join(out)
+
+
+def render_api_c(model: Model, specs, p: str, precision: str) -> str:
+    R = f"sct_{p}_real"
+    fs = "f" if precision == "float" else ""        # math suffix
+    lit = "f" if precision == "float" else ""       # literal suffix
+    out = [
+        "#include <math.h>",
+        "",
+        '#include "sc_teleop.h"',
+        "",
+        "/* CasADi's raw entry points (sct_<p>_<fn>.c) */",
+    ]
+    for spec in specs:
+        out.append(f"int sct_{p}_{spec.name}_raw(const {R} **arg, {R} **res, int *iw, {R} *w, int mem);")
+    out += [
+        "",
+        f"static int all_finite(const {R} *x, int k)",
+        "{",
+        "    int i;",
+        "    for (i = 0; i < k; ++i) {",
+        "        if (!isfinite(x[i])) {",
+        "            return 0;",
+        "        }",
+        "    }",
+        "    return 1;",
+        "}",
+        "",
+        f"static void zero({R} *x, int k)",
+        "{",
+        "    int i;",
+        "    for (i = 0; i < k; ++i) {",
+        f"        x[i] = 0.0{lit};",
+        "    }",
+        "}",
+        "",
+        "/* |q|^2 within SCT_QUAT_TOL of 1, then q / |q| (the division is by a number in",
+        "   [1 - tol, 1 + tol], never small). */",
+        f"static int unit_quat(const {R} quat[4], {R} q[4])",
+        "{",
+        f"    {R} s = quat[0] * quat[0] + quat[1] * quat[1] + quat[2] * quat[2] + quat[3] * quat[3];",
+        f"    {R} inv;",
+        "    int i;",
+        f"    if (!(fabs{fs}(s - 1.0{lit}) <= ({R})SCT_QUAT_TOL)) {{",
+        "        return SCT_E_QUAT;",
+        "    }",
+        f"    inv = 1.0{lit} / sqrt{fs}(s);",
+        "    for (i = 0; i < 4; ++i) {",
+        "        q[i] = quat[i] * inv;",
+        "    }",
+        "    return SCT_OK;",
+        "}",
+        "",
+    ]
+    for spec in specs:
+        out.append(f"int sct_{p}_{spec.name}({_c_args(spec, R)})")
+        out.append("{")
+        out.append(f"    {R} q[4];")
+        out.append(f"    const {R} *arg[{len(spec.inputs)}];")
+        out.append(f"    {R} *res[{len(spec.outputs)}];")
+        out.append("    int st;")
+        checks = []
+        for name, size in spec.inputs:
+            checks.append(f"!all_finite(&{name}, 1)" if size == 1 else f"!all_finite({name}, {size})")
+        out.append(f"    if ({' || '.join(checks)}) {{")
+        out.append("        st = SCT_E_NONFINITE;")
+        out.append("    } else {")
+        out.append("        st = unit_quat(quat, q);")
+        out.append("    }")
+        if spec.name == "sc_nullspace":
+            out.append(f"    if (st == SCT_OK && !(param > 0.0{lit})) {{   /* eps > 0: sbar <= 1/eps */")
+            out.append("        st = SCT_E_PARAM;")
+            out.append("    }")
+        if spec.name == "dls":
+            out.append(f"    if (st == SCT_OK && param == 0.0{lit}) {{   /* lambda != 0: pivots >= lambda^2 */")
+            out.append("        st = SCT_E_PARAM;")
+            out.append("    }")
+        out.append("    if (st == SCT_OK) {")
+        for i, (name, size) in enumerate(spec.inputs):
+            src = "q" if name == "quat" else (f"&{name}" if size == 1 else name)
+            out.append(f"        arg[{i}] = {src};")
+        for i, (name, _, _) in enumerate(spec.outputs):
+            out.append(f"        res[{i}] = {name};")
+        out.append(f"        (void)sct_{p}_{spec.name}_raw(arg, res, 0, 0, 0);")
+        fin = " || ".join(f"!all_finite({name}, {r * c})" for name, r, c in spec.outputs)
+        out.append(f"        if ({fin}) {{")
+        out.append("            st = SCT_E_SINGULAR;")
+        out.append("        }")
+        out.append("    }")
+        out.append("    if (st != SCT_OK) {")
+        for name, r, c in spec.outputs:
+            out.append(f"        zero({name}, {r * c});")
+        out.append("    }")
+        out.append("    return st;")
+        out.append("}")
+        out.append("")
+    out.append(f"int sct_{p}_call(int index, const {R} *in, {R} *out)")
+    out.append("{")
+    out.append("    switch (index) {")
+    for i, spec in enumerate(specs):
+        args, off = [], 0
+        for name, size in spec.inputs:
+            args.append(f"in[{off}]" if size == 1 else f"in + {off}")
+            off += size
+        off = 0
+        for name, r, c in spec.outputs:
+            args.append(f"out + {off}")
+            off += r * c
+        out.append(f"    case {i}:")
+        out.append(f"        return sct_{p}_{spec.name}({', '.join(args)});")
+    out.append("    default:")
+    out.append("        return SCT_E_INDEX;")
+    out.append("    }")
+    out.append("}")
+    out.append("")
+    return "\n".join(out)
+
+
+def render_info_c(specs) -> str:
+    out = ['#include "sc_teleop.h"', ""]
+    for spec in specs:
+        nm = spec.name
+        out.append(f"static const char *const in_names_{nm}[] = {{{', '.join(repr(n).replace(chr(39), chr(34)) for n, _ in spec.inputs)}}};")
+        out.append(f"static const int in_sizes_{nm}[] = {{{', '.join(str(s) for _, s in spec.inputs)}}};")
+        out.append(f"static const char *const out_names_{nm}[] = {{{', '.join(chr(34) + n + chr(34) for n, _, _ in spec.outputs)}}};")
+        out.append(f"static const int out_rows_{nm}[] = {{{', '.join(str(r) for _, r, _ in spec.outputs)}}};")
+        out.append(f"static const int out_cols_{nm}[] = {{{', '.join(str(c) for _, _, c in spec.outputs)}}};")
+    out.append("")
+    out.append("const sct_function_info sct_functions[SCT_N_FUNCTIONS] = {")
+    for spec in specs:
+        nm = spec.name
+        out.append(f'    {{"{nm}", {len(spec.inputs)}, in_names_{nm}, in_sizes_{nm}, {len(spec.outputs)}, '
+                   f"out_names_{nm}, out_rows_{nm}, out_cols_{nm}, {spec.in_total}, {spec.out_total}}},")
+    out.append("};")
+    out.append("")
+    out.append("const char *sct_status_string(int status)")
+    out.append("{")
+    out.append("    switch (status) {")
+    for name, _, doc in STATUS:
+        out.append(f"    case {name}:")
+        out.append(f'        return "{doc}";')
+    out.append("    default:")
+    out.append('        return "unknown status";')
+    out.append("    }")
+    out.append("}")
+    out.append("")
+    return "\n".join(out)
+
+
+def render_build_files(sources: list[str]) -> dict[str, str]:
+    d = [s for s in sources if s.startswith("sct_d_")]
+    f = [s for s in sources if s.startswith("sct_f_")]
+    common = [s for s in sources if s not in d and s not in f]
+    ind = "\n    "
+    cmake = f"""# Generated by sc-teleop {VERSION}. Do not edit: regenerate with `sc-teleop generate`.
+# Static library `sc_teleop` with the public header sc_teleop.h. Use from a parent
+# project with add_subdirectory(generated); choose the precisions with SCT_PRECISION.
+cmake_minimum_required(VERSION 3.13)
+project(sc_teleop_generated C)
+
+set(SCT_PRECISION "BOTH" CACHE STRING "Precisions to build: BOTH, DOUBLE or FLOAT")
+set_property(CACHE SCT_PRECISION PROPERTY STRINGS BOTH DOUBLE FLOAT)
+
+set(SCT_COMMON_SOURCES{ind}{ind.join(common)})
+set(SCT_DOUBLE_SOURCES{ind}{ind.join(d)})
+set(SCT_FLOAT_SOURCES{ind}{ind.join(f)})
+
+set(SCT_SOURCES ${{SCT_COMMON_SOURCES}})
+if(SCT_PRECISION STREQUAL "BOTH" OR SCT_PRECISION STREQUAL "DOUBLE")
+  list(APPEND SCT_SOURCES ${{SCT_DOUBLE_SOURCES}})
+endif()
+if(SCT_PRECISION STREQUAL "BOTH" OR SCT_PRECISION STREQUAL "FLOAT")
+  list(APPEND SCT_SOURCES ${{SCT_FLOAT_SOURCES}})
+endif()
+list(TRANSFORM SCT_SOURCES PREPEND "${{CMAKE_CURRENT_SOURCE_DIR}}/")
+
+add_library(sc_teleop STATIC ${{SCT_SOURCES}})
+target_include_directories(sc_teleop PUBLIC ${{CMAKE_CURRENT_SOURCE_DIR}})
+set_target_properties(sc_teleop PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
+                      POSITION_INDEPENDENT_CODE ON)
+if(UNIX)
+  target_link_libraries(sc_teleop PUBLIC m)
+endif()
+"""
+    bs = " \\\n    "
+    make = f"""# Generated by sc-teleop {VERSION}. Do not edit: regenerate with `sc-teleop generate`.
+# Builds libsc_teleop.a in $(OBJDIR). Variables: CC, CFLAGS, AR, PRECISION (both|double|float),
+# OBJDIR (default: build). Example: make -C generated PRECISION=float CC=arm-none-eabi-gcc
+CC ?= cc
+AR ?= ar
+CFLAGS ?= -O2
+PRECISION ?= both
+OBJDIR ?= build
+
+COMMON_SRCS = {bs.join(common)}
+DOUBLE_SRCS = {bs.join(d)}
+FLOAT_SRCS = {bs.join(f)}
+
+SRCS = $(COMMON_SRCS)
+ifneq ($(filter both double,$(PRECISION)),)
+SRCS += $(DOUBLE_SRCS)
+endif
+ifneq ($(filter both float,$(PRECISION)),)
+SRCS += $(FLOAT_SRCS)
+endif
+OBJS = $(patsubst %.c,$(OBJDIR)/%.o,$(SRCS))
+
+all: $(OBJDIR)/libsc_teleop.a
+
+$(OBJDIR)/libsc_teleop.a: $(OBJS)
+\t$(AR) rcs $@ $^
+
+$(OBJDIR)/%.o: %.c sc_teleop.h
+\t@mkdir -p $(OBJDIR)
+\t$(CC) -std=c99 $(CFLAGS) -I. -c $< -o $@
+
+clean:
+\trm -rf $(OBJDIR)
+
+.PHONY: all clean
+"""
+    listing = "# Generated by sc-teleop: the sources of the library, for firmware build systems.\n"
+    listing += "# double: sct_d_*.c, float: sct_f_*.c, always: " + " ".join(common) + "\n"
+    listing += "\n".join(sources) + "\n"
+    return {"CMakeLists.txt": cmake, "Makefile": make, "sources.txt": listing}

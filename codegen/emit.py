@@ -1,0 +1,194 @@
+"""Emit C99 from the symbolic functions with CasADi's CodeGenerator (both precisions).
+
+Layout of the output folder (``generated/`` for the default model)::
+
+    sc_teleop.h            public API: status codes, sizes, both precisions, docs
+    sct_d_<fn>.c           CasADi code of <fn>, double   (raw entry sct_d_<fn>_raw)
+    sct_f_<fn>.c           CasADi code of <fn>, float    (raw entry sct_f_<fn>_raw)
+    sct_d_api.c            checked wrappers sct_d_<fn>(), generic sct_d_call()
+    sct_f_api.c            the same in float
+    sct_info.c             function table (names, sizes) shared by both precisions
+    CMakeLists.txt, Makefile, sources.txt
+
+Everything here is deterministic: the same model and versions give the same bytes.
+
+Post-processing of CasADi's output (the emitter's job, not the compiler flags'):
+
+* float: CasADi writes double literals (``2.9999999999999999e-01``, ``1.``) and calls the
+  double math functions. Each literal is rounded to the nearest float and written with a
+  ``f`` suffix (``%.9g`` round-trips a float exactly); ``sin, cos, sqrt, fabs, fmax`` become
+  ``sinf, cosf, sqrtf, fabsf, fmaxf``. The value of every constant is then the float
+  rounding of the double one, which is what a float evaluation of the same math means.
+* both: CasADi's evaluation signature has work-space parameters that SX code does not
+  use; ``(void)`` casts keep ``-Wextra -Werror`` builds clean.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from symbolic.functions import Builder
+from symbolic.model import Model
+
+from . import VERSION
+from .api import render_api_c, render_build_files, render_header, render_info_c
+
+PRECISIONS = {"d": "double", "f": "float"}
+
+
+@dataclass(frozen=True)
+class FunctionSpec:
+    """One generated function: input sizes and output shapes, in declared order."""
+
+    name: str
+    inputs: tuple[tuple[str, int], ...]
+    outputs: tuple[tuple[str, int, int], ...]   # name, rows, cols (row-major in C)
+
+    @property
+    def in_total(self) -> int:
+        return sum(s for _, s in self.inputs)
+
+    @property
+    def out_total(self) -> int:
+        return sum(r * c for _, r, c in self.outputs)
+
+    @property
+    def is_law(self) -> bool:
+        return len(self.inputs) == 5
+
+
+def flat_functions(model: Model) -> tuple[list[FunctionSpec], dict[str, ca.Function]]:
+    """The public functions with every output flattened row-major (vec(M^T)), so the C
+    API hands caller arrays straight to CasADi's result pointers."""
+    specs, flat = [], {}
+    for name, f in Builder(model).functions().items():
+        sx_in = f.sx_in()
+        outs = f.call(sx_in)
+        specs.append(
+            FunctionSpec(
+                name=name,
+                inputs=tuple((f.name_in(i), f.size1_in(i)) for i in range(f.n_in())),
+                outputs=tuple((f.name_out(i), f.size1_out(i), f.size2_out(i)) for i in range(f.n_out())),
+            )
+        )
+        flat[name] = ca.Function(name, sx_in, [ca.vec(o.T) for o in outs], f.name_in(), f.name_out())
+    return specs, flat
+
+
+_LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+)(?![\w.])")
+_MATH = re.compile(r"(?<![\w.])(sin|cos|sqrt|fabs|fmax|fmin|exp|log|tan|atan2|pow|floor|ceil)\(")
+_STATIC_BODY = re.compile(r"(static int casadi_f\d+\(const casadi_real\*\* arg, casadi_real\*\* res, "
+                          r"casadi_int\* iw, casadi_real\* w, int mem\) \{\n)")
+_RELEASE = re.compile(r"(CASADI_SYMBOL_EXPORT void \w+_release\(int mem\) \{\n)")
+
+
+def _float_literal(m: re.Match) -> str:
+    x = np.float32(float(m.group(1)))
+    s = f"{float(x):.9g}"
+    if "." not in s and "e" not in s and "inf" not in s:
+        s += ".0"
+    return s + "f"
+
+
+def _code_lines(text: str) -> list[tuple[bool, str]]:
+    """Split into (is_code, line); preprocessor lines and comments are left alone."""
+    out = []
+    in_comment = False
+    for line in text.splitlines(keepends=True):
+        stripped = line.lstrip()
+        if in_comment:
+            out.append((False, line))
+            in_comment = "*/" not in line
+            continue
+        if stripped.startswith("/*"):
+            out.append((False, line))
+            in_comment = "*/" not in line
+            continue
+        out.append((not stripped.startswith("#") and not stripped.startswith("//"), line))
+    return out
+
+
+def postprocess(text: str, precision: str) -> str:
+    text = _STATIC_BODY.sub(r"\1  (void)iw; (void)w; (void)mem;\n", text)
+    text = _RELEASE.sub(r"\1  (void)mem;\n", text)
+    if precision == "float":
+        lines = []
+        for is_code, line in _code_lines(text):
+            if is_code:
+                line = _LITERAL.sub(_float_literal, line)
+                line = _MATH.sub(lambda m: m.group(1) + "f(", line)
+            lines.append(line)
+        text = "".join(lines)
+        # the pre-C99 fallback branches of CasADi's helpers are code too
+        text = text.replace("return fmax(x, y);", "return fmaxf(x, y);").replace("return fabs(x);", "return fabsf(x);")
+    return text
+
+
+def banner(model: Model, what: str) -> str:
+    return (
+        f"/* {what}\n"
+        f" * Generated by sc-teleop {VERSION} with CasADi {ca.__version__} from model '{model.name}'\n"
+        f" * (model file sha256 {model.sha256}). Do not edit: regenerate with `sc-teleop generate`.\n"
+        f" */\n"
+    )
+
+
+def generate_raw(flat: ca.Function, cname: str, precision: str) -> str:
+    """CasADi's C for one function, renamed ``cname`` (file ``cname``.c)."""
+    g = ca.Function(cname + "_raw", flat.sx_in(), flat.call(flat.sx_in()), flat.name_in(), flat.name_out())
+    opts = {"casadi_real": precision, "casadi_int": "int", "with_header": False, "verbose": False}
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator(cname + ".c", opts)
+        cg.add(g)
+        cg.generate(tmp + "/")
+        return (Path(tmp) / (cname + ".c")).read_text()
+
+
+def emit(model: Model, out_dir: str | Path, progress=None) -> list[Path]:
+    """Write the complete ``generated/`` contents for ``model`` into ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    specs, flat = flat_functions(model)
+    files: dict[str, str] = {}
+    for p, precision in PRECISIONS.items():
+        for spec in specs:
+            cname = f"sct_{p}_{spec.name}"
+            if progress:
+                progress(f"{cname}.c")
+            raw = postprocess(generate_raw(flat[spec.name], cname, precision), precision)
+            files[f"{cname}.c"] = banner(model, f"{spec.name} ({precision}), CasADi SX code") + raw
+        files[f"sct_{p}_api.c"] = banner(model, f"checked C API ({precision})") + render_api_c(model, specs, p, precision)
+    files["sct_info.c"] = banner(model, "function table") + render_info_c(specs)
+    files["sc_teleop.h"] = banner(model, "sc-teleop public API") + render_header(model, specs, flat)
+    sources = sorted(f for f in files if f.endswith(".c"))
+    files.update(render_build_files(sources))
+    written = []
+    for name in sorted(files):
+        path = out / name
+        path.write_text(files[name])
+        written.append(path)
+    # leftovers of an older generation would make the folder disagree with the model
+    for stale in out.iterdir():
+        if stale.is_file() and stale.name not in files and stale.suffix in (".c", ".h", ".txt") :
+            stale.unlink()
+    return written
+
+
+def instruction_counts(model: Model) -> dict[str, int]:
+    _, flat = flat_functions(model)
+    return {name: f.n_instructions() for name, f in flat.items()}
+
+
+def tree_digest(folder: str | Path) -> str:
+    h = hashlib.sha256()
+    for p in sorted(Path(folder).iterdir()):
+        if p.is_file():
+            h.update(p.name.encode() + b"\0" + p.read_bytes())
+    return h.hexdigest()

@@ -1,0 +1,43 @@
+"""What each generated function takes and returns: one table for the C header, the
+harness and the docs (one name means one thing everywhere)."""
+
+from __future__ import annotations
+
+INPUT_DOC = {
+    "quat": ("base attitude, unit quaternion [w, x, y, z], base -> inertial (normalized by the API; "
+             "rejected if | |q|^2 - 1 | > SCT_QUAT_TOL)", "-"),
+    "phi": ("joint angles phi_1..phi_n", "rad"),
+    "S": ("unit command screw [v; w] of the end effector, inertial frame", "m/s, rad/s"),
+    "ell": ("command magnitude l (xdot = l S)", "-"),
+    "param": ("eps > 0 for sc_nullspace (clamp of c^T c), lambda != 0 for dls (damping), unused otherwise", "-"),
+}
+
+OUTPUT_DOC = {
+    "p_e": ("end-effector point relative to the base centroid, inertial frame", "m"),
+    "R_e": ("end-effector attitude (end effector -> inertial), 3x3 row-major", "-"),
+    "r_0g": ("system centroid relative to the base centroid, inertial frame", "m"),
+    "H_b": ("base inertia matrix of eq. (1), 6x6 row-major, momentum [P; L_0] about the base centroid", "kg, kg m, kg m^2"),
+    "H_bphi": ("inertia coupling matrix of eq. (1), 6xn row-major", "kg m, kg m^2"),
+    "Ht_w": ("composite inertia about the system centroid, eq. (2), 3x3 row-major", "kg m^2"),
+    "Ht_wphi": ("coupling momentum matrix of eq. (2), 3xn row-major", "kg m^2"),
+    "J": ("generalized Jacobian J_GJ, 6xn row-major, rows [v_e; w_e], inertial frame", "m, -"),
+    "det_A": ("det(A), A = J J^T (Cauchy-Binet: sum of squared 6x6 minors of J)", "-"),
+    "adj_A": ("adj(A), 6x6 row-major (symmetric positive semidefinite)", "-"),
+    "n_cof": ("cofactor null-space vector, n_k = (-1)^(k+1) det(J without column k)", "-"),
+    "c": ("c = Ht_wphi n, inertial frame (algorithmic singularity at c = 0)", "kg m^2"),
+    "cTc": ("c^T c, the algorithmic singularity measure", "kg^2 m^4"),
+    "phidot": ("joint rates", "rad/s"),
+    "w0": ("base angular velocity the joint motion causes (zero momentum), inertial frame", "rad/s"),
+}
+
+FUNCTION_DOC = {
+    "kinematics": "Forward kinematics (MATH.md section 1).",
+    "momentum": "Momentum matrices H_b, H_bphi (eq. 1) and Ht_w, Ht_wphi (eq. 2).",
+    "gjacobian": "Generalized Jacobian J = J_m - J_b H_b^-1 H_bphi (MATH.md section 3).",
+    "closed_forms": "det(A), adj(A), n, c, c^T c for A = J J^T (MATH.md section 4); never divides.",
+    "pinv": "phidot = J^T A^-1 (l S) (eqs. 6, 10). Status SCT_E_SINGULAR (and zero outputs) where the result is not finite.",
+    "nullspace": "phidot = (E - n c^T Ht_wphi/(c^T c)) J^T A^-1 (l S) (eqs. 9, 11). SCT_E_SINGULAR where not finite.",
+    "sc_pinv": "SC pseudoinverse, phidot = l J^T adj(A) S (eq. 14). Never divides.",
+    "sc_nullspace": "SC null-space law, phidot = l (E - sbar n c^T Ht_wphi) J^T adj(A) S, sbar = 1/max(c^T c, eps) (eq. 13).",
+    "dls": "Damped least squares, phidot = J^T (A + lambda^2 E)^-1 (l S) (refs [8, 9]).",
+}

@@ -1,0 +1,19 @@
+# The comparison harness: sct_harness (text rows in, results out) over the generated
+# library, and libsct_shared (the same library as a shared object, for ctypes).
+cmake_minimum_required(VERSION 3.13)
+project(sct_harness C)
+
+option(SCT_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+set(SCT_GENERATED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../generated" CACHE PATH "folder written by sc-teleop generate")
+
+if(SCT_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+add_subdirectory(${SCT_GENERATED_DIR} generated)
+
+add_executable(sct_harness sct_harness.c)
+set_target_properties(sct_harness PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_compile_options(sct_harness PRIVATE -Wall -Wextra -Wpedantic -Werror)
+target_link_libraries(sct_harness PRIVATE sc_teleop)

@@ -1,0 +1,265 @@
+"""C == CasADi == numpy reference: run the generated C through ``sct_harness`` on random
+and near-singular configurations and tabulate the errors.
+
+Error of an output on one sample: max|a - b| / max(max|b|, typical), ``typical`` the
+median of max|b| over the random samples: relative where the output has its normal
+size, absolute in units of its typical size where it is near zero (det(A), n, c and
+the SC joint rates vanish at singularities).
+
+Tolerances (README, "Accuracy"):
+* double C vs CasADi: 1e-12 on every sample (the same expression graph);
+* double C vs reference: 1e-10 on every sample, except pinv and nullspace on the
+  near-singular set, which divide by det(A): there two correct double computations
+  differ by up to eps cond(J)^2, so each sample is held to 1e-15 cond(J)^2;
+* float C vs CasADi (double): FLOAT_TOL (FLOAT_TOL_NULLSPACE for the two nullspace laws,
+  FLOAT_TOL_W0 for the base reaction w0 of every law)
+  on random samples away from singularities, det(A) >= 1e-2 typical and c^T c >= 0.1
+  (ten times the paper's eps); near-singular samples must be finite, and all but pinv
+  and nullspace within FLOAT_NEAR_TOL in units of the output's typical size.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from codegen.emit import FunctionSpec, flat_functions
+from harness import reference as ref
+from harness.configs import SingularSearch, random_phi, random_quat
+from symbolic.functions import Builder
+from symbolic.model import Model
+
+TOL_C_CASADI = 1e-12
+TOL_C_REF = 1e-10
+FLOAT_TOL = 1e-4
+#: the null-space projector E - n c^T Ht_wphi / (c^T c) amplifies rounding by up to
+#: |n| |Ht_wphi^T c| / |c|^2, so the two nullspace laws get a looser float tolerance
+FLOAT_TOL_NULLSPACE = 5e-4
+#: w0 = G phidot (G = -Ht_w^-1 Ht_wphi, eq. 2) carries phidot's rounding times |G|, which
+#: exceeds |w0| / |phidot| where the motion happens to cause little reaction
+FLOAT_TOL_W0 = 5e-4
+FLOAT_NEAR_TOL = 1e-3
+#: "away from singularities": det(A) >= AWAY_DET * typical and c^T c >= AWAY_CTC (10 eps)
+AWAY_DET = 1e-2
+AWAY_CTC = 0.1
+ILL_CONDITIONED = ("pinv", "nullspace")
+LAW_PARAM = {"sc_nullspace": 0.01, "dls": 0.05}
+
+
+@dataclass
+class Samples:
+    quat: np.ndarray
+    phi: np.ndarray
+    S: np.ndarray
+    ell: np.ndarray
+    near: np.ndarray          # bool: from the near-singular set
+    det_ratio: np.ndarray     # det(A) / typical
+    kappa: np.ndarray         # cond(J)
+    cTc: np.ndarray           # c^T c (zeros for n != 7)
+
+    def __len__(self):
+        return len(self.phi)
+
+    def rows(self, spec: FunctionSpec) -> np.ndarray:
+        cols = [self.quat, self.phi]
+        if spec.is_law:
+            cols += [self.S, self.ell[:, None], np.full((len(self), 1), LAW_PARAM.get(spec.name, 0.0))]
+        return np.hstack(cols)
+
+
+def make_samples(model: Model, n_random: int, n_near: int, seed: int = 0) -> Samples:
+    rng = np.random.default_rng(seed)
+    builder = Builder(model)
+    search = SingularSearch(builder)
+    typical = search.typical_det(rng)
+    near_phi, _ = search.near_singular(rng, n_near, lo=1e-10, hi=1e-8, typical=typical) if n_near else (np.zeros((0, model.n)), None)
+    k = n_random + n_near
+    phi = np.vstack([random_phi(rng, n_random, model.n), near_phi])
+    S = rng.standard_normal((k, 6))
+    S /= np.linalg.norm(S, axis=1, keepdims=True)
+    gj = builder.gjacobian()
+    cf = builder.closed_forms()
+    dets, kappas, ctcs = [], [], []
+    for p in phi:
+        sig = np.linalg.svd(np.array(gj([1, 0, 0, 0], p)), compute_uv=False)
+        dets.append(np.prod(sig**2))
+        kappas.append(sig[0] / sig[-1])
+        ctcs.append(float(cf([1, 0, 0, 0], p)[4]) if model.n == 7 else 0.0)
+    return Samples(
+        quat=random_quat(rng, k), phi=phi, S=S, ell=rng.uniform(0.5, 3.0, k),
+        near=np.r_[np.zeros(n_random, bool), np.ones(n_near, bool)],
+        det_ratio=np.array(dets) / typical, kappa=np.array(kappas), cTc=np.array(ctcs),
+    )
+
+
+def api_normalized(q: np.ndarray) -> np.ndarray:
+    """The quaternion the C API evaluates: q * (1/sqrt(|q|^2)), the same IEEE operations in
+    the same order as sct_<p>_api.c (Python floats are scalar IEEE doubles).
+
+    CasADi and the reference are fed this, the C the raw input: a 1-ulp difference in q
+    would otherwise enter the comparison (near singularities the non-SC laws amplify it
+    by cond(J)^2). Normalization has no fixed point in general (it can cycle between
+    neighbours of 1), so it is applied exactly once, as in the C."""
+    out = np.array(q, dtype=float)
+    for k, row in enumerate(out.tolist()):
+        s = row[0] * row[0] + row[1] * row[1] + row[2] * row[2] + row[3] * row[3]
+        inv = 1.0 / math.sqrt(s)
+        out[k] = [x * inv for x in row]
+    return out
+
+
+def run_harness(exe: Path, name: str, precision: str, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    text = "\n".join(" ".join(repr(float(x)) for x in r) for r in rows) + "\n"
+    r = subprocess.run([str(exe), "--precision", precision, name], input=text, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise RuntimeError(f"sct_harness {name} failed (exit {r.returncode}): {r.stderr[-2000:]}")
+    out = np.array([[float(t) for t in line.split()] for line in r.stdout.splitlines()])
+    if out.shape[0] != len(rows):
+        raise RuntimeError(f"sct_harness {name}: {out.shape[0]} output lines for {len(rows)} inputs")
+    return out[:, :-1], out[:, -1].astype(int)
+
+
+def eval_casadi(f: ca.Function, rows: np.ndarray) -> np.ndarray:
+    fm = f.map(len(rows))
+    args, off = [], 0
+    for i in range(f.n_in()):
+        s = f.size1_in(i)
+        args.append(rows[:, off:off + s].T)
+        off += s
+    outs = fm(*args)
+    outs = outs if isinstance(outs, (list, tuple)) else [outs]
+    return np.vstack([np.array(o) for o in outs]).T
+
+
+def eval_reference(spacedyn: dict, spec: FunctionSpec, rows: np.ndarray) -> np.ndarray:
+    fn = getattr(ref, spec.name)
+    res = []
+    for r in rows:
+        args, off = [], 0
+        for _, s in spec.inputs:
+            args.append(r[off] if s == 1 else r[off:off + s])
+            off += s
+        out = fn(spacedyn, *args)
+        res.append(np.concatenate([np.asarray(out[o], float).reshape(-1) for o, _, _ in spec.outputs]))
+    return np.array(res)
+
+
+def per_output_errors(a: np.ndarray, b: np.ndarray, spec: FunctionSpec, typical: dict | None):
+    """{output: (abs_err[N], rel_err[N], scale[N])} for row blocks a, b (N x out_total)."""
+    res, off = {}, 0
+    for name, r, c in spec.outputs:
+        k = r * c
+        da = np.abs(a[:, off:off + k] - b[:, off:off + k]).max(axis=1)
+        scale = np.abs(b[:, off:off + k]).max(axis=1)
+        floor = typical[name] if typical is not None else 0.0
+        res[name] = (da, da / np.maximum(np.maximum(scale, floor), 1e-300), scale)
+        off += k
+    return res
+
+
+@dataclass
+class Row:
+    function: str
+    output: str
+    check: str
+    abs_err: float
+    rel_err: float
+    tol: str
+    ok: bool
+
+
+@dataclass
+class Report:
+    precision: str
+    n_random: int
+    n_near: int
+    rows: list[Row] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return all(r.ok for r in self.rows)
+
+    def table(self) -> str:
+        head = f"{'function':<13} {'output':<8} {'check':<30} {'max abs err':>12} {'max rel err':>12} {'tolerance':>16}  result"
+        lines = [f"compare: precision {self.precision}, {self.n_random} random + {self.n_near} near-singular configurations", head, "-" * len(head)]
+        for r in self.rows:
+            lines.append(f"{r.function:<13} {r.output:<8} {r.check:<30} {r.abs_err:>12.3e} {r.rel_err:>12.3e} {r.tol:>16}  {'pass' if r.ok else 'FAIL'}")
+        bad = sum(not r.ok for r in self.rows)
+        lines.append(f"{len(self.rows) - bad} passed, {bad} failed")
+        return "\n".join(lines)
+
+
+def compare(model: Model, exe: Path, n_samples: int, precision: str = "double", seed: int = 0,
+            progress=None, samples: Samples | None = None) -> Report:
+    n_near = max(20, n_samples // 10)
+    smp = samples if samples is not None else make_samples(model, n_samples, n_near, seed)
+    n_random = int((~smp.near).sum())
+    specs, flat = flat_functions(model)
+    spacedyn = model.to_spacedyn()
+    rep = Report(precision, n_random, int(smp.near.sum()))
+    rand, near = ~smp.near, smp.near
+    away = rand & (smp.det_ratio >= AWAY_DET) & ((smp.cTc >= AWAY_CTC) | (model.n != 7))
+    for i, spec in enumerate(specs):
+        if progress:
+            progress(f"[{i + 1}/{len(specs)}] {spec.name}: C ({precision}), CasADi, reference on {len(smp)} samples")
+        rows = smp.rows(spec)
+        c_out, status = run_harness(exe, spec.name, precision, rows)
+        rows = rows.copy()
+        rows[:, :4] = api_normalized(rows[:, :4])
+        cas = eval_casadi(flat[spec.name], rows)
+        ok_status = bool(np.all(status == 0))
+        rep.rows.append(Row(spec.name, "-", "status == SCT_OK on all samples", float((status != 0).sum()), 0.0, "0 nonzero", ok_status))
+        typical_cas = {name: float(np.median(v[2][rand])) for name, v in per_output_errors(cas, cas, spec, None).items()}
+        if precision == "double":
+            refv = eval_reference(spacedyn, spec, rows)
+            e_cas = per_output_errors(c_out, cas, spec, typical_cas)
+            e_ref = per_output_errors(c_out, refv, spec, typical_cas)
+            for name, _, _ in spec.outputs:
+                da, rel, _ = e_cas[name]
+                rep.rows.append(Row(spec.name, name, "C vs CasADi, all", da.max(), rel.max(), f"{TOL_C_CASADI:g}", rel.max() <= TOL_C_CASADI))
+                da, rel, _ = e_ref[name]
+                rep.rows.append(Row(spec.name, name, "C vs reference, random", da[rand].max(), rel[rand].max(), f"{TOL_C_REF:g}", rel[rand].max() <= TOL_C_REF))
+                if near.any():
+                    if spec.name in ILL_CONDITIONED:
+                        bound = 1e-15 * smp.kappa[near] ** 2
+                        rep.rows.append(Row(spec.name, name, "C vs reference, near-singular", da[near].max(), rel[near].max(),
+                                            "1e-15*cond(J)^2", bool(np.all(rel[near] <= bound))))
+                    else:
+                        rep.rows.append(Row(spec.name, name, "C vs reference, near-singular", da[near].max(), rel[near].max(),
+                                            f"{TOL_C_REF:g}", rel[near].max() <= TOL_C_REF))
+        else:
+            e = per_output_errors(c_out, cas, spec, typical_cas)
+            finite = np.all(np.isfinite(c_out), axis=1)
+            for name, _, _ in spec.outputs:
+                da, rel, _ = e[name]
+                tol = FLOAT_TOL_NULLSPACE if spec.name in ("nullspace", "sc_nullspace") else FLOAT_TOL
+                tol = max(tol, FLOAT_TOL_W0) if name == "w0" else tol
+                rep.rows.append(Row(spec.name, name, "float vs double, away", da[away].max(), rel[away].max(),
+                                    f"{tol:g}", rel[away].max() <= tol))
+                if near.any():
+                    if spec.name in ILL_CONDITIONED:
+                        rep.rows.append(Row(spec.name, name, "near-singular: finite", da[near].max(), rel[near].max(),
+                                            "finite", bool(finite[near].all())))
+                    else:
+                        rep.rows.append(Row(spec.name, name, "near-singular: finite, bounded", da[near].max(), rel[near].max(),
+                                            f"{FLOAT_NEAR_TOL:g}", bool(finite[near].all()) and rel[near].max() <= FLOAT_NEAR_TOL))
+    return rep
+
+
+def main_compare(model: Model, exe: Path, n_samples: int, precisions: list[str], seed: int = 0, quiet: bool = False) -> bool:
+    progress = None if quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    if progress:
+        progress(f"sampling {n_samples} random + {max(20, n_samples // 10)} near-singular configurations")
+    smp = make_samples(model, n_samples, max(20, n_samples // 10), seed)
+    ok = True
+    for p in precisions:
+        rep = compare(model, exe, n_samples, p, seed, progress, samples=smp)
+        print(rep.table())
+        ok &= rep.ok
+    return ok
