@@ -33,7 +33,10 @@ def cmd_info(args) -> int:
     print(f"model       {model.name}: {model.description}")
     print(f"file        {model.path}  (sha256 {model.sha256[:16]})")
     print(f"joints      n = {model.n} (all revolute)")
-    print(f"base        m0 = {model.m0:g} kg, I0 diag = {fmt(np.diag(model.I0))} kg m^2, c0 = {fmt(model.c0)} m")
+    I0 = model.I0
+    I0_text = f"I0 diag = {fmt(np.diag(I0))}" if np.count_nonzero(I0 - np.diag(np.diag(I0))) == 0 else \
+        "I0 = [" + "; ".join(fmt(r) for r in I0) + "]"
+    print(f"base        m0 = {model.m0:g} kg, {I0_text} kg m^2, c0 = {fmt(model.c0)} m")
     print(f"{'link':>4} {'mass/kg':>8}  {'cc(:,i,i) [m]':>29}  {'joint i -> i+1 (frame i) [m]':>29}  Qi [rad]")
     for i, link in enumerate(model.links, start=1):
         nxt = (link.cc_next if link.cc_next is not None else model.ce) - link.cc_own

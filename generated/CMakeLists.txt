@@ -48,3 +48,13 @@ set_target_properties(sc_teleop PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON 
 if(UNIX)
   target_link_libraries(sc_teleop PUBLIC m)
 endif()
+
+# The warning set the generated code is held to (CI builds with it).
+option(SCT_STRICT_WARNINGS "Compile with -Wall -Wextra -Wpedantic -Werror (+ float flags)" OFF)
+if(SCT_STRICT_WARNINGS)
+  target_compile_options(sc_teleop PRIVATE -Wall -Wextra -Wpedantic -Werror)
+  set(SCT_FLOAT_IN_BUILD ${SCT_FLOAT_SOURCES})
+  list(TRANSFORM SCT_FLOAT_IN_BUILD PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/")
+  set_source_files_properties(${SCT_FLOAT_IN_BUILD} PROPERTIES
+                              COMPILE_OPTIONS "-Wdouble-promotion;-Wfloat-conversion")
+endif()

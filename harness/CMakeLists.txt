@@ -11,6 +11,7 @@ if(SCT_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+set(SCT_STRICT_WARNINGS ON CACHE BOOL "" FORCE)
 add_subdirectory(${SCT_GENERATED_DIR} generated)
 
 add_executable(sct_harness sct_harness.c)

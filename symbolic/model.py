@@ -158,14 +158,17 @@ class _Reader:
         if isinstance(value, bool):
             raise self.fail(field, f"expected a number, got boolean {value!r}")
         if isinstance(value, (int, float)):
-            x = float(value)
+            try:
+                x = float(value)
+            except OverflowError:        # TOML integers have no size limit
+                raise self.fail(field, f"number too large: {str(value)[:20]}...") from None
         elif angle and isinstance(value, str):
             m = _ANGLE.match(value)
             if not m:
                 raise self.fail(field, f"cannot read angle {value!r} (use a number or e.g. \"-pi/2\")")
-            x = math.pi * float(m["k"] or 1.0) / float(m["d"] or 1.0)
             if m["d"] is not None and float(m["d"]) == 0.0:
                 raise self.fail(field, f"division by zero in angle {value!r}")
+            x = math.pi * float(m["k"] or 1.0) / float(m["d"] or 1.0)
             x = -x if m["sign"] == "-" else x
         else:
             raise self.fail(field, f"expected a number, got {type(value).__name__} {value!r}")
@@ -220,7 +223,8 @@ class _Reader:
         spec = FIELDS[section]
         for key in t:
             if key not in spec:
-                raise self.fail(f"{field}.{key}", f"unknown key (allowed: {', '.join(spec)})")
+                shown = key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
+                raise self.fail(f"{field}.{shown}", f"unknown key (allowed: {', '.join(spec)})")
         for key, (_, _, required) in spec.items():
             if required and key not in t:
                 raise self.fail(f"{field}.{key}", "missing required field")
@@ -243,7 +247,8 @@ def load_model(path: str | Path | None = None) -> Model:
 
     for key in doc:
         if key not in FIELDS:
-            raise rd.fail(key, f"unknown section (allowed: {', '.join(FIELDS)})")
+            shown = key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
+            raise rd.fail(shown, f"unknown section (allowed: {', '.join(FIELDS)})")
     for section in _REQUIRED_SECTIONS:
         if section not in doc:
             raise rd.fail(section, "missing section")

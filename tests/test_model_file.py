@@ -397,9 +397,7 @@ BAD = [
     _bad("bad-angle-word", lambda t: edit(t, ("links", 4), "joint_rpy", '[0.0, "tau", 0.0]'),
          "links[4].joint_rpy[1]"),
     _bad("angle-division-by-zero", lambda t: edit(t, ("links", 2), "joint_rpy", '["pi/0", 0.0, 0.0]'),
-         "links[2].joint_rpy[0]",
-         xfail="BUG symbolic/model.py _Reader.number: float(m['k'])/float(m['d']) is evaluated before the "
-               "d == 0 check, so 'pi/0' raises ZeroDivisionError instead of ModelError"),
+         "links[2].joint_rpy[0]"),
     # --- links structure
     _bad("cc_next-on-last-link", lambda t: edit(t, ("links", 7), "centroid_to_next_joint", "[0.0, 0.0, 0.1]"),
          "links[7].centroid_to_next_joint"),
@@ -414,9 +412,7 @@ BAD = [
          "links[7].inertia[1]"),
     _bad("nan-angle", lambda t: edit(t, ("links", 1), "joint_rpy", '["-pi", nan, "-pi/2"]'),
          "links[1].joint_rpy[1]"),
-    _bad("integer-too-large-for-float", lambda t: edit(t, "base", "mass", "1" + "0" * 400), "base.mass",
-         xfail="BUG symbolic/model.py _Reader.number: float(int) raises OverflowError for integers "
-               "beyond ~1.8e308 (tomllib accepts them), not ModelError"),
+    _bad("integer-too-large-for-float", lambda t: edit(t, "base", "mass", "1" + "0" * 400), "base.mass"),
     # --- the file itself
     _bad("bad-toml-syntax", lambda t: edit(t, "base", "mass", "= 2469.0"), "(toml)"),
     _bad("bad-toml-duplicate-key", lambda t: edit(t, "base", "centroid_to_joint1", "[2.0, 0.0, 0.0]\nmass = 1.0"),
@@ -424,9 +420,7 @@ BAD = [
     _bad("non-utf8-bytes", lambda t: t.encode("utf-8").replace(b"# sc-teleop", b"# sc-teleop \xff\xfe", 1),
          "(file)"),
     _bad("missing-file", MISSING, "(file)"),
-    _bad("key-with-newline-one-line-message", lambda t: edit(t, "base", '"bad\\nkey"', "1.0"), "base.*",
-         xfail="BUG symbolic/model.py _Reader.check_keys: the unknown key is put into the field name "
-               "unescaped, so a quoted TOML key containing a newline gives a multi-line message"),
+    _bad("key-with-newline-one-line-message", lambda t: edit(t, "base", '"bad\\nkey"', "1.0"), "base.*"),
 ]
 
 
