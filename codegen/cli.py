@@ -120,6 +120,9 @@ def cmd_all(args) -> int:
         ("compare", cmd_compare, ns(model=None, generated=None, samples=args.samples, precision="both",
                                     sanitize=False, seed=0, quiet=False)),
     ]
+    for mod in _plugins():
+        if hasattr(mod, "main_job_step"):
+            steps.append((mod.__name__.split(".")[-1], lambda a, m=mod: m.main_job_step(), None))
     for name, fn, a in steps:
         _progress(f"== sc-teleop {name}")
         rc = fn(a)
@@ -159,10 +162,31 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--quiet", action="store_true", help="no progress messages")
     cmp_.set_defaults(func=cmd_compare)
 
-    al = sub.add_parser("all", help="the main job: generate, build, compare")
+    al = sub.add_parser("all", help="the main job: generate, build, compare, reproduce")
     al.add_argument("--samples", type=int, default=2000)
     al.set_defaults(func=cmd_all)
+
+    for mod in _plugins():
+        mod.register(sub)
     return p
+
+
+#: Modules that add subcommands: each has register(subparsers); a module may also define
+#: main_job_step() -> int, run by `sc-teleop all` after compare.
+PLUGINS = ("harness.reproduce", "harness.identify", "codegen.embedded", "codegen.bench")
+
+
+def _plugins():
+    import importlib
+
+    mods = []
+    for name in PLUGINS:
+        try:
+            mods.append(importlib.import_module(name))
+        except ModuleNotFoundError as e:
+            if e.name != name:
+                raise
+    return mods
 
 
 def main(argv: list[str] | None = None) -> int:

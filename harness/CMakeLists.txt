@@ -18,3 +18,17 @@ add_executable(sct_harness sct_harness.c)
 set_target_properties(sct_harness PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 target_compile_options(sct_harness PRIVATE -Wall -Wextra -Wpedantic -Werror)
 target_link_libraries(sct_harness PRIVATE sc_teleop)
+
+# The same library as one shared object, for ctypes (the simulator's C back end).
+add_library(sct_shared SHARED sct_shared.c)
+set_target_properties(sct_shared PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_compile_options(sct_shared PRIVATE -Wall -Wextra -Wpedantic -Werror)
+target_link_libraries(sct_shared PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,sc_teleop>")
+
+# The fixed-rate teleoperation loop example (issue 5), when present.
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/teleop_loop.c")
+  add_executable(teleop_loop teleop_loop.c)
+  set_target_properties(teleop_loop PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+  target_compile_options(teleop_loop PRIVATE -Wall -Wextra -Wpedantic -Werror)
+  target_link_libraries(teleop_loop PRIVATE sc_teleop)
+endif()
