@@ -8,9 +8,11 @@ the SC joint rates vanish at singularities).
 
 Tolerances (README, "Accuracy"):
 * double C vs CasADi: 1e-12 on every sample (the same expression graph);
-* double C vs reference: 1e-10 on every sample, except pinv and nullspace on the
-  near-singular set, which divide by det(A): there two correct double computations
-  differ by up to eps cond(J)^2, so each sample is held to 1e-15 cond(J)^2;
+* double C vs reference: 1e-10 on every sample, except for pinv and nullspace, which
+  divide by det(A) (and c^T c): near a singularity two correct double computations differ
+  by up to eps cond^2, so each of their samples is held to max(1e-10, 1e-15 cond^2),
+  cond = cond(J) for pinv and max(cond(J), |n| |Ht_wphi| / |c|) for nullspace (the
+  amplification of its projector near an algorithmic singularity);
 * float C vs CasADi (double): FLOAT_TOL (FLOAT_TOL_NULLSPACE for the two nullspace laws,
   FLOAT_TOL_W0 for the base reaction w0 of every law)
   on random samples away from singularities, det(A) >= 1e-2 typical and c^T c >= 0.1
@@ -62,6 +64,11 @@ class Samples:
     det_ratio: np.ndarray     # det(A) / typical
     kappa: np.ndarray         # cond(J)
     cTc: np.ndarray           # c^T c (zeros for n != 7)
+    kappa_c: np.ndarray       # |n| |Ht_wphi|_2 / |c|: conditioning of the nullspace projector
+
+    def cond(self, law: str) -> np.ndarray:
+        """Condition estimate of a non-SC law (see the module docstring)."""
+        return self.kappa if law == "pinv" else np.maximum(self.kappa, self.kappa_c)
 
     def __len__(self):
         return len(self.phi)
@@ -85,16 +92,26 @@ def make_samples(model: Model, n_random: int, n_near: int, seed: int = 0) -> Sam
     S /= np.linalg.norm(S, axis=1, keepdims=True)
     gj = builder.gjacobian()
     cf = builder.closed_forms()
-    dets, kappas, ctcs = [], [], []
+    mom = builder.momentum()
+    dets, kappas, ctcs, kcs = [], [], [], []
     for p in phi:
         sig = np.linalg.svd(np.array(gj([1, 0, 0, 0], p)), compute_uv=False)
         dets.append(np.prod(sig**2))
         kappas.append(sig[0] / sig[-1])
-        ctcs.append(float(cf([1, 0, 0, 0], p)[4]) if model.n == 7 else 0.0)
+        if model.n == 7:
+            out = cf([1, 0, 0, 0], p)
+            Ht = np.array(mom([1, 0, 0, 0], p)[3])
+            ctc = float(out[4])
+            ctcs.append(ctc)
+            kcs.append(np.sqrt(float(out[0])) * np.linalg.norm(Ht, 2) / max(np.sqrt(ctc), 1e-300))
+        else:
+            ctcs.append(0.0)
+            kcs.append(0.0)
     return Samples(
         quat=random_quat(rng, k), phi=phi, S=S, ell=rng.uniform(0.5, 3.0, k),
         near=np.r_[np.zeros(n_random, bool), np.ones(n_near, bool)],
         det_ratio=np.array(dets) / typical, kappa=np.array(kappas), cTc=np.array(ctcs),
+        kappa_c=np.array(kcs),
     )
 
 
@@ -224,15 +241,17 @@ def compare(model: Model, exe: Path, n_samples: int, precision: str = "double", 
                 da, rel, _ = e_cas[name]
                 rep.rows.append(Row(spec.name, name, "C vs CasADi, all", da.max(), rel.max(), f"{TOL_C_CASADI:g}", rel.max() <= TOL_C_CASADI))
                 da, rel, _ = e_ref[name]
+                if spec.name in ILL_CONDITIONED:
+                    bound = np.maximum(TOL_C_REF, 1e-15 * smp.cond(spec.name) ** 2)
+                    for label, sel in (("random", rand), ("near-singular", near)):
+                        if sel.any():
+                            rep.rows.append(Row(spec.name, name, f"C vs reference, {label}", da[sel].max(), rel[sel].max(),
+                                                "max(1e-10,1e-15c^2)", bool(np.all(rel[sel] <= bound[sel]))))
+                    continue
                 rep.rows.append(Row(spec.name, name, "C vs reference, random", da[rand].max(), rel[rand].max(), f"{TOL_C_REF:g}", rel[rand].max() <= TOL_C_REF))
                 if near.any():
-                    if spec.name in ILL_CONDITIONED:
-                        bound = 1e-15 * smp.kappa[near] ** 2
-                        rep.rows.append(Row(spec.name, name, "C vs reference, near-singular", da[near].max(), rel[near].max(),
-                                            "1e-15*cond(J)^2", bool(np.all(rel[near] <= bound))))
-                    else:
-                        rep.rows.append(Row(spec.name, name, "C vs reference, near-singular", da[near].max(), rel[near].max(),
-                                            f"{TOL_C_REF:g}", rel[near].max() <= TOL_C_REF))
+                    rep.rows.append(Row(spec.name, name, "C vs reference, near-singular", da[near].max(), rel[near].max(),
+                                        f"{TOL_C_REF:g}", rel[near].max() <= TOL_C_REF))
         else:
             e = per_output_errors(c_out, cas, spec, typical_cas)
             finite = np.all(np.isfinite(c_out), axis=1)

@@ -144,3 +144,44 @@ def adj_gram(M: list[list], W: list[dict] | None = None) -> list[list]:
     return out
 
 
+
+
+def cramer_null_and_sc(M: list[list], b: list) -> tuple[list, list]:
+    """For an m x (m+1) matrix J (= M) and a vector b (m): the cofactor vector n and
+    x = J^T adj(J J^T) b, from the m x m minors of the augmented matrix [b | J] only.
+
+    Identity (division-free Cramer's rule on the square matrix Mx = [J; n^T]): n is
+    orthogonal to the rows of J, so Mx (det(A) J^+ b) = det(A) [b; 0], and
+    det(Mx) = (-1)^m |n|^2 = (-1)^m det(A). Cramer gives
+    x_k = (det(A) J^+ b)_k = (-1)^m det(Mx with column k replaced by [b; 0]); expanding
+    that determinant along its last row (n with n_k removed),
+    x_k = (-1)^m sum_{l != k} n_l (-1)^(m+1+l) (-1)^(p-1) det([b, J_K]),
+    K = columns without k and l, p the position of k among the columns without l
+    (1-based k, l). All needed minors -- the m+1 cofactors (subsets without b) and the
+    C(m+1, 2) minors det([b, J_K]) -- come out of one Laplace dynamic program over the
+    column subsets of [b | J]: sum_k C(m+2, k) k products, about half of forming
+    W = (m-1)-minors of J and J^T W W^T b.
+    """
+    m, ncols = len(M), len(M[0])
+    if ncols != m + 1:
+        raise ValueError(f"needs an m x (m+1) matrix, got {m} x {ncols}")
+    aug = [[b[i]] + list(M[i]) for i in range(m)]            # column 0 is b, k >= 1 is J's k
+    mins = top_minors(aug, m)[m]
+    cols = tuple(range(1, ncols + 1))
+    n = []
+    for k in cols:
+        v = mins[tuple(c for c in cols if c != k)]
+        n.append(v if (k + 1) % 2 == 0 else -v)
+    x = []
+    for k in cols:
+        acc = 0
+        for l in cols:
+            if l == k:
+                continue
+            K = tuple(c for c in cols if c not in (k, l))
+            p = k if k < l else k - 1
+            s = m + (m + 1 + l) + (p - 1)
+            term = n[l - 1] * mins[(0,) + K]
+            acc = acc + term if s % 2 == 0 else acc - term
+        x.append(acc)
+    return n, x

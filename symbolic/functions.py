@@ -37,6 +37,13 @@ class _Sym:
     param: ca.SX
 
 
+def _function(name, inputs, outputs, names_in, names_out) -> ca.Function:
+    """casadi.Function with common subexpressions merged (ca.cse): expressions that are
+    built twice (e.g. Ht_w^{-1} in J and in w0) are evaluated once. CSE merges only
+    identical operations on identical operands, so every value is bit-for-bit unchanged."""
+    return ca.Function(name, inputs, ca.cse(list(outputs)), list(names_in), list(names_out))
+
+
 def _blockdiag_rot(R0: ca.SX) -> ca.SX:
     Z = ca.SX.zeros(3, 3)
     return ca.vertcat(ca.horzcat(R0, Z), ca.horzcat(Z, R0))
@@ -66,16 +73,39 @@ class Builder:
         self.mom = momentum(model, self.ch)
         self.J_b = generalized_jacobian(self.ch, self.mom)          # base frame
         rows = _as_rows(self.J_b)
-        self.minors6 = cf.maximal_minors(rows)
-        self.det_A = cf.det_gram(rows, self.minors6)                 # Cauchy-Binet
-        Wd = cf.deleted_row_minors(rows)
-        keys = list(Wd[0])
-        self.W_b = ca.vertcat(*[ca.horzcat(*[Wd[i][K] for K in keys]) for i in range(6)])
+        self._rows = rows
         self.S_b = ca.mtimes(self.D.T, s.S)                          # D^T S
         if n == 7:
-            self.n_cof = ca.vertcat(*cf.cofactor_vector(rows))
+            # n and x = J^T adj(A) S from one dynamic program over [S_b | J] (closed_forms.
+            # cramer_null_and_sc); closed_forms' n_cof comes from the same minors.
+            # (a unit-determinant shift of (J, S) to the system centroid leaves n and x
+            # unchanged and saves ~4% of the operations, but its condition number (~10 for
+            # a 2 m mount) costs float accuracy in n and c = Ht_wphi n: not used)
+            n_list, x_list = cf.cramer_null_and_sc(rows, [self.S_b[i] for i in range(6)])
+            self.n_cof = ca.vertcat(*n_list)
+            self.x_sc = ca.vertcat(*x_list)
             self.c_b = ca.mtimes(self.mom.Ht_wphi, self.n_cof)
             self.cTc = ca.dot(self.c_b, self.c_b)
+            self.det_A = ca.dot(self.n_cof, self.n_cof)          # Cauchy-Binet: |n|^2
+        else:
+            self.det_A = cf.det_gram(rows, self.minors6)           # Cauchy-Binet
+            self.x_sc = laws.adj_times(self.J_b, self.W_b, self.S_b)
+
+    @property
+    def minors6(self) -> dict:
+        """The maximal (6 x 6) minors of J^B, by column subset."""
+        if not hasattr(self, "_minors6"):
+            self._minors6 = cf.maximal_minors(self._rows)
+        return self._minors6
+
+    @property
+    def W_b(self) -> ca.SX:
+        """W[i, K] = (-1)^i det(J^B without row i, columns K): adj(A^B) = W W^T."""
+        if not hasattr(self, "_W_b"):
+            Wd = cf.deleted_row_minors(self._rows)
+            keys = list(Wd[0])
+            self._W_b = ca.vertcat(*[ca.horzcat(*[Wd[i][K] for K in keys]) for i in range(6)])
+        return self._W_b
 
     # -- helpers ---------------------------------------------------------------------
 
@@ -95,7 +125,7 @@ class Builder:
 
     def kinematics(self) -> ca.Function:
         s, R0 = self.sym, self.R0
-        return ca.Function(
+        return _function(
             "kinematics",
             [s.quat, s.phi],
             [ca.mtimes(R0, self.ch.p_e), ca.mtimes(R0, self.ch.R_e), ca.mtimes(R0, self.mom.r_0g)],
@@ -105,7 +135,7 @@ class Builder:
 
     def momentum(self) -> ca.Function:
         s, R0, D, m = self.sym, self.R0, self.D, self.mom
-        return ca.Function(
+        return _function(
             "momentum",
             [s.quat, s.phi],
             [
@@ -120,7 +150,7 @@ class Builder:
 
     def gjacobian(self) -> ca.Function:
         s = self.sym
-        return ca.Function("gjacobian", [s.quat, s.phi], [ca.mtimes(self.D, self.J_b)],
+        return _function("gjacobian", [s.quat, s.phi], [ca.mtimes(self.D, self.J_b)],
                            list(INPUTS_STATE), ["J"])
 
     def closed_forms(self) -> ca.Function:
@@ -131,29 +161,29 @@ class Builder:
         if self.model.n == 7:
             outs += [self.n_cof, ca.mtimes(self.R0, self.c_b), self.cTc]
             names += ["n_cof", "c", "cTc"]
-        return ca.Function("closed_forms", [s.quat, s.phi], outs, list(INPUTS_STATE), names)
+        return _function("closed_forms", [s.quat, s.phi], outs, list(INPUTS_STATE), names)
 
     def _law_function(self, name: str, phidot: ca.SX) -> ca.Function:
         s = self.sym
-        return ca.Function(name, [s.quat, s.phi, s.S, s.ell, s.param], [phidot, self._w0(phidot)],
+        return _function(name, [s.quat, s.phi, s.S, s.ell, s.param], [phidot, self._w0(phidot)],
                            list(INPUTS_LAW), ["phidot", "w0"])
 
     def law(self, name: str) -> ca.Function:
-        s, J, W = self.sym, self.J_b, self.W_b
+        s, J = self.sym, self.J_b
         if name == "pinv":
-            phidot = laws.pinv(J, W, self.det_A, self.S_b, s.ell)
+            phidot = laws.pinv(self.x_sc, self.det_A, s.ell)
         elif name == "sc_pinv":
-            phidot = laws.sc_pinv(J, W, self.S_b, s.ell)
+            phidot = laws.sc_pinv(self.x_sc, s.ell)
         elif name == "dls":
             phidot = laws.dls(J, ca.mtimes(J, J.T), self.S_b, s.ell, s.param)
         elif name == "nullspace":
             self._require7(name)
-            phidot = laws.nullspace(J, W, self.det_A, self.n_cof, self.c_b, self.cTc,
-                                    self.mom.Ht_wphi, self.S_b, s.ell)
+            phidot = laws.nullspace(self.x_sc, self.det_A, self.n_cof, self.c_b, self.cTc,
+                                    self.mom.Ht_wphi, s.ell)
         elif name == "sc_nullspace":
             self._require7(name)
-            phidot = laws.sc_nullspace(J, W, self.n_cof, self.c_b, self.cTc, self.mom.Ht_wphi,
-                                       self.S_b, s.ell, s.param)
+            phidot = laws.sc_nullspace(self.x_sc, self.n_cof, self.c_b, self.cTc, self.mom.Ht_wphi,
+                                       s.ell, s.param)
         else:
             raise KeyError(f"unknown law {name!r} (known: {', '.join(laws.LAW_NAMES)})")
         return self._law_function(name, phidot)
@@ -164,7 +194,7 @@ class Builder:
         s, R0 = self.sym, self.R0
         r = ca.horzcat(*[ca.mtimes(R0, rk) for rk in self.ch.r])
         R = ca.horzcat(*[ca.mtimes(R0, Rk) for Rk in self.ch.R])
-        return ca.Function("body_poses", [s.quat, s.phi], [r, R], list(INPUTS_STATE), ["r", "R"])
+        return _function("body_poses", [s.quat, s.phi], [r, R], list(INPUTS_STATE), ["r", "R"])
 
     def functions(self, include_unsupported: bool = False) -> dict[str, ca.Function]:
         """The public functions, in their canonical order. For n != 7 the two nullspace

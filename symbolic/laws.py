@@ -25,7 +25,9 @@ NULLSPACE_LAWS = ("nullspace", "sc_nullspace")
 
 
 def adj_times(J: ca.SX, W: ca.SX, S: ca.SX) -> ca.SX:
-    """J^T adj(J J^T) S = J^T W (W^T S), without forming adj (closed_forms: adj = W W^T)."""
+    """x = J^T adj(J J^T) S = J^T W (W^T S), without forming adj (closed_forms: adj = W W^T).
+    For n = 7 the builder uses closed_forms.cramer_null_and_sc instead (same x, fewer
+    operations)."""
     return ca.mtimes(J.T, ca.mtimes(W, ca.mtimes(W.T, S)))
 
 
@@ -63,30 +65,31 @@ def ldl_solve_spd(A: ca.SX, b: ca.SX) -> ca.SX:
     return ca.vertcat(*x)
 
 
-def pinv(J, W, det_A, S_b, ell):
-    """Eqs. (6) with gamma = 0, (10): phidot = J^T A^{-1} (ell S) = ell J^T adj(A) S / det(A)."""
-    return ell * adj_times(J, W, S_b) / det_A
+def pinv(x, det_A, ell):
+    """Eqs. (6) with gamma = 0, (10): phidot = J^T A^{-1} (ell S) = ell x / det(A),
+    x = J^T adj(A) S (eq. 12: A^{-1} = adj(A) / det(A))."""
+    return x * (ell / det_A)
 
 
-def sc_pinv(J, W, S_b, ell):
-    """Eq. (14) (typo fixed, MATH.md section 5): phidot = ell J^T adj(J J^T) S."""
-    return ell * adj_times(J, W, S_b)
+def sc_pinv(x, ell):
+    """Eq. (14) (typo fixed, MATH.md section 5): phidot = ell J^T adj(J J^T) S = ell x."""
+    return ell * x
 
 
-def project(x, n_cof, c, Ht_wphi, sigma):
-    """(E - sigma n c^T Ht_wphi) x = x - n (sigma c^T (Ht_wphi x)), eqs. (9), (13)."""
-    return x - n_cof * (sigma * ca.dot(c, ca.mtimes(Ht_wphi, x)))
+def project(v, n_cof, c, Ht_wphi, sigma):
+    """(E - sigma n c^T Ht_wphi) v = v - n (sigma c^T (Ht_wphi v)), eqs. (9), (13)."""
+    return v - n_cof * (sigma * ca.dot(c, ca.mtimes(Ht_wphi, v)))
 
 
-def nullspace(J, W, det_A, n_cof, c, cTc, Ht_wphi, S_b, ell):
+def nullspace(x, det_A, n_cof, c, cTc, Ht_wphi, ell):
     """Eqs. (9), (11): phidot = (E - n c^T Ht_wphi / (c^T c)) J^T A^{-1} (ell S)."""
-    return project(pinv(J, W, det_A, S_b, ell), n_cof, c, Ht_wphi, 1.0 / cTc)
+    return project(pinv(x, det_A, ell), n_cof, c, Ht_wphi, 1.0 / cTc)
 
 
-def sc_nullspace(J, W, n_cof, c, cTc, Ht_wphi, S_b, ell, eps):
+def sc_nullspace(x, n_cof, c, cTc, Ht_wphi, ell, eps):
     """Eq. (13): phidot = ell (E - sbar n c^T Ht_wphi) J^T adj(A) S, sbar = 1/max(c^T c, eps)."""
     sbar = 1.0 / ca.fmax(cTc, eps)
-    return project(sc_pinv(J, W, S_b, ell), n_cof, c, Ht_wphi, sbar)
+    return project(sc_pinv(x, ell), n_cof, c, Ht_wphi, sbar)
 
 
 def dls(J, A, S_b, ell, lam):

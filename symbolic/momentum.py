@@ -11,8 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
-from .kinematics import Chain, centroid, point_jacobians, skew
+from .kinematics import Chain, skew
 from .model import Model
 
 
@@ -40,28 +41,79 @@ class Momentum:
         return ca.vertcat(self.H_vphi, self.H_wphi)
 
 
+def _sym3(entries: dict) -> ca.SX:
+    """Symmetric 3x3 from its upper triangle {(a, b): value}, each entry one SX node."""
+    rows = []
+    for a in range(3):
+        rows.append(ca.horzcat(*[entries[(min(a, b), max(a, b))] for b in range(3)]))
+    return ca.vertcat(*rows)
+
+
+_UPPER = [(a, b) for a in range(3) for b in range(a, 3)]
+
+
+def _rotated_inertia(R: ca.SX, I: np.ndarray) -> ca.SX:
+    """I' = R I R^T.
+
+    For a diagonal I with entries d_k: I' = d E + sum_k (d_k - d) R[:, k] R[:, k]^T for any
+    d (R R^T = E); d is taken as the most frequent d_k, so an axisymmetric link
+    (d_x = d_y) needs one outer product, built on its upper triangle only.
+    """
+    if np.count_nonzero(I - np.diag(np.diag(I))) != 0:
+        return ca.mtimes(ca.mtimes(R, ca.SX(I)), R.T)
+    d = [float(I[k, k]) for k in range(3)]
+    base = max(d, key=d.count)
+    entries = {ab: (base if ab[0] == ab[1] else 0.0) for ab in _UPPER}
+    for k in range(3):
+        w = d[k] - base
+        if w != 0.0:
+            col = R[:, k]
+            wc = w * col
+            for a, b in _UPPER:
+                entries[(a, b)] = entries[(a, b)] + wc[a] * col[b]
+    return _sym3(entries)
+
+
+def _neg_skew_sq(r: ca.SX, m: float = 1.0) -> ca.SX:
+    """-m S(r)^2 = m ((r.r) E - r r^T), on the upper triangle."""
+    mr = m * r
+    rr = ca.dot(mr, r)
+    return _sym3({(a, b): (rr - mr[a] * r[b]) if a == b else -mr[a] * r[b] for a, b in _UPPER})
+
+
 def momentum(model: Model, ch: Chain) -> Momentum:
     """H_b, H_bphi (eq. 1, SpaceDyn ``calc_hh``: angular momentum about the base centroid)
     and Ht_w, Ht_wphi (eq. 2, about the system centroid, P = 0 eliminated).
 
-    Identity used (MATH.md section 2): Ht_w = H_w + M S(r_0g)^2 and
-    Ht_wphi = H_wphi - S(r_0g) H_vphi, i.e. the parallel-axis shift of the angular momentum
-    from the base centroid to the system centroid, L_g = L_0 - r_0g x P.
+    Composite-body form of the sums in MATH.md section 2 (r_0 = 0 in the base frame).
+    With the suffix sums over the links i >= j carried by joint j,
+    M_j = sum m_i, c_j = sum m_i r_i, K_j = sum (I_i' - m_i S(r_i)^2),
+    and J_Ti[:, j] = z_j x (r_i - p_j), J_Ri[:, j] = z_j, the columns are
+        H_vphi[:, j] = sum_i m_i z_j x (r_i - p_j)              = z_j x (c_j - M_j p_j),
+        H_wphi[:, j] = sum_i I_i' z_j + m_i r_i x (z_j x (r_i - p_j))
+                     = K_j z_j - c_j x (z_j x p_j)        (r x (z x r) = -S(r)^2 z),
+    and H_w = I0 + K_1. The shift to the system centroid (L_g = L_0 - r_0g x P) gives
+    Ht_w = H_w + M S(r_0g)^2 and Ht_wphi = H_wphi - S(r_0g) H_vphi. O(n) instead of the
+    O(n^2) body-by-body sums (which the numpy reference keeps, as an independent check).
     """
     n = model.n
     M = model.total_mass
-    H_w = ca.SX(model.I0)
-    H_vphi = ca.SX.zeros(3, n)
-    H_wphi = ca.SX.zeros(3, n)
-    for i, link in enumerate(model.links, start=1):
-        R_i, r_i = ch.R[i], ch.r[i]
-        I_w = ca.mtimes(ca.mtimes(R_i, ca.SX(link.inertia)), R_i.T)   # I_i'
-        S_r = skew(r_i)                                                # S(r_0i), r_0 = 0
-        JT, JR = point_jacobians(ch, i, r_i)
-        H_w = H_w + I_w - link.mass * ca.mtimes(S_r, S_r)
-        H_vphi = H_vphi + link.mass * JT
-        H_wphi = H_wphi + ca.mtimes(I_w, JR) + link.mass * ca.mtimes(S_r, JT)
-    r_0g = centroid(model, ch)
+    M_j, c_j, K_j = 0.0, None, None
+    cols_v, cols_w = [None] * n, [None] * n
+    for j in reversed(range(n)):
+        link = model.links[j]
+        R_i, r_i = ch.R[j + 1], ch.r[j + 1]
+        body = _rotated_inertia(R_i, link.inertia) + _neg_skew_sq(r_i, link.mass)
+        M_j = M_j + link.mass
+        c_j = link.mass * r_i if c_j is None else c_j + link.mass * r_i
+        K_j = body if K_j is None else K_j + body
+        z, p = ch.z[j], ch.p[j]
+        cols_v[j] = ca.cross(z, c_j - M_j * p)
+        cols_w[j] = ca.mtimes(K_j, z) - ca.cross(c_j, ca.cross(z, p))
+    H_vphi = ca.horzcat(*cols_v)
+    H_wphi = ca.horzcat(*cols_w)
+    H_w = ca.SX(model.I0) + K_j
+    r_0g = c_j / M
     S_g = skew(r_0g)
     return Momentum(
         M=M,
@@ -71,7 +123,7 @@ def momentum(model: Model, ch: Chain) -> Momentum:
         H_w=H_w,
         H_vphi=H_vphi,
         H_wphi=H_wphi,
-        Ht_w=H_w + M * ca.mtimes(S_g, S_g),
+        Ht_w=H_w - _neg_skew_sq(r_0g, M),
         Ht_wphi=H_wphi - ca.mtimes(S_g, H_vphi),
     )
 
@@ -91,8 +143,9 @@ def inv3_spd(A: ca.SX) -> ca.SX:
     C12 = b * c - a * e
     C22 = a * d - b * b
     det = a * C00 + b * C01 + c * C02
-    adj = ca.vertcat(ca.horzcat(C00, C01, C02), ca.horzcat(C01, C11, C12), ca.horzcat(C02, C12, C22))
-    return adj / det
+    inv_det = 1.0 / det
+    e = [C00 * inv_det, C01 * inv_det, C02 * inv_det, C11 * inv_det, C12 * inv_det, C22 * inv_det]
+    return ca.vertcat(ca.horzcat(e[0], e[1], e[2]), ca.horzcat(e[1], e[3], e[4]), ca.horzcat(e[2], e[4], e[5]))
 
 
 def reaction_map(mom: Momentum) -> tuple[ca.SX, ca.SX]:
@@ -101,5 +154,5 @@ def reaction_map(mom: Momentum) -> tuple[ca.SX, ca.SX]:
     Equal to [V; G] = -H_b^{-1} H_bphi by block elimination of P = 0.
     """
     G = -ca.mtimes(inv3_spd(mom.Ht_w), mom.Ht_wphi)
-    V = ca.mtimes(skew(mom.r_0g), G) - mom.H_vphi / mom.M
+    V = ca.mtimes(skew(mom.r_0g), G) - mom.H_vphi * (1.0 / mom.M)
     return V, G

@@ -385,3 +385,41 @@ def test_numeric_rank5_det_gram_vanishes_and_adj_gram_equals_svd_adjugate(n, see
     assert np.abs(A @ adj).max() <= RTOL * np.abs(A).max() * np.abs(adj).max()
     lam = np.linalg.eigvalsh(adj)
     assert lam[-1] > 0 and np.all(np.abs(lam[:-1]) <= RTOL * lam[-1])
+
+
+# ------------------------------------------- the Cramer route used by the laws (n = m + 1)
+
+
+@pytest.mark.parametrize("m", [1, 2, 3, 4])
+def test_cramer_route_equals_transposed_jacobian_times_adjugate_identically(m):
+    """closed_forms.cramer_null_and_sc: x == J^T adj(J J^T) b and n == cofactor vector, as
+    polynomial identities in the entries of a generic m x (m+1) J and a generic b
+    (ZZ[J, b]; m = 4 is the 4 x 5 case)."""
+    from symbolic.closed_forms import cramer_null_and_sc
+
+    syms = [sp.Symbol(f"j_{i}_{k}") for i in range(m) for k in range(m + 1)]
+    bsyms = [sp.Symbol(f"b_{i}") for i in range(m)]
+    ring = ZZ.poly_ring(*(syms + bsyms)).ring
+    g = ring.gens
+    J = [[g[i * (m + 1) + k] for k in range(m + 1)] for i in range(m)]
+    b = list(g[m * (m + 1):])
+    n, x = cramer_null_and_sc(J, b)
+    adj = adj_gram(J)
+    expect = [sum((J[i][k] * sum((adj[i][j] * b[j] for j in range(m)), ring.zero) for i in range(m)), ring.zero)
+              for k in range(m + 1)]
+    assert all(xi - ei == 0 for xi, ei in zip(x, expect))
+    assert all(ni - ci == 0 for ni, ci in zip(n, cofactor_vector(J)))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_cramer_route_numeric_6x7_full_and_rank_deficient(seed):
+    from symbolic.closed_forms import cramer_null_and_sc
+
+    rng = np.random.default_rng(seed)
+    for rank in (6, 5):
+        J = rng.standard_normal((6, rank)) @ rng.standard_normal((rank, 7))
+        b = rng.standard_normal(6)
+        n, x = cramer_null_and_sc(J.tolist(), b.tolist())
+        expect = J.T @ adj_via_svd(J) @ b
+        scale = np.abs(J.T).max() * np.abs(adj_via_svd(J)).max() * np.abs(b).max() * 42
+        assert np.abs(np.array(x) - expect).max() <= 1e-13 * scale

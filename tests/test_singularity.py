@@ -91,19 +91,26 @@ def test_sc_nullspace_bounded_at_algorithmic_singularity(functions, algorithmic_
         assert not np.all(np.isfinite(ns)) or np.abs(ns).max() >= 1e6 * random_speed["nullspace"][1]
 
 
-def test_non_sc_laws_non_finite_where_det_A_is_exactly_zero(builder):
-    """Where det(A) evaluates to exactly 0 the literal formulas return inf/nan, and the
-    SC laws return finite zeros. det(A) is a sum of squares of the maximal minors, so it
-    is exactly 0 when the Jacobian is exactly rank deficient: J = 0 here (evaluated on
-    the law expressions with J substituted, since no float joint angle makes J exactly
-    singular)."""
+def test_non_sc_laws_non_finite_where_det_A_is_exactly_zero():
+    """Where det(A) evaluates to exactly 0 the literal formulas return inf/nan and the SC
+    laws return finite zeros. A Jacobian whose last row is exactly zero (rank 5) makes
+    every Laplace expansion along that row, hence n, det(A) = |n|^2 and x = J^T adj(A) S,
+    exactly 0 in floating point (no float joint angle gives an exactly singular J, so the
+    closed forms are evaluated on such a J directly)."""
     import casadi as ca
+    from symbolic import closed_forms as cf
     from symbolic import laws
 
-    J = ca.SX.zeros(6, 7)
-    W = ca.SX.zeros(6, 21)
-    S = ca.DM([-1.0, 0.0, -1.0, 0.0, 0.0, 0.0]) / np.sqrt(2)
-    pinv = np.array(ca.evalf(laws.pinv(J, W, ca.SX(0.0), S, 1.0)))
-    sc = np.array(ca.evalf(laws.sc_pinv(J, W, S, 1.0)))
+    rng = np.random.default_rng(3)
+    J = rng.standard_normal((6, 7))
+    J[5] = 0.0
+    S = (np.array([-1.0, 0.0, -1.0, 0.0, 0.0, 0.0]) / np.sqrt(2)).tolist()
+    n, x = cf.cramer_null_and_sc(J.tolist(), S)
+    n, x = ca.DM(n), ca.DM(x)
+    det = ca.dot(n, n)
+    assert float(det) == 0.0 and np.all(np.array(x) == 0.0)
+    X, d = ca.SX.sym("x", 7), ca.SX.sym("det")   # symbolic, as in the generated code
+    pinv = np.array(ca.Function("p", [X, d], [laws.pinv(X, d, 1.0)])(x, det))
+    sc = np.array(ca.Function("s", [X], [laws.sc_pinv(X, 1.0)])(x))
     assert not np.all(np.isfinite(pinv))
     assert np.all(sc == 0.0)

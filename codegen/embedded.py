@@ -1,0 +1,351 @@
+"""``sc-teleop embedded``: the float library on ARM Cortex-M4F, and the harness on 32-bit ARM
+Linux under qemu-arm against the x86-64 build.
+
+1. Cortex-M4F (arm-none-eabi-gcc, -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16
+   -mfloat-abi=hard, -O2 and -Os, -ffreestanding): per function the instruction count of
+   CasADi's evaluation body and of the checked wrapper, flash, stack, the libm calls that
+   remain. Fails (exit 1) on any double-precision helper, double math call, .f64
+   instruction, allocation or stdio symbol (codegen/cross.py says how each is measured).
+2. Cross-ISA equivalence: sct_harness built for arm-linux-gnueabihf (static) and run under
+   qemu-arm on the same rows as the x86-64 build: double results within 1e-12 relative
+   (harness.compare's error measure with the typical-size floor), float results within
+   harness.compare's float tolerances against the x86-64 double results.
+
+Every number is computed from whatever ``generated/`` holds.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import cross
+from .build import GENERATED, ROOT
+
+REPORT = ROOT / "harness" / "reports" / "embedded.md"
+#: issue 5's targets for sc_nullspace (Cortex-M4F, -O2)
+TARGET_FUNCTION = "sc_nullspace"
+TARGET_OPT = "-O2"
+TARGET_INSNS = 6000
+TARGET_STACK = 1024
+TOL_CROSS_DOUBLE = 1e-12
+#: glibc's x86-64 libm picks FMA variants of sin, cos (and sinf, cosf) at run time on CPUs
+#: with FMA; they differ from the generic code armhf runs by 1 ulp on about 1 argument in
+#: 800. With these tunables x86-64 runs the generic variants too, and the two ISAs must then
+#: agree bit for bit: what is left of a difference is libm, not the generated code.
+GENERIC_LIBM_ENV = {"GLIBC_TUNABLES": "glibc.cpu.hwcaps=-FMA,-AVX2"}
+
+
+# --- Cortex-M4F table ---------------------------------------------------------------------------
+
+def m4_tables(rep: cross.M4Report) -> str:
+    out = []
+    for opt in rep.opts:
+        out.append(f"### Cortex-M4F, {opt}")
+        out.append("")
+        out.append("| function | body symbol | body insns | wrapper insns | flash obj B | flash linked B "
+                   "| RAM linked B | stack body B | stack call B | stack worst B | worst chain below the call "
+                   "| libm calls | double |")
+        out.append("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|---|")
+        for f in (f for f in rep.functions if f.opt == opt):
+            below = [s for s in f.worst_chain if not s.startswith("sct_f_")]
+            dbl = ", ".join(f.double_helpers + f.double_math + f.linked_double) or "none"
+            out.append(f"| {f.name} | `{f.body_symbol}` | {f.body_insns} | {f.wrapper_insns} | {f.obj_flash} "
+                       f"| {f.linked_flash} | {f.linked_data + f.linked_bss} | {f.stack_body} | {f.stack_call} "
+                       f"| {f.stack_worst} | {' > '.join(below) or '-'} | {', '.join(f.math_calls)} | {dbl} |")
+        out.append("")
+        out.append(f"All float objects together (text + data): {rep.library_flash[opt]} B; "
+                   f"sct_info.c (function table, status strings; optional): {rep.info_flash} B.")
+        out.append("")
+    return "\n".join(out)
+
+
+def m4_notes(rep: cross.M4Report) -> str:
+    allm = sorted({m for f in rep.functions for m in f.math_calls})
+    other = sorted({m for f in rep.functions for m in f.other_calls})
+    fused = sum(f.fused for f in rep.functions)
+    lines = [
+        f"- Toolchain: {rep.gcc_version}; {rep.newlib} (libm, libc_nano for the linked column).",
+        f"- Flags: `{' '.join(rep.flags)}` with each of {', '.join(rep.opts)}.",
+        "- Columns: *body insns* = instructions (literal pools excluded) of CasADi's evaluation function "
+        "(`sct_f_<fn>_f0`, or `sct_f_<fn>_raw` where GCC inlined it there); *wrapper insns* = the checked "
+        "entry point `sct_f_<fn>` in sct_f_api.c; *flash obj* = text + data of `sct_f_<fn>.o` (arm-none-eabi-size; "
+        "includes CasADi's metadata functions, which --gc-sections drops); *flash linked* / *RAM linked* = "
+        "text + data / data + bss of a `--gc-sections` link rooted at `sct_f_<fn>` with newlib (the generated "
+        "code plus the libm it pulls in: the firmware's real cost); *stack body* = the body's `-fstack-usage` "
+        "frame; *stack call* = the worst chain wrapper -> raw -> body in the generated code; *stack worst* = the "
+        "same including the libm callees (their frames read from the linked disassembly; tail calls counted as "
+        "calls, an upper bound).",
+        f"- Single-precision math that remains (library calls under -ffreestanding, which disables GCC's "
+        f"builtins): {', '.join(allm) or 'none'}. "
+        + (f"Other external calls: {', '.join(other)}. " if other else "No other external calls. ")
+        + "No double-precision helper (`__aeabi_d*`, `__aeabi_f2d`, `__aeabi_d2f`), no double math, no `.f64` "
+        "instruction, no malloc/free/stdio, in the objects or in the linked closure with newlib"
+        + ("." if rep.ok else " -- EXCEPT the problems listed below."),
+        f"- `isfinite()` in sct_f_api.c compiles to inline compares: the API object's external calls are "
+        f"{', '.join(rep.api_undefined) or 'none'}"
+        + (f" (isfinite calls: {', '.join(rep.api_isfinite_calls)})" if rep.api_isfinite_calls else "")
+        + (f"; double calls: {', '.join(rep.api_double)}" if rep.api_double else "; no double helper") + ".",
+        f"- Fused multiply-add instructions in the generated code: {fused} (`-std=c99` implies "
+        "`-ffp-contract=off`; with `-std=gnu99` GCC would contract to `vfma.f32` and the M4 results would round "
+        "differently from the x86-64 build).",
+        "- newlib's `sqrtf` wrapper sets errno, which pulls `__errno` and `impure_data` into the link (the RAM "
+        "column); `cosf`/`sinf` of large arguments go through `__ieee754_rem_pio2f` / `__kernel_rem_pio2f`, the "
+        "deepest part of the worst stack chain.",
+    ]
+    if rep.problems:
+        lines.append("- PROBLEMS: " + "; ".join(rep.problems))
+    return "\n".join(lines)
+
+
+def m4_targets(rep: cross.M4Report) -> tuple[str, bool]:
+    try:
+        f = rep.by(TARGET_FUNCTION, TARGET_OPT)
+    except KeyError:
+        return f"targets: {TARGET_FUNCTION} at {TARGET_OPT} not built", False
+    dbl = len(f.double_helpers) + len(f.double_math) + len(f.linked_double)
+    checks = [
+        (f"body {f.body_insns} instructions <= {TARGET_INSNS}", f.body_insns <= TARGET_INSNS),
+        (f"stack {f.stack_call} B (wrapper + raw + body) <= {TARGET_STACK}", f.stack_call <= TARGET_STACK),
+        (f"{dbl} double helpers", dbl == 0),
+    ]
+    text = (f"Targets ({TARGET_FUNCTION}, {TARGET_OPT}): "
+            + "; ".join(f"{c} {'met' if ok else 'NOT MET'}" for c, ok in checks)
+            + f". With the libm callees the worst stack is {f.stack_worst} B. Flash: {f.obj_flash} B object, "
+            f"{f.linked_flash} B linked with libm.")
+    return text, all(ok for _, ok in checks)
+
+
+# --- cross-ISA equivalence --------------------------------------------------------------------------
+
+@dataclass
+class CrossRow:
+    function: str
+    output: str
+    precision: str
+    check: str
+    max_err: float
+    tol: str
+    ok: bool
+    identical: int = -1        # samples bit-identical to x86-64 (-1: not applicable)
+
+
+def specs_from_harness(exe_cmd: list[str]):
+    """FunctionSpecs from ``sct_harness --list`` (what the built code says about itself)."""
+    from .emit import FunctionSpec
+
+    text = subprocess.run([*exe_cmd, "--list"], capture_output=True, text=True, check=True).stdout
+    specs = []
+    for line in text.splitlines():
+        name, rest = line.split("  in:", 1)
+        ins, outs = rest.split("  out:", 1)
+        inputs = tuple((t.split("[")[0], int(t.split("[")[1].rstrip("]"))) for t in ins.split())
+        outputs = []
+        for t in outs.split():
+            nm, dims = t.split("[")
+            r, c = dims.rstrip("]").split("x")
+            outputs.append((nm, int(r), int(c)))
+        specs.append(FunctionSpec(name.strip(), inputs, tuple(outputs)))
+    return specs
+
+
+def _run_rows(cmd: list[str], name: str, precision: str, rows: np.ndarray,
+              env: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+    import os
+
+    text = "\n".join(" ".join(repr(float(x)) for x in r) for r in rows) + "\n"
+    r = subprocess.run([*cmd, "--precision", precision, name], input=text, capture_output=True, text=True,
+                       env={**os.environ, **env} if env else None)
+    if r.returncode != 0:
+        raise cross.CrossError(f"{' '.join(Path(c).name for c in cmd)} {name} failed (exit {r.returncode}): "
+                               f"{r.stderr[-2000:]}")
+    out = np.array([[float(t) for t in line.split()] for line in r.stdout.splitlines()])
+    if out.shape[0] != len(rows):
+        raise cross.CrossError(f"{name}: {out.shape[0]} output lines for {len(rows)} inputs")
+    return out[:, :-1], out[:, -1].astype(int)
+
+
+def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: int = 50, seed: int = 0,
+              progress=None) -> tuple[list[CrossRow], dict]:
+    """The armhf harness under qemu-arm vs the x86-64 harness on the same rows."""
+    from harness import compare as hc
+    from symbolic import load_model
+
+    from .build import ensure_built
+
+    x86 = [str(ensure_built(generated=generated))]
+    arm_exe = cross.build_armhf_harness(generated, progress=progress)
+    arm = cross.qemu_command(arm_exe)
+    specs = specs_from_harness(x86)
+    if [s.name for s in specs_from_harness(arm)] != [s.name for s in specs]:
+        raise cross.CrossError("the armhf and x86-64 harnesses list different functions")
+    if progress:
+        progress(f"sampling {n_random} random + {n_near} near-singular configurations")
+    smp = hc.make_samples(load_model(), n_random, n_near, seed)
+    rand, near = ~smp.near, smp.near
+    away = rand & (smp.det_ratio >= hc.AWAY_DET) & (smp.cTc >= hc.AWAY_CTC)
+    rows_out: list[CrossRow] = []
+    t0 = time.perf_counter()
+    for i, spec in enumerate(specs):
+        if progress:
+            progress(f"[{i + 1}/{len(specs)}] {spec.name}: x86-64 and qemu-arm, double and float, {len(smp)} rows")
+        rows = smp.rows(spec)
+        xd, xs = _run_rows(x86, spec.name, "double", rows)
+        ad, as_ = _run_rows(arm, spec.name, "double", rows)
+        xf, xfs = _run_rows(x86, spec.name, "float", rows)
+        af, afs = _run_rows(arm, spec.name, "float", rows)
+        gd, _ = _run_rows(x86, spec.name, "double", rows, GENERIC_LIBM_ENV)
+        gf, _ = _run_rows(x86, spec.name, "float", rows, GENERIC_LIBM_ENV)
+        rows_out.append(CrossRow(spec.name, "-", "both", "status equal to x86-64 (double, float)",
+                                 float((xs != as_).sum() + (xfs != afs).sum()), "0 differ",
+                                 bool(np.all(xs == as_) and np.all(xfs == afs))))
+        typical = {nm: float(np.median(v[2][rand])) for nm, v in hc.per_output_errors(xd, xd, spec, None).items()}
+        e_d = hc.per_output_errors(ad, xd, spec, typical)
+        e_g = hc.per_output_errors(ad, gd, spec, typical)
+        e_ff = hc.per_output_errors(af, xf, spec, typical)
+        e_gf = hc.per_output_errors(af, gf, spec, typical)
+        e_fd = hc.per_output_errors(af, xd, spec, typical)
+        finite = np.all(np.isfinite(af), axis=1)
+        off = 0
+        for name, r, c in spec.outputs:
+            sl = slice(off, off + r * c)
+            off += r * c
+            same = lambda a, b: int(np.all(a[:, sl] == b[:, sl], axis=1).sum())  # noqa: E731
+            rel = e_d[name][1]
+            if spec.name in hc.ILL_CONDITIONED:
+                # they divide by det(A) (nullspace also by c^T c): libm's 1-ulp differences in
+                # sin/cos grow by cond(J)^2, as between any two correct double computations
+                bound = np.maximum(TOL_CROSS_DOUBLE, 1e-15 * smp.kappa ** 2)
+                rows_out.append(CrossRow(spec.name, name, "double", "arm vs x86-64, all", float(rel.max()),
+                                         "max(1e-12, 1e-15*cond(J)^2)", bool(np.all(rel <= bound)), same(ad, xd)))
+            else:
+                rows_out.append(CrossRow(spec.name, name, "double", "arm vs x86-64, all", float(rel.max()),
+                                         f"{TOL_CROSS_DOUBLE:g}", bool(rel.max() <= TOL_CROSS_DOUBLE), same(ad, xd)))
+            rows_out.append(CrossRow(spec.name, name, "double", "arm vs x86-64 generic libm, all",
+                                     float(e_g[name][1].max()), "bit-identical", same(ad, gd) == len(smp), same(ad, gd)))
+            rows_out.append(CrossRow(spec.name, name, "float", "arm vs x86-64 generic libm, all",
+                                     float(e_gf[name][1].max()), "bit-identical", same(af, gf) == len(smp), same(af, gf)))
+            rows_out.append(CrossRow(spec.name, name, "float", "arm vs x86-64 float, all",
+                                     float(e_ff[name][1].max()), "(info)", True, same(af, xf)))
+            tol = hc.FLOAT_TOL_NULLSPACE if spec.name in ("nullspace", "sc_nullspace") else hc.FLOAT_TOL
+            tol = max(tol, hc.FLOAT_TOL_W0) if name == "w0" else tol
+            rel = e_fd[name][1]
+            rows_out.append(CrossRow(spec.name, name, "float", "arm float vs x86-64 double, away",
+                                     float(rel[away].max()), f"{tol:g}", bool(rel[away].max() <= tol)))
+            if near.any():
+                if spec.name in hc.ILL_CONDITIONED:
+                    rows_out.append(CrossRow(spec.name, name, "float", "arm float near-singular: finite",
+                                             float(rel[near].max()), "finite", bool(finite[near].all())))
+                else:
+                    rows_out.append(CrossRow(spec.name, name, "float", "arm float near-singular: bounded",
+                                             float(rel[near].max()), f"{hc.FLOAT_NEAR_TOL:g}",
+                                             bool(finite[near].all()) and rel[near].max() <= hc.FLOAT_NEAR_TOL))
+    meta = {
+        "n_random": int(rand.sum()), "n_near": int(near.sum()), "n_away": int(away.sum()),
+        "arm_exe": str(arm_exe), "x86": x86[0], "fused": cross.fused_count_armhf(arm_exe),
+        "gcc": subprocess.run([cross.tool(cross.LINUX_TRIPLE, "gcc"), "--version"], capture_output=True,
+                              text=True).stdout.splitlines()[0],
+        "qemu": subprocess.run([arm[0], "--version"], capture_output=True, text=True).stdout.splitlines()[0],
+        "seconds": time.perf_counter() - t0,
+    }
+    return rows_out, meta
+
+
+def cross_table(rows: list[CrossRow], meta: dict) -> str:
+    n = meta["n_random"] + meta["n_near"]
+    out = [
+        f"{meta['n_random']} random + {meta['n_near']} near-singular configurations "
+        f"({meta['n_away']} of the random ones away from singularities); {meta['gcc']}, `-O2 -std=c99 -static`; "
+        f"{meta['qemu']}. Fused multiply-add instructions in the armhf generated code: {meta['fused']}. "
+        f"*x86-64* is the default x86-64 build ({meta['x86']}); *x86-64 generic libm* is the same binary run with "
+        f"`{' '.join(f'{k}={v}' for k, v in GENERIC_LIBM_ENV.items())}`, which keeps glibc from selecting its FMA "
+        "variants of sin/cos/sinf/cosf: then both ISAs must agree bit for bit, and the remaining x86-64 "
+        "differences are libm's (1 ulp of sin/cos, amplified by cond(J)^2 only where pinv and nullspace divide "
+        "by det(A)).",
+        "",
+        f"| function | output | precision | check | max rel err | tolerance | identical to x86-64 (of {n}) | result |",
+        "|---|---|---|---|---:|---:|---:|---|",
+    ]
+    for r in rows:
+        ident = str(r.identical) if r.identical >= 0 else ""
+        err = f"{r.max_err:.0f}" if r.output == "-" else f"{r.max_err:.3e}"
+        out.append(f"| {r.function} | {r.output} | {r.precision} | {r.check} | {err} | {r.tol} | {ident} "
+                   f"| {'pass' if r.ok else 'FAIL'} |")
+    bad = sum(not r.ok for r in rows)
+    out.append("")
+    out.append(f"{len(rows) - bad} passed, {bad} failed.")
+    return "\n".join(out)
+
+
+# --- the command ------------------------------------------------------------------------------------
+
+def run(args) -> int:
+    from .build import BuildError
+
+    progress = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+    gen = Path(args.generated).resolve() if args.generated else GENERATED
+    opts = list(cross.OPT_LEVELS) if args.opt == "both" else [f"-{args.opt}"]
+    if args.samples < 1:
+        print("sc-teleop: error: --samples must be at least 1", file=sys.stderr)
+        return 2
+    try:
+        rep = cross.build_m4(gen, opts, progress=progress)
+    except cross.CrossError as e:
+        print(f"sc-teleop: error: {e}", file=sys.stderr)
+        return 2
+    target_text, targets_ok = m4_targets(rep)
+    parts = [f"## Cortex-M4F (arm-none-eabi), float library from {gen.name}/", "", m4_tables(rep),
+             m4_notes(rep), "", target_text, ""]
+    ok = rep.ok and (targets_ok or not args.require_targets)
+    if args.no_qemu:
+        parts += ["## Cross-ISA equivalence", "", "skipped (--no-qemu)", ""]
+    elif not cross.have_linux_qemu():
+        parts += ["## Cross-ISA equivalence", "",
+                  f"skipped: arm-linux-gnueabihf-gcc or qemu-arm not found (apt-get install {cross.APT_LINUX})", ""]
+    else:
+        try:
+            rows, meta = cross_isa(gen if args.generated else None, args.samples, max(20, args.samples // 10),
+                                   args.seed, progress)
+        except (cross.CrossError, BuildError) as e:
+            print(f"sc-teleop: error: {e}", file=sys.stderr)
+            return 2
+        parts += ["## Cross-ISA equivalence: arm-linux-gnueabihf under qemu-arm vs x86-64", "",
+                  cross_table(rows, meta), ""]
+        ok &= all(r.ok for r in rows)
+    text = "\n".join(parts)
+    print(text)
+    if args.report:
+        path = Path(args.report)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text("# Embedded targets (written by `sc-teleop embedded --report`)\n\n"
+                        "Regenerate with `sc-teleop embedded --report` after `sc-teleop generate`; every number "
+                        "below is measured from generated/.\n\n" + text)
+        if progress:
+            progress(f"wrote {path}")
+    if rep.problems:
+        print("sc-teleop embedded: FAIL: " + "; ".join(rep.problems), file=sys.stderr)
+    elif not ok:
+        print("sc-teleop embedded: FAIL (see the tables)", file=sys.stderr)
+    return 0 if ok else 1
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("embedded", help="Cortex-M4F build table; armhf-under-qemu equivalence",
+                              description=__doc__.splitlines()[0])
+    p.add_argument("--generated", default=None, help="generated folder (default: generated/)")
+    p.add_argument("--opt", choices=["O2", "Os", "both"], default="both", help="optimization levels (default both)")
+    p.add_argument("--samples", type=int, default=500, help="random configurations for the qemu comparison "
+                                                              "(plus 10%% near-singular; default 500)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--no-qemu", action="store_true", help="skip the cross-ISA equivalence")
+    p.add_argument("--report", nargs="?", const=str(REPORT), default=None, metavar="FILE",
+                   help=f"also write the tables as markdown (default file: {REPORT.relative_to(ROOT)})")
+    p.add_argument("--require-targets", action="store_true",
+                   help=f"exit 1 unless {TARGET_FUNCTION} meets issue 5's targets at {TARGET_OPT}")
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
+    p.set_defaults(func=run)

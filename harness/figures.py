@@ -1,0 +1,110 @@
+"""Figures 1-6 of the paper from simulated runs (matplotlib, PNG).
+
+Figures 1-5: joint velocities over time and the end-effector path in the x-z plane.
+Figure 6: base attitude reaction, (a) runs 2 vs 3, (b) runs 5 vs 4, plotted against the
+end-effector travel (runs are compared at equal travel, PAPER_CLAIMS.md) and over time.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from harness.simulate import Trajectory
+
+#: the time axis of Figures 1-5 ends where the run has covered this share of its travel
+#: (the SC runs creep towards their stall for minutes; the CSV holds the whole run)
+TRAVEL_SHOWN = 0.999
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def t_shown(tr: Trajectory) -> float:
+    s = np.maximum.accumulate(tr.travel)
+    if s[-1] <= 0:
+        return float(tr.t[-1])
+    k = int(np.searchsorted(s, TRAVEL_SHOWN * s[-1]))
+    return float(tr.t[min(k, len(tr.t) - 1)])
+
+
+def motion_figure(tr: Trajectory, number: int, path: Path) -> Path:
+    """Figure ``number``: joint velocities (one legend entry per joint) and x-z path."""
+    plt = _plt()
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2), gridspec_kw={"width_ratios": [1.5, 1]})
+    te = t_shown(tr)
+    k = int(np.searchsorted(tr.t, te)) + 1
+    for i in range(tr.phidot.shape[1]):
+        ax1.plot(tr.t[:k], tr.phidot[:k, i], label=f"joint {i + 1}", lw=1.2)
+    ax1.set_xlabel("time t [s]")
+    ax1.set_ylabel("joint velocity [rad/s]")
+    ax1.set_xlim(0, te)
+    ax1.grid(alpha=0.3)
+    ax1.legend(ncol=4, fontsize=8, loc="best")
+    ax1.set_title(f"joint velocities (l = {tr.spec.ell:g}; stop: {tr.stop} at t = {tr.t[-1]:.3g} s)", fontsize=9)
+    p = tr.p_e
+    ax2.plot(p[:, 0], p[:, 2], "-", color="C0", lw=1.5, label="end-effector path")
+    d = tr.direction
+    s_end = max(tr.travel[-1], 1e-3)
+    line = p[0] + np.outer(np.linspace(0, 1.15 * s_end, 2), d)
+    ax2.plot(line[:, 0], line[:, 2], "--", color="0.5", lw=1, label="commanded line")
+    ax2.plot(p[0, 0], p[0, 2], "o", color="C2", label="start")
+    ax2.plot(p[-1, 0], p[-1, 2], "s", color="C3", label=f"end ({tr.travel[-1]:.4f} m)")
+    ax2.set_xlabel("x [m] (inertial frame)")
+    ax2.set_ylabel("z [m] (inertial frame)")
+    ax2.set_aspect("equal", adjustable="datalim")
+    ax2.grid(alpha=0.3)
+    ax2.legend(fontsize=8, loc="best")
+    ax2.set_title("end-effector path, x-z plane", fontsize=9)
+    fig.suptitle(f"{tr.spec.title} [{tr.spec.law}" + (f", {tr.spec.variant} n" if tr.spec.law == "sc_nullspace" else "")
+                 + f", dt = {tr.dt:g} s, {tr.backend}]", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def attitude_figure(pairs: list[tuple[str, Trajectory, Trajectory]], path: Path) -> Path:
+    """Figure 6: base rotation angle |log R_0| against travel (top) and time (bottom)."""
+    plt = _plt()
+    fig, axes = plt.subplots(2, len(pairs), figsize=(11, 7), squeeze=False)
+    for col, (tag, pin, nul) in enumerate(pairs):
+        ax, axt = axes[0, col], axes[1, col]
+        for tr, style in ((pin, "-"), (nul, "--")):
+            lab = f"{tr.spec.name} {tr.spec.law}"
+            ax.plot(tr.travel, np.degrees(tr.base_angle), style, lw=1.6, label=lab)
+            axt.plot(tr.t, np.degrees(tr.base_angle), style, lw=1.6, label=lab)
+        s = min(pin.travel[-1], nul.travel[-1])
+        ax.axvline(s, color="0.6", lw=0.8, ls=":")
+        ax.set_xlabel("end-effector travel along the commanded line [m]")
+        ax.set_ylabel("base rotation angle |log R_0| [deg]")
+        ax.set_title(f"({tag}) {pin.spec.name} vs {nul.spec.name}: initial configuration "
+                     f"{'phi1 (non-optimal)' if tag == 'a' else 'phi2 (optimal)'}", fontsize=9)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+        te = max(t_shown(pin), t_shown(nul))
+        axt.set_xlim(0, te)
+        axt.set_xlabel("time t [s]")
+        axt.set_ylabel("base rotation angle [deg]")
+        axt.grid(alpha=0.3)
+        axt.legend(fontsize=8, loc="best")
+    fig.suptitle("Figure 6: base attitude reaction under SC pseudoinverse and SC null-space control", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def all_figures(runs: dict[str, Trajectory], out: Path) -> list[Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    files = [motion_figure(runs[f"run{k}"], k, out / f"figure{k}.png") for k in range(1, 6)]
+    files.append(attitude_figure([("a", runs["run2"], runs["run3"]), ("b", runs["run5"], runs["run4"])],
+                                 out / "figure6.png"))
+    return files

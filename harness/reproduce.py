@@ -1,0 +1,217 @@
+"""``sc-teleop reproduce``: the paper's runs (MATH.md section 6), Figures 1-6 and claims C1-C8.
+
+Writes into DIR (default ``out/reproduce/``): ``runs/<run>.csv`` (t, phi, phidot, p_e,
+base rotation vector, det(A), c^T c and helpers), ``figures/figure1..6.png`` and
+``reproduce.md`` (the runs and the claims table); prints the claims table.
+Runs 3 and 4 (and C3, C4, C8) are also evaluated with the unit null-vector reading of
+sc_nullspace (MATH.md section 5, open question), which exists in the CasADi back end only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+from harness import claims as cl
+from harness import figures
+from harness.simulate import DEFAULT_DT, SimulationError, Trajectory, load_shared, make_backend, simulate
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_OUT = ROOT / "out" / "reproduce"
+REPORT = "reproduce.md"
+
+
+def _progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def simulate_all(model, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: float = cl.T_MAX,
+                 progress=None) -> tuple[dict[str, Trajectory], dict[str, Trajectory]]:
+    """(runs of the default reading, runs 3 and 4 of the unit null-vector reading)."""
+    lib = load_shared(model) if backend == "c" else None
+    out, unit = {}, {}
+    for key, spec in cl.paper_runs(t_max).items():
+        t0 = time.perf_counter()
+        be = make_backend(backend, model, spec.law, spec.variant, **({"lib": lib} if lib else {}))
+        out[key] = tr = simulate(model, spec, dt, be)
+        if progress:
+            progress(f"  {key} {spec.law:<12} {backend:<6} stop: {tr.stop:<10} t = {tr.t[-1]:8.3f} s  "
+                     f"travel {tr.travel[-1]:.5f} m  ({time.perf_counter() - t0:.1f} s)")
+    for key, spec in cl.paper_runs(t_max, "unit").items():
+        t0 = time.perf_counter()
+        unit[key] = tr = simulate(model, spec, dt, "casadi")
+        if progress:
+            progress(f"  {key} {spec.law:<12} unit n (casadi) stop: {tr.stop:<10} t = {tr.t[-1]:8.3f} s  "
+                     f"travel {tr.travel[-1]:.5f} m  ({time.perf_counter() - t0:.1f} s)")
+    return out, unit
+
+
+_CACHE: dict = {}
+
+
+def cached_runs(model, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: float = cl.T_MAX):
+    """``simulate_all`` memoized per (model file, back end, step, time limit): the tests of
+    the claims, the step-halving check and the back-end comparison share the same runs."""
+    key = (model.sha256, backend, dt, t_max)
+    if key not in _CACHE:
+        _CACHE[key] = simulate_all(model, backend, dt, t_max)
+    return _CACHE[key]
+
+
+def measure_all(model, runs: dict, unit: dict) -> list[cl.Claim]:
+    """C1-C8 for the cofactor reading, then C3, C4, C8 for the unit null-vector reading."""
+    from symbolic.functions import Builder
+
+    poses = Builder(model).body_poses()
+    claims = cl.measure(runs, poses)
+    u = dict(runs, run3=unit["run3"], run4=unit["run4"])
+    claims += cl.measure_nullspace(u)
+    c8 = cl.Claim("C8", "conclusions", "nullspace destabilizes at algorithmic singularities, sc_nullspace does not",
+                  variant="unit")
+    c8.quantities += cl.c8_quantities(runs["run8"], unit["run3"])
+    claims.append(c8)
+    return claims
+
+
+def speedup_answer(claims: list[cl.Claim]) -> str:
+    """Which null-vector reading reproduces the late speed-up of Figure 3 (C3, C4)."""
+    res = {}
+    for c in claims:
+        if c.id in ("C3", "C4"):
+            q = next(q for q in c.quantities if q.name == "late joint-speed rebound")
+            m = next(q for q in c.quantities if q.name == "late min of the clamp measure")
+            res[(c.id, c.variant)] = (q, m)
+    parts, winners = [], []
+    for var in ("cofactor", "unit"):
+        (q3, m3), (q4, m4) = res[("C3", var)], res[("C4", var)]
+        parts.append(f"{var}: late rebound run 3 {q3.value:.3g}, run 4 {q4.value:.3g} (needs >= {cl.LATE_RISE:g}); "
+                     f"late min clamp measure run 3 {m3.value:.3g}, run 4 {m4.value:.3g} (needs < eps)")
+        if q3.ok and m3.ok:
+            winners.append(var)
+    verdict = ("neither reading reproduces the late speed-up" if not winners else
+               f"the late speed-up is reproduced by: {', '.join(winners)}")
+    return verdict + ". " + "; ".join(parts) + "."
+
+
+def run_table(runs: dict[str, Trajectory]) -> list[str]:
+    lines = ["| run | law | reading | l | stop | t end [s] | travel [m] | peak joint speed [rad/s] | "
+             "det(A) start -> end | c^T c start -> end | base angle end [deg] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for k, tr in runs.items():
+        lines.append(f"| {k} | {tr.spec.law} | {tr.spec.variant if tr.spec.law == 'sc_nullspace' else '-'} | "
+                     f"{tr.spec.ell:g} | {tr.stop} | {tr.t[-1]:.3f} | {tr.travel[-1]:.5f} | "
+                     f"{tr.joint_speed.max():.4g} | {tr.det_A[0]:.3g} -> {tr.det_A[-1]:.3g} | "
+                     f"{tr.cTc[0]:.3g} -> {tr.cTc[-1]:.3g} | {math.degrees(tr.base_angle[-1]):.4f} |")
+    return lines
+
+
+def claims_markdown(claims: list[cl.Claim]) -> list[str]:
+    lines = ["| claim | figure | reading | verdict | measured (bound) |", "|---|---|---|---|---|"]
+    for c in claims:
+        meas = "<br>".join(q.text() + ("" if q.ok else " **fails**") for q in c.quantities)
+        info = "<br>".join(f"{q.name} = {q.value:.4g}{(' ' + q.unit) if q.unit else ''}" for q in c.info)
+        lines.append(f"| {c.id} | {c.figure} | {c.variant} | {c.verdict} | {meas}"
+                     f"{'<br>*' + info + '*' if info else ''} |")
+    return lines
+
+
+def write_report(path: Path, model, backend: str, dt: float, t_max: float, runs: dict, unit: dict,
+                 claims: list[cl.Claim], elapsed: float, figs_rel: str = "figures") -> None:
+    lines = [
+        "# Reproduction of Nenchev & Yoshida: runs, Figures 1-6, claims C1-C8",
+        "",
+        f"Written by `sc-teleop reproduce` (model `{model.name}`, file sha256 `{model.sha256[:16]}`, "
+        f"back end `{backend}`, RK4 step {dt:g} s, time limit {t_max:g} s, {elapsed:.1f} s). "
+        "S = [-1/sqrt2, 0, -1/sqrt2, 0, 0, 0], l = 3, eps = 0.01 (MATH.md section 6); "
+        f"the C8 run uses l = {cl.ELL_C8:g} (same joint path, MATH.md section 6). "
+        "Stop rules: end-effector speed < 1e-6 of initial (stalled), joint speed > 100 rad/s "
+        "(unstable), time limit.",
+        "",
+        "## Runs",
+        "",
+        *run_table(dict(runs, **{f"{k}_unit": v for k, v in unit.items()})),
+        "",
+        "## Claims",
+        "",
+        "Definitions: `harness/claims.py`; a claim that fails is kept as PAPER_CLAIMS.md states it "
+        "and its test is an expected failure (`tests/test_paper_claims.py`).",
+        "",
+        *claims_markdown(claims),
+        "",
+        "**Open question (MATH.md section 5), the null-vector reading:** " + speedup_answer(claims),
+        "",
+        "## Figures",
+        "",
+    ]
+    for k in range(1, 7):
+        lines += [f"![Figure {k}]({figs_rel}/figure{k}.png)", ""]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def reproduce(out: Path, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: float = cl.T_MAX,
+              model_path=None, csv: bool = True, quiet: bool = False) -> list[cl.Claim]:
+    from symbolic import load_model
+
+    progress = None if quiet else _progress
+    t0 = time.perf_counter()
+    model = load_model(model_path)
+    if progress:
+        progress(f"simulating the paper's runs ({backend}, dt = {dt:g} s, t <= {t_max:g} s)")
+    runs, unit = simulate_all(model, backend, dt, t_max, progress)
+    out.mkdir(parents=True, exist_ok=True)
+    if csv:
+        (out / "runs").mkdir(exist_ok=True)
+        for k, tr in list(runs.items()) + [(f"{k}_unit", v) for k, v in unit.items()]:
+            tr.write_csv(out / "runs" / f"{k}.csv")
+    if progress:
+        progress("drawing Figures 1-6")
+    figures.all_figures(runs, out / "figures")
+    claims = measure_all(model, runs, unit)
+    write_report(out / REPORT, model, backend, dt, t_max, runs, unit, claims, time.perf_counter() - t0)
+    print(cl.table(claims))
+    print(speedup_answer(claims))
+    print(f"wrote {out / REPORT}, {out / 'figures'}" + (f", {out / 'runs'}" if csv else "")
+          + f" ({time.perf_counter() - t0:.1f} s)")
+    return claims
+
+
+def cmd_reproduce(args) -> int:
+    if not (args.dt > 0) or not (args.t_max > 0):
+        print("sc-teleop: error: --dt and --t-max must be positive", file=sys.stderr)
+        return 2
+    try:
+        if args.backend == "c":
+            from codegen.build import BuildError, ensure_built
+
+            try:
+                ensure_built()
+            except BuildError as e:
+                print(f"sc-teleop: error: {e}", file=sys.stderr)
+                return 2
+        reproduce(Path(args.out), args.backend, args.dt, args.t_max, args.model, not args.no_csv, args.quiet)
+    except SimulationError as e:
+        print(f"sc-teleop: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("reproduce", help="the paper's runs, Figures 1-6 and the claims table")
+    p.add_argument("--out", default=str(DEFAULT_OUT), help="output folder (default: out/reproduce/)")
+    p.add_argument("--backend", choices=["casadi", "c"], default="casadi",
+                   help="CasADi Functions or the generated C in the loop (build/harness/libsct_shared.so)")
+    p.add_argument("--dt", type=float, default=DEFAULT_DT, help=f"RK4 step [s] (default {DEFAULT_DT:g})")
+    p.add_argument("--t-max", type=float, default=cl.T_MAX, help=f"time limit per run [s] (default {cl.T_MAX:g})")
+    p.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml)")
+    p.add_argument("--no-csv", action="store_true", help="skip the CSV files")
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
+    p.set_defaults(func=cmd_reproduce)
+
+
+def main_job_step() -> int:
+    """`sc-teleop all`: reproduce with the defaults into out/reproduce/ (prints the claims table)."""
+    return cmd_reproduce(argparse.Namespace(out=str(DEFAULT_OUT), backend="casadi", dt=DEFAULT_DT,
+                                            t_max=cl.T_MAX, model=None, no_csv=False, quiet=False))

@@ -1,0 +1,487 @@
+"""Zero-momentum simulator of the free-flying robot under a velocity law (MATH.md section 6).
+
+State x = [q; phi]: base attitude quaternion q = [w, x, y, z] (base -> inertial) and the
+joint angles. One evaluation of a law gives phidot and the base angular velocity
+w0 = -Ht_w^{-1} Ht_wphi phidot (eq. 2, zero momentum, inertial frame); the quaternion
+follows from w0 by qdot = 1/2 [0; w0] (x) q (Hamilton product, w0 in the inertial frame).
+The base position is not integrated: the system centroid is fixed, so
+r_0 = r_g - r_0g(q, phi) with r_g = r_0g(q(0), phi(0)) (then r_0(0) = 0), and the
+end-effector path is p_e_abs = r_0 + p_e.
+
+Integration: classical fixed-step RK4 on (q, phi). The law is evaluated at the stage
+quaternion normalized as the C API does (q * (1/sqrt(|q|^2)); the CasADi back end repeats
+that arithmetic symbolically), and q is renormalized after every step: the exact flow
+keeps |q| = 1, RK4 does not, and the drift would otherwise enter R_0.
+
+Stop rules (PAPER_CLAIMS.md): end-effector speed |J phidot| below STALL_RATIO of its
+initial value ("stalled"), joint speed |phidot| above UNSTABLE_SPEED rad/s or a non-finite
+rate ("unstable"), or the time limit ("time limit"). A stall or instability is located
+inside the step where it happens by bisection on the step length, so the reported stop
+(time, distance, det(A) there) converges with the step like the rest of the trajectory.
+
+Two back ends with one interface (``make_backend``): ``casadi`` (the named
+``casadi.Function`` objects of ``symbolic.functions``, composed symbolically into one RK4
+step Function that ``mapaccum`` repeats ``CHUNK`` times per call), and ``c`` (the
+generated C, ``build/harness/libsct_shared.so``, called through ctypes at every RK4
+stage). Both integrate the same arithmetic; their trajectories agree to 1e-9.
+
+Null-vector reading (MATH.md section 5, open question): ``variant="cofactor"`` is the
+project's sc_nullspace (eq. 13 with the cofactor vector n). ``variant="unit"`` uses the
+unit null vector u = n/|n|: with c_u = Ht_wphi u, eq. (13) becomes
+phidot = x - u sbar_u c_u^T Ht_wphi x, sbar_u = 1/max(c_u^T c_u, eps), x = l J^T adj(A) S;
+since u c_u^T = n c^T/|n|^2 and |n|^2 = det(A) this is
+phidot = x - n (c^T Ht_wphi x) / max(c^T c, eps det(A)), evaluated without forming n/|n|.
+It is bounded (|n| |c| <= |Ht_wphi| det(A), so the correction is at most |Ht_wphi|^2 |x|/eps)
+but it is 0/0 at a kinematic singularity, where it is discontinuous: not singularity-safe,
+so it exists only here (CasADi back end), not in the generated C.
+"""
+
+from __future__ import annotations
+
+import csv
+import ctypes
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from symbolic.functions import Builder
+from symbolic.model import Model
+
+#: the paper's command (SIMULATION STUDY): S = [-1/sqrt2, 0, -1/sqrt2, 0, 0, 0], l = 3, eps = 0.01
+S_PAPER = (-1.0 / math.sqrt(2.0), 0.0, -1.0 / math.sqrt(2.0), 0.0, 0.0, 0.0)
+ELL_PAPER = 3.0
+EPS_PAPER = 0.01
+PHI1 = (0.0, -math.pi / 2, 0.0, math.pi / 2, 0.0, math.pi / 2, 0.0)
+PHI2 = (1.3328, -2.0443, -0.7994, 1.4801, -1.3123, 1.029, -0.7661)
+
+DEFAULT_DT = 0.01
+STALL_RATIO = 1e-6
+UNSTABLE_SPEED = 100.0
+#: RK4 steps per CasADi call (mapaccum); the stop rules are checked after each call
+CHUNK = 250
+VARIANTS = ("cofactor", "unit")
+#: diagnostics evaluated at every saved state, in column order
+DIAG = (("phidot", 7), ("w0", 3), ("p_e", 3), ("r_0g", 3), ("det_A", 1), ("cTc", 1), ("v_e", 6))
+STOP_STALLED, STOP_UNSTABLE, STOP_TIME = "stalled", "unstable", "time limit"
+
+
+class SimulationError(RuntimeError):
+    """The simulator cannot run as asked (missing or mismatched C library, bad option)."""
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One simulated run: a law, an initial configuration and the command."""
+
+    name: str
+    law: str
+    phi0: tuple
+    t_max: float
+    S: tuple = S_PAPER
+    ell: float = ELL_PAPER
+    param: float = 0.0
+    variant: str = "cofactor"
+    title: str = ""
+
+
+# ------------------------------------------------------------------------ quaternions
+
+def quat_mul(p, q):
+    """Hamilton product p (x) q of [w, x, y, z] quaternions (numpy or CasADi)."""
+    pw, px, py, pz = p[0], p[1], p[2], p[3]
+    qw, qx, qy, qz = q[0], q[1], q[2], q[3]
+    return [
+        pw * qw - px * qx - py * qy - pz * qz,
+        pw * qx + px * qw + py * qz - pz * qy,
+        pw * qy - px * qz + py * qw + pz * qx,
+        pw * qz + px * qy - py * qx + pz * qw,
+    ]
+
+
+def quat_rate(w0, q):
+    """qdot = 1/2 [0; w0] (x) q, w0 the angular velocity in the inertial frame."""
+    return [0.5 * v for v in quat_mul([0.0, w0[0], w0[1], w0[2]], q)]
+
+
+def rotation_vector(q: np.ndarray) -> np.ndarray:
+    """log(R_0) as an axis-angle vector [rad] for rows of unit quaternions (angle in [0, pi])."""
+    q = np.atleast_2d(np.asarray(q, float))
+    q = np.where(q[:, :1] < 0.0, -q, q)
+    v = q[:, 1:]
+    s = np.linalg.norm(v, axis=1)
+    ang = 2.0 * np.arctan2(s, q[:, 0])
+    # angle/sin(angle/2) -> 2 as the angle -> 0 (series keeps full precision near 0)
+    k = np.where(s > 1e-8, ang / np.maximum(s, 1e-300), 2.0 + s * s / 3.0)
+    return v * k[:, None]
+
+
+def wrap(a):
+    """Angles wrapped into [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+# ------------------------------------------------------------------------ back ends
+
+def unit_variant_law(builder: Builder, fns: dict) -> ca.Function:
+    """sc_nullspace with the unit null vector n/|n| (module docstring; MATH.md section 5)."""
+    s = builder.sym
+    q, phi, S, ell, eps = s.quat, s.phi, s.S, s.ell, s.param
+    x, _ = fns["sc_pinv"](q, phi, S, ell, eps)
+    det_A, _, n_cof, c, cTc = fns["closed_forms"](q, phi)
+    _, _, Ht_w, Ht_wphi = fns["momentum"](q, phi)
+    den = ca.fmax(ca.fmax(cTc, eps * det_A), 1e-300)     # 1e-300: 0/0 -> 0 at rank J < 6
+    phidot = x - n_cof * (ca.dot(c, ca.mtimes(Ht_wphi, x)) / den)
+    w0 = -ca.solve(Ht_w, ca.mtimes(Ht_wphi, phidot))
+    return ca.Function("sc_nullspace_unit", [q, phi, S, ell, eps], [phidot, w0],
+                       ["quat", "phi", "S", "ell", "param"], ["phidot", "w0"])
+
+
+class CasadiBackend:
+    """RK4 steps and diagnostics as CasADi Functions built from the public functions."""
+
+    name = "casadi"
+
+    def __init__(self, model: Model, law: str, variant: str = "cofactor", builder: Builder | None = None):
+        if variant not in VARIANTS:
+            raise SimulationError(f"unknown variant {variant!r} (known: {', '.join(VARIANTS)})")
+        if variant == "unit" and law != "sc_nullspace":
+            raise SimulationError("the unit null-vector variant exists for sc_nullspace only")
+        b = builder if builder is not None else Builder(model)
+        fns = b.functions()
+        n = model.n
+        self.n = n
+        f = unit_variant_law(b, fns) if variant == "unit" else fns[law]
+        x = ca.SX.sym("x", 4 + n)
+        h, S, ell, par = ca.SX.sym("h"), ca.SX.sym("S", 6), ca.SX.sym("ell"), ca.SX.sym("param")
+
+        def rates(xs):
+            qs, ps = xs[:4], xs[4:]
+            qn = qs * (1.0 / ca.sqrt(qs[0] * qs[0] + qs[1] * qs[1] + qs[2] * qs[2] + qs[3] * qs[3]))
+            pd, w0 = f(qn, ps, S, ell, par)
+            return ca.vertcat(*quat_rate(w0, qs), pd), pd, w0, qn
+
+        k1, pd1, w01, q1n = rates(x)
+        k2 = rates(x + (h / 2) * k1)[0]
+        k3 = rates(x + (h / 2) * k2)[0]
+        k4 = rates(x + h * k3)[0]
+        xn = x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+        qn = xn[:4] * (1.0 / ca.sqrt(xn[0] * xn[0] + xn[1] * xn[1] + xn[2] * xn[2] + xn[3] * xn[3]))
+        xn = ca.vertcat(qn, xn[4:])
+        # diagnostics of the state x (start of the step), in DIAG order
+        p_e, _, r_0g = fns["kinematics"](q1n, x[4:])
+        det_A, _, _, _, cTc = fns["closed_forms"](q1n, x[4:])
+        J = fns["gjacobian"](q1n, x[4:])
+        diag = ca.vertcat(pd1, w01, p_e, r_0g, det_A, cTc, ca.mtimes(J, pd1))
+        opts = {"cse": True}
+        self.step = ca.Function("rk4_step", [x, h, S, ell, par], [xn, diag],
+                                ["x", "h", "S", "ell", "param"], ["x_next", "diag"], opts)
+        self._acc = {}
+
+    def steps(self, x0: np.ndarray, h: float, k: int, spec: RunSpec):
+        """k RK4 steps from x0: (states x_1..x_k as k x (4+n), diagnostics of x_0..x_{k-1})."""
+        if k not in self._acc:
+            self._acc[k] = self.step.mapaccum(f"rk4_{k}", k)
+        X, D = self._acc[k](x0, h, ca.DM(spec.S), spec.ell, spec.param)
+        return np.array(X).T, np.array(D).T
+
+    def diag(self, x: np.ndarray, spec: RunSpec) -> np.ndarray:
+        return np.array(self.step(x, 0.0, ca.DM(spec.S), spec.ell, spec.param)[1]).ravel()
+
+
+def shared_library_path() -> Path:
+    from codegen.build import build_dir
+
+    return build_dir() / "libsct_shared.so"
+
+
+def load_shared(model: Model, path: Path | None = None) -> ctypes.CDLL:
+    """libsct_shared.so, checked to be generated from ``model`` (same file sha256 and n)."""
+    path = Path(path) if path is not None else shared_library_path()
+    if not path.exists():
+        raise SimulationError(f"{path} not found (run `sc-teleop build`)")
+    lib = ctypes.CDLL(str(path))
+    lib.sct_shared_model_sha256.restype = ctypes.c_char_p
+    sha = lib.sct_shared_model_sha256().decode()
+    if sha != model.sha256:
+        raise SimulationError(f"{path} was generated from model sha256 {sha[:16]}, not from "
+                              f"{model.path} ({model.sha256[:16]}): run `sc-teleop generate` and `sc-teleop build`")
+    if lib.sct_shared_n_joints() != model.n:
+        raise SimulationError(f"{path} has {lib.sct_shared_n_joints()} joints, the model {model.n}")
+    return lib
+
+
+class CBackend:
+    """The generated C in the loop: every law evaluation is a ctypes call into libsct_shared."""
+
+    name = "c"
+
+    def __init__(self, model: Model, law: str, variant: str = "cofactor", lib: ctypes.CDLL | None = None):
+        if variant != "cofactor":
+            raise SimulationError(f"variant {variant!r} is not in the generated C (CasADi back end only)")
+        lib = lib if lib is not None else load_shared(model)
+        n = self.n = model.n
+        P = ctypes.POINTER(ctypes.c_double)
+        d = ctypes.c_double
+        self._law = getattr(lib, f"sct_d_{law}")
+        self._law.argtypes = [P, P, P, d, d, P, P]
+        self._kin = lib.sct_d_kinematics
+        self._kin.argtypes = [P, P, P, P, P]
+        self._cf = lib.sct_d_closed_forms
+        self._cf.argtypes = [P, P, P, P, P, P, P]
+        self._gj = lib.sct_d_gjacobian
+        self._gj.argtypes = [P, P, P]
+        for fn in (self._law, self._kin, self._cf, self._gj):
+            fn.restype = ctypes.c_int
+        self.law = law
+        self._buf = {k: np.zeros(s) for k, s in (("q", 4), ("phi", n), ("S", 6), ("pd", n), ("w0", 3),
+                                                   ("p_e", 3), ("R_e", 9), ("r_0g", 3), ("det", 1), ("adj", 36),
+                                                   ("ncof", n), ("c", 3), ("cTc", 1), ("J", 6 * n))}
+        self._ptr = {k: v.ctypes.data_as(P) for k, v in self._buf.items()}
+
+    def _rates(self, x: np.ndarray, spec: RunSpec):
+        b, p = self._buf, self._ptr
+        b["q"][:] = x[:4]
+        b["phi"][:] = x[4:]
+        st = self._law(p["q"], p["phi"], p["S"], spec.ell, spec.param, p["pd"], p["w0"])
+        if st != 0:      # SCT_E_SINGULAR (a non-SC law at a singularity): not finite
+            return np.full(4 + self.n, np.nan), np.full(self.n, np.nan), np.full(3, np.nan)
+        pd, w0 = b["pd"].copy(), b["w0"].copy()
+        return np.array(quat_rate(w0, x[:4]) + list(pd)), pd, w0
+
+    def _step(self, x: np.ndarray, h: float, spec: RunSpec):
+        k1, pd1, w01 = self._rates(x, spec)
+        k2 = self._rates(x + (h / 2) * k1, spec)[0]
+        k3 = self._rates(x + (h / 2) * k2, spec)[0]
+        k4 = self._rates(x + h * k3, spec)[0]
+        xn = x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+        q = xn[:4]
+        xn[:4] = q * (1.0 / math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]))
+        return xn, pd1, w01
+
+    def _diag(self, x: np.ndarray, pd: np.ndarray, w0: np.ndarray) -> np.ndarray:
+        b, p = self._buf, self._ptr
+        b["q"][:] = x[:4]
+        b["phi"][:] = x[4:]
+        self._kin(p["q"], p["phi"], p["p_e"], p["R_e"], p["r_0g"])
+        self._cf(p["q"], p["phi"], p["det"], p["adj"], p["ncof"], p["c"], p["cTc"])
+        self._gj(p["q"], p["phi"], p["J"])
+        J = b["J"].reshape(6, self.n)          # row-major
+        return np.concatenate([pd, w0, b["p_e"], b["r_0g"], b["det"], b["cTc"], J @ pd])
+
+    def steps(self, x0: np.ndarray, h: float, k: int, spec: RunSpec):
+        self._buf["S"][:] = spec.S
+        X, D = np.zeros((k, 4 + self.n)), np.zeros((k, len(X_COLUMNS_DIAG)))
+        x = np.array(x0, float)
+        for i in range(k):
+            xn, pd, w0 = self._step(x, h, spec)
+            D[i] = self._diag(x, pd, w0)
+            X[i] = x = xn
+        return X, D
+
+    def diag(self, x: np.ndarray, spec: RunSpec) -> np.ndarray:
+        self._buf["S"][:] = spec.S
+        _, pd, w0 = self._rates(np.asarray(x, float), spec)
+        return self._diag(np.asarray(x, float), pd, w0)
+
+
+X_COLUMNS_DIAG = [f"{name}{k + 1}" if size > 1 else name for name, size in DIAG for k in range(size)]
+
+
+def make_backend(name: str, model: Model, law: str, variant: str = "cofactor", **kw):
+    if name == "casadi":
+        return CasadiBackend(model, law, variant, **kw)
+    if name == "c":
+        return CBackend(model, law, variant, **kw)
+    raise SimulationError(f"unknown back end {name!r} (casadi or c)")
+
+
+# ------------------------------------------------------------------------ trajectory
+
+@dataclass
+class Trajectory:
+    """A simulated run: states and per-state diagnostics, and derived paper quantities."""
+
+    spec: RunSpec
+    dt: float
+    backend: str
+    t: np.ndarray
+    x: np.ndarray            # [q; phi] per row
+    d: np.ndarray            # diagnostics per row (DIAG order)
+    stop: str
+    extra: dict = field(default_factory=dict)
+
+    def _col(self, name):
+        off = 0
+        for nm, size in DIAG:
+            if nm == name:
+                return self.d[:, off] if size == 1 else self.d[:, off:off + size]
+            off += size
+        raise KeyError(name)
+
+    @property
+    def q(self):
+        return self.x[:, :4]
+
+    @property
+    def phi(self):
+        return self.x[:, 4:]
+
+    @property
+    def phidot(self):
+        return self._col("phidot")
+
+    @property
+    def w0(self):
+        return self._col("w0")
+
+    @property
+    def det_A(self):
+        return self._col("det_A")
+
+    @property
+    def cTc(self):
+        return self._col("cTc")
+
+    @property
+    def joint_speed(self):
+        return np.linalg.norm(self.phidot, axis=1)
+
+    @property
+    def ee_speed(self):
+        return np.linalg.norm(self._col("v_e"), axis=1)
+
+    @property
+    def r_0(self):
+        """Base centroid: r_0 = r_g - r_0g, r_g fixed with r_0(0) = 0."""
+        r = self._col("r_0g")
+        return r[0] - r
+
+    @property
+    def p_e(self):
+        """End-effector point in the inertial frame, p_e_abs = r_0 + p_e."""
+        return self.r_0 + self._col("p_e")
+
+    @property
+    def rotvec(self):
+        return rotation_vector(self.q)
+
+    @property
+    def base_angle(self):
+        """Base rotation angle |log R_0| [rad]."""
+        return np.linalg.norm(self.rotvec, axis=1)
+
+    @property
+    def direction(self):
+        v = np.asarray(self.spec.S[:3], float)
+        return v / np.linalg.norm(v)
+
+    @property
+    def travel(self):
+        """End-effector travel along the commanded line [m]."""
+        return (self.p_e - self.p_e[0]) @ self.direction
+
+    @property
+    def off_line(self):
+        """Distance of the end effector from the commanded line [m]."""
+        dp = self.p_e - self.p_e[0]
+        return np.linalg.norm(dp - np.outer(dp @ self.direction, self.direction), axis=1)
+
+    def columns(self) -> tuple[list[str], np.ndarray]:
+        """The CSV columns: t, phi, phidot, p_e (inertial), base rotation vector, det(A), c^T c,
+        and the helpers travel, joint speed, end-effector speed, base angle, quaternion."""
+        n = self.phi.shape[1]
+        names = (["t"] + [f"phi{i + 1}" for i in range(n)] + [f"phidot{i + 1}" for i in range(n)]
+                 + ["p_e_x", "p_e_y", "p_e_z", "rotvec_x", "rotvec_y", "rotvec_z", "det_A", "cTc",
+                    "travel", "joint_speed", "ee_speed", "base_angle", "q_w", "q_x", "q_y", "q_z"])
+        data = np.column_stack([self.t, self.phi, self.phidot, self.p_e, self.rotvec, self.det_A, self.cTc,
+                                self.travel, self.joint_speed, self.ee_speed, self.base_angle, self.q])
+        return names, data
+
+    def write_csv(self, path: Path) -> None:
+        names, data = self.columns()
+        with open(path, "w", newline="") as fh:
+            fh.write(f"# {self.spec.name}: law {self.spec.law} ({self.spec.variant}), dt {self.dt:g} s, "
+                     f"back end {self.backend}, stop: {self.stop}. Units: s, rad, rad/s, m, rad, -, kg^2 m^4\n")
+            w = csv.writer(fh)
+            w.writerow(names)
+            for row in data:
+                w.writerow([f"{v:.12g}" for v in row])
+
+
+# ------------------------------------------------------------------------ integrator
+
+def _violation(d: np.ndarray, n: int, v0: float, first: bool) -> str | None:
+    """The stop rule a state's diagnostics meet, if any (PAPER_CLAIMS.md)."""
+    if not np.all(np.isfinite(d)) or np.linalg.norm(d[:n]) > UNSTABLE_SPEED:
+        return STOP_UNSTABLE
+    if not first and np.linalg.norm(d[-6:]) < STALL_RATIO * v0:
+        return STOP_STALLED
+    return None
+
+
+def simulate(model: Model, spec: RunSpec, dt: float = DEFAULT_DT, backend="casadi",
+             chunk: int = CHUNK, progress=None) -> Trajectory:
+    """Integrate ``spec`` with RK4 of step ``dt`` until a stop rule fires (module docstring).
+
+    ``backend`` is a back-end name or an instance from ``make_backend``."""
+    if not (dt > 0 and math.isfinite(dt)):
+        raise SimulationError(f"step must be positive, got {dt!r}")
+    be = make_backend(backend, model, spec.law, spec.variant) if isinstance(backend, str) else backend
+    n = model.n
+    x = np.concatenate([[1.0, 0.0, 0.0, 0.0], np.asarray(spec.phi0, float)])
+    v0 = float(np.linalg.norm(be.diag(x, spec)[-6:]))
+    T, X, D = np.zeros(1), x[None, :], np.zeros((0, len(X_COLUMNS_DIAG)))   # len(X) = len(D) + 1
+    n_total = max(1, int(math.ceil(spec.t_max / dt - 1e-9)))
+    stop = STOP_TIME
+    while len(X) - 1 < n_total:
+        done = len(X) - 1
+        k = min(chunk, n_total - done)
+        Xc, Dc = be.steps(X[-1], dt, k, spec)      # Dc[i]: diagnostics of state done + i
+        hit = next(((i, r) for i in range(k) if (r := _violation(Dc[i], n, v0, done + i == 0))), None)
+        if hit is None:
+            X, D = np.vstack([X, Xc]), np.vstack([D, Dc])
+            T = np.concatenate([T, T[done] + dt * np.arange(1, k + 1)])
+            if progress:
+                progress(T[-1])
+            continue
+        i, stop = hit
+        j = done + i                                # first state that meets the rule
+        X = np.vstack([X, Xc[:i]])[:j]
+        D = np.vstack([D, Dc[:i]])[:j]
+        T = np.concatenate([T, T[done] + dt * np.arange(1, i + 1)])[:j]
+        if j == 0:                                  # unstable at the start: nothing to refine
+            X, D, T = x[None, :], Dc[:1], np.zeros(1)
+            return Trajectory(spec=spec, dt=dt, backend=be.name, t=T, x=X, d=D, stop=stop)
+        xr, dr, hr = _refine(be, spec, X[-1], dt, stop, v0, n)
+        X, D, T = np.vstack([X, xr]), np.vstack([D, dr]), np.append(T, T[-1] + hr)
+        return Trajectory(spec=spec, dt=dt, backend=be.name, t=T, x=X, d=D, stop=stop)
+    D = np.vstack([D, be.diag(X[-1], spec)])
+    return Trajectory(spec=spec, dt=dt, backend=be.name, t=T, x=X, d=D, stop=stop)
+
+
+def _refine(be, spec: RunSpec, x_prev: np.ndarray, h: float, reason: str, v0: float, n: int, iters: int = 48):
+    """Step length h* in (0, h] at which the stop rule ``reason`` is met exactly (bisection on
+    log(|phidot|/UNSTABLE_SPEED) or log(|v_e|/(STALL_RATIO v0)))."""
+
+    def g(hh):
+        xn = be.steps(x_prev, hh, 1, spec)[0][0]
+        dn = be.diag(xn, spec)
+        if not np.all(np.isfinite(dn)):
+            return xn, dn, np.inf if reason == STOP_UNSTABLE else -np.inf
+        if reason == STOP_UNSTABLE:
+            return xn, dn, math.log(max(np.linalg.norm(dn[:n]), 1e-300) / UNSTABLE_SPEED)
+        return xn, dn, math.log(STALL_RATIO * v0 / max(np.linalg.norm(dn[-6:]), 1e-300))
+
+    lo, hi = 0.0, h
+    best = g(hi)
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        r = g(mid)
+        if r[2] >= 0:
+            hi, best = mid, r
+        else:
+            lo = mid
+    return best[0], best[1], hi

@@ -1,0 +1,589 @@
+/* teleop_loop: a fixed-rate teleoperation loop over the generated laws (issue 5).
+ *
+ *   teleop_loop [options] [COMMANDS|-]
+ *
+ * Reads operator commands, one per line, from COMMANDS (or stdin):
+ *
+ *       S1 S2 S3 S4 S5 S6 l [steps]
+ *
+ * S the end-effector command screw [v; w] (inertial frame; normalized here, S = 0 holds
+ * the arm still), l the magnitude (xdot = l S), steps how many control periods the command
+ * is held (a positive integer, default 1). Blank lines and lines starting with '#' are
+ * skipped. For every control period of length dt the loop evaluates the law and integrates
+ * the zero-momentum state, base attitude quat [w, x, y, z] (base -> inertial) and joint
+ * angles phi, by RK4 (or explicit Euler) with the command held over the period:
+ *
+ *       phidot, w0 = law(quat, phi, S, l, param)
+ *       d(quat)/dt = 1/2 [0; w0] (x) quat       (w0 in the inertial frame)
+ *       d(phi)/dt  = phidot
+ *
+ * and writes state lines "t phi[1..n] quat[w x y z] phidot[1..n] status" (stdout or --out).
+ * The state is kept in double; --precision float evaluates the law in float (sct_f_*).
+ *
+ * Safe stop: a malformed command (wrong count of numbers, a token that is not a number, a
+ * non-finite value, a bad step count, an over-long line) or a law status other than SCT_OK
+ * sets the joint rates to zero, writes a last state line with status "SAFE_STOP", names
+ * the line on stderr, and exits with status 3. Usage errors exit with status 2.
+ *
+ * At the end the per-step execution time (law evaluations + integration, measured with
+ * clock_gettime(CLOCK_MONOTONIC), I/O excluded) is printed on stderr: min, median, p99,
+ * max, mean over all steps. --repeat-last N holds the last command for N more steps (for
+ * timing statistics over >= 1e5 steps); --realtime sleeps to the period (clock_nanosleep,
+ * absolute deadlines) and counts overruns.
+ */
+#define _POSIX_C_SOURCE 200809L
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "sc_teleop.h"
+
+#define MAX_LINE 4096
+#define N_LAW_IN (4 + SCT_N + 6 + 1 + 1)
+#define N_LAW_OUT (SCT_N + 3)
+#define EXIT_USAGE 2
+#define EXIT_SAFE_STOP 3
+
+typedef struct {
+    double quat[4];
+    double phi[SCT_N];
+} state_t;
+
+typedef struct {
+    int index;          /* function table index of the law */
+    int use_float;
+    double param;
+    double S[6];
+    double ell;
+} law_t;
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "usage: teleop_loop [--law NAME] [--precision double|float] [--dt SECONDS]\n"
+            "                   [--param P] [--integrator rk4|euler] [--phi0 a,b,...] [--quat0 w,x,y,z]\n"
+            "                   [--repeat-last N] [--every K] [--out FILE] [--no-state] [--realtime]\n"
+            "                   [COMMANDS|-]\n"
+            "commands: one per line, \"S1 S2 S3 S4 S5 S6 l [steps]\"\n");
+}
+
+static int is_space(char c)
+{
+    return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';
+}
+
+/* One evaluation of the law at (quat, phi): phidot and w0 in double. Returns the status. */
+static int eval_law(const law_t *law, const double quat[4], const double phi[SCT_N], double phidot[SCT_N],
+                    double w0[3])
+{
+    double in[N_LAW_IN], out[N_LAW_OUT];
+    int k, st;
+    for (k = 0; k < 4; ++k) {
+        in[k] = quat[k];
+    }
+    for (k = 0; k < SCT_N; ++k) {
+        in[4 + k] = phi[k];
+    }
+    for (k = 0; k < 6; ++k) {
+        in[4 + SCT_N + k] = law->S[k];
+    }
+    in[4 + SCT_N + 6] = law->ell;
+    in[4 + SCT_N + 7] = law->param;
+    if (law->use_float) {
+        float in_f[N_LAW_IN], out_f[N_LAW_OUT];
+        for (k = 0; k < N_LAW_IN; ++k) {
+            in_f[k] = (float)in[k];
+        }
+        st = sct_f_call(law->index, in_f, out_f);
+        for (k = 0; k < N_LAW_OUT; ++k) {
+            out[k] = (double)out_f[k];
+        }
+    } else {
+        st = sct_d_call(law->index, in, out);
+    }
+    for (k = 0; k < SCT_N; ++k) {
+        phidot[k] = out[k];
+    }
+    for (k = 0; k < 3; ++k) {
+        w0[k] = out[SCT_N + k];
+    }
+    return st;
+}
+
+static void normalize_quat(double q[4])
+{
+    double s = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    int k;
+    for (k = 0; k < 4; ++k) {
+        q[k] /= s;
+    }
+}
+
+/* The state derivative; dq = 1/2 [0; w] (x) q. */
+static int deriv(const law_t *law, const state_t *x, state_t *dx, double phidot_out[SCT_N])
+{
+    double q[4], phidot[SCT_N], w[3];
+    int k, st;
+    memcpy(q, x->quat, sizeof q);
+    normalize_quat(q);   /* RK4 stages leave |q| = 1 + O(h^2); the API accepts 1e-5 */
+    st = eval_law(law, q, x->phi, phidot, w);
+    dx->quat[0] = 0.5 * (-w[0] * q[1] - w[1] * q[2] - w[2] * q[3]);
+    dx->quat[1] = 0.5 * (w[0] * q[0] + w[1] * q[3] - w[2] * q[2]);
+    dx->quat[2] = 0.5 * (-w[0] * q[3] + w[1] * q[0] + w[2] * q[1]);
+    dx->quat[3] = 0.5 * (w[0] * q[2] - w[1] * q[1] + w[2] * q[0]);
+    for (k = 0; k < SCT_N; ++k) {
+        dx->phi[k] = phidot[k];
+        if (phidot_out != NULL) {
+            phidot_out[k] = phidot[k];
+        }
+    }
+    return st;
+}
+
+static void axpy(state_t *y, const state_t *x, double a, const state_t *d)
+{
+    int k;
+    for (k = 0; k < 4; ++k) {
+        y->quat[k] = x->quat[k] + a * d->quat[k];
+    }
+    for (k = 0; k < SCT_N; ++k) {
+        y->phi[k] = x->phi[k] + a * d->phi[k];
+    }
+}
+
+/* One control period. Returns the first nonzero law status (the state is then unchanged). */
+static int step(const law_t *law, state_t *x, double dt, int rk4, double phidot[SCT_N])
+{
+    state_t k1, k2, k3, k4, tmp, next;
+    int st, k;
+    st = deriv(law, x, &k1, phidot);
+    if (st != SCT_OK) {
+        return st;
+    }
+    if (!rk4) {
+        axpy(&next, x, dt, &k1);
+    } else {
+        axpy(&tmp, x, 0.5 * dt, &k1);
+        if ((st = deriv(law, &tmp, &k2, NULL)) != SCT_OK) {
+            return st;
+        }
+        axpy(&tmp, x, 0.5 * dt, &k2);
+        if ((st = deriv(law, &tmp, &k3, NULL)) != SCT_OK) {
+            return st;
+        }
+        axpy(&tmp, x, dt, &k3);
+        if ((st = deriv(law, &tmp, &k4, NULL)) != SCT_OK) {
+            return st;
+        }
+        for (k = 0; k < 4; ++k) {
+            next.quat[k] = x->quat[k] + dt / 6.0 * (k1.quat[k] + 2.0 * k2.quat[k] + 2.0 * k3.quat[k] + k4.quat[k]);
+        }
+        for (k = 0; k < SCT_N; ++k) {
+            next.phi[k] = x->phi[k] + dt / 6.0 * (k1.phi[k] + 2.0 * k2.phi[k] + 2.0 * k3.phi[k] + k4.phi[k]);
+        }
+    }
+    normalize_quat(next.quat);
+    *x = next;
+    return SCT_OK;
+}
+
+static void write_state(FILE *f, double t, const state_t *x, const double phidot[SCT_N], const char *status)
+{
+    int k;
+    fprintf(f, "%.9f", t);
+    for (k = 0; k < SCT_N; ++k) {
+        fprintf(f, " %.17g", x->phi[k]);
+    }
+    for (k = 0; k < 4; ++k) {
+        fprintf(f, " %.17g", x->quat[k]);
+    }
+    for (k = 0; k < SCT_N; ++k) {
+        fprintf(f, " %.17g", phidot[k]);
+    }
+    fprintf(f, " %s\n", status);
+}
+
+/* Parse "S1..S6 l [steps]". Returns 0, or -1 with a reason in msg. */
+static int parse_command(char *line, double S[6], double *ell, long *steps, char *msg, size_t msglen)
+{
+    double v[8];
+    int count = 0;
+    char *p = line;
+    for (;;) {
+        char *end;
+        double x;
+        while (*p != '\0' && is_space(*p)) {
+            ++p;
+        }
+        if (*p == '\0') {
+            break;
+        }
+        errno = 0;
+        x = strtod(p, &end);
+        if (end == p || (*end != '\0' && !is_space(*end))) {
+            int k;
+            char tok[25];
+            for (k = 0; k < 24 && p[k] != '\0' && !is_space(p[k]); ++k) {
+                tok[k] = (p[k] >= 32 && p[k] < 127) ? p[k] : '?';
+            }
+            tok[k] = '\0';
+            snprintf(msg, msglen, "not a number: '%s'", tok);
+            return -1;
+        }
+        if (count < 8) {
+            v[count] = x;
+        }
+        ++count;
+        p = end;
+    }
+    if (count != 7 && count != 8) {
+        snprintf(msg, msglen, "expected 7 or 8 numbers (S1..S6 l [steps]), got %d", count);
+        return -1;
+    }
+    {
+        int k;
+        double n2 = 0.0;
+        for (k = 0; k < 7; ++k) {
+            if (!isfinite(v[k])) {
+                snprintf(msg, msglen, "non-finite value in field %d", k + 1);
+                return -1;
+            }
+        }
+        for (k = 0; k < 6; ++k) {
+            n2 += v[k] * v[k];
+        }
+        if (!isfinite(n2)) {
+            snprintf(msg, msglen, "|S| overflows");
+            return -1;
+        }
+        for (k = 0; k < 6; ++k) {
+            S[k] = n2 > 0.0 ? v[k] / sqrt(n2) : 0.0;
+        }
+        *ell = v[6];
+    }
+    *steps = 1;
+    if (count == 8) {
+        if (!(v[7] >= 1.0 && v[7] <= 1e12 && floor(v[7]) == v[7])) {
+            snprintf(msg, msglen, "steps must be a positive integer");
+            return -1;
+        }
+        *steps = (long)v[7];
+    }
+    return 0;
+}
+
+static int parse_list(const char *text, double *out, int n)
+{
+    const char *p = text;
+    int k;
+    for (k = 0; k < n; ++k) {
+        char *end;
+        out[k] = strtod(p, &end);
+        if (end == p || !isfinite(out[k])) {
+            return -1;
+        }
+        p = end;
+        if (k < n - 1) {
+            if (*p != ',') {
+                return -1;
+            }
+            ++p;
+        }
+    }
+    return *p == '\0' ? 0 : -1;
+}
+
+static int cmp_long(const void *a, const void *b)
+{
+    long x = *(const long *)a, y = *(const long *)b;
+    return (x > y) - (x < y);
+}
+
+typedef struct {
+    long *ns;
+    size_t n, cap;
+    int overflow;
+} timings_t;
+
+static void record(timings_t *t, long ns)
+{
+    if (t->n == t->cap) {
+        size_t cap = t->cap ? 2 * t->cap : 65536;
+        long *p = (long *)realloc(t->ns, cap * sizeof *p);
+        if (p == NULL) {
+            t->overflow = 1;
+            return;
+        }
+        t->ns = p;
+        t->cap = cap;
+    }
+    t->ns[t->n++] = ns;
+}
+
+static long elapsed_ns(const struct timespec *a, const struct timespec *b)
+{
+    return (long)(b->tv_sec - a->tv_sec) * 1000000000L + (b->tv_nsec - a->tv_nsec);
+}
+
+static void print_timing(timings_t *t, const char *law, const char *precision, int rk4, double dt,
+                         long overruns, int realtime)
+{
+    size_t n = t->n;
+    double mean = 0.0;
+    size_t k;
+    if (n == 0) {
+        fprintf(stderr, "teleop_loop: no steps timed\n");
+        return;
+    }
+    qsort(t->ns, n, sizeof *t->ns, cmp_long);
+    for (k = 0; k < n; ++k) {
+        mean += (double)t->ns[k];
+    }
+    mean /= (double)n;
+    fprintf(stderr, "teleop_loop: %s (%s), %s, dt = %g s: per-step execution time over %lu steps%s\n", law,
+            precision, rk4 ? "RK4 (4 law evaluations per step)" : "Euler (1 law evaluation per step)", dt,
+            (unsigned long)n, t->overflow ? " (timing buffer full: later steps not recorded)" : "");
+    fprintf(stderr, "| min | median | p99 | max | mean | overruns of dt |\n");
+    fprintf(stderr, "|---:|---:|---:|---:|---:|---:|\n");
+    fprintf(stderr, "| %.2f us | %.2f us | %.2f us | %.2f us | %.2f us | %ld%s |\n", (double)t->ns[0] / 1e3,
+            (double)t->ns[(n - 1) / 2] / 1e3, (double)t->ns[(size_t)((double)(n - 1) * 0.99)] / 1e3,
+            (double)t->ns[n - 1] / 1e3, mean / 1e3, overruns, realtime ? "" : " (not paced)");
+}
+
+int main(int argc, char **argv)
+{
+    static char line[MAX_LINE + 2];
+    const char *law_name = "sc_nullspace", *precision = "double", *in_path = NULL, *out_path = NULL;
+    double dt = 0.01, param = 0.0, t = 0.0;
+    int have_param = 0, rk4 = 1, write_states = 1, realtime = 0, a, k, rc = 0;
+    long repeat_last = 0, every = 1, lineno = 0, step_no = 0, overruns = 0;
+    FILE *in = stdin, *out = stdout;
+    law_t law;
+    state_t x;
+    double phidot[SCT_N];
+    timings_t tm = {NULL, 0, 0, 0};
+    struct timespec next_tick;
+    int have_command = 0;
+
+    x.quat[0] = 1.0;
+    x.quat[1] = x.quat[2] = x.quat[3] = 0.0;
+    for (k = 0; k < SCT_N; ++k) {
+        x.phi[k] = 0.5;
+        phidot[k] = 0.0;
+    }
+    for (a = 1; a < argc; ++a) {
+        const char *o = argv[a];
+        const char *v = a + 1 < argc ? argv[a + 1] : NULL;
+        char *end = NULL;
+        if (strcmp(o, "--help") == 0 || strcmp(o, "-h") == 0) {
+            usage(stdout);
+            return 0;
+        } else if (strcmp(o, "--no-state") == 0) {
+            write_states = 0;
+        } else if (strcmp(o, "--realtime") == 0) {
+            realtime = 1;
+        } else if (o[0] == '-' && o[1] == '-' && v == NULL) {
+            fprintf(stderr, "teleop_loop: option %s needs a value\n", o);
+            return EXIT_USAGE;
+        } else if (strcmp(o, "--law") == 0) {
+            law_name = argv[++a];
+        } else if (strcmp(o, "--precision") == 0) {
+            precision = argv[++a];
+        } else if (strcmp(o, "--dt") == 0) {
+            dt = strtod(argv[++a], &end);
+            if (*end != '\0' || !(dt > 0.0) || !isfinite(dt)) {
+                fprintf(stderr, "teleop_loop: --dt must be a positive number\n");
+                return EXIT_USAGE;
+            }
+        } else if (strcmp(o, "--param") == 0) {
+            param = strtod(argv[++a], &end);
+            have_param = 1;
+            if (*end != '\0' || !isfinite(param)) {
+                fprintf(stderr, "teleop_loop: --param must be a finite number\n");
+                return EXIT_USAGE;
+            }
+        } else if (strcmp(o, "--integrator") == 0) {
+            ++a;
+            if (strcmp(argv[a], "rk4") == 0) {
+                rk4 = 1;
+            } else if (strcmp(argv[a], "euler") == 0) {
+                rk4 = 0;
+            } else {
+                fprintf(stderr, "teleop_loop: --integrator must be rk4 or euler\n");
+                return EXIT_USAGE;
+            }
+        } else if (strcmp(o, "--phi0") == 0) {
+            if (parse_list(argv[++a], x.phi, SCT_N) != 0) {
+                fprintf(stderr, "teleop_loop: --phi0 needs %d comma-separated finite numbers\n", SCT_N);
+                return EXIT_USAGE;
+            }
+        } else if (strcmp(o, "--quat0") == 0) {
+            double s;
+            if (parse_list(argv[++a], x.quat, 4) != 0) {
+                fprintf(stderr, "teleop_loop: --quat0 needs 4 comma-separated finite numbers\n");
+                return EXIT_USAGE;
+            }
+            s = x.quat[0] * x.quat[0] + x.quat[1] * x.quat[1] + x.quat[2] * x.quat[2] + x.quat[3] * x.quat[3];
+            if (!(fabs(s - 1.0) <= SCT_QUAT_TOL)) {
+                fprintf(stderr, "teleop_loop: --quat0 is not a unit quaternion\n");
+                return EXIT_USAGE;
+            }
+        } else if (strcmp(o, "--repeat-last") == 0 || strcmp(o, "--every") == 0) {
+            long n = strtol(argv[++a], &end, 10);
+            if (*end != '\0' || n < (o[2] == 'r' ? 0 : 1)) {
+                fprintf(stderr, "teleop_loop: %s needs a%s integer\n", o, o[2] == 'r' ? " non-negative" : " positive");
+                return EXIT_USAGE;
+            }
+            if (o[2] == 'r') {
+                repeat_last = n;
+            } else {
+                every = n;
+            }
+        } else if (strcmp(o, "--out") == 0) {
+            out_path = argv[++a];
+        } else if (o[0] == '-' && o[1] != '\0') {
+            fprintf(stderr, "teleop_loop: unknown option '%s'\n", o);
+            usage(stderr);
+            return EXIT_USAGE;
+        } else if (in_path == NULL) {
+            in_path = o;
+        } else {
+            fprintf(stderr, "teleop_loop: more than one command file\n");
+            return EXIT_USAGE;
+        }
+    }
+    law.index = -1;
+    for (k = 0; k < SCT_N_FUNCTIONS; ++k) {
+        if (strcmp(sct_functions[k].name, law_name) == 0) {
+            law.index = k;
+        }
+    }
+    if (law.index < 0 || sct_functions[law.index].in_total != N_LAW_IN ||
+        sct_functions[law.index].out_total != N_LAW_OUT) {
+        fprintf(stderr, "teleop_loop: '%s' is not a law (quat, phi, S, ell, param -> phidot, w0)\n", law_name);
+        return EXIT_USAGE;
+    }
+    if (strcmp(precision, "double") != 0 && strcmp(precision, "float") != 0) {
+        fprintf(stderr, "teleop_loop: --precision must be double or float\n");
+        return EXIT_USAGE;
+    }
+    law.use_float = strcmp(precision, "float") == 0;
+    law.param = have_param ? param : strcmp(law_name, "sc_nullspace") == 0 ? 0.01 : strcmp(law_name, "dls") == 0 ? 0.05 : 0.0;
+    law.ell = 0.0;
+    for (k = 0; k < 6; ++k) {
+        law.S[k] = 0.0;
+    }
+    if (in_path != NULL && strcmp(in_path, "-") != 0) {
+        in = fopen(in_path, "r");
+        if (in == NULL) {
+            fprintf(stderr, "teleop_loop: cannot open '%s': %s\n", in_path, strerror(errno));
+            return EXIT_USAGE;
+        }
+    }
+    if (out_path != NULL) {
+        out = fopen(out_path, "w");
+        if (out == NULL) {
+            fprintf(stderr, "teleop_loop: cannot write '%s': %s\n", out_path, strerror(errno));
+            return EXIT_USAGE;
+        }
+    }
+    if (write_states) {
+        fprintf(out, "# t phi[1..%d] quat[w x y z] phidot[1..%d] status  (law %s, %s, dt %g, %s)\n", SCT_N, SCT_N,
+                law_name, precision, dt, rk4 ? "rk4" : "euler");
+        write_state(out, t, &x, phidot, "START");
+    }
+    clock_gettime(CLOCK_MONOTONIC, &next_tick);
+
+    for (;;) {
+        long steps = 0, s;
+        char msg[160];
+        if (fgets(line, sizeof line, in) != NULL) {
+            size_t len = strlen(line);
+            char *p = line;
+            ++lineno;
+            if (len > 0 && line[len - 1] != '\n' && !feof(in)) {
+                snprintf(msg, sizeof msg, "longer than %d characters", MAX_LINE);
+                goto safe_stop;
+            }
+            while (*p != '\0' && is_space(*p)) {
+                ++p;
+            }
+            if (*p == '\0' || *p == '#') {
+                continue;
+            }
+            if (parse_command(line, law.S, &law.ell, &steps, msg, sizeof msg) != 0) {
+                goto safe_stop;
+            }
+            have_command = 1;
+        } else if (ferror(in)) {
+            snprintf(msg, sizeof msg, "read error");
+            goto safe_stop;
+        } else if (repeat_last > 0 && have_command) {
+            steps = repeat_last;
+            repeat_last = 0;
+        } else {
+            break;
+        }
+        for (s = 0; s < steps; ++s) {
+            struct timespec t0, t1;
+            int st;
+            clock_gettime(CLOCK_MONOTONIC, &t0);
+            st = step(&law, &x, dt, rk4, phidot);
+            clock_gettime(CLOCK_MONOTONIC, &t1);
+            record(&tm, elapsed_ns(&t0, &t1));
+            if (elapsed_ns(&t0, &t1) > (long)(dt * 1e9)) {
+                ++overruns;
+            }
+            if (st != SCT_OK) {
+                snprintf(msg, sizeof msg, "step %ld: %s returned status %d (%s)", step_no + 1, law_name, st,
+                         sct_status_string(st));
+                goto safe_stop;
+            }
+            ++step_no;
+            t = (double)step_no * dt;
+            if (write_states && step_no % every == 0) {
+                write_state(out, t, &x, phidot, "OK");
+            }
+            if (realtime) {
+                next_tick.tv_nsec += (long)(dt * 1e9);
+                while (next_tick.tv_nsec >= 1000000000L) {
+                    next_tick.tv_nsec -= 1000000000L;
+                    ++next_tick.tv_sec;
+                }
+                while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next_tick, NULL) == EINTR) {
+                }
+            }
+        }
+        continue;
+    safe_stop:
+        for (k = 0; k < SCT_N; ++k) {
+            phidot[k] = 0.0;   /* the commanded joint rates: stop */
+        }
+        if (lineno > 0 && strncmp(msg, "step ", 5) != 0) {
+            fprintf(stderr, "teleop_loop: line %ld: %s; safe stop (joint rates zero) at t = %.6f s\n", lineno, msg, t);
+        } else {
+            fprintf(stderr, "teleop_loop: %s (command line %ld); safe stop (joint rates zero) at t = %.6f s\n", msg,
+                    lineno, t);
+        }
+        write_state(out, t, &x, phidot, "SAFE_STOP");
+        rc = EXIT_SAFE_STOP;
+        break;
+    }
+    if (write_states && rc == 0 && step_no % every != 0) {
+        write_state(out, t, &x, phidot, "OK");
+    }
+    if (out != stdout && fclose(out) != 0) {
+        fprintf(stderr, "teleop_loop: error writing '%s'\n", out_path);
+        rc = rc ? rc : EXIT_USAGE;
+    }
+    if (in != stdin) {
+        fclose(in);
+    }
+    print_timing(&tm, law_name, precision, rk4, dt, overruns, realtime);
+    free(tm.ns);
+    return rc;
+}

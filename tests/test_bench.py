@@ -1,0 +1,34 @@
+"""Smoke test of `sc-teleop bench` (issue 6): the quick mode runs end to end, so the
+benchmark keeps working. It is not a timed test: no timing is asserted, only that every
+part ran, the Pinocchio baseline was checked against the generated C, and the report has
+the table. Building the Pinocchio + Eigen baseline takes about a minute."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+pytest.importorskip("pinocchio")
+
+from codegen.cli import main  # noqa: E402
+
+
+def test_bench_quick_runs_and_writes_the_report(tmp_path, capsys):
+    out = tmp_path / "bench.md"
+    assert main(["bench", "--quick", "--repeats", "2", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    report = out.read_text()
+    for text in (printed, report):
+        assert "QUICK (smoke) run" in text
+        for name in ("kinematics", "gjacobian", "closed_forms", "sc_nullspace", "dls"):
+            assert re.search(rf"^\| {name} \| \d+ \| [\d.]+ \[", text, re.M), name
+        assert re.search(r"^\| -O2 -march=native \| [\d.]+ \[.*\| [\d.]+x \|$", text, re.M)
+        assert re.search(r"regenerate \+ compile: [\d.]+ s", text)
+    assert "Pinocchio + Eigen phidot vs generated C sct_d_sc_nullspace" in report
+    assert "CPU:" in report
+
+
+def test_bench_rejects_bad_repeats(capsys):
+    assert main(["bench", "--quick", "--repeats", "0"]) == 2
+    assert "--repeats" in capsys.readouterr().err

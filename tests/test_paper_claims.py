@@ -1,0 +1,173 @@
+"""The paper's claims C1-C8 (shared/spec/PAPER_CLAIMS.md) as assertions on simulated runs.
+
+Each test computes its quantity from the runs of ``harness.claims.paper_runs`` (RK4,
+dt = 0.01 s, CasADi back end; one set of runs shared by all tests) and asserts the bound
+PAPER_CLAIMS.md states. Where the reconstructed model does not reproduce the paper the
+assertion is kept and the test is a strict expected failure whose reason gives the value
+measured when it was written (`sc-teleop reproduce` prints the current one).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from harness import claims as cl
+from harness.reproduce import cached_runs, measure_all
+from harness.simulate import DEFAULT_DT, STOP_STALLED, STOP_UNSTABLE, UNSTABLE_SPEED
+
+
+@pytest.fixture(scope="session")
+def runs(model):
+    return cached_runs(model, "casadi", DEFAULT_DT)
+
+
+@pytest.fixture(scope="session")
+def claims(model, runs):
+    return measure_all(model, *runs)
+
+
+def quantity(claims, cid: str, name: str, variant: str = "cofactor") -> cl.Quantity:
+    c = next(c for c in claims if c.id == cid and c.variant == variant)
+    return next(q for q in c.quantities + c.info if q.name.startswith(name))
+
+
+# -- C1 (Figure 1) ------------------------------------------------------------------
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured 9.889: at l = 3 pinv starts at 10.11 rad/s, so the 100 rad/s stop rule caps the ratio "
+    "at 100/10.11 < 10; the blow-up itself is there (det(A) at the stop is 1.04% of its initial value)"))
+def test_c1_pinv_peak_joint_speed_at_least_10x_initial(claims):
+    q = quantity(claims, "C1", "peak joint speed / initial")
+    assert q.value >= 10
+
+
+def test_c1_pinv_stops_unstable_where_det_A_fell_below_2_percent(runs, claims):
+    assert runs[0]["run1"].stop == STOP_UNSTABLE
+    q = quantity(claims, "C1", "det(A) at stop / initial")
+    assert q.value <= 0.02
+
+
+# -- C2 (Figure 2) ------------------------------------------------------------------
+
+def test_c2_sc_pinv_joint_speed_stays_within_3x_of_its_first_tenth(claims):
+    assert quantity(claims, "C2", "max joint speed / max over first tenth").value <= 3
+
+
+def test_c2_sc_pinv_motion_tends_to_zero(runs, claims):
+    assert runs[0]["run2"].stop == STOP_STALLED
+    assert quantity(claims, "C2", "end-effector speed at end / initial").value <= 1e-3
+
+
+def test_c2_sc_pinv_end_effector_stays_on_the_commanded_line(claims):
+    assert quantity(claims, "C2", "max distance from the line").value <= 1e-6
+
+
+# -- C3, C4 (Figures 3, 4), both null-vector readings --------------------------------
+
+@pytest.mark.parametrize("variant", ["cofactor", "unit"])
+def test_c3_sc_nullspace_reconfigures_fast_at_the_start(claims, variant):
+    assert quantity(claims, "C3", "early peak joint speed run3 / run2", variant).value >= 5
+
+
+LATE_SPEEDUP_REASON = (
+    "measured late rebound 1.0 (joint speed decays monotonically to the stall) for both readings; "
+    "c^T c < eps late with the cofactor n (1.8e-6) but c_u^T c_u stays 0.86 with the unit n: "
+    "the paper's late speed-up is not reproduced (PAPER_CLAIMS.md, known failures)")
+
+
+@pytest.mark.xfail(strict=True, reason=LATE_SPEEDUP_REASON)
+@pytest.mark.parametrize("variant", ["cofactor", "unit"])
+def test_c3_joint_speed_rises_again_as_c_vanishes(claims, variant):
+    assert quantity(claims, "C3", "late joint-speed rebound", variant).value >= cl.LATE_RISE
+    assert quantity(claims, "C3", "late min of the clamp measure", variant).value < cl.EPS_PAPER
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured travel run3/run2 = 1.0085 (0.2375 m vs 0.2355 m at their stalls): sc_nullspace travels "
+    "slightly farther, not less"))
+@pytest.mark.parametrize("variant", ["cofactor", "unit"])
+def test_c3_sc_nullspace_travels_less_than_sc_pinv(claims, variant):
+    assert quantity(claims, "C3", "travel run3 / run2", variant).value < 1
+
+
+@pytest.mark.parametrize("variant", ["cofactor", "unit"])
+def test_c4_no_fast_initial_motion_from_phi2(claims, variant):
+    assert quantity(claims, "C4", "initial joint speed run4 / early peak run3", variant).value <= 0.2
+
+
+@pytest.mark.xfail(strict=True, reason=LATE_SPEEDUP_REASON.replace("C3", "C4"))
+@pytest.mark.parametrize("variant", ["cofactor", "unit"])
+def test_c4_joint_speed_rises_again_near_the_end(claims, variant):
+    assert quantity(claims, "C4", "late joint-speed rebound", variant).value >= cl.LATE_RISE
+    assert quantity(claims, "C4", "late min of the clamp measure", variant).value < cl.EPS_PAPER
+
+
+# -- C5, C6 (Figures 5, 6) ------------------------------------------------------------
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured travel run5/run4 = 0.9995 (0.10521 m vs 0.10527 m): from phi2 both laws stall at the "
+    "same distance"))
+def test_c5_sc_pinv_from_phi2_travels_farther_than_sc_nullspace(claims):
+    assert quantity(claims, "C5", "travel run5 / travel run4").value > 1
+
+
+@pytest.mark.parametrize("tag", ["(a)", "(b)"])
+def test_c6_sc_nullspace_turns_the_base_less_at_equal_travel(claims, tag):
+    assert quantity(claims, "C6", f"{tag} base angle sc_nullspace / sc_pinv").value < 1
+
+
+# -- C7 (text) ----------------------------------------------------------------------
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured 0.2038 rad (max-norm 0.143) at t = 1.8 s for the reconstructed Qi, c0 (MODEL.md reading B); "
+    "the best axis-aligned model found by `sc-teleop identify` does not reach 0.05 rad either"))
+def test_c7_run3_passes_within_0_05_rad_of_phi2(claims):
+    assert quantity(claims, "C7", "min |wrap(phi - phi2)|").value <= cl.C7_BOUND
+
+
+def test_c7_distance_respects_the_orientation_lower_bound(claims):
+    """The attitude argument of ``claims.c7_lower_bound`` is a theorem: any run-3 path is at
+    least that far from phi2, so a smaller measured distance is a bug."""
+    assert quantity(claims, "C7", "min |wrap(phi - phi2)|").value >= quantity(claims, "C7", "lower bound").value
+
+
+# -- C8 (conclusions) -----------------------------------------------------------------
+
+def test_c8_nullspace_joint_speed_grows_without_bound(runs, claims):
+    assert runs[0]["run8"].stop == STOP_UNSTABLE
+    assert quantity(claims, "C8", "nullspace: peak joint speed / initial").value >= 10
+
+
+@pytest.mark.parametrize("variant", [
+    "cofactor",
+    pytest.param("unit", marks=pytest.mark.xfail(strict=True, reason=(
+        "measured c_u^T c_u = c^T c/det(A) = 29 where nullspace reaches 10x its initial speed: with the "
+        "unit null vector c does not vanish there; the blow-up is the kinematic singularity "
+        "(det(A) -> 0) that the cofactor c^T c inherits"))),
+])
+def test_c8_nullspace_blows_up_as_c_vanishes(claims, variant):
+    assert quantity(claims, "C8", "nullspace: c", variant).value < cl.EPS_PAPER
+
+
+@pytest.mark.parametrize("variant", ["cofactor", "unit"])
+def test_c8_sc_nullspace_stays_bounded(runs, claims, variant):
+    run3 = runs[0]["run3"] if variant == "cofactor" else runs[1]["run3"]
+    assert run3.stop != STOP_UNSTABLE
+    assert quantity(claims, "C8", "sc_nullspace (run 3): max joint speed", variant).value < UNSTABLE_SPEED
+
+
+# -- convergence ----------------------------------------------------------------------
+
+def test_halving_the_step_changes_no_reported_quantity_by_more_than_1e_3(model, claims):
+    """PAPER_CLAIMS.md: every reported quantity has converged in the step. Relative change
+    |a - b| / max(|a|, |bound|): a quantity far below the bound it is held to (e.g. a distance
+    from the line of 1e-12 m against 1e-6 m) is converged when it moves by 1e-3 of the bound."""
+    half = measure_all(model, *cached_runs(model, "casadi", DEFAULT_DT / 2))
+    a, b = cl.all_quantities(claims), cl.all_quantities(half)
+    assert a.keys() == b.keys()
+    worst = {}
+    for k, qa in a.items():
+        floor = abs(qa.threshold) if qa.threshold is not None else 0.0
+        worst[k] = abs(qa.value - b[k].value) / max(abs(qa.value), floor, 1e-300)
+    bad = {k: v for k, v in worst.items() if not v <= 1e-3}
+    assert not bad, bad

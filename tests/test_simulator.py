@@ -1,0 +1,154 @@
+"""The zero-momentum simulator (harness/simulate.py; MATH.md section 6)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from harness import claims as cl
+from harness import reference as ref
+from harness.reproduce import cached_runs
+from harness.simulate import (DEFAULT_DT, PHI1, S_PAPER, STALL_RATIO, RunSpec, SimulationError,
+                              load_shared, make_backend, quat_mul, quat_rate, rotation_vector, simulate)
+from symbolic.functions import Builder
+
+from conftest import unit_screws
+
+
+def _rk4_quat(w, q, h, k):
+    for _ in range(k):
+        f = lambda qq: np.array(quat_rate(w, qq))  # noqa: E731
+        k1 = f(q)
+        k2 = f(q + h / 2 * k1)
+        k3 = f(q + h / 2 * k2)
+        k4 = f(q + h * k3)
+        q = q + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        q = q / np.linalg.norm(q)
+    return q
+
+
+def test_quaternion_rate_integrates_a_constant_inertial_rate_to_the_exact_rotation():
+    """qdot = 1/2 [0; w0] (x) q with w0 inertial: q(t) = exp(w0 t / 2) (x) q(0)."""
+    rng = np.random.default_rng(3)
+    w = rng.standard_normal(3)
+    q0 = rng.standard_normal(4)
+    q0 /= np.linalg.norm(q0)
+    q = _rk4_quat(w, q0, 0.01, 100)
+    th = np.linalg.norm(w) * 1.0
+    e = np.r_[math.cos(th / 2), math.sin(th / 2) * w / np.linalg.norm(w)]
+    assert np.allclose(q, quat_mul(e, q0), atol=1e-10)
+
+
+def test_rotation_vector_is_the_axis_angle_of_the_quaternion():
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        axis = rng.standard_normal(3)
+        axis /= np.linalg.norm(axis)
+        ang = rng.uniform(0, math.pi)
+        q = np.r_[math.cos(ang / 2), math.sin(ang / 2) * axis]
+        assert np.allclose(rotation_vector(q)[0], ang * axis, atol=1e-12)
+        assert np.allclose(rotation_vector(-q)[0], ang * axis, atol=1e-12)
+    assert np.allclose(rotation_vector([1.0, 1e-12, 0, 0])[0], [2e-12, 0, 0], rtol=1e-9)
+
+
+def test_unit_null_vector_law_matches_its_definition(model, functions):
+    """phidot = x - u sbar_u c_u^T Ht_wphi x with u = n/|n| (eq. 13, unit reading), computed
+    here literally with numpy from the reference, against the simulator's division-free form."""
+    from harness.simulate import unit_variant_law
+
+    law = unit_variant_law(Builder(model), functions)
+    sd = model.to_spacedyn()
+    rng = np.random.default_rng(11)
+    for S, eps in zip(unit_screws(rng, 30), np.r_[[0.01] * 15, [10.0] * 15]):
+        q = rng.standard_normal(4)
+        q /= np.linalg.norm(q)
+        phi = rng.uniform(-np.pi, np.pi, 7)
+        cf = ref.closed_forms(sd, q, phi)
+        mom = ref.momentum(sd, q, phi)
+        x = ref.sc_pinv(sd, q, phi, S, 2.0)["phidot"]
+        u = cf["n_cof"] / np.linalg.norm(cf["n_cof"])
+        cu = mom["Ht_wphi"] @ u
+        want = x - u * (cu @ (mom["Ht_wphi"] @ x)) / max(cu @ cu, eps)
+        got = np.array(law(q, phi, S, 2.0, eps)[0]).ravel()
+        assert np.allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+
+
+@pytest.fixture(scope="session")
+def both_backends(model):
+    return cached_runs(model, "casadi", DEFAULT_DT), cached_runs(model, "c", DEFAULT_DT)
+
+
+#: the non-SC nullspace law of run 8 divides by det(A) and c^T c: two correct double
+#: evaluations differ by eps cond(J)^2 (README, Accuracy), so after its close pass to the
+#: singularity (det(A) < 1e-3 of the initial value) the C and CasADi runs separate
+ILL_CONDITIONED_RUNS = {"run8": 1e-3}
+
+
+def test_c_in_the_loop_and_casadi_give_the_same_trajectory_to_1e_9(both_backends):
+    """Every run, every CSV column: the generated C (ctypes, libsct_shared) in the RK4 loop and
+    the CasADi Functions agree to 1e-9 (relative to the column's size, at least 1); run 8 up
+    to its first pass within det(A) < 1e-3 det(A(0)) of the singularity."""
+    (cas, _), (c, _) = both_backends
+    assert cas.keys() == c.keys()
+    for k in cas:
+        a, b = cas[k], c[k]
+        assert a.stop == b.stop, k
+        assert a.backend == "casadi" and b.backend == "c"
+        na, da = a.columns()
+        _, db = b.columns()
+        if k in ILL_CONDITIONED_RUNS:
+            m = int(np.argmax(a.det_A < ILL_CONDITIONED_RUNS[k] * a.det_A[0]))
+            assert m > 100, (k, m)
+            da, db = da[:m], db[:m]
+        assert da.shape == db.shape, k
+        err = np.abs(da - db).max(axis=0) / np.maximum(np.abs(da).max(axis=0), 1.0)
+        assert err.max() <= 1e-9, (k, na[int(err.argmax())], err.max())
+
+
+def test_shared_library_is_refused_for_another_model(model):
+    other = dataclasses.replace(model, sha256="0" * 64)
+    with pytest.raises(SimulationError, match="sha256"):
+        load_shared(other)
+    assert load_shared(model).sct_shared_n_joints() == 7
+
+
+def test_unit_variant_is_not_offered_by_the_c_backend(model):
+    with pytest.raises(SimulationError):
+        make_backend("c", model, "sc_nullspace", "unit")
+
+
+def test_stall_is_located_inside_the_step(both_backends):
+    """The stop rule fires where |v_e| = STALL_RATIO |v_e(0)| (bisection on the last step)."""
+    r5 = both_backends[0][0]["run5"]
+    assert r5.stop == "stalled"
+    assert r5.ee_speed[-1] / r5.ee_speed[0] == pytest.approx(STALL_RATIO, rel=1e-6)
+    assert r5.ee_speed[-2] / r5.ee_speed[0] > STALL_RATIO
+
+
+def test_system_centroid_stays_fixed_and_the_base_starts_at_the_origin(both_backends, functions):
+    """r_0 = r_g - r_0g: r_0(0) = 0, and the centroid r_0 + r_0g is the same at every state."""
+    r3 = both_backends[0][0]["run3"]
+    assert np.abs(r3.r_0[0]).max() == 0.0
+    kin = functions["kinematics"]
+    for i in (0, len(r3.t) // 3, len(r3.t) - 1):
+        r_0g = np.array(kin(r3.q[i], r3.phi[i])[2]).ravel()
+        assert np.allclose(r3.r_0[i] + r_0g, r3.r_0[0] + np.array(kin(r3.q[0], r3.phi[0])[2]).ravel(), atol=1e-12)
+
+
+def test_joint_path_does_not_depend_on_the_command_magnitude(model):
+    """MATH.md section 6: phidot = l f(phi, R_0), so the run at l/2 is the run at l slowed by 2."""
+    spec = RunSpec("r", "sc_nullspace", PHI1, 2.0, param=cl.EPS_PAPER)
+    fast = simulate(model, spec, 0.005)
+    slow = simulate(model, dataclasses.replace(spec, ell=spec.ell / 2, t_max=4.0), 0.01)
+    assert np.abs(fast.x - slow.x).max() < 1e-7
+
+
+def test_sc_pinv_end_effector_twist_is_l_det_A_S(both_backends):
+    """Eq. (14): J phidot = l det(A) S along the whole run (the diagnostics' v_e)."""
+    r2 = both_backends[0][0]["run2"]
+    ve = r2.d[:, -6:]
+    want = r2.spec.ell * r2.det_A[:, None] * np.array(S_PAPER)[None, :]
+    assert np.abs(ve - want).max() <= 1e-12 * r2.spec.ell
