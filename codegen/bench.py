@@ -127,6 +127,13 @@ def _eigen_version() -> str:
         return "?"
 
 
+def _loadavg() -> str:
+    try:
+        return "/".join(f"{x:.1f}" for x in os.getloadavg())
+    except OSError:
+        return "?"
+
+
 def machine_info() -> dict[str, str]:
     cpu, ncpu = platform.processor() or "?", os.cpu_count() or 0
     try:
@@ -358,6 +365,7 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print) -
     repeats = repeats or (REPEATS_QUICK if quick else REPEATS)
     min_ms = MIN_MS_QUICK if quick else MIN_MS
     res = Results(info=machine_info(), quick=quick, n_inputs=n_inputs, repeats=repeats, min_ms=min_ms)
+    res.info["load"] = _loadavg()
     res.info["pin_prefix"] = str(pin_prefix)
 
     model = load_model()
@@ -440,6 +448,7 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print) -
             rf = getattr(ref, spec.name)
             res.numpy[spec.name] = time_python(lambda *a, rf=rf: rf(sd, *a), args, calls, py_repeats)
 
+    res.info["load"] += f" at the start, {_loadavg()} at the end of the timings"
     progress("SX instruction counts")
     res.sx = instruction_counts(model)
     progress("regenerate + compile")
@@ -488,12 +497,13 @@ def render(res: Results) -> str:
     lines.append("sc_nullspace against Pinocchio + Eigen (C++), the same law from (quat, phi, S, l, eps) to phidot; "
                  "one process, repeats interleaved with sct_d_sc_nullspace called directly:")
     lines.append("")
-    lines.append("| build | sct_d_sc_nullspace ns | Pinocchio + Eigen ns | Pinocchio / ours |")
-    lines.append("|---|---:|---:|---:|")
+    lines.append("| build | sct_d_sc_nullspace ns | Pinocchio + Eigen ns | Pinocchio / ours (medians) | "
+                 "(minima) |")
+    lines.append("|---|---:|---:|---:|---:|")
     labels = {tag: flags for tag, flags, _ in FLAG_SETS}
     for tag, t in res.pin.items():
         o, p = t["sc_nullspace_direct"], t["pinocchio"]
-        lines.append(f"| {labels[tag]} | {_ns(o)} | {_ns(p)} | {p.median / o.median:.2f}x |")
+        lines.append(f"| {labels[tag]} | {_ns(o)} | {_ns(p)} | {p.median / o.median:.2f}x | {p.lo / o.lo:.2f}x |")
     lines.append("")
     rg = res.regen
     lines.append(f"regenerate + compile: {rg['total']:.1f} s (emit {rg['emit']:.1f} s in-process, "
@@ -531,6 +541,8 @@ def render_report(res: Results, table: str) -> str:
         f"- C compiler: {i['cc']}",
         f"- C++ compiler: {i['cxx']}",
         f"- {i['versions']}",
+        f"- load average (1/5/15 min): {i['load']} (other work on the machine inflates medians and maxima; "
+        "the minima are the least disturbed)",
         f"- command: `{res.command}`",
         "",
         "## Results",
@@ -592,7 +604,7 @@ def cmd_bench(args) -> int:
     res.command = "sc-teleop bench" + (" --quick" if args.quick else "") + \
         (f" --repeats {args.repeats}" if args.repeats else "")
     table = render(res)
-    print(f"CPU: {res.info['cpu']}; {res.info['cc']}; {res.info['versions']}")
+    print(f"CPU: {res.info['cpu']}; {res.info['cc']}; {res.info['versions']}; load {res.info['load']}")
     print(table)
     for c in res.checks:
         print(f"check: {c}")

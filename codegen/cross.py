@@ -425,12 +425,10 @@ def build_m4(generated: str | Path | None = None, opts=OPT_LEVELS, jobs: int | N
                 if _su_entry(su, s) is not None:
                     frames[s] = _su_entry(su, s)[0]
             worst, chain = _stack_chain(wrapper, frames, graph)
-            gen_only = {s: g for s, g in graph.items() if s.startswith("sct_f_")}
-            gen_graph = {s: {t for t in g if t.startswith("sct_f_")} for s, g in gen_only.items()}
-            call, _ = _stack_chain(wrapper, frames, gen_graph)
+            local = set(dis) | set(api_dis)       # the generated code (static helpers included)
+            call, _ = _stack_chain(wrapper, frames, {s: {t for t in graph.get(s, ()) if t in local} for s in local})
             quals = {_su_entry(su, s)[1] for s in [wrapper, raw, body] if _su_entry(su, s) is not None}
             # external callees reachable from the wrapper through the generated code
-            local = set(dis) | set(api_dis)
             ext, todo, seen = set(), [wrapper], {wrapper}
             while todo:
                 f = todo.pop()

@@ -247,13 +247,20 @@ def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: 
                                              bool(finite[near].all()) and rel[near].max() <= hc.FLOAT_NEAR_TOL))
     meta = {
         "n_random": int(rand.sum()), "n_near": int(near.sum()), "n_away": int(away.sum()),
-        "arm_exe": str(arm_exe), "x86": x86[0], "fused": cross.fused_count_armhf(arm_exe),
+        "arm_exe": str(arm_exe), "x86": _rel(x86[0]), "fused": cross.fused_count_armhf(arm_exe),
         "gcc": subprocess.run([cross.tool(cross.LINUX_TRIPLE, "gcc"), "--version"], capture_output=True,
                               text=True).stdout.splitlines()[0],
         "qemu": subprocess.run([arm[0], "--version"], capture_output=True, text=True).stdout.splitlines()[0],
         "seconds": time.perf_counter() - t0,
     }
     return rows_out, meta
+
+
+def _rel(path: str) -> str:
+    try:
+        return str(Path(path).resolve().relative_to(ROOT))
+    except ValueError:
+        return str(path)
 
 
 def cross_table(rows: list[CrossRow], meta: dict) -> str:
@@ -336,8 +343,12 @@ def run(args) -> int:
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("embedded", help="Cortex-M4F build table; armhf-under-qemu equivalence",
-                              description=__doc__.splitlines()[0])
-    p.add_argument("--generated", default=None, help="generated folder (default: generated/)")
+                              description="Cross-compile the float library for Cortex-M4F and tabulate instructions, "
+                              "flash, stack and libm calls (fails on any double-precision helper or malloc/stdio); "
+                              "then run the harness built for arm-linux-gnueabihf under qemu-arm against the "
+                              "x86-64 build.")
+    p.add_argument("--generated", default=None, help="generated folder (default: generated/); the qemu "
+                                                       "comparison samples the default model")
     p.add_argument("--opt", choices=["O2", "Os", "both"], default="both", help="optimization levels (default both)")
     p.add_argument("--samples", type=int, default=500, help="random configurations for the qemu comparison "
                                                               "(plus 10%% near-singular; default 500)")

@@ -43,10 +43,14 @@ list(TRANSFORM SCT_SOURCES PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/")
 
 add_library(sc_teleop STATIC ${SCT_SOURCES})
 target_include_directories(sc_teleop PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-set_target_properties(sc_teleop PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
-                      POSITION_INDEPENDENT_CODE ON)
-if(UNIX)
-  target_link_libraries(sc_teleop PUBLIC m)
+set_target_properties(sc_teleop PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+# -fPIC for hosted builds (a shared object may link the library); none on bare metal,
+# where it only costs flash.
+if(NOT CMAKE_SYSTEM_NAME STREQUAL "Generic")
+  set_target_properties(sc_teleop PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endif()
+if(NOT MSVC)
+  target_link_libraries(sc_teleop PUBLIC m)   # sinf, cosf, sqrtf, ... (newlib's libm on bare metal)
 endif()
 
 # The warning set the generated code is held to (CI builds with it).

@@ -21,7 +21,8 @@ the angle g is at least (g - THETA_BASE_MAX)/sqrt(7) from phi2 on any path (``ga
 cannot win and are not simulated. Stage 1 simulates run 3 (RK4, step ``--dt``, until ``--horizon`` s at l = 3) for every
 (Qi1, Qi2..7) with the base model's c0, and scores each by
 d = min_t |wrap(phi(t) - phi2)| (2-norm). Stage 2 rescans c0 for the ``--top`` best and
-reruns the winner at the reproduction step. Sensitivity: d for every single sign flip
+searches c0 continuously (compass search, stage 3) from the
+best, and reruns the winner at the reproduction step. Sensitivity: d for every single sign flip
 of the winner and for c0 lengths around it. The other claims are secondary evidence:
 the early-peak ratio of C3 is reported for every finalist.
 """
@@ -103,6 +104,21 @@ def gap_bound(gap: float, n: int = 7) -> float:
     """Lower bound on min_t |phi(t) - phi2| for a run-3 path (claims.c7_lower_bound) with the
     base rotation at most THETA_BASE_MAX."""
     return max(0.0, gap - THETA_BASE_MAX) / math.sqrt(n)
+
+
+def static_mismatch(base, cand: Candidate) -> tuple[float, float]:
+    """(distance of the end effector at phi2 from the commanded line through its position at
+    phi1, travel along the line), positions relative to the system centroid with the base
+    attitude held at E (numpy reference kinematics). On a run-3 path the first is the base
+    rotation times the lever arm (~1 deg x 2.5 m), and the travel is positive."""
+    from harness import reference as ref
+
+    sd = candidate_model(base, cand).to_spacedyn()
+    k1, k2 = ref.kinematics(sd, [1, 0, 0, 0], PHI1), ref.kinematics(sd, [1, 0, 0, 0], PHI2)
+    w = (k2["p_e"] - k2["r_0g"]) - (k1["p_e"] - k1["r_0g"])
+    u = np.array(S_PAPER[:3])
+    s = float(w @ u)
+    return float(np.linalg.norm(w - s * u)), s
 
 
 def candidate_model(base, cand: Candidate):
@@ -187,6 +203,32 @@ def _pool_map(args: list, jobs: int, progress=None, label=""):
     return out
 
 
+def pattern_search_c0(base, start: dict, dt: float, horizon: float, jobs: int, progress=None,
+                      step: float = 0.5, min_step: float = 0.05, max_evals: int = 120) -> dict:
+    """Stage 3: compass search over c0 (continuous, steps +-x, +-y, +-z halved down to
+    ``min_step``) from the best grid candidate: how much the mount alone can still gain."""
+    cur, evals = start, 0
+    while step >= min_step and evals < max_evals:
+        c = np.array(cur["cand"].c0)
+        trial = []
+        for ax in range(3):
+            for s in (1.0, -1.0):
+                v = c.copy()
+                v[ax] += s * step
+                trial.append((base, replace(cur["cand"], c0=tuple(float(x) for x in v)), dt, horizon))
+        res = _pool_map(trial, jobs)
+        evals += len(res)
+        bestr = min(res, key=lambda r: r["d"])
+        if bestr["d"] < cur["d"] - 1e-6:
+            cur = bestr
+        else:
+            step /= 2
+    if progress:
+        progress(f"stage 3: c0 compass search, {evals} runs: d = {cur['d']:.4f} rad at c0 = {list(cur['cand'].c0)}")
+    cur = dict(cur, evals=evals)
+    return cur
+
+
 def c0_grid(lengths) -> list[tuple[float, float, float]]:
     out = [(0.0, 0.0, 0.0)]
     for L in lengths:
@@ -201,7 +243,7 @@ def c0_grid(lengths) -> list[tuple[float, float, float]]:
 def identify(base, qi1: str = "all", dt: float = 0.02, horizon: float = 5.0, top: int = 8,
              c0_lengths=(0.5, 1.0, 2.0), final_dt: float = 0.01, jobs: int | None = None,
              signs: list[tuple[int, ...]] | None = None, yaw_offsets=(0,), prune: bool = True,
-             progress=None) -> dict:
+             qi1_keep: int | None = None, refine_c0: bool = True, progress=None) -> dict:
     """The search of the module docstring; returns the ranked results and the winner.
 
     Sign/yaw patterns of Qi(:,2..7) whose link attitude gap gives a lower bound (``gap_bound``)
@@ -216,11 +258,19 @@ def identify(base, qi1: str = "all", dt: float = 0.02, horizon: float = 5.0, top
     ref_screen = score(base, ref, dt, horizon)
     patterns = [(sg, yw, link_gap(sg, yw)) for sg in sign_set for yw in yaw_set]
     kept = [p for p in patterns if not (prune and gap_bound(p[2], base.n) > ref_screen["d"])]
-    stage1 = [(base, Candidate(q1, sg, c0, yw if any(yw) else ()), dt, horizon) for q1 in q1s for sg, yw, _ in kept]
+    stage1 = []
+    for sg, yw, _ in kept:
+        cands = [Candidate(q1, sg, c0, yw if any(yw) else ()) for q1 in q1s]
+        if qi1_keep is not None:
+            # heuristic screen (reported as such): Qi1 that put phi2 nearest the line, ahead
+            mism = [(static_mismatch(base, c), c) for c in cands]
+            cands = [c for (e, s), c in sorted(mism, key=lambda r: r[0][0]) if s > 0][:qi1_keep]
+        stage1 += [(base, c, dt, horizon) for c in cands]
     if progress:
         progress(f"stage 0: {len(patterns)} Qi2..7 patterns; {len(patterns) - len(kept)} pruned (attitude-gap "
                  f"lower bound > {ref_screen['d']:.4f} rad, the base model's distance)")
-        progress(f"stage 1: {len(stage1)} candidates (Qi1 {len(q1s)} x patterns {len(kept)}), "
+        progress(f"stage 1: {len(stage1)} candidates (Qi1 {len(q1s) if qi1_keep is None else qi1_keep} x patterns "
+                 f"{len(kept)}), "
                  f"run 3 to t = {horizon:g} s, dt = {dt:g} s, {jobs} processes")
     r1 = sorted(_pool_map(stage1, jobs, progress, "stage 1 "), key=lambda r: r["d"])
     finalists = r1[:top]
@@ -230,6 +280,11 @@ def identify(base, qi1: str = "all", dt: float = 0.02, horizon: float = 5.0, top
                  f"{len(stage2)} runs")
     r2 = sorted(_pool_map(stage2, jobs, progress, "stage 2 "), key=lambda r: r["d"])
     best = r2[0]["cand"]
+    refined = None
+    if refine_c0:
+        refined = pattern_search_c0(base, r2[0], dt, horizon, jobs, progress)
+        if refined["d"] < r2[0]["d"]:
+            best = refined["cand"]
     final = score(base, best, final_dt, horizon)
     reference = score(base, ref, final_dt, horizon)
     # sensitivity: single sign flips, Qi1 neighbours are the other stage-1 rows, c0 length
@@ -250,7 +305,7 @@ def identify(base, qi1: str = "all", dt: float = 0.02, horizon: float = 5.0, top
             "n_stage1": len(stage1), "n_stage2": len(stage2), "n_patterns": len(patterns),
             "n_pruned": len(patterns) - len(kept), "min_gap": min(p[2] for p in patterns),
             "best_gap": link_gap(best.signs, best.yaw()), "ref_screen": ref_screen,
-            "base_max": max(r["base_max"] for r in r1 + r2)}
+            "base_max": max(r["base_max"] for r in r1 + r2), "refined": refined}
 
 
 def report(res: dict, base_name: str) -> str:
@@ -283,6 +338,10 @@ def report(res: dict, base_name: str) -> str:
     ]
     for lab, r in res["sensitivity"]:
         lines.append(f"   {lab:<16} {r['d']:.4f}")
+    if res.get("refined") is not None:
+        rf = res["refined"]
+        lines.append(f"c0 compass search (stage 3, {rf['evals']} runs, screen dt): d = {rf['d']:.4f} rad at "
+                     f"c0 = {[round(v, 3) for v in rf['cand'].c0]} m")
     verdict = ("fits within 0.05 rad" if b["d"] <= 0.05 else
                f"nothing fits within 0.05 rad: best {b['d']:.4f} rad")
     lines.append(f"verdict: {verdict}; improvement over {base_name}: {ref['d'] - b['d']:+.4f} rad")
@@ -309,7 +368,8 @@ def cmd_identify(args) -> int:
     prog = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
     res = identify(base, qi1=args.qi1, dt=args.dt, horizon=args.horizon, top=args.top,
                    c0_lengths=tuple(args.c0_lengths), jobs=args.jobs, signs=signs,
-                   yaw_offsets=tuple(args.yaw_offsets), prune=not args.no_prune, progress=prog)
+                   yaw_offsets=tuple(args.yaw_offsets), prune=not args.no_prune, qi1_keep=args.qi1_keep,
+                   refine_c0=not args.no_refine_c0, progress=prog)
     text = report(res, Path(base.path).name)
     print(text)
     if args.out:
@@ -331,6 +391,10 @@ def register(subparsers) -> None:
     p.add_argument("--c0-lengths", type=float, nargs="+", default=[0.5, 1.0, 2.0], help="c0 lengths [m]")
     p.add_argument("--yaw-offsets", type=int, nargs="+", default=[0], choices=[0, 1, 2, -1],
                    help="also try these joint-zero offsets Qi(3,2..7) in units of pi/2 (default: 0 only)")
+    p.add_argument("--qi1-keep", type=int, default=None,
+                   help="per pattern, simulate only the K Qi1 that place phi2 nearest the commanded line "
+                        "(heuristic static screen; default: all 24)")
+    p.add_argument("--no-refine-c0", action="store_true", help="skip the continuous c0 search (stage 3)")
     p.add_argument("--no-prune", action="store_true", help="simulate every pattern (no attitude-gap bound)")
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: all CPUs)")
     p.add_argument("--out", default=None, help="also write the report to this file")
