@@ -134,16 +134,29 @@ def _loadavg() -> str:
         return "?"
 
 
-def machine_info() -> dict[str, str]:
+def cpu_info() -> str:
+    """CPU model from /proc/cpuinfo, logical CPU count, SIMD, what -march=native means."""
     cpu, ncpu = platform.processor() or "?", os.cpu_count() or 0
     try:
         lines = Path("/proc/cpuinfo").read_text().splitlines()
         models = [ln.split(":", 1)[1].strip() for ln in lines if ln.startswith("model name")]
         if models:
             cpu, ncpu = models[0], len(models)
+        flags = next((ln.split(":", 1)[1].split() for ln in lines if ln.startswith("flags")), [])
+        simd = [f.upper() for f in ("avx2", "avx512f") if f in flags]
     except OSError:
+        simd = []
+    march = "?"
+    try:
+        out = subprocess.run([os.environ.get("CC", "cc"), "-march=native", "-Q", "--help=target"],
+                             capture_output=True, text=True).stdout
+        march = re.search(r"^\s+-march=\s+(\S+)", out, re.M).group(1)
+    except (OSError, AttributeError):
         pass
+    return f"{cpu} ({ncpu} logical CPUs{''.join(', ' + x for x in simd)}; -march=native is {march})"
 
+
+def machine_info() -> dict[str, str]:
     def first_line(cmd):
         try:
             return subprocess.run(cmd, capture_output=True, text=True).stdout.splitlines()[0].strip()
@@ -160,7 +173,7 @@ def machine_info() -> dict[str, str]:
         pin_version = "?"
     return {
         "date": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-        "cpu": f"{cpu} ({ncpu} logical CPUs)",
+        "cpu": cpu_info(),
         "cc": first_line([os.environ.get("CC", "cc"), "--version"]),
         "cxx": first_line([os.environ.get("CXX", "c++"), "--version"]),
         "versions": (f"Python {platform.python_version()}, CasADi {casadi.__version__}, numpy {np.__version__}, "
@@ -212,9 +225,16 @@ def build(tag: str, flags: str, targets: list[str], jobs: int) -> Path:
     if shutil.which("make") is None:
         raise BenchError("make not found on PATH")
     bdir = BUILD_ROOT / f"bench-{tag}"
+    # make does not track flags, compilers or the CPU -march=native means: start over
+    # when any of them changed
+    stamp = f"{flags}\n{os.environ.get('CC', 'cc')}\n{os.environ.get('CXX', 'c++')}\n{cpu_info()}\n"
+    stamp_file = bdir / "build-stamp.txt"
+    if bdir.exists() and (not stamp_file.exists() or stamp_file.read_text() != stamp):
+        shutil.rmtree(bdir)
     bdir.mkdir(parents=True, exist_ok=True)
+    stamp_file.write_text(stamp)
     cmd = ["make", "-C", str(BENCH_SRC), f"-j{jobs}", f"BUILD={bdir}", f"OPT={flags}", f"GEN={GENERATED}",
-           f"EIGEN_INC={EIGEN_INC}"]
+           f"EIGEN_INC={EIGEN_INC}", f"CC={os.environ.get('CC', 'cc')}", f"CXX={os.environ.get('CXX', 'c++')}"]
     if any("pin" in t for t in targets):
         cmd.append(f"PIN_PREFIX={pinocchio_prefix()}")
     _run(cmd + [str(bdir / t) for t in targets], f"building the {tag} benchmark programs")
@@ -498,12 +518,14 @@ def render(res: Results) -> str:
                  "one process, repeats interleaved with sct_d_sc_nullspace called directly:")
     lines.append("")
     lines.append("| build | sct_d_sc_nullspace ns | Pinocchio + Eigen ns | Pinocchio / ours (medians) | "
-                 "(minima) |")
-    lines.append("|---|---:|---:|---:|---:|")
+                 "(minima) | of which Pinocchio's centroidal map + frame Jacobian ns |")
+    lines.append("|---|---:|---:|---:|---:|---:|")
     labels = {tag: flags for tag, flags, _ in FLAG_SETS}
     for tag, t in res.pin.items():
         o, p = t["sc_nullspace_direct"], t["pinocchio"]
-        lines.append(f"| {labels[tag]} | {_ns(o)} | {_ns(p)} | {p.median / o.median:.2f}x | {p.lo / o.lo:.2f}x |")
+        rb = t.get("pinocchio_rigid_body")
+        lines.append(f"| {labels[tag]} | {_ns(o)} | {_ns(p)} | {p.median / o.median:.2f}x | {p.lo / o.lo:.2f}x | "
+                     f"{_ns(rb) if rb else '?'} |")
     lines.append("")
     rg = res.regen
     lines.append(f"regenerate + compile: {rg['total']:.1f} s (emit {rg['emit']:.1f} s in-process, "

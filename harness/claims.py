@@ -21,7 +21,7 @@ Definitions used where the claim's words need a number (PAPER_CLAIMS.md gives th
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -29,10 +29,19 @@ from harness.simulate import (EPS_PAPER, PHI1, PHI2, UNSTABLE_SPEED, RunSpec,
                               Trajectory, wrap)
 
 #: time limit of every run [s]: long enough that every SC run of the default model stalls
-T_MAX = 300.0
+T_MAX = 500.0
 #: C8's nullspace run uses l = 0.1 (the joint path does not depend on l, MATH.md section 6):
 #: at l = 3 its initial joint speed (104 rad/s) already exceeds the 100 rad/s stop rule
 ELL_C8 = 0.1
+#: step of the non-SC runs (1 and 8) relative to the SC runs': their joint rates grow like
+#: 1/det(A) (1/c^T c) towards the stop, and they last a few seconds (at dt = 0.01 s run 1's
+#: stop moves by 6 % when the step is halved; at dt/10 by 1e-5)
+NON_SC_STEP = 0.1
+#: step of the unit null-vector runs (3u, 4u) relative to the SC runs': the clamped projection
+#: of the unit reading is stiff near its algorithmic singularity (gain up to |Ht_wphi|^2/eps);
+#: at dt = 0.01 s RK4 goes unstable there (a spurious 0.87 rad/s spike in run 3u at t = 115 s
+#: that is gone, with every reported value converged, at 0.005 s and below)
+UNIT_STEP = 0.5
 LATE_FRACTION = 0.9
 LATE_RISE = 2.0
 EARLY_T = 0.5
@@ -47,18 +56,19 @@ def paper_runs(t_max: float = T_MAX, variant: str = "cofactor") -> dict[str, Run
     ``variant`` selects the null-vector reading of sc_nullspace (runs 3 and 4)."""
     eps = EPS_PAPER
     runs = {
-        "run1": RunSpec("run1", "pinv", PHI1, t_max, title="Figure 1: conventional pseudoinverse, phi1"),
+        "run1": RunSpec("run1", "pinv", PHI1, t_max, title="Figure 1: conventional pseudoinverse, phi1",
+                        step_scale=NON_SC_STEP),
         "run2": RunSpec("run2", "sc_pinv", PHI1, t_max, title="Figure 2: SC pseudoinverse, phi1"),
         "run3": RunSpec("run3", "sc_nullspace", PHI1, t_max, param=eps, variant=variant,
                         title="Figure 3: SC null-space minimum disturbance, phi1 (non-optimal)"),
         "run4": RunSpec("run4", "sc_nullspace", PHI2, t_max, param=eps, variant=variant,
                         title="Figure 4: SC null-space minimum disturbance, phi2 (optimal)"),
         "run5": RunSpec("run5", "sc_pinv", PHI2, t_max, title="Figure 5: SC pseudoinverse, phi2"),
-        "run8": RunSpec("run8", "nullspace", PHI1, t_max, ell=ELL_C8,
+        "run8": RunSpec("run8", "nullspace", PHI1, t_max, ell=ELL_C8, step_scale=NON_SC_STEP,
                         title=f"C8: conventional null-space law (eq. 9), phi1, l = {ELL_C8:g}"),
     }
     if variant != "cofactor":
-        runs = {k: v for k, v in runs.items() if k in ("run3", "run4")}
+        runs = {k: replace(v, step_scale=UNIT_STEP) for k, v in runs.items() if k in ("run3", "run4")}
     return runs
 
 
@@ -74,7 +84,7 @@ class Quantity:
     threshold: float | None = None   # the number the bound compares with (for convergence floors)
 
     def text(self) -> str:
-        v = "nan" if not math.isfinite(self.value) else f"{self.value:.4g}"
+        v = "nan" if not math.isfinite(self.value) else f"{self.value:.5g}"
         return f"{self.name} = {v}{(' ' + self.unit) if self.unit else ''} ({self.bound})"
 
 

@@ -1,6 +1,7 @@
 """Figures 1-6 of the paper from simulated runs (matplotlib, PNG).
 
-Figures 1-5: joint velocities over time and the end-effector path in the x-z plane.
+Figures 1-5: joint velocities over time (and the joint speed on a log scale, where a late
+rise stays visible after the fast initial phase) and the end-effector path in the x-z plane.
 Figure 6: base attitude reaction, (a) runs 2 vs 3, (b) runs 5 vs 4, plotted against the
 end-effector travel (runs are compared at equal travel, PAPER_CLAIMS.md) and over time.
 """
@@ -38,7 +39,7 @@ def t_shown(tr: Trajectory) -> float:
 def motion_figure(tr: Trajectory, number: int, path: Path) -> Path:
     """Figure ``number``: joint velocities (one legend entry per joint) and x-z path."""
     plt = _plt()
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2), gridspec_kw={"width_ratios": [1.5, 1]})
+    fig, (ax1, ax3, ax2) = plt.subplots(1, 3, figsize=(15, 4.2), gridspec_kw={"width_ratios": [1.5, 1, 1]})
     te = t_shown(tr)
     k = int(np.searchsorted(tr.t, te)) + 1
     for i in range(tr.phidot.shape[1]):
@@ -49,6 +50,13 @@ def motion_figure(tr: Trajectory, number: int, path: Path) -> Path:
     ax1.grid(alpha=0.3)
     ax1.legend(ncol=4, fontsize=8, loc="best")
     ax1.set_title(f"joint velocities (l = {tr.spec.ell:g}; stop: {tr.stop} at t = {tr.t[-1]:.3g} s)", fontsize=9)
+    ax3.semilogy(tr.t[:k], np.maximum(tr.joint_speed[:k], 1e-300), color="k", lw=1.2, label="|phidot|")
+    ax3.set_xlabel("time t [s]")
+    ax3.set_ylabel("joint speed |phidot| [rad/s] (log)")
+    ax3.set_xlim(0, te)
+    ax3.grid(alpha=0.3, which="both")
+    ax3.legend(fontsize=8, loc="best")
+    ax3.set_title("joint speed, log scale (shows a late rise)", fontsize=9)
     p = tr.p_e
     ax2.plot(p[:, 0], p[:, 2], "-", color="C0", lw=1.5, label="end-effector path")
     d = tr.direction
@@ -102,9 +110,13 @@ def attitude_figure(pairs: list[tuple[str, Trajectory, Trajectory]], path: Path)
     return path
 
 
-def all_figures(runs: dict[str, Trajectory], out: Path) -> list[Path]:
+def all_figures(runs: dict[str, Trajectory], out: Path, unit: dict[str, Trajectory] | None = None) -> list[Path]:
+    """Figures 1-6, and Figures 3 and 4 again for the unit null-vector reading (``unit``)."""
     out.mkdir(parents=True, exist_ok=True)
     files = [motion_figure(runs[f"run{k}"], k, out / f"figure{k}.png") for k in range(1, 6)]
+    for k in (3, 4):
+        if unit and f"run{k}" in unit:
+            files.append(motion_figure(unit[f"run{k}"], k, out / f"figure{k}_unit.png"))
     files.append(attitude_figure([("a", runs["run2"], runs["run3"]), ("b", runs["run5"], runs["run4"])],
                                  out / "figure6.png"))
     return files

@@ -130,7 +130,8 @@ def of_model(model) -> Candidate:
     """The candidate a model file represents (its Qi must be on the search grid)."""
     q1 = tuple(int(round(v / HALF_PI)) for v in model.links[0].Qi)
     signs = tuple(int(np.sign(link.Qi[0])) for link in model.links[1:])
-    return Candidate(q1, signs, tuple(float(v) for v in model.c0))
+    yaws = tuple(int(round(link.Qi[2] / HALF_PI)) for link in model.links[1:])
+    return Candidate(q1, signs, tuple(float(v) for v in model.c0), yaws if any(yaws) else ())
 
 
 def run3_path(model, dt: float, horizon: float, law_fn=None):
@@ -242,8 +243,8 @@ def c0_grid(lengths) -> list[tuple[float, float, float]]:
 
 def identify(base, qi1: str = "all", dt: float = 0.02, horizon: float = 5.0, top: int = 8,
              c0_lengths=(0.5, 1.0, 2.0), final_dt: float = 0.01, jobs: int | None = None,
-             signs: list[tuple[int, ...]] | None = None, yaw_offsets=(0,), prune: bool = True,
-             qi1_keep: int | None = None, refine_c0: bool = True, progress=None) -> dict:
+             signs: list[tuple[int, ...]] | None = None, yaw_offsets=(0, 2), prune: bool = True,
+             qi1_keep: int | None = 2, refine_c0: bool = True, progress=None) -> dict:
     """The search of the module docstring; returns the ranked results and the winner.
 
     Sign/yaw patterns of Qi(:,2..7) whose link attitude gap gives a lower bound (``gap_bound``)
@@ -261,7 +262,7 @@ def identify(base, qi1: str = "all", dt: float = 0.02, horizon: float = 5.0, top
     stage1 = []
     for sg, yw, _ in kept:
         cands = [Candidate(q1, sg, c0, yw if any(yw) else ()) for q1 in q1s]
-        if qi1_keep is not None:
+        if qi1_keep is not None and qi1_keep < len(cands):
             # heuristic screen (reported as such): Qi1 that put phi2 nearest the line, ahead
             mism = [(static_mismatch(base, c), c) for c in cands]
             cands = [c for (e, s), c in sorted(mism, key=lambda r: r[0][0]) if s > 0][:qi1_keep]
@@ -282,9 +283,8 @@ def identify(base, qi1: str = "all", dt: float = 0.02, horizon: float = 5.0, top
     best = r2[0]["cand"]
     refined = None
     if refine_c0:
+        # reported as sensitivity only: an off-grid mount fitted to one number is not evidence
         refined = pattern_search_c0(base, r2[0], dt, horizon, jobs, progress)
-        if refined["d"] < r2[0]["d"]:
-            best = refined["cand"]
     final = score(base, best, final_dt, horizon)
     reference = score(base, ref, final_dt, horizon)
     # sensitivity: single sign flips, Qi1 neighbours are the other stage-1 rows, c0 length
@@ -383,17 +383,17 @@ def register(subparsers) -> None:
     p.add_argument("--model", default=None, help="base model (masses, cc; default models/rrc7.toml)")
     p.add_argument("--qi1", choices=["all", "model"], default="all",
                    help="Qi(:,1): all 24 axis-aligned rotations, or only the base model's")
-    p.add_argument("--signs", default=None, help="restrict Qi2..7 to these sign patterns, e.g. '+---,-+' style "
+    p.add_argument("--signs", default=None, help="restrict Qi2..7 to these sign patterns, e.g. '+----+,+-+--+' "
                    "(6 characters each, comma-separated)")
     p.add_argument("--dt", type=float, default=0.02, help="RK4 step of the screening runs [s] (default 0.02)")
     p.add_argument("--horizon", type=float, default=5.0, help="run-3 time searched for phi2 [s] (default 5)")
     p.add_argument("--top", type=int, default=8, help="finalists whose c0 is rescanned (default 8)")
     p.add_argument("--c0-lengths", type=float, nargs="+", default=[0.5, 1.0, 2.0], help="c0 lengths [m]")
-    p.add_argument("--yaw-offsets", type=int, nargs="+", default=[0], choices=[0, 1, 2, -1],
-                   help="also try these joint-zero offsets Qi(3,2..7) in units of pi/2 (default: 0 only)")
-    p.add_argument("--qi1-keep", type=int, default=None,
-                   help="per pattern, simulate only the K Qi1 that place phi2 nearest the commanded line "
-                        "(heuristic static screen; default: all 24)")
+    p.add_argument("--yaw-offsets", type=int, nargs="+", default=[0, 2], choices=[0, 1, 2, -1],
+                   help="joint-zero offsets Qi(3,2..7) tried, in units of pi/2 (default: 0 2, i.e. 0 and pi)")
+    p.add_argument("--qi1-keep", type=int, default=2,
+                   help="per pattern, simulate only the K Qi1 (of 24) that place phi2 nearest the commanded "
+                        "line, ahead (heuristic static screen, default 2; 24 = exhaustive)")
     p.add_argument("--no-refine-c0", action="store_true", help="skip the continuous c0 search (stage 3)")
     p.add_argument("--no-prune", action="store_true", help="simulate every pattern (no attitude-gap bound)")
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: all CPUs)")

@@ -148,6 +148,9 @@ def write_report(path: Path, model, backend: str, dt: float, t_max: float, runs:
     ]
     for k in range(1, 7):
         lines += [f"![Figure {k}]({figs_rel}/figure{k}.png)", ""]
+    lines += ["Figures 3 and 4 with the unit null vector n/|n| (MATH.md section 5):", ""]
+    for k in (3, 4):
+        lines += [f"![Figure {k}, unit null vector]({figs_rel}/figure{k}_unit.png)", ""]
     path.write_text("\n".join(lines) + "\n")
 
 
@@ -168,7 +171,7 @@ def reproduce(out: Path, backend: str = "casadi", dt: float = DEFAULT_DT, t_max:
             tr.write_csv(out / "runs" / f"{k}.csv")
     if progress:
         progress("drawing Figures 1-6")
-    figures.all_figures(runs, out / "figures")
+    figures.all_figures(runs, out / "figures", unit)
     claims = measure_all(model, runs, unit)
     write_report(out / REPORT, model, backend, dt, t_max, runs, unit, claims, time.perf_counter() - t0)
     print(cl.table(claims))

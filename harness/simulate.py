@@ -85,6 +85,8 @@ class RunSpec:
     param: float = 0.0
     variant: str = "cofactor"
     title: str = ""
+    #: the run's RK4 step is step_scale times the simulator's dt (finer for the non-SC laws)
+    step_scale: float = 1.0
 
 
 # ------------------------------------------------------------------------ quaternions
@@ -429,6 +431,7 @@ def simulate(model: Model, spec: RunSpec, dt: float = DEFAULT_DT, backend="casad
     ``backend`` is a back-end name or an instance from ``make_backend``."""
     if not (dt > 0 and math.isfinite(dt)):
         raise SimulationError(f"step must be positive, got {dt!r}")
+    dt = dt * spec.step_scale
     be = make_backend(backend, model, spec.law, spec.variant) if isinstance(backend, str) else backend
     n = model.n
     x = np.concatenate([[1.0, 0.0, 0.0, 0.0], np.asarray(spec.phi0, float)])

@@ -23,7 +23,9 @@ def test_bench_quick_runs_and_writes_the_report(tmp_path, capsys):
         assert "QUICK (smoke) run" in text
         for name in ("kinematics", "gjacobian", "closed_forms", "sc_nullspace", "dls"):
             assert re.search(rf"^\| {name} \| \d+ \| [\d.]+ \[", text, re.M), name
-        assert re.search(r"^\| -O2 -march=native \| [\d.]+ \[.*\| [\d.]+x \|$", text, re.M)
+        # ours, Pinocchio + Eigen, the ratios, Pinocchio's rigid-body part
+        assert re.search(r"^\| -O2 -march=native \| [\d.]+ \[.*\| [\d.]+ \[.*\| [\d.]+x \| [\d.]+x \| [\d.]+ \[",
+                         text, re.M)
         assert re.search(r"regenerate \+ compile: [\d.]+ s", text)
     assert "Pinocchio + Eigen phidot vs generated C sct_d_sc_nullspace" in report
     assert "CPU:" in report

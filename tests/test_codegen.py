@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 import pytest
 
 from codegen import VERSION
@@ -116,9 +117,14 @@ def test_plain_makefile_builds_float_library_for_firmware(tmp_path):
                         "-lm", "-o", str(exe)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     out = subprocess.run([str(exe)], capture_output=True, text=True).stdout.split()
-    # the double CasADi value at phi1 is 2.81464, -2.26452 (tests/test_equations.py covers 1e-10)
+    from symbolic.functions import Builder
+
+    phi1 = [0.0, -1.5707964, 0.0, 1.5707964, 0.0, 1.5707964, 0.0]
+    S = [-0.70710677, 0.0, -0.70710677, 0.0, 0.0, 0.0]
+    expect = np.array(Builder(load_model()).law("sc_nullspace")([1, 0, 0, 0], phi1, S, 3.0, 0.01)[0]).ravel()
+    scale = np.abs(expect).max()
     assert out[0] == "0"
-    assert abs(float(out[1]) - 2.814638) < 1e-3 and abs(float(out[2]) + 2.264522) < 1e-3
+    assert abs(float(out[1]) - expect[0]) < 1e-4 * scale and abs(float(out[2]) - expect[6]) < 1e-4 * scale
 
 
 def test_generate_for_a_six_joint_model_leaves_out_the_nullspace_laws(tmp_path):

@@ -40,7 +40,8 @@ def test_restricted_search_refinds_the_reading_b_residual():
     b = idf.of_model(READING_B)
     flips = [b.signs] + [tuple(-s if j == k else s for j, s in enumerate(b.signs)) for k in range(6)]
     res = idf.identify(READING_B, qi1="model", dt=0.02, horizon=3.0, top=1, c0_lengths=(2.0,),
-                       final_dt=0.01, jobs=1, signs=flips, refine_c0=False)
+                       final_dt=0.01, jobs=1, signs=flips, yaw_offsets=(0,),
+                       qi1_keep=None, refine_c0=False)
     assert res["best"]["cand"].signs == b.signs
     assert res["best"]["d"] == pytest.approx(0.2038, abs=5e-4)
     assert res["reference"]["d"] == pytest.approx(res["best"]["d"], abs=1e-12)

@@ -41,9 +41,9 @@ def test_spacedyn_singular_values_and_end_effector_position(tmp_path):
     np.testing.assert_allclose(p_e, [-0.34273, 0.05, 0.61737], atol=1e-4)
 
 
-def test_default_model_det_A_at_phi1_matches_model_md():
+def test_reading_b_det_A_at_phi1_matches_model_md():
     """MODEL.md reading B: det(J J^T) = 0.0491 at the start of the paper's runs."""
-    f = Builder(load_model()).functions()
+    f = Builder(load_model(DEFAULT_MODEL.parent / "rrc7_reading_b.toml")).functions()
     phi1 = [0.0, -np.pi / 2, 0.0, np.pi / 2, 0.0, np.pi / 2, 0.0]
     det = f["closed_forms"]([1.0, 0.0, 0.0, 0.0], phi1)[0]
     assert abs(float(det) - 0.0491) <= 0.00005

@@ -29,6 +29,7 @@ from symbolic import ModelError, load_model
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED = REPO / "models" / "rrc7.toml"
+READING_B = REPO / "models" / "rrc7_reading_b.toml"
 PI = math.pi
 
 # ---------------------------------------------------------------- the paper's numbers (MODEL.md)
@@ -102,13 +103,26 @@ def test_shipped_model_links_equal_paper_appendix(shipped):
     assert shipped.total_mass == pytest.approx(M0 + 6 * 20 + 37, rel=1e-15)
 
 
-def test_shipped_model_unknowns_are_reading_b(shipped):
-    for i, link in enumerate(shipped.links):
+def test_reading_b_model_unknowns_are_model_md_reading_b():
+    model = load_model(READING_B)
+    for i, link in enumerate(model.links):
         np.testing.assert_allclose(link.Qi, QI[i], rtol=0, atol=1e-15, err_msg=f"Qi(:,{i + 1})")
-    np.testing.assert_array_equal(shipped.c0, C0)
-    np.testing.assert_array_equal(shipped.ce, CE)
-    np.testing.assert_array_equal(shipped.Qe, QE)
+    np.testing.assert_array_equal(model.c0, C0)
+    np.testing.assert_array_equal(model.ce, CE)
+    np.testing.assert_array_equal(model.Qe, QE)
+    assert set(model.reconstructed) == RECONSTRUCTED
+
+
+def test_shipped_and_reading_b_models_differ_only_in_reconstructed_fields(shipped):
+    """The default model (identified by `sc-teleop identify`, issue 4) keeps every number
+    the paper gives and marks all it changes as reconstructed."""
+    b = load_model(READING_B)
     assert set(shipped.reconstructed) == RECONSTRUCTED
+    assert shipped.m0 == b.m0 and np.array_equal(shipped.I0, b.I0)
+    for la, lb in zip(shipped.links, b.links):
+        assert la.mass == lb.mass and np.array_equal(la.inertia, lb.inertia)
+        assert np.array_equal(la.cc_own, lb.cc_own)
+        assert (la.cc_next is None and lb.cc_next is None) or np.array_equal(la.cc_next, lb.cc_next)
 
 
 @pytest.mark.parametrize("field", ["m0", "I0", "c0", "ce", "Qe", "links", "name", "path"])
@@ -182,7 +196,9 @@ def test_cli_info_summarizes_default_model(tmp_path):
     assert len([ln for ln in out.splitlines() if re.match(r"^\s+\d+\s+(20|37)\s", ln)]) == 7
 
 
-def _check_spacedyn_json(d: dict):
+def _check_spacedyn_json(d: dict, model=None):
+    """Keys, shapes and the paper's values; the reconstructed fields against ``model``."""
+    model = load_model(SHIPPED) if model is None else model
     assert set(d) == JSON_KEYS
     n = 7
     assert d["m0"] == M0
@@ -193,17 +209,17 @@ def _check_spacedyn_json(d: dict):
     assert np.shape(d["I"]) == (n, 3, 3)
     np.testing.assert_array_equal(d["I"], [np.diag(v) for v in INERTIA_DIAGS])
     assert np.shape(d["c0"]) == (3,)
-    np.testing.assert_array_equal(d["c0"], C0)
+    np.testing.assert_array_equal(d["c0"], model.c0)
     assert np.shape(d["cc_own"]) == (n, 3)
     np.testing.assert_array_equal(d["cc_own"], CC_OWN)
     assert np.shape(d["cc_next"]) == (n - 1, 3)
     np.testing.assert_array_equal(d["cc_next"], CC_NEXT)
     assert np.shape(d["Qi"]) == (n, 3)
-    np.testing.assert_allclose(d["Qi"], QI, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(d["Qi"], [link.Qi for link in model.links], rtol=0, atol=1e-15)
     assert np.shape(d["ce"]) == (3,)
-    np.testing.assert_array_equal(d["ce"], CE)
+    np.testing.assert_array_equal(d["ce"], model.ce)
     assert np.shape(d["Qe"]) == (3,)
-    np.testing.assert_array_equal(d["Qe"], QE)
+    np.testing.assert_array_equal(d["Qe"], model.Qe)
 
 
 def test_cli_info_json_has_spacedyn_keys_shapes_and_values(shipped):

@@ -33,10 +33,9 @@ def quantity(claims, cid: str, name: str, variant: str = "cofactor") -> cl.Quant
 
 # -- C1 (Figure 1) ------------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason=(
-    "measured 9.889: at l = 3 pinv starts at 10.11 rad/s, so the 100 rad/s stop rule caps the ratio "
-    "at 100/10.11 < 10; the blow-up itself is there (det(A) at the stop is 1.04% of its initial value)"))
 def test_c1_pinv_peak_joint_speed_at_least_10x_initial(claims):
+    """With reading B (models/rrc7_reading_b.toml) this measured 9.889: pinv started at 10.11
+    rad/s there, and the 100 rad/s stop rule caps the ratio at 100/10.11."""
     q = quantity(claims, "C1", "peak joint speed / initial")
     assert q.value >= 10
 
@@ -69,22 +68,22 @@ def test_c3_sc_nullspace_reconfigures_fast_at_the_start(claims, variant):
     assert quantity(claims, "C3", "early peak joint speed run3 / run2", variant).value >= 5
 
 
-LATE_SPEEDUP_REASON = (
-    "measured late rebound 1.0 (joint speed decays monotonically to the stall) for both readings; "
-    "c^T c < eps late with the cofactor n (1.8e-6) but c_u^T c_u stays 0.86 with the unit n: "
-    "the paper's late speed-up is not reproduced (PAPER_CLAIMS.md, known failures)")
+def _cofactor_no_speedup(run: str, rebound: str):
+    return pytest.param("cofactor", marks=pytest.mark.xfail(strict=True, reason=(
+        f"measured late rebound {rebound} in {run}: with the cofactor n, c = Ht_wphi n vanishes together "
+        "with det(A) and the motion, so the joint speed decays to the stall (MATH.md section 5); the unit "
+        "null vector reproduces the speed-up")))
 
 
-@pytest.mark.xfail(strict=True, reason=LATE_SPEEDUP_REASON)
-@pytest.mark.parametrize("variant", ["cofactor", "unit"])
+@pytest.mark.parametrize("variant", [_cofactor_no_speedup("run 3", "1.02"), "unit"])
 def test_c3_joint_speed_rises_again_as_c_vanishes(claims, variant):
     assert quantity(claims, "C3", "late joint-speed rebound", variant).value >= cl.LATE_RISE
     assert quantity(claims, "C3", "late min of the clamp measure", variant).value < cl.EPS_PAPER
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "measured travel run3/run2 = 1.0085 (0.2375 m vs 0.2355 m at their stalls): sc_nullspace travels "
-    "slightly farther, not less"))
+    "measured travel run3/run2 = 1.0016 for both null-vector readings (0.4983 m against 0.4975 m at "
+    "their stalls): sc_nullspace travels slightly farther, not less"))
 @pytest.mark.parametrize("variant", ["cofactor", "unit"])
 def test_c3_sc_nullspace_travels_less_than_sc_pinv(claims, variant):
     assert quantity(claims, "C3", "travel run3 / run2", variant).value < 1
@@ -95,8 +94,7 @@ def test_c4_no_fast_initial_motion_from_phi2(claims, variant):
     assert quantity(claims, "C4", "initial joint speed run4 / early peak run3", variant).value <= 0.2
 
 
-@pytest.mark.xfail(strict=True, reason=LATE_SPEEDUP_REASON.replace("C3", "C4"))
-@pytest.mark.parametrize("variant", ["cofactor", "unit"])
+@pytest.mark.parametrize("variant", [_cofactor_no_speedup("run 4", "1.03"), "unit"])
 def test_c4_joint_speed_rises_again_near_the_end(claims, variant):
     assert quantity(claims, "C4", "late joint-speed rebound", variant).value >= cl.LATE_RISE
     assert quantity(claims, "C4", "late min of the clamp measure", variant).value < cl.EPS_PAPER
@@ -104,14 +102,14 @@ def test_c4_joint_speed_rises_again_near_the_end(claims, variant):
 
 # -- C5, C6 (Figures 5, 6) ------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason=(
-    "measured travel run5/run4 = 0.9995 (0.10521 m vs 0.10527 m): from phi2 both laws stall at the "
-    "same distance"))
 def test_c5_sc_pinv_from_phi2_travels_farther_than_sc_nullspace(claims):
+    """Holds by 0.03% (0.36154 m vs 0.36144 m); with reading B it failed (0.9995)."""
     assert quantity(claims, "C5", "travel run5 / travel run4").value > 1
 
 
-@pytest.mark.parametrize("tag", ["(a)", "(b)"])
+@pytest.mark.parametrize("tag", ["(a)", pytest.param("(b)", marks=pytest.mark.xfail(strict=True, reason=(
+    "measured ratio 1.004 (1.346 deg sc_nullspace vs 1.340 deg sc_pinv at 0.3614 m): from phi2 the two "
+    "laws turn the base equally; reading B gave 0.993")))])
 def test_c6_sc_nullspace_turns_the_base_less_at_equal_travel(claims, tag):
     assert quantity(claims, "C6", f"{tag} base angle sc_nullspace / sc_pinv").value < 1
 
@@ -119,8 +117,8 @@ def test_c6_sc_nullspace_turns_the_base_less_at_equal_travel(claims, tag):
 # -- C7 (text) ----------------------------------------------------------------------
 
 @pytest.mark.xfail(strict=True, reason=(
-    "measured 0.2038 rad (max-norm 0.143) at t = 1.8 s for the reconstructed Qi, c0 (MODEL.md reading B); "
-    "the best axis-aligned model found by `sc-teleop identify` does not reach 0.05 rad either"))
+    "measured 0.1321 rad (max-norm 0.092) at t = 1.55 s for the model identified by `sc-teleop identify` "
+    "(0.2038 rad for MODEL.md reading B); no axis-aligned choice searched reaches 0.05 rad"))
 def test_c7_run3_passes_within_0_05_rad_of_phi2(claims):
     assert quantity(claims, "C7", "min |wrap(phi - phi2)|").value <= cl.C7_BOUND
 
@@ -141,7 +139,7 @@ def test_c8_nullspace_joint_speed_grows_without_bound(runs, claims):
 @pytest.mark.parametrize("variant", [
     "cofactor",
     pytest.param("unit", marks=pytest.mark.xfail(strict=True, reason=(
-        "measured c_u^T c_u = c^T c/det(A) = 29 where nullspace reaches 10x its initial speed: with the "
+        "measured c_u^T c_u = c^T c/det(A) = 6.8 where nullspace reaches 10x its initial speed: with the "
         "unit null vector c does not vanish there; the blow-up is the kinematic singularity "
         "(det(A) -> 0) that the cofactor c^T c inherits"))),
 ])
@@ -158,16 +156,42 @@ def test_c8_sc_nullspace_stays_bounded(runs, claims, variant):
 
 # -- convergence ----------------------------------------------------------------------
 
-def test_halving_the_step_changes_no_reported_quantity_by_more_than_1e_3(model, claims):
-    """PAPER_CLAIMS.md: every reported quantity has converged in the step. Relative change
-    |a - b| / max(|a|, |bound|): a quantity far below the bound it is held to (e.g. a distance
-    from the line of 1e-12 m against 1e-6 m) is converged when it moves by 1e-3 of the bound."""
+def _step_changes(model, claims) -> dict[str, float]:
+    """Relative change of every reported quantity when the step is halved:
+    |a - b| / max(|a|, |bound|), so that a quantity far below the bound it is held to (e.g. a
+    distance from the line of 1e-13 m against 1e-6 m) counts as converged when it moves by
+    1e-3 of the bound."""
     half = measure_all(model, *cached_runs(model, "casadi", DEFAULT_DT / 2))
     a, b = cl.all_quantities(claims), cl.all_quantities(half)
     assert a.keys() == b.keys()
-    worst = {}
+    out = {}
     for k, qa in a.items():
         floor = abs(qa.threshold) if qa.threshold is not None else 0.0
-        worst[k] = abs(qa.value - b[k].value) / max(abs(qa.value), floor, 1e-300)
-    bad = {k: v for k, v in worst.items() if not v <= 1e-3}
+        out[k] = abs(qa.value - b[k].value) / max(abs(qa.value), floor, 1e-300)
+    return out
+
+
+def _at_nullspace_blowup(key: str) -> bool:
+    return key.startswith("C8/") and ("reaches" in key or " there" in key)
+
+
+@pytest.fixture(scope="session")
+def step_changes(model, claims):
+    return _step_changes(model, claims)
+
+
+def test_halving_the_step_changes_no_reported_quantity_by_more_than_1e_3(step_changes):
+    """PAPER_CLAIMS.md: every reported quantity has converged in the step (C8's values at the
+    nullspace blow-up are held to it separately below)."""
+    bad = {k: v for k, v in step_changes.items() if not _at_nullspace_blowup(k) and not v <= 1e-3}
+    assert not bad, bad
+    assert len(step_changes) > 40
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured: c^T c where nullspace first reaches 10x its initial speed halves with the step "
+    "(8.3e-5, 3.5e-5, 1.6e-5 at run-8 steps 2e-3, 1e-3, 5e-4 s): the blow-up at the algorithmic "
+    "singularity is not resolved by a fixed step; the verdict (< eps) is the same at every step"))
+def test_halving_the_step_changes_c8_blowup_values_by_at_most_1e_3(step_changes):
+    bad = {k: v for k, v in step_changes.items() if _at_nullspace_blowup(k) and not v <= 1e-3}
     assert not bad, bad

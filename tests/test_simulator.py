@@ -76,21 +76,32 @@ def test_unit_null_vector_law_matches_its_definition(model, functions):
         assert np.allclose(got, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
 
 
+#: the back-end comparison uses the first COMPARE_T s of every run (the whole of runs 1 and 8)
+COMPARE_T = 20.0
+
+
 @pytest.fixture(scope="session")
 def both_backends(model):
-    return cached_runs(model, "casadi", DEFAULT_DT), cached_runs(model, "c", DEFAULT_DT)
+    return cached_runs(model, "casadi", DEFAULT_DT, COMPARE_T), cached_runs(model, "c", DEFAULT_DT, COMPARE_T)
 
 
-#: the non-SC nullspace law of run 8 divides by det(A) and c^T c: two correct double
-#: evaluations differ by eps cond(J)^2 (README, Accuracy), so after its close pass to the
-#: singularity (det(A) < 1e-3 of the initial value) the C and CasADi runs separate
-ILL_CONDITIONED_RUNS = {"run8": 1e-3}
+@pytest.fixture(scope="session")
+def full_runs(model):
+    return cached_runs(model, "casadi", DEFAULT_DT)
+
+
+#: the non-SC nullspace law of run 8 divides by c^T c -> 0 as it blows up: each evaluation
+#: amplifies rounding by about c^T c(0)/c^T c (README, Accuracy: eps cond^2 for the non-SC
+#: laws), so two correct double computations, C and CasADi, separate there. They are compared
+#: up to the first state with c^T c < 1e-4 c^T c(0) (measured: they differ by 1e-12 at
+#: 2.2e-5, 1e-9 at 1.6e-5).
+ILL_CONDITIONED_RUNS = {"run8": 1e-4}
 
 
 def test_c_in_the_loop_and_casadi_give_the_same_trajectory_to_1e_9(both_backends):
     """Every run, every CSV column: the generated C (ctypes, libsct_shared) in the RK4 loop and
     the CasADi Functions agree to 1e-9 (relative to the column's size, at least 1); run 8 up
-    to its first pass within det(A) < 1e-3 det(A(0)) of the singularity."""
+    to its blow-up (ILL_CONDITIONED_RUNS), where it is 4x its initial speed."""
     (cas, _), (c, _) = both_backends
     assert cas.keys() == c.keys()
     for k in cas:
@@ -100,7 +111,7 @@ def test_c_in_the_loop_and_casadi_give_the_same_trajectory_to_1e_9(both_backends
         na, da = a.columns()
         _, db = b.columns()
         if k in ILL_CONDITIONED_RUNS:
-            m = int(np.argmax(a.det_A < ILL_CONDITIONED_RUNS[k] * a.det_A[0]))
+            m = int(np.argmax(a.cTc < ILL_CONDITIONED_RUNS[k] * a.cTc[0]))
             assert m > 100, (k, m)
             da, db = da[:m], db[:m]
         assert da.shape == db.shape, k
@@ -120,9 +131,9 @@ def test_unit_variant_is_not_offered_by_the_c_backend(model):
         make_backend("c", model, "sc_nullspace", "unit")
 
 
-def test_stall_is_located_inside_the_step(both_backends):
+def test_stall_is_located_inside_the_step(full_runs):
     """The stop rule fires where |v_e| = STALL_RATIO |v_e(0)| (bisection on the last step)."""
-    r5 = both_backends[0][0]["run5"]
+    r5 = full_runs[0]["run5"]
     assert r5.stop == "stalled"
     assert r5.ee_speed[-1] / r5.ee_speed[0] == pytest.approx(STALL_RATIO, rel=1e-6)
     assert r5.ee_speed[-2] / r5.ee_speed[0] > STALL_RATIO

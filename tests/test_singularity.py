@@ -34,7 +34,7 @@ def kinematic_singular(search, near_singular_configs):
     return sing[:40]
 
 
-STRETCHED = np.zeros(7)   # rrc7 at phi = 0: arm straight out (offsets leave det(A) ~ 6e-11 typ.)
+STRETCHED = np.zeros(7)   # rrc7 at phi = 0: arm straight out (det(A) ~ 2e-13 of typical; reading B: 6e-11)
 
 
 @pytest.fixture(scope="module")

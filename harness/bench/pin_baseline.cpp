@@ -22,7 +22,9 @@
 //
 // Output: "pinocchio <calls> <ns/call repeat 1> ..." and, timed interleaved with it in
 // the same process, "sc_nullspace_direct <calls> <ns...>", the generated
-// sct_d_sc_nullspace called directly (from ours_sc_nullspace.c, built with the same flags). --dump OUT writes Pinocchio's phidot (7 float64 per
+// sct_d_sc_nullspace called directly (from ours_sc_nullspace.c, built with the same flags),
+// and "pinocchio_rigid_body <calls> <ns...>", the Pinocchio calls alone (centroidal map
+// and frame Jacobian, the part of the baseline before the law's Eigen algebra). --dump OUT writes Pinocchio's phidot (7 float64 per
 // row) before timing, for the check against the generated C and the numpy reference.
 #include "bench_common.h"
 
@@ -136,18 +138,24 @@ struct Law {
   Law(const pinocchio::Model &m, pinocchio::FrameIndex f)
       : pm(m), pd(m), fid(f), q(Eigen::VectorXd::Zero(m.nq)), Jf(pinocchio::Data::Matrix6x::Zero(6, m.nv)) {}
 
-  // x: one input row (quat w x y z, phi, S, ell, eps); writes phidot[7].
-  void operator()(const double *x, double *phidot) {
+  // Pinocchio's part: centroidal map and end-effector frame Jacobian of one input row.
+  const pinocchio::Data::Matrix6x &rigid_body(const double *x) {
     using namespace pinocchio;
     Eigen::Map<const Eigen::Vector4d> quat(x);
     const Eigen::Vector4d qn = quat / quat.norm();
     q[3] = qn[1]; q[4] = qn[2]; q[5] = qn[3]; q[6] = qn[0];  // Pinocchio: [r_0; x y z w; phi]
     for (int i = 0; i < N; ++i) q[7 + i] = x[4 + i];
-    Eigen::Map<const Vec6> S(x + 4 + N);
-    const double ell = x[10 + N], eps = x[11 + N];
-
     const Data::Matrix6x &Ag = computeCentroidalMap(pm, pd, q);  // also fills pd.J, pd.oMi
     getFrameJacobian(pm, pd, fid, LOCAL_WORLD_ALIGNED, Jf);
+    return Ag;
+  }
+
+  // x: one input row (quat w x y z, phi, S, ell, eps); writes phidot[7].
+  void operator()(const double *x, double *phidot) {
+    using namespace pinocchio;
+    const Data::Matrix6x &Ag = rigid_body(x);
+    Eigen::Map<const Vec6> S(x + 4 + N);
+    const double ell = x[10 + N], eps = x[11 + N];
 
     const Mat3 R0T = pd.oMi[1].rotation().transpose();
     const Mat3 Sg = skew(pd.com[0] - pd.oMi[1].translation());  // S(r_0g)
@@ -228,16 +236,26 @@ int main(int argc, char **argv) {
     // warm-up passes size the repeats
     const long calls_pin = sctb_calls_per_repeat(timed(law, in, rows, rows) * (double)rows, rows, min_ms);
     const long calls_ours = sctb_calls_per_repeat(timed(ours, in, rows, rows) * (double)rows, rows, min_ms);
-    std::vector<double> t_pin(repeats), t_ours(repeats);
+    auto rigid = [&law](const double *x, double *phidot) {
+      const pinocchio::Data::Matrix6x &Ag = law.rigid_body(x);
+      phidot[0] = Ag(3, 6) + law.Jf(0, 6);
+    };
+    const long calls_rigid = sctb_calls_per_repeat(timed(rigid, in, rows, rows) * (double)rows, rows, min_ms);
+    std::vector<double> t_pin(repeats), t_ours(repeats), t_rigid(repeats);
     for (int r = 0; r < repeats; ++r) {
       t_pin[r] = timed(law, in, rows, calls_pin);
       t_ours[r] = timed(ours, in, rows, calls_ours);
+      t_rigid[r] = timed(rigid, in, rows, calls_rigid);
     }
-    std::printf("pinocchio %ld", calls_pin);
-    for (double t : t_pin) std::printf(" %.3f", t);
-    std::printf("\nsc_nullspace_direct %ld", calls_ours);
-    for (double t : t_ours) std::printf(" %.3f", t);
-    std::printf("\n# sink %.17g\n", sink);
+    auto print = [](const char *name, long calls, const std::vector<double> &t) {
+      std::printf("%s %ld", name, calls);
+      for (double x : t) std::printf(" %.3f", x);
+      std::printf("\n");
+    };
+    print("pinocchio", calls_pin, t_pin);
+    print("sc_nullspace_direct", calls_ours, t_ours);
+    print("pinocchio_rigid_body", calls_rigid, t_rigid);
+    std::printf("# sink %.17g\n", sink);
     std::free(in);
   } catch (const std::exception &e) {
     std::fprintf(stderr, "sct_pin_bench: %s\n", e.what());
