@@ -188,7 +188,7 @@ def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: 
         progress(f"sampling {n_random} random + {n_near} near-singular configurations")
     smp = hc.make_samples(load_model(), n_random, n_near, seed)
     rand, near = ~smp.near, smp.near
-    away = rand & (smp.det_ratio >= hc.AWAY_DET) & (smp.cTc >= hc.AWAY_CTC)
+    away = hc.away_mask(smp, 7)
     rows_out: list[CrossRow] = []
     t0 = time.perf_counter()
     for i, spec in enumerate(specs):
@@ -232,8 +232,7 @@ def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: 
                                      float(e_gf[name][1].max()), "bit-identical", same(af, gf) == len(smp), same(af, gf)))
             rows_out.append(CrossRow(spec.name, name, "float", "arm vs x86-64 float, all",
                                      float(e_ff[name][1].max()), "(info)", True, same(af, xf)))
-            tol = hc.FLOAT_TOL_NULLSPACE if spec.name in ("nullspace", "sc_nullspace") else hc.FLOAT_TOL
-            tol = max(tol, hc.FLOAT_TOL_W0) if name == "w0" else tol
+            tol = hc.float_tol(name)
             rel = e_fd[name][1]
             rows_out.append(CrossRow(spec.name, name, "float", "arm float vs x86-64 double, away",
                                      float(rel[away].max()), f"{tol:g}", bool(rel[away].max() <= tol)))

@@ -13,11 +13,11 @@ Tolerances (README, "Accuracy"):
   by up to eps cond^2, so each of their samples is held to max(1e-10, 1e-15 cond^2),
   cond = cond(J) for pinv and max(cond(J), |n| |Ht_wphi| / |c|) for nullspace (the
   amplification of its projector near an algorithmic singularity);
-* float C vs CasADi (double): FLOAT_TOL (FLOAT_TOL_NULLSPACE for the two nullspace laws,
-  FLOAT_TOL_W0 for the base reaction w0 of every law)
-  on random samples away from singularities, det(A) >= 1e-2 typical and c^T c >= 0.1
-  (ten times the paper's eps); near-singular samples must be finite, and all but pinv
-  and nullspace within FLOAT_NEAR_TOL in units of the output's typical size.
+* float C vs CasADi (double): FLOAT_TOL (FLOAT_TOL_W0 for the base reaction w0 of every
+  law) on random samples away from singularities: det(A) >= 1e-2 typical and
+  kappa_c = |n| |Ht_wphi| / |c| <= 20 (the amplification of the null-space projector, which
+  grows towards an algorithmic singularity c = 0); near-singular samples must be finite,
+  and all but pinv and nullspace within FLOAT_NEAR_TOL in units of the output's typical size.
 """
 
 from __future__ import annotations
@@ -40,16 +40,15 @@ from symbolic.model import Model
 TOL_C_CASADI = 1e-12
 TOL_C_REF = 1e-10
 FLOAT_TOL = 1e-4
-#: the null-space projector E - n c^T Ht_wphi / (c^T c) amplifies rounding by up to
-#: |n| |Ht_wphi^T c| / |c|^2, so the two nullspace laws get a looser float tolerance
-FLOAT_TOL_NULLSPACE = 5e-4
 #: w0 = G phidot (G = -Ht_w^-1 Ht_wphi, eq. 2) carries phidot's rounding times |G|, which
 #: exceeds |w0| / |phidot| where the motion happens to cause little reaction
 FLOAT_TOL_W0 = 5e-4
 FLOAT_NEAR_TOL = 1e-3
-#: "away from singularities": det(A) >= AWAY_DET * typical and c^T c >= AWAY_CTC (10 eps)
+#: "away from singularities": det(A) >= AWAY_DET * typical (kinematic) and
+#: kappa_c = |n| |Ht_wphi| / |c| <= AWAY_KAPPA_C (algorithmic: the null-space projector
+#: E - n c^T Ht_wphi / (c^T c) amplifies rounding by up to kappa_c; median about 24 for rrc7)
 AWAY_DET = 1e-2
-AWAY_CTC = 0.1
+AWAY_KAPPA_C = 20.0
 ILL_CONDITIONED = ("pinv", "nullspace")
 LAW_PARAM = {"sc_nullspace": 0.01, "dls": 0.05}
 
@@ -129,6 +128,16 @@ def api_normalized(q: np.ndarray) -> np.ndarray:
         inv = 1.0 / math.sqrt(s)
         out[k] = [x * inv for x in row]
     return out
+
+
+def away_mask(smp: Samples, n_joints: int) -> np.ndarray:
+    """Random samples away from kinematic and algorithmic singularities (module docstring)."""
+    return (~smp.near) & (smp.det_ratio >= AWAY_DET) & ((smp.kappa_c <= AWAY_KAPPA_C) | (n_joints != 7))
+
+
+def float_tol(output: str) -> float:
+    """Float-vs-double tolerance of an output on the away samples."""
+    return FLOAT_TOL_W0 if output == "w0" else FLOAT_TOL
 
 
 def run_harness(exe: Path, name: str, precision: str, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -221,7 +230,7 @@ def compare(model: Model, exe: Path, n_samples: int, precision: str = "double", 
     spacedyn = model.to_spacedyn()
     rep = Report(precision, n_random, int(smp.near.sum()))
     rand, near = ~smp.near, smp.near
-    away = rand & (smp.det_ratio >= AWAY_DET) & ((smp.cTc >= AWAY_CTC) | (model.n != 7))
+    away = away_mask(smp, model.n)
     for i, spec in enumerate(specs):
         if progress:
             progress(f"[{i + 1}/{len(specs)}] {spec.name}: C ({precision}), CasADi, reference on {len(smp)} samples")
@@ -257,8 +266,7 @@ def compare(model: Model, exe: Path, n_samples: int, precision: str = "double", 
             finite = np.all(np.isfinite(c_out), axis=1)
             for name, _, _ in spec.outputs:
                 da, rel, _ = e[name]
-                tol = FLOAT_TOL_NULLSPACE if spec.name in ("nullspace", "sc_nullspace") else FLOAT_TOL
-                tol = max(tol, FLOAT_TOL_W0) if name == "w0" else tol
+                tol = float_tol(name)
                 rep.rows.append(Row(spec.name, name, "float vs double, away", da[away].max(), rel[away].max(),
                                     f"{tol:g}", rel[away].max() <= tol))
                 if near.any():

@@ -97,12 +97,12 @@ def speedup_answer(claims: list[cl.Claim]) -> str:
 
 
 def run_table(runs: dict[str, Trajectory]) -> list[str]:
-    lines = ["| run | law | reading | l | stop | t end [s] | travel [m] | peak joint speed [rad/s] | "
+    lines = ["| run | law | reading | l | RK4 step [s] | stop | t end [s] | travel [m] | peak joint speed [rad/s] | "
              "det(A) start -> end | c^T c start -> end | base angle end [deg] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for k, tr in runs.items():
         lines.append(f"| {k} | {tr.spec.law} | {tr.spec.variant if tr.spec.law == 'sc_nullspace' else '-'} | "
-                     f"{tr.spec.ell:g} | {tr.stop} | {tr.t[-1]:.3f} | {tr.travel[-1]:.5f} | "
+                     f"{tr.spec.ell:g} | {tr.dt:g} | {tr.stop} | {tr.t[-1]:.3f} | {tr.travel[-1]:.5f} | "
                      f"{tr.joint_speed.max():.4g} | {tr.det_A[0]:.3g} -> {tr.det_A[-1]:.3g} | "
                      f"{tr.cTc[0]:.3g} -> {tr.cTc[-1]:.3g} | {math.degrees(tr.base_angle[-1]):.4f} |")
     return lines

@@ -139,9 +139,9 @@ def test_c8_nullspace_joint_speed_grows_without_bound(runs, claims):
 @pytest.mark.parametrize("variant", [
     "cofactor",
     pytest.param("unit", marks=pytest.mark.xfail(strict=True, reason=(
-        "measured c_u^T c_u = c^T c/det(A) = 6.8 where nullspace reaches 10x its initial speed: with the "
-        "unit null vector c does not vanish there; the blow-up is the kinematic singularity "
-        "(det(A) -> 0) that the cofactor c^T c inherits"))),
+        "measured c_u^T c_u = c^T c/det(A) = 0.23 (0.10 at half the step) where nullspace reaches 10x its "
+        "initial speed, above eps = 0.01: with the unit null vector c has not vanished there, det(A) is "
+        "0.34 % of its initial value and the cofactor c^T c inherits that"))),
 ])
 def test_c8_nullspace_blows_up_as_c_vanishes(claims, variant):
     assert quantity(claims, "C8", "nullspace: c", variant).value < cl.EPS_PAPER
