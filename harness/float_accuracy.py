@@ -1,0 +1,531 @@
+"""Float accuracy of the SC laws (issue 7, item 4): `sc-teleop float-accuracy`.
+
+For sc_pinv and sc_nullspace, the float C (sct_f_*) against the double C (sct_d_*) on
+identical inputs, binned
+
+* by det(A)/typical in decades [1, 1e-1), [1e-1, 1e-2), ..., [1e-11, 1e-12]
+  (configurations stepped out of a kinematic singularity along a random direction by
+  bisection to a target ratio drawn log-uniformly in the decade, as
+  ``SingularSearch.near_singular`` does), and
+* by c^T c in decades (>= 1 from random configurations; below 1 stepped out of an
+  algorithmic singularity c = 0 found by ``AlgorithmicSearch``; only points with
+  det(A) >= 1e-2 typical are kept, so the bin isolates the algorithmic singularity).
+
+Inputs: random unit S, ell = 1, eps = 0.01. Every input is rounded to float32 first (the
+quaternion normalized in double as ``api_normalized`` does, then rounded), and the same
+numbers are fed to both precisions, so the measured error is the float arithmetic only.
+
+Measures per sample: direction error = angle between float and double phidot [deg]
+(2 atan2(|u_f - u_d|, |u_f + u_d|) with unit vectors u: accurate at small angles);
+magnitude error = | |f| - |d| | / |d|. The SC rates shrink like det(A) near a kinematic
+singularity, so an error relative to phidot's own size is the meaningful measure there
+(compare.py's errors are in units of the typical size, which hides it).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+LAWS = ("sc_pinv", "sc_nullspace")
+EPS = 0.01
+ELL = 1.0
+#: det(A)/typical decade bins: (hi, lo), the first is [1, 1e-1)
+DET_BINS = [(10.0 ** -k, 10.0 ** -(k + 1)) for k in range(12)]
+#: c^T c bins [kg^2 m^4]: (hi, lo); hi = inf for ">= 1"; the last spans two decades
+CTC_BINS = [(np.inf, 1.0)] + [(10.0 ** -k, 10.0 ** -(k + 1)) for k in range(6)] + [(1e-6, 1e-8)]
+DIAG_PER_BIN = 50
+REPORT = Path(__file__).resolve().parent / "reports" / "float_accuracy.md"
+
+#: The precision a user can count on (README_float.md), checked by the command on every
+#: run and asserted by tests/test_float_accuracy.py: (group, lowest bin edge, laws,
+#: max direction error [deg], max magnitude error) over every sample of every bin of
+#: that group whose lower edge is >= the given one. Measured maxima (200 per bin, seeds
+#: 0, 1, 2) are 2-3x below the direction bounds and 2.5-7x below the magnitude bounds.
+GUARANTEES = (
+    ("det", 1e-6, LAWS, 0.1, 3e-3),
+    ("det", 1e-8, LAWS, 1.0, 2e-2),
+    ("cTc", 1e-2, ("sc_pinv",), 0.01, 1e-4),
+    ("cTc", 1e-8, ("sc_pinv",), 0.01, 1e-4),
+    ("cTc", 1e-2, ("sc_nullspace",), 0.3, 3e-3),
+    ("cTc", 1e-8, ("sc_nullspace",), 3.0, 5e-2),
+)
+#: the deepest det(A) bins carry no bound but this: the median direction error [deg]
+DEEP_MEDIAN_DEG = 5.0
+
+
+def _bin_label(hi: float, lo: float, what: str) -> str:
+    if np.isinf(hi):
+        return f">= {lo:g}"
+    return f"[{hi:.0e}, {lo:.0e})".replace("e+00", "").replace("1e-0", "1e-").replace("1e-01", "1e-1")
+
+
+@dataclass
+class Sample:
+    group: str          # "det" or "cTc"
+    bin: int
+    quat: np.ndarray
+    phi: np.ndarray
+    S: np.ndarray
+    det_ratio: float
+    ctc: float
+
+
+def _f32(x):
+    return np.asarray(x, dtype=np.float32).astype(np.float64)
+
+
+def _bisect_out(fdet, ps: np.ndarray, u: np.ndarray, target: float, iters: int = 80) -> np.ndarray:
+    """ps + t u with fdet(.) = target, t by bisection in log t (the measure grows ~t^2)."""
+    lo, hi = -20.0, np.log(0.5)
+    if fdet(ps + np.exp(hi) * u) < target:
+        return ps + np.exp(hi) * u
+    for _ in range(iters):
+        mid = 0.5 * (lo + hi)
+        if fdet(ps + np.exp(mid) * u) < target:
+            lo = mid
+        else:
+            hi = mid
+    return ps + np.exp(0.5 * (lo + hi)) * u
+
+
+def make_samples(per_bin: int, seed: int, det_bins=DET_BINS, ctc_bins=CTC_BINS, progress=None):
+    """(samples, typical det(A)): per_bin samples in every det(A) and c^T c bin."""
+    from harness.compare import api_normalized
+    from harness.configs import AlgorithmicSearch, SingularSearch, random_phi, random_quat
+    from symbolic import load_model
+    from symbolic.functions import Builder
+
+    rng = np.random.default_rng(seed)
+    model = load_model()
+    builder = Builder(model)
+    ss, alg = SingularSearch(builder), AlgorithmicSearch(builder)
+    typical = ss.typical_det(rng, 400)
+    det_of = lambda p: float(alg.f(p)[2])   # noqa: E731
+    ctc_of = lambda p: float(alg.f(p)[3])   # noqa: E731
+    raw = []   # (group, bin, phi)
+    for b, (hi, lo) in enumerate(det_bins):
+        got = 0
+        while got < per_bin:
+            ps = ss.to_singular(random_phi(rng, 1, model.n)[0])
+            if ps is None:
+                continue
+            u = rng.standard_normal(model.n)
+            u /= np.linalg.norm(u)
+            target = typical * 10 ** rng.uniform(np.log10(lo), np.log10(hi))
+            p = _f32(_bisect_out(det_of, ps, u, target))
+            r = det_of(p) / typical
+            if lo <= r <= hi:
+                raw.append(("det", b, p))
+                got += 1
+        if progress:
+            progress(f"det(A) bin {b + 1}/{len(det_bins)}: {per_bin} configurations")
+    for b, (hi, lo) in enumerate(ctc_bins):
+        got = 0
+        while got < per_bin:
+            if np.isinf(hi):
+                p = _f32(random_phi(rng, 1, model.n)[0])
+            else:
+                pa = alg.solve(random_phi(rng, 1, model.n)[0])
+                if pa is None or det_of(pa) < 1e-2 * typical:
+                    continue
+                u = rng.standard_normal(model.n)
+                u /= np.linalg.norm(u)
+                target = 10 ** rng.uniform(np.log10(lo), np.log10(hi))
+                p = _f32(_bisect_out(ctc_of, pa, u, target))
+            c = ctc_of(p)
+            if lo <= c < hi and det_of(p) >= 1e-2 * typical:
+                raw.append(("cTc", b, p))
+                got += 1
+        if progress:
+            progress(f"c^T c bin {b + 1}/{len(ctc_bins)}: {per_bin} configurations")
+    k = len(raw)
+    quat = _f32(api_normalized(random_quat(rng, k)))
+    S = rng.standard_normal((k, 6))
+    S = _f32(S / np.linalg.norm(S, axis=1, keepdims=True))
+    out = [Sample(g, b, quat[i], p, S[i], det_of(p) / typical, ctc_of(p)) for i, (g, b, p) in enumerate(raw)]
+    return out, typical
+
+
+class CLaws:
+    """sct_d_<law> and sct_f_<law> of build/harness/libsct_shared.so through ctypes."""
+
+    def __init__(self):
+        from codegen.build import ensure_built
+        from harness.simulate import load_shared
+        from symbolic import load_model
+
+        ensure_built()
+        self.lib = load_shared(load_model())
+        self.fn = {}
+        for prec, ct in (("d", ctypes.c_double), ("f", ctypes.c_float)):
+            P = ctypes.POINTER(ct)
+            for law in LAWS:
+                f = getattr(self.lib, f"sct_{prec}_{law}")
+                f.argtypes = [P, P, P, ct, ct, P, P]
+                f.restype = ctypes.c_int
+                self.fn[prec, law] = f
+
+    def __call__(self, prec: str, law: str, quat, phi, S, ell=ELL, eps=EPS) -> np.ndarray:
+        dt = np.float64 if prec == "d" else np.float32
+        ct = ctypes.c_double if prec == "d" else ctypes.c_float
+        P = ctypes.POINTER(ct)
+        q, p, s = (np.ascontiguousarray(v, dtype=dt) for v in (quat, phi, S))
+        pd, w0 = np.zeros(len(p), dt), np.zeros(3, dt)
+        st = self.fn[prec, law](q.ctypes.data_as(P), p.ctypes.data_as(P), s.ctypes.data_as(P), ell, eps,
+                                pd.ctypes.data_as(P), w0.ctypes.data_as(P))
+        if st != 0:
+            raise RuntimeError(f"sct_{prec}_{law}: status {st}")
+        return pd.astype(np.float64)
+
+
+def direction_deg(f: np.ndarray, d: np.ndarray) -> float:
+    uf, ud = f / np.linalg.norm(f), d / np.linalg.norm(d)
+    return float(np.degrees(2.0 * np.arctan2(np.linalg.norm(uf - ud), np.linalg.norm(uf + ud))))
+
+
+def magnitude_rel(f: np.ndarray, d: np.ndarray) -> float:
+    return float(abs(np.linalg.norm(f) - np.linalg.norm(d)) / np.linalg.norm(d))
+
+
+@dataclass
+class Result:
+    per_bin: int
+    seed: int
+    typical: float
+    samples: list
+    det_bins: list = field(default_factory=lambda: list(DET_BINS))
+    ctc_bins: list = field(default_factory=lambda: list(CTC_BINS))
+    errors: dict = field(default_factory=dict)   # law -> (dir[N], mag[N])
+
+    def select(self, group: str, b: int) -> np.ndarray:
+        return np.array([s.group == group and s.bin == b for s in self.samples])
+
+    def stats(self, law: str, group: str, b: int):
+        sel = self.select(group, b)
+        d, m = self.errors[law][0][sel], self.errors[law][1][sel]
+        q = lambda v: (float(np.median(v)), float(np.percentile(v, 99)), float(v.max()))  # noqa: E731
+        return int(sel.sum()), q(d), q(m)
+
+    def table(self, group: str) -> str:
+        bins = self.det_bins if group == "det" else self.ctc_bins
+        what = "det(A)/typical" if group == "det" else "c^T c [kg^2 m^4]"
+        head = (f"| {what} | N | " + " | ".join(f"{law} dir med / p99 / max [deg] | {law} mag med / p99 / max"
+                                                for law in LAWS) + " |")
+        lines = [head, "|---|---:|" + "---:|" * (2 * len(LAWS))]
+        for b, (hi, lo) in enumerate(bins):
+            cells = []
+            n = 0
+            for law in LAWS:
+                n, dd, mm = self.stats(law, group, b)
+                cells.append(" / ".join(f"{v:.2g}" for v in dd))
+                cells.append(" / ".join(f"{v:.1e}" for v in mm))
+            lines.append(f"| {_bin_label(hi, lo, group)} | {n} | " + " | ".join(cells) + " |")
+        return "\n".join(lines)
+
+    def worst(self, group: str, floor: float, law: str) -> tuple[float, float, int]:
+        """Max direction [deg] and magnitude error, and the sample count, over the bins of
+        ``group`` whose lower edge is >= floor."""
+        bins = self.det_bins if group == "det" else self.ctc_bins
+        sel = np.array([s.group == group and bins[s.bin][1] >= floor * (1 - 1e-9) for s in self.samples])
+        if not sel.any():
+            return float("nan"), float("nan"), 0
+        return float(self.errors[law][0][sel].max()), float(self.errors[law][1][sel].max()), int(sel.sum())
+
+    def check(self) -> list[tuple]:
+        """[(statement, measured dir, measured mag, N, ok)] for GUARANTEES (bins present only)."""
+        rows = []
+        for group, floor, laws, bd, bm in GUARANTEES:
+            for law in laws:
+                d, m, n = self.worst(group, floor, law)
+                if n == 0:
+                    continue
+                what = "det(A)/typical" if group == "det" else "c^T c"
+                extra = "" if group == "det" else " (det(A) >= 1e-2 typical)"
+                rows.append((f"{law}, {what} >= {floor:g}{extra}: dir <= {bd:g} deg, mag <= {bm:g}", d, m, n,
+                             bool(d <= bd and m <= bm)))
+        return rows
+
+    def check_table(self) -> str:
+        lines = ["| statement | N | measured max dir [deg] | measured max mag | result |", "|---|---:|---:|---:|---|"]
+        for st, d, m, n, ok in self.check():
+            lines.append(f"| {st} | {n} | {d:.2g} | {m:.2g} | {'holds' if ok else 'FAILS'} |")
+        return "\n".join(lines)
+
+
+def run(per_bin: int = 200, seed: int = 0, progress=None, det_bins=DET_BINS, ctc_bins=CTC_BINS) -> Result:
+    samples, typical = make_samples(per_bin, seed, det_bins, ctc_bins, progress)
+    c = CLaws()
+    res = Result(per_bin, seed, typical, samples, list(det_bins), list(ctc_bins))
+    for law in LAWS:
+        dirs, mags = [], []
+        for s in samples:
+            d = c("d", law, s.quat, s.phi, s.S)
+            f = c("f", law, s.quat, s.phi, s.S)
+            dirs.append(direction_deg(f, d))
+            mags.append(magnitude_rel(f, d))
+        res.errors[law] = (np.array(dirs), np.array(mags))
+    return res
+
+
+#: the float-formulation experiments of ``diagnose`` (column key, description)
+DIAG_COLUMNS = (
+    ("C", "float C (sct_f_sc_pinv) as shipped"),
+    ("Jc_exact", "float C's J (sct_f_gjacobian), Laplace program in double: the loss from J alone"),
+    ("Jc_lin", "linear rows (v_e) of float C's J, angular rows rounded once, Laplace in double"),
+    ("Jc_ang", "angular rows (w_e) of float C's J, linear rows rounded once, Laplace in double"),
+    ("Jr_float", "J rounded once to float32 (exact J), Laplace program in float32"),
+    ("Jr_exact", "J rounded once to float32, Laplace program in double"),
+    ("Jr_float_rev", "as Jr_float, rows of [S | J] expanded in reverse order (angular rows first)"),
+    ("Jr_float_norm", "as Jr_float, rows ordered by decreasing norm"),
+    ("proto_C", "the prototype emission of the shipped formulation (CasADi float C of x from J^B, S^B given): check that it is C"),
+    ("proto_altJ", "the same with J's linear rows re-formulated relative to the end effector (alt_jacobian): the proposed change"),
+    ("phi_ulp", "double C at phi moved by 1 float32 ulp per joint (random sign) vs double C: the problem's own sensitivity"),
+)
+
+
+def alt_jacobian(builder):
+    """J^B with the linear rows computed relative to the end effector, not the base centroid.
+
+    Shipped (symbolic/jacobian.py): J_v = J_Te - H_vphi / M - S(p_e - r_0g) G with
+    J_Te[:, j] = z_j x (p_e - p_j), H_vphi[:, j] = z_j x (c_j - M_j p_j): differences of
+    positions measured from the base centroid (|c0| = 2 m for rrc7), which cancel in float.
+    Here e_j = p_e - p_j is accumulated backwards from the end effector over the constant
+    link vectors l_i = cc(:,i,i+1) - cc(:,i,i) (ce - cc(:,n,n) for the last),
+    e_n = R_n l_n, e_j = e_{j+1} + R_j l_j, and with d_i = r_i - p_e = -e_i - R_i cc(:,i,i),
+    s_j = sum_{i>=j} m_i d_i:
+    J_v[:, j] = z_j x (e_j (1 - M_j / M) - s_j / M) - (p_e - r_0g) x G[:, j],
+    p_e - r_0g = (m0 (c0 + e_1) - sum_i m_i d_i) / M. Identical in exact arithmetic (checked
+    to 1e-14 in double); G and the angular rows are unchanged."""
+    import casadi as ca
+
+    from symbolic.momentum import inv3_spd
+
+    m, ch, mom, n = builder.model, builder.ch, builder.mom, builder.model.n
+    M = m.total_mass
+    col = lambda v: ca.SX(np.asarray(v, float).reshape(3, 1))   # noqa: E731
+    ell = [(lk.cc_next if lk.cc_next is not None else m.ce) - lk.cc_own for lk in m.links]
+    e = [None] * n
+    e[n - 1] = ca.mtimes(ch.R[n], col(ell[n - 1]))
+    for j in range(n - 2, -1, -1):
+        e[j] = e[j + 1] + ca.mtimes(ch.R[j + 1], col(ell[j]))
+    d = [-e[i] - ca.mtimes(ch.R[i + 1], col(m.links[i].cc_own)) for i in range(n)]
+    G = -ca.mtimes(inv3_spd(mom.Ht_w), mom.Ht_wphi)
+    tot = m.m0 * (col(m.c0) + e[0])
+    for i in range(n):
+        tot = tot - m.links[i].mass * d[i]
+    pe_rg = tot / M
+    cols, suf, Mj = [None] * n, ca.SX.zeros(3, 1), 0.0
+    for j in range(n - 1, -1, -1):
+        suf = suf + m.links[j].mass * d[j]
+        Mj += m.links[j].mass
+        cols[j] = ca.cross(ch.z[j], e[j] * (1.0 - Mj / M) - suf / M) - ca.cross(pe_rg, G[:, j])
+    return ca.vertcat(ca.horzcat(*cols), builder.J_b[3:, :])
+
+
+class _ProtoX:
+    """x = J^T adj(A) S^B (the SC core of sc_pinv) from a J^B expression, emitted by
+    codegen.emit exactly as generated/ is (float-clean) and compiled with gcc -std=c99."""
+
+    def __init__(self, builder, J, name: str, tmp: Path, output: str = "x"):
+        import subprocess
+
+        import casadi as ca
+
+        from codegen.emit import generate_raw, postprocess
+        from symbolic import closed_forms as cf
+
+        Sb = ca.SX.sym("Sb", 6)
+        rows = [[J[i, k] for k in range(J.shape[1])] for i in range(6)]
+        if output == "x":
+            x = ca.vertcat(*cf.cramer_null_and_sc(rows, [Sb[i] for i in range(6)])[1])
+        else:                                   # J itself, row-major
+            x = ca.vertcat(*[r for row in rows for r in row])
+        f = ca.Function(name, [builder.sym.phi, Sb], ca.cse([x]), ["phi", "Sb"], ["x"])
+        self.szw, self.n = max(f.sz_w(), 1), x.shape[0]
+        cname = f"fa_{name}_f"
+        (tmp / f"{cname}.c").write_text(postprocess(generate_raw(f, cname, "float"), "float"))
+        subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", str(tmp / f"{cname}.c"), "-o",
+                        str(tmp / f"{cname}.so"), "-lm"], check=True, capture_output=True)
+        self.fn = getattr(ctypes.CDLL(str(tmp / f"{cname}.so")), cname + "_raw")
+
+    def __call__(self, phi, Sb) -> np.ndarray:
+        P = ctypes.POINTER(ctypes.c_float)
+        a0, a1 = np.array(phi, np.float32), np.array(Sb, np.float32)
+        out, w, iw = np.zeros(self.n, np.float32), np.zeros(self.szw, np.float32), np.zeros(1, np.int32)
+        self.fn((P * 2)(a0.ctypes.data_as(P), a1.ctypes.data_as(P)), (P * 1)(out.ctypes.data_as(P)),
+                iw.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), w.ctypes.data_as(P), 0)
+        return out.astype(np.float64)
+
+
+def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
+    """Where sc_pinv's float direction error comes from, and what reordering the expansion
+    gains: numpy float32 evaluation of the same Laplace program
+    (``closed_forms.cramer_null_and_sc`` on np.float32 scalars, the ring operations in the
+    order the generated code does them; CasADi's CSE changes no value) on J from several
+    sources, against the double C. Returns (table lines, {column: {bin: (median, max)}})."""
+    import casadi as ca
+
+    from symbolic import closed_forms as cf
+    from symbolic import load_model
+    from symbolic.functions import Builder
+
+    samples, _ = make_samples(per_bin, seed, DET_BINS, [], progress)
+    b = Builder(load_model())
+    gj = b.gjacobian()
+    R0f = ca.Function("R0", [b.sym.quat], [b.R0])
+    c = CLaws()
+    P = ctypes.POINTER(ctypes.c_float)
+    fgj = c.lib.sct_f_gjacobian
+    fgj.argtypes = [P, P, P]
+    fgj.restype = ctypes.c_int
+    rng = np.random.default_rng(seed + 1)
+    import tempfile
+    tmpdir = tempfile.TemporaryDirectory()
+    Jalt = alt_jacobian(b)
+    proto_C = _ProtoX(b, b.J_b, "shipped", Path(tmpdir.name))
+    proto_alt = _ProtoX(b, Jalt, "altJ", Path(tmpdir.name))
+    fJalt = ca.Function("Jalt", [b.sym.phi], [Jalt])
+    proto_Jalt = _ProtoX(b, Jalt, "altJ_J", Path(tmpdir.name), output="J")
+    ulps_alt = ([], [])
+
+    def x_of(J, S, dt, rows=None):
+        if rows is not None:
+            J, S = J[rows], S[rows]
+        n, x = cf.cramer_null_and_sc([[dt(v) for v in r] for r in J], [dt(v) for v in S])
+        return np.array(x, np.float64)
+
+    cols = {k: [] for k, _ in DIAG_COLUMNS}
+    ulps = ([], [])   # max error of J's linear / angular rows in units of 2^-24 of the row's max
+    for s in samples:
+        R0 = np.array(R0f(s.quat))
+        Sb = np.r_[R0.T @ s.S[:3], R0.T @ s.S[3:]]
+        Jd = np.array(gj([1, 0, 0, 0], s.phi))
+        xd = c("d", "sc_pinv", s.quat, s.phi, s.S)
+        q1, p1, J1 = np.array([1, 0, 0, 0], np.float32), np.array(s.phi, np.float32), np.zeros(42, np.float32)
+        fgj(q1.ctypes.data_as(P), p1.ctypes.data_as(P), J1.ctypes.data_as(P))
+        Jc = J1.reshape(6, 7).astype(np.float64)
+        Jr = Jd.astype(np.float32).astype(np.float64)
+        cols["C"].append(direction_deg(c("f", "sc_pinv", s.quat, s.phi, s.S), xd))
+        cols["Jc_exact"].append(direction_deg(x_of(Jc, Sb, float), xd))
+        Jl, Ja = Jr.copy(), Jr.copy()
+        Jl[:3], Ja[3:] = Jc[:3], Jc[3:]
+        cols["Jc_lin"].append(direction_deg(x_of(Jl, Sb, float), xd))
+        cols["Jc_ang"].append(direction_deg(x_of(Ja, Sb, float), xd))
+        ulp = np.abs(Jc - Jd) / np.abs(Jd).max(axis=1, keepdims=True) / 2.0 ** -24
+        ulps[0].append(ulp[:3].max())
+        ulps[1].append(ulp[3:].max())
+        cols["Jr_float"].append(direction_deg(x_of(Jr, Sb, np.float32), xd))
+        cols["Jr_exact"].append(direction_deg(x_of(Jr, Sb, float), xd))
+        cols["Jr_float_rev"].append(direction_deg(x_of(Jr, Sb, np.float32, rows=np.arange(6)[::-1]), xd))
+        cols["Jr_float_norm"].append(direction_deg(x_of(Jr, Sb, np.float32, rows=np.argsort(-np.linalg.norm(Jd, axis=1))), xd))
+        pp = s.phi + np.spacing(np.abs(s.phi).astype(np.float32)).astype(np.float64) * rng.choice([-1.0, 1.0], len(s.phi))
+        Sb32 = Sb.astype(np.float32).astype(np.float64)
+        xd32 = x_of(Jd, Sb32, float)
+        cols["proto_C"].append(direction_deg(proto_C(s.phi, Sb32), xd32))
+        cols["proto_altJ"].append(direction_deg(proto_alt(s.phi, Sb32), xd32))
+        Ja_d = np.array(fJalt(s.phi))
+        assert np.abs(Ja_d - Jd).max() <= 1e-12 * np.abs(Jd).max(), "alt_jacobian is not J"
+        ua_ = np.abs(proto_Jalt(s.phi, Sb32).reshape(6, -1) - Jd) / np.abs(Jd).max(axis=1, keepdims=True) / 2.0 ** -24
+        ulps_alt[0].append(ua_[:3].max())
+        ulps_alt[1].append(ua_[3:].max())
+        cols["phi_ulp"].append(direction_deg(c("d", "sc_pinv", s.quat, pp, s.S), xd))
+    bins = np.array([s.bin for s in samples])
+    stats = {k: {bb: (float(np.median(np.array(v)[bins == bb])), float(np.max(np.array(v)[bins == bb])))
+                 for bb in range(len(DET_BINS))} for k, v in cols.items()}
+    lines = ["| det(A)/typical | N | " + " | ".join(k for k, _ in DIAG_COLUMNS) + " |",
+             "|---|---:|" + "---:|" * len(DIAG_COLUMNS)]
+    for bb, (hi, lo) in enumerate(DET_BINS):
+        lines.append(f"| {_bin_label(hi, lo, 'det')} | {int((bins == bb).sum())} | "
+                     + " | ".join(f"{stats[k][bb][0]:.2g} / {stats[k][bb][1]:.2g}" for k, _ in DIAG_COLUMNS) + " |")
+    tmpdir.cleanup()
+    ul, ua = np.array(ulps[0]), np.array(ulps[1])
+    stats["J_ulps"] = {"lin": (float(np.median(ul)), float(ul.max())), "ang": (float(np.median(ua)), float(ua.max()))}
+    lines += ["", f"Error of float C's J (sct_f_gjacobian, base frame) per row, in units of 2^-24 of the row's largest "
+              f"entry, over these {len(ul)} configurations: linear rows median {np.median(ul):.3g}, max {ul.max():.3g}; "
+              f"angular rows median {np.median(ua):.3g}, max {ua.max():.3g} (one rounding: <= 0.5). With alt_jacobian "
+              f"(float, same emission): linear rows median {np.median(ulps_alt[0]):.3g}, max {np.max(ulps_alt[0]):.3g}; "
+              f"angular rows median {np.median(ulps_alt[1]):.3g}, max {np.max(ulps_alt[1]):.3g}."]
+    stats["J_ulps_alt"] = {"lin": (float(np.median(ulps_alt[0])), float(np.max(ulps_alt[0]))),
+                           "ang": (float(np.median(ulps_alt[1])), float(np.max(ulps_alt[1])))}
+    return lines, stats
+
+
+def render(res: Result, argv: list[str], elapsed: float, diag: tuple | None = None) -> str:
+    n_det = sum(s.group == "det" for s in res.samples)
+    n_ctc = len(res.samples) - n_det
+    out = [
+        "# Float accuracy of the SC laws (float C vs double C)",
+        "",
+        f"Command: `{' '.join(argv)}`; seed {res.seed}; {res.per_bin} configurations per bin "
+        f"({n_det} in the det(A) bins, {n_ctc} in the c^T c bins); typical det(A) = {res.typical:.4g} "
+        f"(median over 400 random configurations); ell = {ELL:g}, eps = {EPS:g}, random unit S; {elapsed:.0f} s.",
+        "",
+        "Direction error: angle between the float and the double phidot [deg]. Magnitude error: "
+        "| |f| - |d| | / |d|. Both relative to phidot's own size (the SC rates shrink like det(A) "
+        "towards a kinematic singularity). Inputs rounded to float32 and fed identically to both.",
+        "",
+        "## By det(A) / typical (stepped out of a kinematic singularity)",
+        "",
+        res.table("det"),
+        "",
+        "## By c^T c (det(A) >= 1e-2 typical; >= 1: random configurations, below: stepped out of c = 0)",
+        "",
+        res.table("cTc"),
+        "",
+        "## The precision statement (README), checked on these samples",
+        "",
+        res.check_table(),
+        "",
+    ]
+    if diag is not None:
+        lines, per = diag
+        out += [
+            f"## Where the direction is lost, and alternatives (sc_pinv, {per} per bin, seed {res.seed})",
+            "",
+            "Direction error [deg] against the double C, median / max per bin. Columns:",
+            "",
+            *[f"* `{k}`: {d}" for k, d in DIAG_COLUMNS],
+            "",
+            *lines,
+            "",
+        ]
+    return "\n".join(out)
+
+
+def cmd_float_accuracy(args) -> int:
+    if args.per_bin < 1:
+        print("sc-teleop: error: --per-bin must be at least 1", file=sys.stderr)
+        return 2
+    t0 = time.perf_counter()
+    progress = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+    res = run(args.per_bin, args.seed, progress)
+    diag = None
+    if args.diagnose:
+        k = min(args.per_bin, DIAG_PER_BIN)
+        diag = (diagnose(k, args.seed, progress)[0], k)
+    argv = ["sc-teleop", "float-accuracy", "--per-bin", str(args.per_bin), "--seed", str(args.seed)]
+    argv += (["--diagnose"] if args.diagnose else []) + (["--report"] if args.report else [])
+    text = render(res, argv, time.perf_counter() - t0, diag)
+    print(text)
+    if args.report:
+        REPORT.parent.mkdir(parents=True, exist_ok=True)
+        REPORT.write_text(text)
+        print(f"wrote {REPORT}", file=sys.stderr)
+    return 0 if all(r[-1] for r in res.check()) else 1
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("float-accuracy", help="float vs double C of sc_pinv, sc_nullspace, binned by det(A) and c^T c")
+    p.add_argument("--per-bin", type=int, default=200, help="configurations per bin (default 200)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--report", action="store_true", help=f"also write {REPORT.relative_to(REPORT.parents[2])}")
+    p.add_argument("--diagnose", action="store_true",
+                   help=f"also the float-formulation experiments (sc_pinv, min(per-bin, {DIAG_PER_BIN}) per det(A) bin)")
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
+    p.set_defaults(func=cmd_float_accuracy)

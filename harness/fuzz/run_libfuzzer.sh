@@ -1,0 +1,15 @@
+#!/bin/sh
+# Build the libFuzzer target for the harness parser with ASan + UBSan and run it for
+# SECONDS (default 60) from the seed corpus in harness/fuzz/corpus/ (written if missing).
+# Needs clang with -fsanitize=fuzzer (Debian: apt-get install clang). Not part of CI.
+set -e
+ROOT=$(cd "$(dirname "$0")/../.." && pwd)
+OUT=${OUT:-$ROOT/build/libfuzzer}
+SECONDS_=${1:-60}
+mkdir -p "$OUT/corpus"
+clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
+    -I "$ROOT/generated" "$ROOT/harness/fuzz/fuzz_parser.c" "$ROOT"/generated/sct_[df]_*.c "$ROOT/generated/sct_info.c" \
+    -lm -o "$OUT/fuzz_parser"
+printf '\0001 0 0 0 0 0 0 0 0 0 0\n' > "$OUT/corpus/kin"
+printf '\0021 0 0 0 0 -1.5 0 1.5 0 1.5 0 -0.7 0 -0.7 0 0 0 3 0.01\n' > "$OUT/corpus/scn"
+cd "$OUT" && ./fuzz_parser -max_total_time="$SECONDS_" -max_len=200000 -print_final_stats=1 -close_fd_mask=3 corpus
