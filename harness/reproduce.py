@@ -185,6 +185,13 @@ def cmd_reproduce(args) -> int:
     if not (args.dt > 0) or not (args.t_max > 0):
         print("sc-teleop: error: --dt and --t-max must be positive", file=sys.stderr)
         return 2
+    from symbolic import load_model
+
+    model = load_model(args.model)      # a ModelError becomes one line, exit 2, in codegen.cli
+    if model.n != 7:
+        print(f"sc-teleop: error: {model.path}: links: reproduce needs n = 7 joints (the paper's runs use the "
+              f"nullspace laws); model has n = {model.n}", file=sys.stderr)
+        return 2
     try:
         if args.backend == "c":
             from codegen.build import BuildError, ensure_built

@@ -659,7 +659,7 @@ def fuzz_corpus(n_lines: int, seed: int = 0, n_in: int = 19, overlong: int = 40)
     return out
 
 
-SCT_MAX_LINE_CONTENT = 65535    # the harness accepts a line of at most 65536 characters, newline included
+SCT_MAX_LINE_CONTENT = 65536    # the harness accepts a line of at most 65536 characters, newline excluded
 
 _LINE_MSG = re.compile(rb"^sct_harness: line (\d+): ")
 
@@ -742,12 +742,11 @@ def run_fuzz(exe: Path, n_lines: int = 100_000, seed: int = 0, processes: int = 
 
 
 def nul_byte_check(exe: Path) -> dict:
-    """Lines with a NUL byte: the harness must not crash; returns what it reports.
+    """Lines with a NUL byte: the harness must not crash and must reject that line alone.
 
-    Found (issue 7, item 3): the harness computes the line length with strlen() after
-    fgets(), so a NUL byte truncates it; the line then looks unterminated and is reported
-    as "longer than 65536 characters", and the skip loop swallows the *next* line, which is
-    neither evaluated nor counted (later line numbers are off by one)."""
+    Found by this fuzzing (issue 7, item 3) and fixed: the harness computed the line length
+    with strlen() after fgets(), so a NUL byte truncated it, the line was reported as overlong
+    and the next line was swallowed. It now reads each line with getchar()."""
     good = b" ".join([b"1"] + [b"0"] * 10)
     data = good + b"\n" + b"1 0 0\x000 0 0 0 0 0 0 0\n" + good + b"\n" + good + b"\n"
     r = subprocess.run([str(exe), "kinematics"], input=data, capture_output=True, timeout=60)
@@ -796,6 +795,12 @@ def write_report(path: Path, res: BoundResult, checks: list[Check], quat_probs, 
         "of the 7 x 6 map S -> phidot; sup abs(phidot)_inf is its largest row 2-norm; neither depends on the "
         "base attitude. Each value is the C evaluated at the configuration given (rad).", "",
         bound_table(res), "",
+        "These are lower estimates of the suprema (the largest values a search found, each evaluated in C). "
+        "sc_pinv's is stable under more search effort. sc_nullspace's maximum lies on the clamp surface "
+        "c^T c = eps, where sbar = 1/max(c^T c, eps) is largest while the correction n c^T Ht_wphi x is not yet "
+        "small; it is a thin set that random sampling rarely hits, so the value grows with the ascent effort "
+        "(1e6 samples alone: the screening maximum below; 6 starts: 97.4; 16 starts of 600 iterations: the table). "
+        "tests/test_robustness.py asserts a CI search against 1.25 x the table's double 2-norm values.", "",
         f"CasADi screening maxima (double): sc_pinv {res.screen['sc_pinv'][0]:.6g} (2-norm), "
         f"{res.screen['sc_pinv'][1]:.6g} (inf-norm); sc_nullspace {res.screen['sc_nullspace'][0]:.6g}, "
         f"{res.screen['sc_nullspace'][1]:.6g}.", "",
@@ -826,8 +831,10 @@ def write_report(path: Path, res: BoundResult, checks: list[Check], quat_probs, 
         f"{fz.processes} processes ({', '.join(fz.functions)}), {fz.seconds:.1f} s; exit statuses {fz.exit_codes}.",
         "", ("Every malformed line was reported with its own line number, every valid line gave exactly one output "
              "line, no sanitizer report." if not fz.problems else "PROBLEMS:\n\n" + "\n".join(f"- {p}" for p in fz.problems)),
-        "", "**Bug (not fixed here, harness/sct_harness.c):** a line containing a NUL byte "
-        + ("is handled correctly." if nul["correct"] else
+        "", "**NUL bytes** (a bug found by this fuzzing, fixed: the harness now reads lines with getchar, "
+        "so a NUL is data): a line containing a NUL byte "
+        + ("is rejected alone, with its own line number (good, NUL line, good, good -> 3 output lines)."
+           if nul["correct"] else
            "is misreported as \"longer than 65536 characters\" and the *following* line is swallowed "
            f"(input: good, NUL line, good, good -> {nul['stdout_lines']} output lines instead of 3; stderr "
            f"`{nul['stderr'].strip()}`). Cause: `len = strlen(line)` after `fgets` stops at the NUL, so the "

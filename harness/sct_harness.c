@@ -148,25 +148,33 @@ int main(int argc, char **argv)
     fi = &sct_functions[index];
     use_float = strcmp(precision, "float") == 0;
 
-    while (fgets(line, sizeof line, stdin) != NULL) {
-        size_t len = strlen(line);
+    for (;;) {
+        int c, has_nul = 0, overlong = 0, status, count, k;
+        size_t len = 0;
         char *bad = NULL;
-        int count, k, status;
-        ++lineno;
-        if (len > 0 && line[len - 1] != '\n' && !feof(stdin)) {
-            int c;
-            fprintf(stderr, "sct_harness: line %ld: longer than %d characters\n", lineno, SCT_MAX_LINE);
-            while ((c = fgetc(stdin)) != EOF && c != '\n') {
+        /* One line by getc: a NUL byte is data (rejected), not the end of the string. */
+        while ((c = getchar()) != EOF && c != '\n') {
+            if (c == '\0') {
+                has_nul = 1;
             }
-            ++errors;
-            continue;
+            if (len < SCT_MAX_LINE) {
+                line[len] = (char)c;
+            } else {
+                overlong = 1;
+            }
+            ++len;
         }
-        if (len > SCT_MAX_LINE) {   /* exactly one character over, newline included */
+        if (c == EOF && len == 0) {
+            break;
+        }
+        ++lineno;
+        line[len < SCT_MAX_LINE ? len : SCT_MAX_LINE] = '\0';
+        if (overlong) {
             fprintf(stderr, "sct_harness: line %ld: longer than %d characters\n", lineno, SCT_MAX_LINE);
             ++errors;
             continue;
         }
-        if (memchr(line, '\0', len) != NULL && strlen(line) != len) {
+        if (has_nul) {
             fprintf(stderr, "sct_harness: line %ld: contains a NUL byte\n", lineno);
             ++errors;
             continue;

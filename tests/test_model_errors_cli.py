@@ -92,9 +92,6 @@ def test_model_error_is_one_line_exit_2(results, case, cmd):
     assert not out.exists(), f"{cmd} wrote {out} for an invalid model"
 
 
-@pytest.mark.xfail(strict=True, reason="harness/simulate.py make_backend -> CasadiBackend.__init__ unpacks 5 "
-                   "closed_forms outputs, which a valid 6-joint model does not have: ValueError traceback, exit 1 "
-                   "(reproduce should reject n != 7 with one line and exit 2)")
 def test_reproduce_rejects_a_valid_six_joint_model_with_one_line(tmp_path):
     from test_model_file import six_joints
 

@@ -7,13 +7,14 @@ The bounds. For a unit command (ell = 1, |S|_2 = 1) and eps = 0.01, `sc-teleop r
 --report` (1e6 CasADi samples, 1e5 of them through the C in double and float, Nelder-Mead
 ascent from the worst samples and from root-found singular points; seed 0) found
 
-    sup |phidot|_2:  sc_pinv 0.7634 rad/s, sc_nullspace 79.78 rad/s (double; float the same to 1e-4)
+    sup |phidot|_2:  sc_pinv 0.7838 rad/s, sc_nullspace 127.9 rad/s (double; float within 1e-4)
 
-(harness/reports/robustness.md). The CI run below (2e4 samples, a short ascent, the same seed)
-must stay under BOUND = 1.25 x those: a random search only finds a lower estimate of the
-supremum, so a smaller search finds less (it found 0.7634 and 77.97); 25 % headroom keeps the
-test robust to the ascent landing on a neighbouring local maximum while still failing if a
-change of the laws or of the model raised the gain materially. A regression of the clamp
+(harness/reports/robustness.md; sc_nullspace's maximum lies on the clamp surface c^T c = eps).
+The CI run below (2e4 samples, a short ascent, the same seed) must stay under BOUND = 1.25 x
+those: a search only finds a lower estimate of the supremum, and a smaller search finds less
+(it finds 0.7634 and 77.97); 25 % headroom over the best value ever found keeps the test
+independent of which local maximum the ascent lands on, while a change of the laws or the
+model that raised the gain materially fails it. A regression of the clamp
 (sbar = 1/max(c^T c, eps)) would give unbounded values near c = 0, far above it.
 """
 
@@ -28,7 +29,7 @@ from codegen.build import ensure_built
 from harness import robustness as rb
 
 #: committed report values (double, 2-norm) and the asserted bounds (see the module docstring)
-REPORT_SUP = {"sc_pinv": 0.7634, "sc_nullspace": 79.78}
+REPORT_SUP = {"sc_pinv": 0.7838, "sc_nullspace": 127.9}
 MARGIN = 1.25
 BOUND = {law: MARGIN * v for law, v in REPORT_SUP.items()}
 #: pinv / nullspace at their singular points exceed the SC bound by this factor (or are SCT_E_SINGULAR)
@@ -132,8 +133,6 @@ def test_nul_byte_line_does_not_crash(asan_exe):
     assert r["returncode"] == 2 and not r["sanitizer"], r
 
 
-@pytest.mark.xfail(strict=True, reason="harness/sct_harness.c: a NUL byte makes strlen() stop early, the line is "
-                   "reported as overlong and the next line is swallowed (see harness/reports/robustness.md)")
 def test_nul_byte_line_is_rejected_alone_with_its_number(asan_exe):
     r = rb.nul_byte_check(asan_exe)
     assert r["correct"], r
