@@ -284,48 +284,29 @@ DIAG_COLUMNS = (
     ("Jr_float_rev", "as Jr_float, rows of [S | J] expanded in reverse order (angular rows first)"),
     ("Jr_float_norm", "as Jr_float, rows ordered by decreasing norm"),
     ("proto_C", "the prototype emission of the shipped formulation (CasADi float C of x from J^B, S^B given): check that it is C"),
-    ("proto_altJ", "the same with J's linear rows re-formulated relative to the end effector (alt_jacobian): the proposed change"),
+    ("proto_altJ", "the same with J's linear rows in the previous base-centroid form (alt_jacobian): before the change"),
     ("phi_ulp", "double C at phi moved by 1 float32 ulp per joint (random sign) vs double C: the problem's own sensitivity"),
 )
 
 
 def alt_jacobian(builder):
-    """J^B with the linear rows computed relative to the end effector, not the base centroid.
-
-    Shipped (symbolic/jacobian.py): J_v = J_Te - H_vphi / M - S(p_e - r_0g) G with
-    J_Te[:, j] = z_j x (p_e - p_j), H_vphi[:, j] = z_j x (c_j - M_j p_j): differences of
+    """J^B with the linear rows in the base-centroid form the project shipped before this
+    measurement: J_v = J_Te - H_vphi / M - S(p_e - r_0g) G, J_Te[:, j] = z_j x (p_e - p_j),
     positions measured from the base centroid (|c0| = 2 m for rrc7), which cancel in float.
-    Here e_j = p_e - p_j is accumulated backwards from the end effector over the constant
-    link vectors l_i = cc(:,i,i+1) - cc(:,i,i) (ce - cc(:,n,n) for the last),
-    e_n = R_n l_n, e_j = e_{j+1} + R_j l_j, and with d_i = r_i - p_e = -e_i - R_i cc(:,i,i),
-    s_j = sum_{i>=j} m_i d_i:
-    J_v[:, j] = z_j x (e_j (1 - M_j / M) - s_j / M) - (p_e - r_0g) x G[:, j],
-    p_e - r_0g = (m0 (c0 + e_1) - sum_i m_i d_i) / M. Identical in exact arithmetic (checked
-    to 1e-14 in double); G and the angular rows are unchanged."""
+
+    symbolic/jacobian.py now computes the linear rows relative to the end effector (this
+    module measured that it halves the float direction error); the diagnostic compares the
+    shipped J against this previous form. Identical in exact arithmetic."""
     import casadi as ca
 
+    from symbolic.kinematics import point_jacobians, skew
     from symbolic.momentum import inv3_spd
 
-    m, ch, mom, n = builder.model, builder.ch, builder.mom, builder.model.n
-    M = m.total_mass
-    col = lambda v: ca.SX(np.asarray(v, float).reshape(3, 1))   # noqa: E731
-    ell = [(lk.cc_next if lk.cc_next is not None else m.ce) - lk.cc_own for lk in m.links]
-    e = [None] * n
-    e[n - 1] = ca.mtimes(ch.R[n], col(ell[n - 1]))
-    for j in range(n - 2, -1, -1):
-        e[j] = e[j + 1] + ca.mtimes(ch.R[j + 1], col(ell[j]))
-    d = [-e[i] - ca.mtimes(ch.R[i + 1], col(m.links[i].cc_own)) for i in range(n)]
+    ch, mom, n = builder.ch, builder.mom, builder.model.n
+    J_Te, _ = point_jacobians(ch, n, ch.p_e)
     G = -ca.mtimes(inv3_spd(mom.Ht_w), mom.Ht_wphi)
-    tot = m.m0 * (col(m.c0) + e[0])
-    for i in range(n):
-        tot = tot - m.links[i].mass * d[i]
-    pe_rg = tot / M
-    cols, suf, Mj = [None] * n, ca.SX.zeros(3, 1), 0.0
-    for j in range(n - 1, -1, -1):
-        suf = suf + m.links[j].mass * d[j]
-        Mj += m.links[j].mass
-        cols[j] = ca.cross(ch.z[j], e[j] * (1.0 - Mj / M) - suf / M) - ca.cross(pe_rg, G[:, j])
-    return ca.vertcat(ca.horzcat(*cols), builder.J_b[3:, :])
+    top = J_Te - mom.H_vphi * (1.0 / mom.M) - ca.mtimes(skew(ch.p_e - mom.r_0g), G)
+    return ca.vertcat(top, builder.J_b[3:, :])
 
 
 class _ProtoX:
@@ -448,8 +429,8 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
     stats["J_ulps"] = {"lin": (float(np.median(ul)), float(ul.max())), "ang": (float(np.median(ua)), float(ua.max()))}
     lines += ["", f"Error of float C's J (sct_f_gjacobian, base frame) per row, in units of 2^-24 of the row's largest "
               f"entry, over these {len(ul)} configurations: linear rows median {np.median(ul):.3g}, max {ul.max():.3g}; "
-              f"angular rows median {np.median(ua):.3g}, max {ua.max():.3g} (one rounding: <= 0.5). With alt_jacobian "
-              f"(float, same emission): linear rows median {np.median(ulps_alt[0]):.3g}, max {np.max(ulps_alt[0]):.3g}; "
+              f"angular rows median {np.median(ua):.3g}, max {ua.max():.3g} (one rounding: <= 0.5). With the previous "
+              f"base-centroid form (float, same emission): linear rows median {np.median(ulps_alt[0]):.3g}, max {np.max(ulps_alt[0]):.3g}; "
               f"angular rows median {np.median(ulps_alt[1]):.3g}, max {np.max(ulps_alt[1]):.3g}."]
     stats["J_ulps_alt"] = {"lin": (float(np.median(ulps_alt[0])), float(np.max(ulps_alt[0]))),
                            "ang": (float(np.median(ulps_alt[1])), float(np.max(ulps_alt[1])))}

@@ -71,7 +71,7 @@ class Builder:
         self.D = _blockdiag_rot(self.R0)
         self.ch = chain(model, s.phi)
         self.mom = momentum(model, self.ch)
-        self.J_b = generalized_jacobian(self.ch, self.mom)          # base frame
+        self.J_b = generalized_jacobian(model, self.ch, self.mom)   # base frame
         rows = _as_rows(self.J_b)
         self._rows = rows
         self.S_b = ca.mtimes(self.D.T, s.S)                          # D^T S

@@ -76,7 +76,7 @@ def test_committed_report_has_every_bin_and_holds():
 
 
 def test_alt_jacobian_is_J(builder):
-    """The proposed float-friendlier linear rows of J (float_accuracy.alt_jacobian) are J."""
+    """The previous base-centroid form of J's linear rows (float_accuracy.alt_jacobian) is J."""
     import casadi as ca
 
     f = ca.Function("d", [builder.sym.phi], [fa.alt_jacobian(builder) - builder.J_b, builder.J_b])
