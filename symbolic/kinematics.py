@@ -115,14 +115,6 @@ def chain(model: Model, phi: ca.SX) -> Chain:
     return Chain(R=R, r=r, p=p, z=z, p_e=p_e, R_e=R_e)
 
 
-def centroid(model: Model, ch: Chain) -> ca.SX:
-    """r_0g = r_g - r_0 = (1/M) sum_i m_i r_0i (the base term is zero: r_00 = 0)."""
-    acc = ca.SX.zeros(3, 1)
-    for link, r_i in zip(model.links, ch.r[1:]):
-        acc = acc + link.mass * r_i
-    return acc / model.total_mass
-
-
 def point_jacobians(ch: Chain, body: int, point: ca.SX) -> tuple[ca.SX, ca.SX]:
     """J_T, J_R (3 x n) of a point fixed on link ``body`` (1..n), base held fixed:
     column j <= body is z_j x (point - p_j), resp. z_j; zero beyond (MATH.md section 2)."""

@@ -146,13 +146,3 @@ def inv3_spd(A: ca.SX) -> ca.SX:
     inv_det = 1.0 / det
     e = [C00 * inv_det, C01 * inv_det, C02 * inv_det, C11 * inv_det, C12 * inv_det, C22 * inv_det]
     return ca.vertcat(ca.horzcat(e[0], e[1], e[2]), ca.horzcat(e[1], e[3], e[4]), ca.horzcat(e[2], e[4], e[5]))
-
-
-def reaction_map(mom: Momentum) -> tuple[ca.SX, ca.SX]:
-    """Zero-momentum base velocity per unit joint rate (MATH.md section 2):
-    w0 = G phidot with G = -Ht_w^{-1} Ht_wphi, v0 = V phidot with V = S(r_0g) G - H_vphi / M.
-    Equal to [V; G] = -H_b^{-1} H_bphi by block elimination of P = 0.
-    """
-    G = -ca.mtimes(inv3_spd(mom.Ht_w), mom.Ht_wphi)
-    V = ca.mtimes(skew(mom.r_0g), G) - mom.H_vphi * (1.0 / mom.M)
-    return V, G
