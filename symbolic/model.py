@@ -14,6 +14,17 @@ File layout (see ``models/rrc7.toml``)::
                      joint_rpy (Qi(:,i)), joint_type ("revolute")
     [end_effector]   centroid_to_point (ce), point_rpy (Qe)
 
+A model may instead reference a URDF arm (``models/panda_urdf.toml``)::
+
+    [model]          name, description
+    [provenance]     (optional, as above)
+    [urdf]           file (relative to the TOML file), tip, freeze = [joints], mount
+    [base]           mass, inertia (the satellite alone; no centroid_to_joint1)
+
+and ``load_model`` builds base, links and end effector from the URDF exactly as
+``sc-teleop import-urdf`` does (symbolic/urdf.py); ``[links]`` and ``[end_effector]`` are
+then not allowed. Such a Model's ``sha256`` covers the TOML and the URDF bytes.
+
 Every validation failure raises :class:`ModelError` whose message is one line,
 ``<file>: <field>: <what is wrong>``.
 """
@@ -44,6 +55,15 @@ FIELDS: dict[str, dict[str, tuple[str, str, bool]]] = {
     "provenance": {
         "source": ("", "where the numbers come from", False),
         "reconstructed": ("", "fields that are reconstructions, not given by the source", False),
+        "source_sha256": ("", "sha256 of the source file (written by import-urdf)", False),
+        "command": ("", "the command that wrote this file (import-urdf)", False),
+    },
+    "urdf": {
+        "file": ("", "URDF of the arm, path relative to this TOML file (replaces links, end_effector, c0)", True),
+        "tip": ("", "URDF link whose frame origin is the end-effector point (default: the movable tree's leaf)", False),
+        "freeze": ("", "URDF joints treated as fixed at position 0", False),
+        "mount": ("", "URDF root link frame origin relative to the satellite centroid, base frame [m] "
+                      "(default: the default model's c0)", False),
     },
     "base": {
         "mass": ("m0", "base mass [kg]", True),
@@ -245,6 +265,9 @@ def load_model(path: str | Path | None = None) -> Model:
     except tomllib.TOMLDecodeError as e:
         raise ModelError(path, "(toml)", f"bad TOML: {e}") from None
 
+    if "urdf" in doc:
+        doc, raw = _expand_urdf(doc, rd, raw)
+
     for key in doc:
         if key not in FIELDS:
             shown = key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
@@ -275,6 +298,9 @@ def load_model(path: str | Path | None = None) -> Model:
     source = prov.get("source", "")
     if not isinstance(source, str):
         raise rd.fail("provenance.source", "expected a string")
+    for key in ("source_sha256", "command"):
+        if not isinstance(prov.get(key, ""), str):
+            raise rd.fail(f"provenance.{key}", "expected a string")
 
     base = rd.table(doc, "base", "base")
     rd.check_keys(base, "base", "base")
@@ -328,3 +354,38 @@ def load_model(path: str | Path | None = None) -> Model:
         path=str(path),
         sha256=hashlib.sha256(raw).hexdigest(),
     )
+
+
+def _expand_urdf(doc: dict, rd: _Reader, raw: bytes) -> tuple[dict, bytes]:
+    """A document with ``[urdf]``: build [base], [[links]], [end_effector] from the URDF
+    (symbolic/urdf.py). Returns the expanded document and the bytes to hash (TOML + URDF)."""
+    from .urdf import import_urdf   # late: urdf.py imports this module
+
+    u = rd.table(doc, "urdf", "urdf")
+    rd.check_keys(u, "urdf", "urdf")
+    for section in ("links", "end_effector"):
+        if section in doc:
+            raise rd.fail(section, "not allowed with [urdf] (the URDF defines the arm)")
+    if not isinstance(u["file"], str) or not u["file"]:
+        raise rd.fail("urdf.file", "expected a non-empty string (path relative to this file)")
+    tip = u.get("tip")
+    if tip is not None and (not isinstance(tip, str) or not tip):
+        raise rd.fail("urdf.tip", "expected a link name")
+    freeze = u.get("freeze", [])
+    if not isinstance(freeze, list) or not all(isinstance(j, str) and j for j in freeze):
+        raise rd.fail("urdf.freeze", "expected a list of joint names")
+    mount = rd.vector(u["mount"], "urdf.mount") if "mount" in u else None
+    base = rd.table(doc, "base", "base")
+    for key in base:
+        if key == "centroid_to_joint1":
+            raise rd.fail("base.centroid_to_joint1", "not allowed with [urdf] (computed from urdf.mount)")
+    rd.check_keys({**base, "centroid_to_joint1": None}, "base", "base")
+    m0 = rd.mass(base["mass"], "base.mass")
+    I0 = rd.inertia(base["inertia"], "base.inertia")
+    imp = import_urdf(
+        rd.path.parent / u["file"], base_mass=m0, base_inertia=I0, mount=mount, tip=tip, freeze=freeze,
+        opt_path=rd.path, opt_fields={"tip": "urdf.tip", "freeze": "urdf.freeze", "mount": "urdf.mount"},
+    )
+    out = {k: v for k, v in doc.items() if k != "urdf"}
+    out.update(imp.doc())
+    return out, raw + b"\0" + imp.urdf_bytes
