@@ -20,7 +20,9 @@ Post-processing of CasADi's output (the emitter's job, not the compiler flags'):
   ``sinf, cosf, sqrtf, fabsf, fmaxf``. The value of every constant is then the float
   rounding of the double one, which is what a float evaluation of the same math means.
 * both: CasADi's evaluation signature has work-space parameters that SX code does not
-  use; ``(void)`` casts keep ``-Wextra -Werror`` builds clean.
+  use; ``(void)`` casts keep ``-Wextra -Werror`` builds clean. ``casadi_fmax`` returns
+  ``(x >= y || y != y) ? x : y`` instead of calling ``fmax`` (the same value for every
+  pair of arguments, NaN rule included; inline instead of a library call at -O2).
 """
 
 from __future__ import annotations
@@ -127,7 +129,12 @@ def postprocess(text: str, precision: str) -> str:
             lines.append(line)
         text = "".join(lines)
         # the pre-C99 fallback branches of CasADi's helpers are code too
-        text = text.replace("return fmax(x, y);", "return fmaxf(x, y);").replace("return fabs(x);", "return fabsf(x);")
+        text = text.replace("return fabs(x);", "return fabsf(x);")
+    # casadi_fmax: fmax is a library call at -O2 (gcc inlines it only under
+    # -ffinite-math-only); this expression is fmax's value for every pair of arguments
+    # (the non-NaN one if exactly one is NaN), evaluated inline.
+    for call in ("return fmax(x, y);", "return fmaxf(x, y);"):
+        text = text.replace(call, "return (x >= y || y != y) ? x : y;")
     return text
 
 

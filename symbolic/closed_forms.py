@@ -185,3 +185,145 @@ def cramer_null_and_sc(M: list[list], b: list) -> tuple[list, list]:
             acc = acc + term if s % 2 == 0 else acc - term
         x.append(acc)
     return n, x
+
+
+#: Floor of the Householder reflector's scale (see ``householder_steps``): a remaining
+#: column shorter than this (in J's units, m/s or rad/s per rad/s) is reflected as if it
+#: were that long. It changes a result only when a column is below 1e-18, far below double
+#: precision relative to J, and keeps v^T v >= HOUSEHOLDER_FLOOR^2 (1e-36, a normal float).
+HOUSEHOLDER_FLOOR = 1e-18
+
+
+def tree_sum(terms: list):
+    """sum(terms) as a balanced binary tree: the same value up to rounding, with a
+    dependency chain of log2(len) additions instead of len - 1 (latency in the C)."""
+    terms = list(terms)
+    if not terms:
+        return 0
+    while len(terms) > 1:
+        nxt = [terms[i] + terms[i + 1] for i in range(0, len(terms) - 1, 2)]
+        if len(terms) % 2:
+            nxt.append(terms[-1])
+        terms = nxt
+    return terms[0]
+
+
+def householder_steps(ops, M: list[list], k_max: int) -> tuple:
+    """k_max Householder reflections of J^T (M = rows of J, m x nc, nc >= m):
+    J^T = Q' [R11 R12; 0 B], Q' = H_0 ... H_{k_max-1}.
+
+    Reflector of the remaining part a of column k: v = a + sigma max(|a|, f) e_1
+    (sigma = +1 if a_1 >= 0 else -1, f = HOUSEHOLDER_FLOOR), H = E - beta v v^T with
+    beta = 2 / (v^T v) and v^T v = a^T a + 2 max(|a|, f) |a_1| + max(|a|, f)^2 >= f^2 > 0:
+    the only divisor never vanishes, every H is an exact reflection (det -1, norm 1), so
+    nothing grows. R_kk = -sigma |a| (exact whenever |a| >= f; 0 exactly when a = 0);
+    below f the neglected part of H a is shorter than f. A column part of length 1 is
+    not reflected (R_kk = a_1).
+
+    ``ops`` = (sqrt, fmax, fabs, ge) for the scalar type (CasADi SX, float). Returns
+    (R, cols, refl): R[k][j] for k < k_max (the rows of [R11 R12]); cols[j][k_max:] the
+    block B (column j of the reflected J^T below row k_max); refl = [(k, v_k, beta_k)].
+    """
+    sqrt, fmax, fabs, ge = ops
+    m, nc = len(M), len(M[0])
+    if nc < m:
+        raise ValueError(f"needs nc >= m columns, got {m} x {nc}")
+    cols = [list(row) for row in M]              # columns of J^T
+    R = [[0] * m for _ in range(m)]
+    refl = []
+    for k in range(k_max):
+        a = cols[k][k:]
+        if len(a) == 1:
+            R[k][k] = a[0]
+            for j in range(k + 1, m):
+                R[k][j] = cols[j][k]
+            continue
+        s = tree_sum([ai * ai for ai in a])
+        nrm = sqrt(s)
+        sig = 2 * ge(a[0], 0) - 1
+        mk = fmax(nrm, HOUSEHOLDER_FLOOR)
+        v = [a[0] + sig * mk] + a[1:]
+        beta = 2 / (s + 2 * mk * fabs(a[0]) + mk * mk)
+        R[k][k] = -sig * nrm
+        for j in range(k + 1, m):
+            col = cols[j][k:]
+            w = beta * tree_sum([vi * ci for vi, ci in zip(v, col)])
+            new = [ci - w * vi for ci, vi in zip(col, v)]
+            cols[j] = cols[j][:k] + new
+            R[k][j] = new[0]
+        refl.append((k, v, beta))
+    return R, cols, refl
+
+
+def apply_reflections(refl: list, y: list) -> list:
+    """Q' y = H_0 H_1 ... y for the reflectors of ``householder_steps``."""
+    y = list(y)
+    for k, v, beta in reversed(refl):
+        w = beta * tree_sum([vi * y[k + i] for i, vi in enumerate(v)])
+        for i, vi in enumerate(v):
+            y[k + i] = y[k + i] - w * vi
+    return y
+
+
+def adj_lower_times(R: list[list], k: int, b: list) -> tuple:
+    """(adj(L) b, det(L)) for L = R[0:k][0:k]^T (lower triangular, L_ij = R_ji).
+
+    Forward substitution L y = b carried with the running product of the pivots instead
+    of dividing by them: t_j = (prod_{l <= i} L_ll) y_j after step i, so at the end
+    t = det(L) L^{-1} b = adj(L) b. Products and sums only."""
+    t, P = [], 1
+    for i in range(k):
+        z = P * b[i]
+        if i:
+            z = z - tree_sum([R[j][i] * t[j] for j in range(i)])
+        t = [tj * R[i][i] for tj in t] + [z]
+        P = P * R[i][i]
+    return t, P
+
+
+def householder_sc(ops, M: list[list], b: list, with_null: bool, k_refl: int | None = None) -> tuple:
+    """x = J^T adj(J J^T) b, det(J J^T) and (for an m x (m+1) J) the cofactor vector n, by
+    k Householder reflections of J^T (``householder_steps``) and, for the rest, the
+    division-free minors of ``cramer_null_and_sc``.
+
+    Write J' = J Q' = [L11 0; L21 Bt] (L11 = R11^T, k x k lower triangular; L21 = R12^T;
+    Bt = B^T, (m-k) x (nc-k)). With T = [L11 0; L21 E] and K = diag(E_k, Bt), J' = T K and,
+    from adj(X Y) = adj(Y) adj(X) and T^T adj(T^T) = det(T) E,
+        J'^T adj(J' J'^T) = det(T) K^T adj(K K^T) adj(T),
+        adj(K K^T) = diag(det(G) E_k, adj(G)),  G = Bt Bt^T,
+        adj(T) b = [u1; det(L11) b2 - L21 u1],  u1 = adj(L11) b1,
+    so x = Q' x' with x' = det(L11) [det(G) u1; Bt^T adj(G) u2]. For nc = m + 1 the
+    cofactor vector obeys n(T K) = det(T) n(K), n(K) = (-1)^k [0; n(Bt)] and
+    n(J) = det(Q') Q' n(J Q') (from det([J; y^T]) = n^T y), det(Q') = (-1)^k, so
+    n = det(L11) Q' [0; n(Bt)]; det(J J^T) = det(L11)^2 det(G) with det(G) = |n(Bt)|^2
+    (Cauchy-Binet). The Bt part, x_B = Bt^T adj(G) u2 and n(Bt), is
+    ``cramer_null_and_sc(Bt, u2)`` (needs nc = m + 1); for k = m (the default unless
+    nc = m + 1) the whole factorization is Householder: x = det(R1) Q1 adj(R1^T) b.
+
+    Few reflections keep the sequential square roots and divisions short; the minors of
+    the small Bt are independent products (instruction-level parallel). Returns
+    (x, det_A, n) with n None unless ``with_null``.
+    """
+    m, nc = len(M), len(M[0])
+    if with_null and nc != m + 1:
+        raise ValueError(f"the cofactor null-space vector needs an m x (m+1) matrix, got {m} x {nc}")
+    k = m if k_refl is None else k_refl
+    if k < m and nc != m + 1:
+        raise ValueError(f"a partial factorization (k = {k} < m) needs an m x (m+1) matrix")
+    R, cols, refl = householder_steps(ops, M, k)
+    u1, det_L = adj_lower_times(R, k, b[:k])
+    if k == m:
+        y = apply_reflections(refl, [det_L * ui for ui in u1] + [0] * (nc - m))
+        n = None
+        if with_null:
+            sgn = -1 if len(refl) % 2 else 1     # det(Q') = (-1)^(number of reflections)
+            q = apply_reflections(refl, [0] * (nc - 1) + [1])
+            n = [sgn * det_L * qi for qi in q]
+        return y, det_L * det_L, n
+    u2 = [det_L * b[i] - tree_sum([R[j][i] * u1[j] for j in range(k)]) for i in range(k, m)]
+    Bt = [[cols[i][j] for j in range(k, nc)] for i in range(k, m)]
+    nB, xB = cramer_null_and_sc(Bt, u2)
+    det_G = tree_sum([v * v for v in nB])
+    y = apply_reflections(refl, [det_L * det_G * ui for ui in u1] + [det_L * v for v in xB])
+    n = apply_reflections(refl, [0] * k + [det_L * v for v in nB]) if with_null else None
+    return y, det_L * det_L * det_G, n

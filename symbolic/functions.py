@@ -21,6 +21,13 @@ from .model import Model
 from .momentum import inv3_spd, momentum
 
 INPUTS_STATE = ("quat", "phi")
+
+#: Householder reflections before the minors in the laws' closed forms (n = 7; see
+#: closed_forms.householder_sc): 2 measured fastest (harness/reports/bench.md).
+LAW_REFLECTIONS = 2
+
+#: (sqrt, fmax, fabs, ge) on CasADi SX for closed_forms.householder_sc.
+SX_OPS = (ca.sqrt, ca.fmax, ca.fabs, lambda a, b: a >= b)
 INPUTS_LAW = ("quat", "phi", "S", "ell", "param")
 
 
@@ -75,21 +82,26 @@ class Builder:
         rows = _as_rows(self.J_b)
         self._rows = rows
         self.S_b = ca.mtimes(self.D.T, s.S)                          # D^T S
+        # The laws: x = J^T adj(A) S, det(A) and (n = 7) the cofactor vector n from one
+        # Householder QR of J^T (closed_forms.householder_sc: about half the operations of
+        # the minors of [S | J], orthogonal, divisors >= 1e-36).
+        x_list, self.det_A_law, n_law = cf.householder_sc(
+            SX_OPS, rows, [self.S_b[i] for i in range(6)], with_null=(n == 7),
+            k_refl=LAW_REFLECTIONS if n == 7 else None)
+        self.x_sc = ca.vertcat(*x_list)
         if n == 7:
-            # n and x = J^T adj(A) S from one dynamic program over [S_b | J] (closed_forms.
-            # cramer_null_and_sc); closed_forms' n_cof comes from the same minors.
-            # (a unit-determinant shift of (J, S) to the system centroid leaves n and x
-            # unchanged and saves ~4% of the operations, but its condition number (~10 for
-            # a 2 m mount) costs float accuracy in n and c = Ht_wphi n: not used)
-            n_list, x_list = cf.cramer_null_and_sc(rows, [self.S_b[i] for i in range(6)])
+            self.n_law = ca.vertcat(*n_law)
+            self.c_law = ca.mtimes(self.mom.Ht_wphi, self.n_law)
+            self.cTc_law = ca.dot(self.c_law, self.c_law)
+            # closed_forms (and the configuration searches, which differentiate them): the
+            # polynomial forms, n from the maximal minors of J, det(A) = |n|^2 (Cauchy-Binet).
+            n_list = cf.cofactor_vector(rows)
             self.n_cof = ca.vertcat(*n_list)
-            self.x_sc = ca.vertcat(*x_list)
             self.c_b = ca.mtimes(self.mom.Ht_wphi, self.n_cof)
             self.cTc = ca.dot(self.c_b, self.c_b)
-            self.det_A = ca.dot(self.n_cof, self.n_cof)          # Cauchy-Binet: |n|^2
+            self.det_A = ca.dot(self.n_cof, self.n_cof)
         else:
             self.det_A = cf.det_gram(rows, self.minors6)           # Cauchy-Binet
-            self.x_sc = laws.adj_times(self.J_b, self.W_b, self.S_b)
 
     @property
     def minors6(self) -> dict:
@@ -116,9 +128,12 @@ class Builder:
                 f"model {self.model.name!r} has n = {self.model.n}"
             )
 
-    def _w0(self, phidot: ca.SX) -> ca.SX:
-        """w0 = -Ht_w^{-1} Ht_wphi phidot (eq. 2), rotated to the inertial frame."""
-        w0_b = -ca.mtimes(inv3_spd(self.mom.Ht_w), ca.mtimes(self.mom.Ht_wphi, phidot))
+    def _w0(self, phidot: ca.SX, Ht_wphi_phidot: ca.SX | None = None) -> ca.SX:
+        """w0 = -Ht_w^{-1} Ht_wphi phidot (eq. 2), rotated to the inertial frame
+        (Ht_wphi phidot passed in when the law already has it)."""
+        if Ht_wphi_phidot is None:
+            Ht_wphi_phidot = ca.mtimes(self.mom.Ht_wphi, phidot)
+        w0_b = -ca.mtimes(inv3_spd(self.mom.Ht_w), Ht_wphi_phidot)
         return ca.mtimes(self.R0, w0_b)
 
     # -- functions -------------------------------------------------------------------
@@ -163,30 +178,32 @@ class Builder:
             names += ["n_cof", "c", "cTc"]
         return _function("closed_forms", [s.quat, s.phi], outs, list(INPUTS_STATE), names)
 
-    def _law_function(self, name: str, phidot: ca.SX) -> ca.Function:
+    def _law_function(self, name: str, phidot: ca.SX, Ht_wphi_phidot: ca.SX | None = None) -> ca.Function:
         s = self.sym
-        return _function(name, [s.quat, s.phi, s.S, s.ell, s.param], [phidot, self._w0(phidot)],
+        return _function(name, [s.quat, s.phi, s.S, s.ell, s.param],
+                           [phidot, self._w0(phidot, Ht_wphi_phidot)],
                            list(INPUTS_LAW), ["phidot", "w0"])
 
     def law(self, name: str) -> ca.Function:
         s, J = self.sym, self.J_b
+        image = None
         if name == "pinv":
-            phidot = laws.pinv(self.x_sc, self.det_A, s.ell)
+            phidot = laws.pinv(self.x_sc, self.det_A_law, s.ell)
         elif name == "sc_pinv":
             phidot = laws.sc_pinv(self.x_sc, s.ell)
         elif name == "dls":
             phidot = laws.dls(J, ca.mtimes(J, J.T), self.S_b, s.ell, s.param)
         elif name == "nullspace":
             self._require7(name)
-            phidot = laws.nullspace(self.x_sc, self.det_A, self.n_cof, self.c_b, self.cTc,
+            phidot, image = laws.nullspace(self.x_sc, self.det_A_law, self.n_law, self.c_law, self.cTc_law,
                                     self.mom.Ht_wphi, s.ell)
         elif name == "sc_nullspace":
             self._require7(name)
-            phidot = laws.sc_nullspace(self.x_sc, self.n_cof, self.c_b, self.cTc, self.mom.Ht_wphi,
+            phidot, image = laws.sc_nullspace(self.x_sc, self.n_law, self.c_law, self.cTc_law, self.mom.Ht_wphi,
                                        s.ell, s.param)
         else:
             raise KeyError(f"unknown law {name!r} (known: {', '.join(laws.LAW_NAMES)})")
-        return self._law_function(name, phidot)
+        return self._law_function(name, phidot, image)
 
     def body_poses(self) -> ca.Function:
         """Centroids r_k (3 x (n+1), base centroid at the origin) and attitudes R_k

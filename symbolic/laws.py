@@ -77,17 +77,25 @@ def sc_pinv(x, ell):
 
 
 def project(v, n_cof, c, Ht_wphi, sigma):
-    """(E - sigma n c^T Ht_wphi) v = v - n (sigma c^T (Ht_wphi v)), eqs. (9), (13)."""
-    return v - n_cof * (sigma * ca.dot(c, ca.mtimes(Ht_wphi, v)))
+    """(E - sigma n c^T Ht_wphi) v = v - n (sigma c^T (Ht_wphi v)), eqs. (9), (13).
+
+    Returns (phidot, Ht_wphi phidot); the second, the coupling momentum of the result
+    that eq. (2) turns into w0, is h - c k with h = Ht_wphi v, k = sigma c^T h and
+    c = Ht_wphi n, so it needs no second product with Ht_wphi."""
+    h = ca.mtimes(Ht_wphi, v)
+    k = sigma * ca.dot(c, h)
+    return v - n_cof * k, h - c * k
 
 
 def nullspace(x, det_A, n_cof, c, cTc, Ht_wphi, ell):
-    """Eqs. (9), (11): phidot = (E - n c^T Ht_wphi / (c^T c)) J^T A^{-1} (ell S)."""
+    """Eqs. (9), (11): phidot = (E - n c^T Ht_wphi / (c^T c)) J^T A^{-1} (ell S).
+    Returns (phidot, Ht_wphi phidot)."""
     return project(pinv(x, det_A, ell), n_cof, c, Ht_wphi, 1.0 / cTc)
 
 
 def sc_nullspace(x, n_cof, c, cTc, Ht_wphi, ell, eps):
-    """Eq. (13): phidot = ell (E - sbar n c^T Ht_wphi) J^T adj(A) S, sbar = 1/max(c^T c, eps)."""
+    """Eq. (13): phidot = ell (E - sbar n c^T Ht_wphi) J^T adj(A) S, sbar = 1/max(c^T c, eps).
+    Returns (phidot, Ht_wphi phidot)."""
     sbar = 1.0 / ca.fmax(cTc, eps)
     return project(sc_pinv(x, ell), n_cof, c, Ht_wphi, sbar)
 
