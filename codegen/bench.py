@@ -221,23 +221,32 @@ def write_model(model, path: Path) -> None:
 # --------------------------------------------------------------------------- builds
 
 
-def build(tag: str, flags: str, targets: list[str], jobs: int) -> Path:
-    if shutil.which("make") is None:
-        raise BenchError("make not found on PATH")
-    bdir = BUILD_ROOT / f"bench-{tag}"
-    # make does not track flags, compilers or the CPU -march=native means: start over
-    # when any of them changed
-    stamp = f"{flags}\n{os.environ.get('CC', 'cc')}\n{os.environ.get('CXX', 'c++')}\n{cpu_info()}\n"
+def _fresh_dir(bdir: Path, stamp: str) -> Path:
+    """``bdir``, emptied first when it was built with another stamp (make does not track
+    flags, compilers or what -march=native means)."""
     stamp_file = bdir / "build-stamp.txt"
     if bdir.exists() and (not stamp_file.exists() or stamp_file.read_text() != stamp):
         shutil.rmtree(bdir)
     bdir.mkdir(parents=True, exist_ok=True)
     stamp_file.write_text(stamp)
-    cmd = ["make", "-C", str(BENCH_SRC), f"-j{jobs}", f"BUILD={bdir}", f"OPT={flags}", f"GEN={GENERATED}",
-           f"EIGEN_INC={EIGEN_INC}", f"CC={os.environ.get('CC', 'cc')}", f"CXX={os.environ.get('CXX', 'c++')}"]
+    return bdir
+
+
+def build(tag: str, flags: str, targets: list[str], jobs: int, gen: Path = GENERATED, prefix: str = "") -> Path:
+    """The benchmark programs of flag set ``tag`` against ``gen`` in build/bench-<prefix><tag>;
+    the Pinocchio object (independent of the generated code, a minute to compile) is shared
+    by every model in build/bench-pin-<tag>."""
+    if shutil.which("make") is None:
+        raise BenchError("make not found on PATH")
+    tools = f"{flags}\n{os.environ.get('CC', 'cc')}\n{os.environ.get('CXX', 'c++')}\n{cpu_info()}\n"
+    bdir = _fresh_dir(BUILD_ROOT / f"bench-{prefix}{tag}", tools + f"{gen}\n")
+    pin_dir = _fresh_dir(BUILD_ROOT / f"bench-pin-{tag}", tools)
+    cmd = ["make", "-C", str(BENCH_SRC), f"-j{jobs}", f"BUILD={bdir}", f"OPT={flags}", f"GEN={gen}",
+           f"EIGEN_INC={EIGEN_INC}", f"CC={os.environ.get('CC', 'cc')}", f"CXX={os.environ.get('CXX', 'c++')}",
+           f"PIN_OBJ={pin_dir / 'pin_baseline.o'}"]
     if any("pin" in t for t in targets):
         cmd.append(f"PIN_PREFIX={pinocchio_prefix()}")
-    _run(cmd + [str(bdir / t) for t in targets], f"building the {tag} benchmark programs")
+    _run(cmd + [str(bdir / t) for t in targets], f"building the {prefix}{tag} benchmark programs")
     return bdir
 
 
@@ -352,32 +361,40 @@ def split_args(spec, rows: np.ndarray) -> list[tuple]:
     return out
 
 
-def regen_compile(jobs: int) -> dict[str, float]:
+def regen_compile(jobs: int, model=None, gen_dir: Path = GENERATED) -> dict[str, float]:
     from symbolic import load_model
 
     from .emit import emit, tree_digest
 
+    model = load_model() if model is None else model
     with tempfile.TemporaryDirectory(prefix="sct-bench-regen-") as tmp:
         gen = Path(tmp) / "generated"
         t0 = time.perf_counter()
-        emit(load_model(), gen)
+        emit(model, gen)
         t1 = time.perf_counter()
         _run(["make", "-C", str(gen), f"-j{jobs}", f"OBJDIR={Path(tmp) / 'obj'}", "CFLAGS=-O2"],
              "compiling the regenerated sources")
         t2 = time.perf_counter()
-        same = tree_digest(gen) == tree_digest(GENERATED)
+        same = tree_digest(gen) == tree_digest(gen_dir)
     return {"emit": t1 - t0, "compile": t2 - t1, "total": t2 - t0, "jobs": jobs, "same": same}
 
 
-def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print) -> Results:
+def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print,
+              model_file: str | Path | None = None, generated: str | Path | None = None) -> Results:
+    """The whole benchmark for ``model_file`` (default models/rrc7.toml) and the C in
+    ``generated`` (default generated/; for another model the folder
+    `sc-teleop generate --model ... --out DIR` wrote). The Pinocchio + Eigen baseline is
+    the sc_nullspace law and runs for n = 7 models; for other n the generated sc_pinv is
+    checked against the numpy reference instead."""
     from harness import reference as ref
     from symbolic import load_model
     from symbolic.functions import Builder
 
     from .emit import flat_functions, instruction_counts
 
-    if not (GENERATED / "Makefile").exists():
-        raise BenchError(f"{GENERATED}: no generated sources (run `sc-teleop generate`)")
+    gen = Path(generated).resolve() if generated is not None else GENERATED
+    if not (gen / "Makefile").exists():
+        raise BenchError(f"{gen}: no generated sources (run `sc-teleop generate`)")
     check_eigen()
     pin_prefix = pinocchio_prefix()
     jobs = max(2, os.cpu_count() or 2)
@@ -388,11 +405,15 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print) -
     res.info["load"] = _loadavg()
     res.info["pin_prefix"] = str(pin_prefix)
 
-    model = load_model()
-    header = (GENERATED / "sc_teleop.h").read_text()
+    model = load_model(model_file)
+    header = (gen / "sc_teleop.h").read_text()
     m = re.search(r'#define SCT_MODEL_SHA256 "([0-9a-f]+)"', header)
     if not m or m.group(1) != model.sha256:
-        res.notes.append("generated/ was emitted from a different model file than models/rrc7.toml")
+        raise BenchError(f"{gen} was emitted from a different model file than {model.path}: "
+                         f"run `sc-teleop generate{'' if model_file is None else ' --model ... --out ' + str(gen)}`")
+    res.info["model"] = f"{model.name} (n = {model.n}, {Path(model.path).name}, sha256 {model.sha256[:16]})"
+    with_pin = model.n == 7
+    tag_prefix = "" if model_file is None else f"{model.name}-"
     specs, _ = flat_functions(model)
     by_name = {s.name: s for s in specs}
 
@@ -400,16 +421,16 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print) -
     # (quick: native only; it takes a minute to compile)
     builds = {}
     for tag, flags, _ in FLAG_SETS:
-        targets = ["sct_bench"] + (["sct_pin_bench"] if tag == "native" or not quick else [])
-        progress(f"building {BUILD_ROOT / ('bench-' + tag)} ({flags}): {', '.join(targets)}")
+        targets = ["sct_bench"] + (["sct_pin_bench"] if with_pin and (tag == "native" or not quick) else [])
+        progress(f"building {BUILD_ROOT / ('bench-' + tag_prefix + tag)} ({flags}): {', '.join(targets)}")
         t0 = time.perf_counter()
-        builds[tag] = (build(tag, flags, targets, jobs), targets)
+        builds[tag] = (build(tag, flags, targets, jobs, gen, tag_prefix), targets)
         progress(f"  ({time.perf_counter() - t0:.0f} s)")
 
     c_funcs = list_functions(builds["native"][0] / "sct_bench")
     c_names = [name for name, _, _ in c_funcs]
     if sorted(c_names) != sorted(by_name) or any(by_name[n].in_total != i for n, i, _ in c_funcs):
-        raise BenchError("generated/ does not match symbolic/ (functions or sizes differ): "
+        raise BenchError(f"{gen} does not match symbolic/ (functions or sizes differ): "
                          "run `sc-teleop generate`")
     specs = [by_name[n] for n in c_names]
 
@@ -424,21 +445,22 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print) -
         # correctness first: C vs reference, Pinocchio vs C
         progress("checking the baseline against the generated C and the C against the numpy reference")
         sd = model.to_spacedyn()
-        law = "sc_nullspace"
+        law = "sc_nullspace" if with_pin else "sc_pinv"
         spec = by_name[law]
         for tag, _, label in FLAG_SETS:
             dump = work / f"c_{tag}.bin"
             _run([str(builds[tag][0] / "sct_bench"), "--dump", str(work), law, str(dump)], "sct_bench --dump")
             c_out = np.fromfile(dump, dtype="<f8").reshape(n_inputs, spec.out_total + 1)
             if np.any(c_out[:, -1] != 0):
-                raise BenchError(f"{label}: sct_d_sc_nullspace returned a nonzero status on a benchmark input")
+                raise BenchError(f"{label}: sct_d_{law} returned a nonzero status on a benchmark input")
             phidot = c_out[:, :model.n]
             if tag == "native":
-                ref_phidot = np.array([ref.sc_nullspace(sd, *a)["phidot"] for a in split_args(spec, inputs[law])])
+                rf = getattr(ref, law)
+                ref_phidot = np.array([rf(sd, *a)["phidot"] for a in split_args(spec, inputs[law])])
                 err = typical_error(phidot, ref_phidot)
                 if not err <= REF_TOL:
-                    raise BenchError(f"generated C sc_nullspace vs numpy reference: error {err:.3g} > {REF_TOL:g}")
-                res.checks.append(f"{label}: generated C sct_d_sc_nullspace vs numpy reference, {n_inputs} "
+                    raise BenchError(f"generated C {law} vs numpy reference: error {err:.3g} > {REF_TOL:g}")
+                res.checks.append(f"{label}: generated C sct_d_{law} vs numpy reference, {n_inputs} "
                                   f"inputs: max error {err:.2g} (tolerance {REF_TOL:g})")
             if "sct_pin_bench" in builds[tag][1]:
                 res.checks.append(check_pinocchio(builds[tag][0] / "sct_pin_bench", model_file,
@@ -472,10 +494,14 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print) -
     progress("SX instruction counts")
     res.sx = instruction_counts(model)
     progress("regenerate + compile")
-    res.regen = regen_compile(jobs)
+    res.regen = regen_compile(jobs, model, gen)
     if not res.regen["same"]:
-        res.notes.append("generated/ is not what symbolic/ emits now: the C timings are of generated/, "
+        res.notes.append(f"{gen} is not what symbolic/ emits now: the C timings are of {gen}, "
                          "the SX counts and regenerate time of symbolic/")
+    if not with_pin:
+        res.notes.append(f"model {model.name!r} has n = {model.n}: the Pinocchio + Eigen baseline is the "
+                         "sc_nullspace law, defined for n = 7 only, so it is not run; the nullspace laws "
+                         "are not generated for this model")
     return res
 
 
@@ -514,6 +540,11 @@ def render(res: Results) -> str:
             row.append(f"{_us(py[name])} ({py[name].median / t.median:.0f}x)")
         lines.append("| " + " | ".join(row) + " |")
     lines.append("")
+    if not res.pin:
+        rg = res.regen
+        lines.append(f"regenerate + compile: {rg['total']:.1f} s (emit {rg['emit']:.1f} s in-process, "
+                     f"make -j{rg['jobs']} of all generated sources at -O2 {rg['compile']:.1f} s)")
+        return "\n".join(lines)
     lines.append("sc_nullspace against Pinocchio + Eigen (C++), the same law from (quat, phi, S, l, eps) to phidot; "
                  "one process, repeats interleaved with sct_d_sc_nullspace called directly:")
     lines.append("")
@@ -565,6 +596,7 @@ def render_report(res: Results, table: str) -> str:
         f"- {i['versions']}",
         f"- load average (1/5/15 min): {i['load']} (other work on the machine inflates medians and maxima; "
         "the minima are the least disturbed)",
+        f"- model: {i.get('model', '?')}",
         f"- command: `{res.command}`",
         "",
         "## Results",
@@ -613,18 +645,24 @@ def cmd_bench(args) -> int:
     if args.repeats is not None and args.repeats < 1:
         print("sc-teleop: error: --repeats must be at least 1", file=sys.stderr)
         return 2
+    if args.model is not None and args.generated is None:
+        print("sc-teleop: error: --model needs --generated DIR (the folder `generate --model ... --out DIR` wrote)",
+              file=sys.stderr)
+        return 2
     t0 = time.perf_counter()
 
     def progress(msg):
         print(f"  {msg}", file=sys.stderr, flush=True)
 
     try:
-        res = run_bench(args.repeats, args.quick, seed=args.seed, progress=progress)
+        res = run_bench(args.repeats, args.quick, seed=args.seed, progress=progress,
+                        model_file=args.model, generated=args.generated)
     except BenchError as e:
         print(f"sc-teleop: bench: {e}", file=sys.stderr)
         return 1
     res.command = "sc-teleop bench" + (" --quick" if args.quick else "") + \
-        (f" --repeats {args.repeats}" if args.repeats else "")
+        (f" --repeats {args.repeats}" if args.repeats else "") + \
+        (f" --model {args.model} --generated {args.generated}" if args.model else "")
     table = render(res)
     print(f"CPU: {res.info['cpu']}; {res.info['cc']}; {res.info['versions']}; load {res.info['load']}")
     print(table)
@@ -632,7 +670,8 @@ def cmd_bench(args) -> int:
         print(f"check: {c}")
     for n in res.notes:
         print(f"note: {n}")
-    out = Path(args.out) if args.out else (None if args.quick else DEFAULT_OUT)
+    default_out = DEFAULT_OUT if args.model is None else DEFAULT_OUT.with_name(f"bench_{Path(args.model).stem}.md")
+    out = Path(args.out) if args.out else (None if args.quick else default_out)
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(render_report(res, table))
@@ -648,4 +687,7 @@ def register(subparsers) -> None:
                    help="smoke mode: few inputs and iterations; writes a report only with --out")
     p.add_argument("--out", default=None, help=f"report file (default {DEFAULT_OUT.relative_to(ROOT)})")
     p.add_argument("--seed", type=int, default=0, help="seed of the random inputs")
+    p.add_argument("--model", default=None,
+                   help="TOML model file (default: models/rrc7.toml); report harness/reports/bench_<stem>.md")
+    p.add_argument("--generated", default=None, help="generated folder of --model (`generate --model M --out DIR`)")
     p.set_defaults(func=cmd_bench)

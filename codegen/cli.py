@@ -173,7 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 #: Modules that add subcommands: each has register(subparsers); a module may also define
 #: main_job_step() -> int, run by `sc-teleop all` after compare.
-PLUGINS = ("harness.reproduce", "harness.identify", "codegen.embedded", "codegen.bench",
+PLUGINS = ("harness.reproduce", "harness.model_runs", "harness.identify", "codegen.embedded", "codegen.bench",
            "harness.robustness", "harness.float_accuracy", "symbolic.urdf")
 
 

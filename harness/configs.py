@@ -14,6 +14,20 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+#: Gauss-Newton safeguards: singular values below RCOND * sigma_max are dropped from the
+#: least-squares step (a joint that barely moves J, such as a last joint whose link is
+#: nearly axisymmetric, would otherwise take steps of 1e7 rad), and a step is shortened
+#: to at most MAX_STEP rad, so the search stays near its start instead of wandering to
+#: huge angles.
+RCOND = 1e-7
+MAX_STEP = 1.0
+
+
+def _gn_step(Jm: np.ndarray, r: np.ndarray) -> np.ndarray:
+    step = np.linalg.lstsq(Jm, -r, rcond=RCOND)[0]
+    norm = np.linalg.norm(step)
+    return step * (MAX_STEP / norm) if norm > MAX_STEP else step
+
 
 def random_quat(rng: np.random.Generator, k: int) -> np.ndarray:
     """k unit quaternions [w, x, y, z], uniform on SO(3) (normalized Gaussians)."""
@@ -51,8 +65,7 @@ class SingularSearch:
             scale = det if scale is None else scale
             if det <= rel * scale:
                 return phi
-            step = np.linalg.lstsq(Jm, -m, rcond=1e-12)[0]
-            phi = phi + step
+            phi = phi + _gn_step(Jm, m)
         return phi if self.det(phi) <= 1e3 * rel * scale else None
 
     def near_singular(self, rng: np.random.Generator, k: int, lo: float = 1e-12, hi: float = 1e-8,
@@ -101,5 +114,5 @@ class AlgorithmicSearch:
             c, Jc, _, cTc = (np.array(v) for v in self.f(phi))
             if cTc.item() <= tol:
                 return phi
-            phi = phi + np.linalg.lstsq(Jc, -c.ravel(), rcond=1e-12)[0]
+            phi = phi + _gn_step(Jc, c.ravel())
         return phi if float(self.f(phi)[3]) <= 1e3 * tol else None

@@ -63,8 +63,20 @@ UNSTABLE_SPEED = 100.0
 #: RK4 steps per CasADi call (mapaccum); the stop rules are checked after each call
 CHUNK = 250
 VARIANTS = ("cofactor", "unit")
-#: diagnostics evaluated at every saved state, in column order
-DIAG = (("phidot", 7), ("w0", 3), ("p_e", 3), ("r_0g", 3), ("det_A", 1), ("cTc", 1), ("v_e", 6))
+
+
+def diag_layout(n: int) -> tuple:
+    """Diagnostics evaluated at every saved state of an n-joint model, in column order
+    (c^T c is 0 for n != 7: the cofactor vector exists for n = 7 only)."""
+    return (("phidot", n), ("w0", 3), ("p_e", 3), ("r_0g", 3), ("det_A", 1), ("cTc", 1), ("v_e", 6))
+
+
+def diag_columns(n: int) -> list[str]:
+    return [f"{name}{k + 1}" if size > 1 else name for name, size in diag_layout(n) for k in range(size)]
+
+
+#: the layout of the default (n = 7) model
+DIAG = diag_layout(7)
 STOP_STALLED, STOP_UNSTABLE, STOP_TIME = "stalled", "unstable", "time limit"
 
 
@@ -174,7 +186,8 @@ class CasadiBackend:
         xn = ca.vertcat(qn, xn[4:])
         # diagnostics of the state x (start of the step), in DIAG order
         p_e, _, r_0g = fns["kinematics"](q1n, x[4:])
-        det_A, _, _, _, cTc = fns["closed_forms"](q1n, x[4:])
+        cf = fns["closed_forms"](q1n, x[4:])
+        det_A, cTc = (cf[0], cf[4]) if n == 7 else (cf[0], ca.SX(0.0))
         J = fns["gjacobian"](q1n, x[4:])
         diag = ca.vertcat(pd1, w01, p_e, r_0g, det_A, cTc, ca.mtimes(J, pd1))
         opts = {"cse": True}
@@ -232,7 +245,7 @@ class CBackend:
         self._kin = lib.sct_d_kinematics
         self._kin.argtypes = [P, P, P, P, P]
         self._cf = lib.sct_d_closed_forms
-        self._cf.argtypes = [P, P, P, P, P, P, P]
+        self._cf.argtypes = [P, P, P, P, P, P, P] if n == 7 else [P, P, P, P]
         self._gj = lib.sct_d_gjacobian
         self._gj.argtypes = [P, P, P]
         for fn in (self._law, self._kin, self._cf, self._gj):
@@ -268,14 +281,17 @@ class CBackend:
         b["q"][:] = x[:4]
         b["phi"][:] = x[4:]
         self._kin(p["q"], p["phi"], p["p_e"], p["R_e"], p["r_0g"])
-        self._cf(p["q"], p["phi"], p["det"], p["adj"], p["ncof"], p["c"], p["cTc"])
+        if self.n == 7:
+            self._cf(p["q"], p["phi"], p["det"], p["adj"], p["ncof"], p["c"], p["cTc"])
+        else:
+            self._cf(p["q"], p["phi"], p["det"], p["adj"])
         self._gj(p["q"], p["phi"], p["J"])
         J = b["J"].reshape(6, self.n)          # row-major
         return np.concatenate([pd, w0, b["p_e"], b["r_0g"], b["det"], b["cTc"], J @ pd])
 
     def steps(self, x0: np.ndarray, h: float, k: int, spec: RunSpec):
         self._buf["S"][:] = spec.S
-        X, D = np.zeros((k, 4 + self.n)), np.zeros((k, len(X_COLUMNS_DIAG)))
+        X, D = np.zeros((k, 4 + self.n)), np.zeros((k, len(diag_columns(self.n))))
         x = np.array(x0, float)
         for i in range(k):
             xn, pd, w0 = self._step(x, h, spec)
@@ -289,7 +305,7 @@ class CBackend:
         return self._diag(np.asarray(x, float), pd, w0)
 
 
-X_COLUMNS_DIAG = [f"{name}{k + 1}" if size > 1 else name for name, size in DIAG for k in range(size)]
+X_COLUMNS_DIAG = diag_columns(7)
 
 
 def make_backend(name: str, model: Model, law: str, variant: str = "cofactor", **kw):
@@ -311,13 +327,13 @@ class Trajectory:
     backend: str
     t: np.ndarray
     x: np.ndarray            # [q; phi] per row
-    d: np.ndarray            # diagnostics per row (DIAG order)
+    d: np.ndarray            # diagnostics per row (diag_layout(n) order)
     stop: str
     extra: dict = field(default_factory=dict)
 
     def _col(self, name):
         off = 0
-        for nm, size in DIAG:
+        for nm, size in diag_layout(self.x.shape[1] - 4):
             if nm == name:
                 return self.d[:, off] if size == 1 else self.d[:, off:off + size]
             off += size
@@ -436,7 +452,7 @@ def simulate(model: Model, spec: RunSpec, dt: float = DEFAULT_DT, backend="casad
     n = model.n
     x = np.concatenate([[1.0, 0.0, 0.0, 0.0], np.asarray(spec.phi0, float)])
     v0 = float(np.linalg.norm(be.diag(x, spec)[-6:]))
-    T, X, D = np.zeros(1), x[None, :], np.zeros((0, len(X_COLUMNS_DIAG)))   # len(X) = len(D) + 1
+    T, X, D = np.zeros(1), x[None, :], np.zeros((0, len(diag_columns(n))))   # len(X) = len(D) + 1
     n_total = max(1, int(math.ceil(spec.t_max / dt - 1e-9)))
     stop = STOP_TIME
     while len(X) - 1 < n_total:

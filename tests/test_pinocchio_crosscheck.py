@@ -48,6 +48,8 @@ fixed seed).
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -183,9 +185,14 @@ def _pinocchio_quantities(pm, pd, fid: int, quat: np.ndarray, phi: np.ndarray) -
 # --------------------------------------------------------------------------- fixtures
 
 
-@pytest.fixture(scope="module")
-def setup():
-    model = load_model()
+#: every shipped model (the URDF-based ones are also checked against Pinocchio's own URDF
+#: parser in tests/test_urdf.py)
+SHIPPED = sorted((Path(__file__).resolve().parent.parent / "models").glob("*.toml"))
+
+
+@pytest.fixture(scope="module", params=SHIPPED, ids=[p.stem for p in SHIPPED])
+def setup(request):
+    model = load_model(request.param)
     b = Builder(model)
     funcs = {"momentum": b.momentum(), "gjacobian": b.gjacobian(), "kinematics": b.kinematics()}
     pm, fid = pinocchio_model(model)

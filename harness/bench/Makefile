@@ -40,15 +40,17 @@ lib:
 $(BUILD)/sct_bench: sct_bench.c bench_common.h lib
 	$(CC) -std=c99 $(OPT) -Wall -Wextra -Werror -I. -I$(GEN) sct_bench.c $(LIB) -lm -o $@
 
-# does not depend on the generated code: regenerating does not recompile it
-$(BUILD)/pin_baseline.o: pin_baseline.cpp bench_common.h
-	@mkdir -p $(BUILD)
+# does not depend on the generated code: regenerating does not recompile it, and the builds of
+# several models with the same flags can share it (PIN_OBJ)
+PIN_OBJ ?= $(BUILD)/pin_baseline.o
+$(PIN_OBJ): pin_baseline.cpp bench_common.h
+	@mkdir -p $(dir $(PIN_OBJ))
 	$(CXX) $(PIN_CXXFLAGS) -c pin_baseline.cpp -o $@
 
 $(BUILD)/ours_sc_nullspace.o: ours_sc_nullspace.c lib
 	$(CC) -std=c99 $(OPT) -Wall -Wextra -Werror -I$(GEN) -c ours_sc_nullspace.c -o $@
 
-$(BUILD)/sct_pin_bench: $(BUILD)/pin_baseline.o $(BUILD)/ours_sc_nullspace.o lib
-	$(CXX) $(BUILD)/pin_baseline.o $(BUILD)/ours_sc_nullspace.o $(LIB) -lm -o $@
+$(BUILD)/sct_pin_bench: $(PIN_OBJ) $(BUILD)/ours_sc_nullspace.o lib
+	$(CXX) $(PIN_OBJ) $(BUILD)/ours_sc_nullspace.o $(LIB) -lm -o $@
 
 .PHONY: all lib

@@ -1,0 +1,280 @@
+"""``sc-teleop runs``: reproduce-style runs of the laws for any model (issue 8).
+
+The paper's runs (``sc-teleop reproduce``) start from its arm's configurations phi1, phi2
+with its command S; for another arm they mean nothing. This command builds the same
+experiment for any model, from the model alone:
+
+* start phi0: the configuration of largest det(J J^T) among START_SAMPLES uniformly random
+  ones (fixed seed), i.e. well away from every kinematic singularity (``--phi0`` overrides);
+* command S: the pure translation from joint 1 towards the end effector at phi0 (base
+  attitude E): the arm stretches out until it reaches the boundary of its workspace, a
+  kinematic singularity, as the paper's runs do;
+* magnitude l and eps scaled from the paper's runs 2 and 3 on the default arm: l gives
+  the SC laws the initial end-effector speed of run 2 (l det(A(phi0)) = 3 det(A(phi1)) of
+  rrc7), eps the ratio eps / c^T c(phi0) of run 3 (0.01 / c^T c(phi1) of rrc7); pinv gets
+  l det(A(phi0)), the same initial end-effector speed (which it then keeps: J phidot = l S);
+* laws: pinv, sc_pinv and (n = 7) sc_nullspace, RK4 with the simulator's stop rules
+  (harness/simulate.py): stalled, unstable (|phidot| > 100 rad/s), time limit.
+
+Measured assertions per model (the generic content of the paper's claims C1, C2, C5; each
+is printed with its value and bound, the tests hold them):
+
+* R1 pinv is unstable at the singularity: it stops ``unstable`` (|phidot| > 100 rad/s) with
+  det(A) <= 0.02 det(A(phi0)), within 1 % of the travel at which sc_pinv comes to rest;
+* R2 each SC law keeps the commanded direction: the end effector's distance from the
+  commanded line stays <= 1e-6 of its travel (J phidot = l det(A) S, up to integration);
+* R3 each SC law comes to rest at the singularity: it stops ``stalled`` with
+  det(A) <= 0.02 det(A(phi0)) and a bounded joint speed (peak <= 10x initial);
+* R4 the C in the loop (libsct_shared built from the model's generated folder) gives the
+  CasADi back end's trajectory: joint angles within 1e-9 rad over the whole run.
+
+The report (``--out DIR``/runs_<model>.md and a figure) lists the runs and R1-R4.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from harness.simulate import (DEFAULT_DT, ELL_PAPER, EPS_PAPER, PHI1, STOP_STALLED, STOP_UNSTABLE, RunSpec,
+                              SimulationError, Trajectory, load_shared, make_backend, simulate)
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_OUT = ROOT / "harness" / "reports"
+START_SAMPLES = 400
+START_SEED = 0
+T_MAX = 500.0
+#: pinv's step relative to the SC laws': its joint rates grow like 1/det(A) towards the stop
+#: (rrc7: travel at the stop 0.28847 m at 0.1 dt, 0.276778 m at 0.03 dt and 0.01 dt)
+PINV_STEP = 0.03
+#: sc_nullspace's step relative to sc_pinv's: its projection makes a fast start-up transient
+#: (Panda: 13 rad/s at t = 0.05 s) that the simulator's 0.01 s RK4 step does not resolve: the
+#: end effector's distance from the commanded line was 8.7e-5, 3.9e-6, 2.1e-7 of the travel at
+#: steps 0.01, 0.005, 0.0025 s (RK4's h^4: integration error, not the law's)
+SC_NULLSPACE_STEP = 0.25
+R1_TRAVEL = 0.01
+R2_OFF_LINE = 1e-6
+R3_DET = 0.02
+R3_SPEED = 10.0
+R4_PHI = 1e-9
+
+
+@dataclass
+class Check:
+    id: str
+    what: str
+    value: float
+    bound: str
+    ok: bool
+
+    def line(self) -> str:
+        return f"| {self.id} | {self.what} | {self.value:.4g} | {self.bound} | {'holds' if self.ok else 'FAILS'} |"
+
+
+@dataclass
+class ModelRuns:
+    model_name: str
+    n: int
+    phi0: np.ndarray
+    S: tuple
+    ell: float
+    eps: float
+    det0: float
+    runs: dict = field(default_factory=dict)        # law -> Trajectory (CasADi back end)
+    c_runs: dict = field(default_factory=dict)      # law -> Trajectory (C back end)
+    checks: list = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return all(c.ok for c in self.checks)
+
+
+def _closed_forms_at(builder, phi) -> tuple[float, float]:
+    out = builder.closed_forms()([1, 0, 0, 0], phi)
+    det = float(out[0])
+    cTc = float(out[4]) if builder.model.n == 7 else float("nan")
+    return det, cTc
+
+
+def experiment(model, phi0=None) -> tuple[np.ndarray, tuple, float, float, float]:
+    """(phi0, S, l, eps, det(A(phi0))) for ``model`` (module docstring)."""
+    from symbolic import load_model
+    from symbolic.functions import Builder
+
+    b = Builder(model)
+    if phi0 is None:
+        rng = np.random.default_rng(START_SEED)
+        P = rng.uniform(-np.pi, np.pi, (START_SAMPLES, model.n))
+        dets = [_closed_forms_at(b, p)[0] for p in P]
+        phi0 = P[int(np.argmax(dets))]
+    phi0 = np.asarray(phi0, float)
+    if phi0.shape != (model.n,):
+        raise SimulationError(f"phi0 needs {model.n} angles, got {phi0.size}")
+    det0, cTc0 = _closed_forms_at(b, phi0)
+    p_e = np.array(b.kinematics()([1, 0, 0, 0], phi0)[0]).ravel()
+    u = p_e - np.asarray(model.c0, float)               # joint 1 -> end effector (R_0 = E, r_0 = 0)
+    u /= np.linalg.norm(u)
+    S = tuple(float(v) for v in u) + (0.0, 0.0, 0.0)
+    ref = Builder(load_model())
+    det_p, cTc_p = _closed_forms_at(ref, np.array(PHI1))
+    ell = ELL_PAPER * det_p / det0
+    eps = EPS_PAPER * cTc0 / cTc_p if model.n == 7 else 0.0
+    return phi0, S, ell, eps, det0
+
+
+def run_model(model, phi0=None, lib_path: Path | None = None, dt: float = DEFAULT_DT, t_max: float = T_MAX,
+              progress=None) -> ModelRuns:
+    phi0, S, ell, eps, det0 = experiment(model, phi0)
+    res = ModelRuns(model.name, model.n, phi0, S, ell, eps, det0)
+    laws = ["pinv", "sc_pinv"] + (["sc_nullspace"] if model.n == 7 else [])
+    specs = {
+        law: RunSpec(law, law, tuple(phi0), t_max, S=S, ell=ell * det0 if law == "pinv" else ell,
+                     param=eps if law == "sc_nullspace" else 0.0,
+                     title=f"{model.name}: {law}",
+                     step_scale={"pinv": PINV_STEP, "sc_nullspace": SC_NULLSPACE_STEP}.get(law, 1.0))
+        for law in laws
+    }
+    lib = load_shared(model, lib_path) if lib_path is not None else None
+    for law, spec in specs.items():
+        t0 = time.perf_counter()
+        res.runs[law] = tr = simulate(model, spec, dt, "casadi")
+        if progress:
+            progress(f"  {law:<12} casadi stop: {tr.stop:<10} t = {tr.t[-1]:8.3f} s  travel {tr.travel[-1]:.5f} m  "
+                     f"({time.perf_counter() - t0:.1f} s)")
+        if lib is not None:
+            t0 = time.perf_counter()
+            res.c_runs[law] = tc = simulate(model, spec, dt, make_backend("c", model, law, lib=lib))
+            if progress:
+                progress(f"  {law:<12} c      stop: {tc.stop:<10} t = {tc.t[-1]:8.3f} s  ({time.perf_counter() - t0:.1f} s)")
+    res.checks = measure(res)
+    return res
+
+
+def measure(res: ModelRuns) -> list[Check]:
+    out = []
+    p, s = res.runs["pinv"], res.runs["sc_pinv"]
+    det_p = float(p.det_A[-1] / p.det_A[0])
+    out.append(Check("R1", f"pinv: det(A) at stop / initial (stop: {p.stop})", det_p,
+                     f"unstable and <= {R3_DET:g}", p.stop == STOP_UNSTABLE and det_p <= R3_DET))
+    dtr = float(abs(p.travel[-1] - s.travel[-1]) / abs(s.travel[-1]))
+    out.append(Check("R1", "pinv's travel at its stop vs sc_pinv's at rest, abs difference / sc_pinv's", dtr,
+                     f"<= {R1_TRAVEL:g}", dtr <= R1_TRAVEL))
+    for law in ("sc_pinv", "sc_nullspace"):
+        tr = res.runs.get(law)
+        if tr is None:
+            continue
+        off = float(tr.off_line.max() / max(abs(tr.travel[-1]), 1e-300))
+        out.append(Check("R2", f"{law}: max distance from the commanded line / travel", off,
+                         f"<= {R2_OFF_LINE:g}", off <= R2_OFF_LINE))
+        det_ratio = float(tr.det_A[-1] / tr.det_A[0])
+        out.append(Check("R3", f"{law}: det(A) at stop / initial (stop: {tr.stop})", det_ratio,
+                         f"stalled and <= {R3_DET:g}", tr.stop == STOP_STALLED and det_ratio <= R3_DET))
+        sp = float(tr.joint_speed.max() / tr.joint_speed[0])
+        out.append(Check("R3", f"{law}: peak joint speed / initial", sp, f"<= {R3_SPEED:g}", sp <= R3_SPEED))
+    for law, tc in res.c_runs.items():
+        tr = res.runs[law]
+        k = min(len(tr.t), len(tc.t))
+        err = float(np.max(np.abs(tr.phi[:k] - tc.phi[:k]))) if k else float("nan")
+        same_stop = tc.stop == tr.stop and len(tc.t) == len(tr.t)
+        out.append(Check("R4", f"{law}: C back end vs CasADi, max abs difference of phi (same stop and length: "
+                               f"{'yes' if same_stop else 'no'})", err, f"<= {R4_PHI:g}, same stop",
+                         err <= R4_PHI and same_stop))
+    return out
+
+
+def render(res: ModelRuns, command: str) -> str:
+    lines = [f"# Reproduce-style runs: model {res.model_name} (n = {res.n})", "",
+             f"Written by `{command}` (harness/model_runs.py); regenerate with that command, do not edit.", "",
+             "Experiment (module docstring of harness/model_runs.py):", "",
+             f"- phi0 = [{', '.join(f'{v:.4f}' for v in res.phi0)}] rad (largest det(A) of {START_SAMPLES} "
+             f"random configurations, seed {START_SEED}), det(A(phi0)) = {res.det0:.4g}",
+             f"- S = [{', '.join(f'{v:.4f}' for v in res.S)}] (joint 1 -> end effector), l = {res.ell:.4g}, "
+             f"eps = {res.eps:.4g}" + ("" if res.n == 7 else " (no sc_nullspace: n != 7)"), "",
+             "| law | stop | t [s] | travel [m] | peak joint speed [rad/s] | det(A) stop / initial | "
+             "base rotation [deg] |",
+             "|---|---|---:|---:|---:|---:|---:|"]
+    for law, tr in res.runs.items():
+        lines.append(f"| {law} | {tr.stop} | {tr.t[-1]:.3f} | {tr.travel[-1]:.5f} | {tr.joint_speed.max():.4g} | "
+                     f"{tr.det_A[-1] / tr.det_A[0]:.3g} | {math.degrees(tr.base_angle[-1]):.4f} |")
+    lines += ["", "| id | measured | value | bound | |", "|---|---|---:|---|---|"]
+    lines += [c.line() for c in res.checks]
+    lines += ["", f"{sum(c.ok for c in res.checks)} of {len(res.checks)} hold."]
+    return "\n".join(lines) + "\n"
+
+
+def figure(res: ModelRuns, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
+    for law, tr in res.runs.items():
+        ax[0].plot(tr.travel, tr.joint_speed, label=law)
+        ax[1].semilogy(tr.travel, np.maximum(tr.det_A / tr.det_A[0], 1e-300), label=law)
+    ax[0].set_ylim(0, 2.5 * max(tr.joint_speed.max() for law, tr in res.runs.items() if law != "pinv"))
+    ax[0].set_xlabel("end-effector travel [m]")
+    ax[0].set_ylabel("|phidot| [rad/s]")
+    ax[1].set_xlabel("end-effector travel [m]")
+    ax[1].set_ylabel("det(A) / initial")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+        a.legend()
+    fig.suptitle(f"{res.model_name}: stretching out to the workspace boundary")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def cmd_runs(args) -> int:
+    from symbolic import load_model
+
+    model = load_model(args.model)
+    lib = None
+    if args.generated is not None:
+        from codegen.build import build_dir
+
+        lib = build_dir(generated=args.generated) / "libsct_shared.so"
+        if not lib.exists():
+            print(f"sc-teleop: runs: {lib} not found (run `sc-teleop build --generated {args.generated}`)",
+                  file=sys.stderr)
+            return 2
+    phi0 = None if args.phi0 is None else np.array(args.phi0, float)
+    t0 = time.perf_counter()
+    try:
+        res = run_model(model, phi0, lib, t_max=args.t_max,
+                        progress=lambda m: print(m, file=sys.stderr, flush=True))
+    except SimulationError as e:
+        print(f"sc-teleop: runs: {e}", file=sys.stderr)
+        return 2
+    command = "sc-teleop runs" + (f" --model {args.model}" if args.model else "") + \
+        (f" --generated {args.generated}" if args.generated else "")
+    text = render(res, command)
+    print(text)
+    if not args.no_report:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        stem = Path(model.path).stem
+        (out / f"runs_{stem}.md").write_text(text.replace("\n\n| law", f"\n\n![runs](figures/runs_{stem}.png)\n\n| law", 1))
+        (out / "figures").mkdir(exist_ok=True)
+        figure(res, out / "figures" / f"runs_{stem}.png")
+        print(f"wrote {out / f'runs_{stem}.md'} ({time.perf_counter() - t0:.0f} s)")
+    return 0 if res.ok else 1
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("runs", help="reproduce-style runs of pinv, sc_pinv, sc_nullspace for any model")
+    p.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml)")
+    p.add_argument("--generated", default=None,
+                   help="the model's generated folder, built by `sc-teleop build --generated DIR`: also run "
+                        "the generated C in the loop (check R4)")
+    p.add_argument("--phi0", type=float, nargs="+", default=None, help="start configuration [rad]")
+    p.add_argument("--t-max", type=float, default=T_MAX, help=f"time limit per run [s] (default {T_MAX:g})")
+    p.add_argument("--out", default=str(DEFAULT_OUT), help="report folder (default harness/reports)")
+    p.add_argument("--no-report", action="store_true", help="print only")
+    p.set_defaults(func=cmd_runs)

@@ -1,0 +1,147 @@
+"""The whole pipeline for every shipped robot besides the default (issue 8): the Franka
+Panda (n = 7) and the UR5 (n = 6) from example-robot-data, on the paper's base.
+
+For each: generate (deterministic), build the harness, compare C == CasADi == reference
+in both precisions with the default model's tolerances, the reproduce-style runs of
+harness/model_runs.py (CasADi and the C in the loop), and a bench smoke run. For n = 6:
+the square-Jacobian identity of sc_pinv, and the nullspace laws refused with a clear
+error for those laws only.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codegen.build import build, build_dir
+from codegen.emit import emit, tree_digest
+from harness.compare import compare, make_samples
+from harness.model_runs import run_model
+from symbolic import load_model
+from symbolic.functions import Builder, UnsupportedForModel
+
+ROOT = Path(__file__).resolve().parent.parent
+MODELS = {"panda": ROOT / "models" / "panda.toml", "ur5": ROOT / "models" / "ur5.toml"}
+#: compare samples per model (the default model's test uses 2000; the tolerances are the same)
+N_SAMPLES = 600
+
+
+@pytest.fixture(scope="module", params=sorted(MODELS))
+def pipeline(request, tmp_path_factory):
+    """(model, generated folder, harness executable) for one shipped model."""
+    model = load_model(MODELS[request.param])
+    gen = tmp_path_factory.mktemp(f"gen-{request.param}")
+    emit(model, gen)
+    exe = build(generated=gen)
+    return model, gen, exe
+
+
+def test_generate_is_deterministic(pipeline, tmp_path):
+    model, gen, _ = pipeline
+    emit(model, tmp_path)
+    assert tree_digest(tmp_path) == tree_digest(gen)
+
+
+def test_generated_functions_match_n(pipeline):
+    model, gen, _ = pipeline
+    header = (gen / "sc_teleop.h").read_text()
+    assert f"#define SCT_N {model.n}" in header
+    for law in ("pinv", "sc_pinv", "dls"):
+        assert (gen / f"sct_d_{law}.c").exists()
+    for law in ("nullspace", "sc_nullspace"):
+        assert (gen / f"sct_d_{law}.c").exists() == (model.n == 7)
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_compare(pipeline, precision):
+    model, _, exe = pipeline
+    smp = make_samples(model, N_SAMPLES, N_SAMPLES // 10, seed=0)
+    rep = compare(model, exe, N_SAMPLES, precision, 0, None, samples=smp)
+    assert rep.ok, rep.table()
+
+
+def test_reproduce_style_runs(pipeline):
+    model, gen, _ = pipeline
+    lib = build_dir(generated=gen) / "libsct_shared.so"
+    res = run_model(model, lib_path=lib)
+    assert sorted(res.runs) == sorted(["pinv", "sc_pinv"] + (["sc_nullspace"] if model.n == 7 else []))
+    assert sorted(res.c_runs) == sorted(res.runs)
+    failed = [c.line() for c in res.checks if not c.ok]
+    assert not failed, failed
+    ids = {c.id for c in res.checks}
+    assert ids == {"R1", "R2", "R3", "R4"}
+
+
+def test_bench_smoke(pipeline):
+    from codegen.bench import render, run_bench
+
+    model, gen, _ = pipeline
+    res = run_bench(1, True, progress=lambda m: None, model_file=MODELS[model.name], generated=gen)
+    assert set(res.c["native"]) == set(Builder(model).functions())
+    assert bool(res.pin) == (model.n == 7)
+    assert "sc_" in render(res)
+
+
+def test_square_jacobian_sc_pinv_is_det_adj():
+    """n = 6: J^T adj(J J^T) = adj(J) det(J) (adj(J J^T) = adj(J^T) adj(J), J^T adj(J^T) =
+    det(J) E), so sc_pinv = l det(J) adj(J) S = l det(J)^2 J^{-1} S."""
+    model = load_model(MODELS["ur5"])
+    b = Builder(model)
+    fns = b.functions()
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        quat = rng.standard_normal(4)
+        quat /= np.linalg.norm(quat)
+        phi = rng.uniform(-np.pi, np.pi, 6)
+        S = rng.standard_normal(6)
+        S /= np.linalg.norm(S)
+        J = np.array(fns["gjacobian"](quat, phi))
+        phidot = np.array(fns["sc_pinv"](quat, phi, S, 2.0, 0.0)[0]).ravel()
+        d = np.linalg.det(J)
+        want = 2.0 * d * d * np.linalg.solve(J, S)
+        assert np.linalg.norm(phidot - want) <= 1e-10 * max(np.linalg.norm(want), 1e-300) + 1e-14
+
+
+def test_square_jacobian_sc_pinv_at_a_singularity_is_finite():
+    """At rank J = 5 (found by harness/configs.SingularSearch) sc_pinv = l det(J) adj(J) S
+    is finite and as small as det(J) (adj(J) has rank 1 there, det(J) = 0)."""
+    from harness.configs import SingularSearch
+
+    model = load_model(MODELS["ur5"])
+    b = Builder(model)
+    fns = b.functions()
+    rng = np.random.default_rng(5)
+    found = 0
+    for _ in range(20):
+        phi = SingularSearch(b).to_singular(rng.uniform(-np.pi, np.pi, 6))
+        if phi is None:
+            continue
+        J = np.array(fns["gjacobian"]([1, 0, 0, 0], phi))
+        s = np.linalg.svd(J, compute_uv=False)
+        assert s[-1] / s[0] < 1e-10                               # singular indeed
+        phidot = np.array(fns["sc_pinv"]([1, 0, 0, 0], phi, [1, 0, 0, 0, 0, 0], 1.0, 0.0)[0]).ravel()
+        assert np.all(np.isfinite(phidot)) and np.linalg.norm(phidot) <= 1e-8
+        found += 1
+    assert found >= 10
+
+
+def test_nullspace_laws_refused_for_n6():
+    model = load_model(MODELS["ur5"])
+    b = Builder(model)
+    for law in ("nullspace", "sc_nullspace"):
+        with pytest.raises(UnsupportedForModel, match=r"n = 7 joints; model 'ur5' has n = 6"):
+            b.law(law)
+    for law in ("pinv", "sc_pinv", "dls"):
+        b.law(law)                                                # the others exist
+
+
+def test_cli_runs_rejects_bad_phi0():
+    r = subprocess.run([sys.executable, "-m", "codegen.cli", "runs", "--model", str(MODELS["ur5"]),
+                        "--phi0", "0", "1", "--no-report"], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2
+    assert "phi0 needs 6 angles, got 2" in r.stderr
+    assert "Traceback" not in r.stderr
