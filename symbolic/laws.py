@@ -12,7 +12,9 @@ formulas with A^{-1} = adj(A)/det(A) and c^+ = c^T/(c^T c). At det(A) = 0 (resp.
 c^T c = 0) they return IEEE non-finite values; near it their magnitude grows like
 1/det(A) (resp. 1/(c^T c)). They exist as baselines to show that failure. The SC laws
 (sc_pinv, sc_nullspace) divide by nothing that can vanish: the only clamp is
-sbar = 1/max(c^T c, eps) with eps > 0 supplied by the caller. dls divides only by the
+sbar = 1/max(c^T c, eps) with eps > 0 supplied by the caller (x, n and det(A) come from
+closed_forms.householder_sc, whose only divisors are v^T v >= 1e-36, and w0 divides by
+det(Ht_w) > 0). dls divides only by the
 pivots of A + lambda^2 E, which are >= lambda^2 > 0 for lambda != 0.
 """
 
@@ -22,13 +24,6 @@ import casadi as ca
 
 LAW_NAMES = ("pinv", "nullspace", "sc_pinv", "sc_nullspace", "dls")
 NULLSPACE_LAWS = ("nullspace", "sc_nullspace")
-
-
-def adj_times(J: ca.SX, W: ca.SX, S: ca.SX) -> ca.SX:
-    """x = J^T adj(J J^T) S = J^T W (W^T S), without forming adj (closed_forms: adj = W W^T).
-    For n = 7 the builder uses closed_forms.cramer_null_and_sc instead (same x, fewer
-    operations)."""
-    return ca.mtimes(J.T, ca.mtimes(W, ca.mtimes(W.T, S)))
 
 
 def ldl_solve_spd(A: ca.SX, b: ca.SX) -> ca.SX:
