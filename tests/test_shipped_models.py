@@ -20,7 +20,7 @@ import pytest
 from codegen.build import build, build_dir
 from codegen.emit import emit, tree_digest
 from harness.compare import compare, make_samples
-from harness.model_runs import run_model
+from harness.model_runs import render, run_model
 from symbolic import load_model
 from symbolic.functions import Builder, UnsupportedForModel
 
@@ -74,6 +74,26 @@ def test_reproduce_style_runs(pipeline):
     assert not failed, failed
     ids = {c.id for c in res.checks}
     assert ids == {"R1", "R2", "R3", "R4"}
+    _assert_report_current(res, MODELS[model.name].stem)
+
+
+def _assert_report_current(res, stem: str) -> None:
+    """Every table row of harness/reports/runs_<stem>.md is what the runs print now
+    (rerun `sc-teleop runs --model ... --generated ...` after a change)."""
+    committed = (ROOT / "harness" / "reports" / f"runs_{stem}.md").read_text()
+    rows = [ln for ln in render(res, "-").splitlines() if ln.startswith("| ") or ln.startswith("- phi0")]
+    stale = [ln for ln in rows if ln not in committed]
+    assert not stale, f"harness/reports/runs_{stem}.md is stale: {stale[:3]}"
+
+
+def test_reproduce_style_runs_default_model():
+    """The same experiment for models/rrc7.toml with generated/ in the loop."""
+    model = load_model()
+    lib = build().parent / "libsct_shared.so"
+    res = run_model(model, lib_path=lib)
+    failed = [c.line() for c in res.checks if not c.ok]
+    assert not failed, failed
+    _assert_report_current(res, "rrc7")
 
 
 def test_bench_smoke(pipeline):
