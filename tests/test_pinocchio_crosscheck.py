@@ -1,7 +1,9 @@
 """Cross-check of the symbolic momentum, generalized Jacobian and kinematics against
 Pinocchio (an independent rigid-body library), MATH.md sections 1-3.
 
-The robot is rebuilt as a Pinocchio model directly from the parsed :class:`Model`
+Run for every shipped model (models/*.toml; the URDF-based ones are also checked against
+Pinocchio's own URDF parser in tests/test_urdf.py). The robot is rebuilt as a Pinocchio
+model directly from the parsed :class:`Model`
 (``pinocchio_model``), not from our kinematics code:
 
 * root joint ``JointModelFreeFlyer`` at the universe origin; its frame is the base
