@@ -22,7 +22,8 @@ Post-processing of CasADi's output (the emitter's job, not the compiler flags'):
 * both: CasADi's evaluation signature has work-space parameters that SX code does not
   use; ``(void)`` casts keep ``-Wextra -Werror`` builds clean. ``casadi_fmax`` returns
   ``(x >= y || y != y) ? x : y`` instead of calling ``fmax`` (the same value for every
-  pair of arguments, NaN rule included; inline instead of a library call at -O2).
+  pair of arguments, NaN rule included; inline instead of a library call at -O2), and
+  ``casadi_fmin`` returns ``(x <= y || y != y) ? x : y`` likewise.
 """
 
 from __future__ import annotations
@@ -135,6 +136,9 @@ def postprocess(text: str, precision: str) -> str:
     # (the non-NaN one if exactly one is NaN), evaluated inline.
     for call in ("return fmax(x, y);", "return fmaxf(x, y);"):
         text = text.replace(call, "return (x >= y || y != y) ? x : y;")
+    # casadi_fmin likewise
+    for call in ("return fmin(x, y);", "return fminf(x, y);"):
+        text = text.replace(call, "return (x <= y || y != y) ? x : y;")
     return text
 
 

@@ -156,8 +156,10 @@ class Builder:
             [
                 ca.mtimes(ca.mtimes(D, m.H_b), D.T),
                 ca.mtimes(D, m.H_bphi),
-                ca.mtimes(ca.mtimes(R0, m.Ht_w), R0.T),
-                ca.mtimes(R0, m.Ht_wphi),
+                # Ht_w, Ht_wphi from the sums H_b, H_bphi already need (the laws use the
+                # equal centroid form, momentum._about_centroid, which needs no H_vphi)
+                ca.mtimes(ca.mtimes(R0, m.Ht_w_b), R0.T),
+                ca.mtimes(R0, m.Ht_wphi_b),
             ],
             list(INPUTS_STATE),
             ["H_b", "H_bphi", "Ht_w", "Ht_wphi"],

@@ -28,8 +28,10 @@ class Momentum:
     H_w: ca.SX       # I0' + sum (I_i' - m_i S(r_0i)^2)
     H_vphi: ca.SX    # sum m_i J_Ti             (3xn)
     H_wphi: ca.SX    # sum (I_i' J_Ri + m_i S(r_0i) J_Ti)
-    Ht_w: ca.SX      # eq. (2): H_w + M S(r_0g)^2
-    Ht_wphi: ca.SX   # eq. (2): H_wphi - S(r_0g) H_vphi
+    Ht_w: ca.SX      # eq. (2), summed about the system centroid (_about_centroid)
+    Ht_wphi: ca.SX   # eq. (2), likewise
+    Ht_w_b: ca.SX = None     # the same Ht_w as H_w + M S(r_0g)^2 (from the base-centroid sums)
+    Ht_wphi_b: ca.SX = None  # the same Ht_wphi as H_wphi - S(r_0g) H_vphi
 
     @property
     def H_b(self) -> ca.SX:
@@ -93,7 +95,9 @@ def momentum(model: Model, ch: Chain) -> Momentum:
         H_wphi[:, j] = sum_i I_i' z_j + m_i r_i x (z_j x (r_i - p_j))
                      = K_j z_j - c_j x (z_j x p_j)        (r x (z x r) = -S(r)^2 z),
     and H_w = I0 + K_1. The shift to the system centroid (L_g = L_0 - r_0g x P) gives
-    Ht_w = H_w + M S(r_0g)^2 and Ht_wphi = H_wphi - S(r_0g) H_vphi. O(n) instead of the
+    Ht_w = H_w + M S(r_0g)^2 and Ht_wphi = H_wphi - S(r_0g) H_vphi (``Ht_w_b``,
+    ``Ht_wphi_b``, what the momentum Function outputs); the laws use the equal sums taken
+    about the system centroid directly (``_about_centroid``), which need no H_vphi. O(n) instead of the
     O(n^2) body-by-body sums (which the numpy reference keeps, as an independent check).
     """
     n = model.n
@@ -113,8 +117,9 @@ def momentum(model: Model, ch: Chain) -> Momentum:
     H_vphi = ca.horzcat(*cols_v)
     H_wphi = ca.horzcat(*cols_w)
     H_w = ca.SX(model.I0) + K_j
-    r_0g = c_j / M
+    r_0g = c_j * (1.0 / M)
     S_g = skew(r_0g)
+    Ht_w, Ht_wphi = _about_centroid(model, ch, r_0g)
     return Momentum(
         M=M,
         r_0g=r_0g,
@@ -123,9 +128,37 @@ def momentum(model: Model, ch: Chain) -> Momentum:
         H_w=H_w,
         H_vphi=H_vphi,
         H_wphi=H_wphi,
-        Ht_w=H_w - _neg_skew_sq(r_0g, M),
-        Ht_wphi=H_wphi - ca.mtimes(S_g, H_vphi),
+        Ht_w=Ht_w,
+        Ht_wphi=Ht_wphi,
+        Ht_w_b=H_w - _neg_skew_sq(r_0g, M),
+        Ht_wphi_b=H_wphi - ca.mtimes(S_g, H_vphi),
     )
+
+
+def _about_centroid(model: Model, ch: Chain, r_0g: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Ht_w and Ht_wphi of eq. (2) directly about the system centroid.
+
+    With rho_i = r_i - r_0g, q_j = p_j - r_0g and the suffix sums over the links i >= j
+    cg_j = sum m_i rho_i, Kg_j = sum (I_i' - m_i S(rho_i)^2),
+        Ht_wphi[:, j] = sum_i I_i' z_j + m_i rho_i x (z_j x (rho_i - q_j)) = Kg_j z_j - cg_j x (z_j x q_j),
+        Ht_w = I0 - m0 S(r_0g)^2 + Kg_1
+    (the base centroid is at rho_0 = -r_0g). The same values as H_w + M S(r_0g)^2 and
+    H_wphi - S(r_0g) H_vphi (sum_i m_i rho_i over all bodies vanishes), without forming
+    H_vphi and the 3 x n product S(r_0g) H_vphi.
+    """
+    n = model.n
+    cg, Kg = None, None
+    cols = [None] * n
+    for j in reversed(range(n)):
+        link = model.links[j]
+        rho = ch.r[j + 1] - r_0g
+        body = _rotated_inertia(ch.R[j + 1], link.inertia) + _neg_skew_sq(rho, link.mass)
+        cg = link.mass * rho if cg is None else cg + link.mass * rho
+        Kg = body if Kg is None else Kg + body
+        z = ch.z[j]
+        cols[j] = ca.mtimes(Kg, z) - ca.cross(cg, ca.cross(z, ch.p[j] - r_0g))
+    Ht_w = ca.SX(model.I0) + _neg_skew_sq(r_0g, model.m0) + Kg
+    return Ht_w, ca.horzcat(*cols)
 
 
 def inv3_spd(A: ca.SX) -> ca.SX:

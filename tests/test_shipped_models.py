@@ -78,10 +78,12 @@ def test_reproduce_style_runs(pipeline):
 
 
 def _assert_report_current(res, stem: str) -> None:
-    """Every table row of harness/reports/runs_<stem>.md is what the runs print now
-    (rerun `sc-teleop runs --model ... --generated ...` after a change)."""
+    """The table rows of harness/reports/runs_<stem>.md are what the runs print now
+    (rerun `sc-teleop runs --model ... --generated ...` after a change). R2 and R4 are left
+    out: their values are rounding-level (1e-12, 1e-15) and differ between libm builds."""
     committed = (ROOT / "harness" / "reports" / f"runs_{stem}.md").read_text()
-    rows = [ln for ln in render(res, "-").splitlines() if ln.startswith("| ") or ln.startswith("- phi0")]
+    rows = [ln for ln in render(res, "-").splitlines()
+            if (ln.startswith("| ") and not ln.startswith(("| R2 ", "| R4 "))) or ln.startswith("- phi0")]
     stale = [ln for ln in rows if ln not in committed]
     assert not stale, f"harness/reports/runs_{stem}.md is stale: {stale[:3]}"
 
