@@ -276,12 +276,12 @@ def run(per_bin: int = 200, seed: int = 0, progress=None, det_bins=DET_BINS, ctc
 #: the float-formulation experiments of ``diagnose`` (column key, description)
 DIAG_COLUMNS = (
     ("C", "float C (sct_f_sc_pinv) as shipped"),
-    ("Jc_exact", "float C's J (sct_f_gjacobian), Laplace program in double: the loss from J alone"),
-    ("Jc_lin", "linear rows (v_e) of float C's J, angular rows rounded once, Laplace in double"),
-    ("Jc_ang", "angular rows (w_e) of float C's J, linear rows rounded once, Laplace in double"),
-    ("Jr_float", "J rounded once to float32 (exact J), Laplace program in float32"),
-    ("Jr_exact", "J rounded once to float32, Laplace program in double"),
-    ("Jr_float_rev", "as Jr_float, rows of [S | J] expanded in reverse order (angular rows first)"),
+    ("Jc_exact", "float C's J (sct_f_gjacobian), the laws' closed form in double: the loss from J alone"),
+    ("Jc_lin", "linear rows (v_e) of float C's J, angular rows rounded once, closed form in double"),
+    ("Jc_ang", "angular rows (w_e) of float C's J, linear rows rounded once, closed form in double"),
+    ("Jr_float", "J rounded once to float32 (exact J), the laws' closed form in float32"),
+    ("Jr_exact", "J rounded once to float32, the closed form in double"),
+    ("Jr_float_rev", "as Jr_float, rows of [S | J] in reverse order (angular rows first)"),
     ("Jr_float_norm", "as Jr_float, rows ordered by decreasing norm"),
     ("proto_C", "the prototype emission of the shipped formulation (CasADi float C of x from J^B, S^B given): check that it is C"),
     ("proto_altJ", "the same with J's linear rows in the previous base-centroid form (alt_jacobian): before the change"),
@@ -324,7 +324,10 @@ class _ProtoX:
         Sb = ca.SX.sym("Sb", 6)
         rows = [[J[i, k] for k in range(J.shape[1])] for i in range(6)]
         if output == "x":
-            x = ca.vertcat(*cf.cramer_null_and_sc(rows, [Sb[i] for i in range(6)])[1])
+            from symbolic.functions import LAW_REFLECTIONS, SX_OPS
+
+            x = ca.vertcat(*cf.householder_sc(SX_OPS, rows, [Sb[i] for i in range(6)], False,
+                                              LAW_REFLECTIONS if len(rows[0]) == 7 else None)[0])
         else:                                   # J itself, row-major
             x = ca.vertcat(*[r for row in rows for r in row])
         f = ca.Function(name, [builder.sym.phi, Sb], ca.cse([x]), ["phi", "Sb"], ["x"])
@@ -346,10 +349,10 @@ class _ProtoX:
 
 def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
     """Where sc_pinv's float direction error comes from, and what reordering the expansion
-    gains: numpy float32 evaluation of the same Laplace program
-    (``closed_forms.cramer_null_and_sc`` on np.float32 scalars, the ring operations in the
-    order the generated code does them; CasADi's CSE changes no value) on J from several
-    sources, against the double C. Returns (table lines, {column: {bin: (median, max)}})."""
+    gains: numpy float32 evaluation of the laws' closed form
+    (``closed_forms.householder_sc`` with the laws' reflections on np.float32 scalars, the
+    operations in the order the generated code does them; CasADi's CSE changes no value)
+    on J from several sources, against the double C. Returns (table lines, {column: {bin: (median, max)}})."""
     import casadi as ca
 
     from symbolic import closed_forms as cf
@@ -375,10 +378,17 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
     proto_Jalt = _ProtoX(b, Jalt, "altJ_J", Path(tmpdir.name), output="J")
     ulps_alt = ([], [])
 
+    from symbolic.functions import LAW_REFLECTIONS
+
+    def _ops(dt):
+        return (lambda v: dt(np.sqrt(v)), lambda a, b_: dt(max(a, b_)), lambda v: dt(abs(v)),
+                lambda a, b_: dt(1) if a >= b_ else dt(0))
+
     def x_of(J, S, dt, rows=None):
         if rows is not None:
             J, S = J[rows], S[rows]
-        n, x = cf.cramer_null_and_sc([[dt(v) for v in r] for r in J], [dt(v) for v in S])
+        x, _, _ = cf.householder_sc(_ops(dt), [[dt(v) for v in r] for r in J], [dt(v) for v in S], False,
+                                    LAW_REFLECTIONS)
         return np.array(x, np.float64)
 
     cols = {k: [] for k, _ in DIAG_COLUMNS}
