@@ -82,9 +82,10 @@ class Builder:
         rows = _as_rows(self.J_b)
         self._rows = rows
         self.S_b = ca.mtimes(self.D.T, s.S)                          # D^T S
-        # The laws: x = J^T adj(A) S, det(A) and (n = 7) the cofactor vector n from one
-        # Householder QR of J^T (closed_forms.householder_sc: about half the operations of
-        # the minors of [S | J], orthogonal, divisors >= 1e-36).
+        # The laws: x = J^T adj(A) S, det(A) and (n = 7) the cofactor vector n from
+        # LAW_REFLECTIONS Householder reflections of J^T and the division-free minors of the
+        # reduced block (closed_forms.householder_sc; a full Householder QR for n != 7):
+        # two thirds of the operations of the minors of [S | J], divisors >= 1e-36.
         x_list, self.det_A_law, n_law = cf.householder_sc(
             SX_OPS, rows, [self.S_b[i] for i in range(6)], with_null=(n == 7),
             k_refl=LAW_REFLECTIONS if n == 7 else None)
