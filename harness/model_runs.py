@@ -94,11 +94,15 @@ class ModelRuns:
         return all(c.ok for c in self.checks)
 
 
-def _closed_forms_at(builder, phi) -> tuple[float, float]:
-    out = builder.closed_forms()([1, 0, 0, 0], phi)
-    det = float(out[0])
-    cTc = float(out[4]) if builder.model.n == 7 else float("nan")
-    return det, cTc
+def _closed_forms_at(builder):
+    """phi -> (det(A), c^T c) (c^T c nan for n != 7), one CasADi Function for all calls."""
+    f = builder.closed_forms()
+    n7 = builder.model.n == 7
+
+    def at(phi) -> tuple[float, float]:
+        out = f([1, 0, 0, 0], phi)
+        return float(out[0]), (float(out[4]) if n7 else float("nan"))
+    return at
 
 
 def experiment(model, phi0=None) -> tuple[np.ndarray, tuple, float, float, float]:
@@ -107,21 +111,21 @@ def experiment(model, phi0=None) -> tuple[np.ndarray, tuple, float, float, float
     from symbolic.functions import Builder
 
     b = Builder(model)
+    cf_at = _closed_forms_at(b)
     if phi0 is None:
         rng = np.random.default_rng(START_SEED)
         P = rng.uniform(-np.pi, np.pi, (START_SAMPLES, model.n))
-        dets = [_closed_forms_at(b, p)[0] for p in P]
+        dets = [cf_at(p)[0] for p in P]
         phi0 = P[int(np.argmax(dets))]
     phi0 = np.asarray(phi0, float)
     if phi0.shape != (model.n,):
         raise SimulationError(f"phi0 needs {model.n} angles, got {phi0.size}")
-    det0, cTc0 = _closed_forms_at(b, phi0)
+    det0, cTc0 = cf_at(phi0)
     p_e = np.array(b.kinematics()([1, 0, 0, 0], phi0)[0]).ravel()
     u = p_e - np.asarray(model.c0, float)               # joint 1 -> end effector (R_0 = E, r_0 = 0)
     u /= np.linalg.norm(u)
     S = tuple(float(v) for v in u) + (0.0, 0.0, 0.0)
-    ref = Builder(load_model())
-    det_p, cTc_p = _closed_forms_at(ref, np.array(PHI1))
+    det_p, cTc_p = _closed_forms_at(Builder(load_model()))(np.array(PHI1))
     ell = ELL_PAPER * det_p / det0
     eps = EPS_PAPER * cTc0 / cTc_p if model.n == 7 else 0.0
     return phi0, S, ell, eps, det0

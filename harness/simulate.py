@@ -75,8 +75,6 @@ def diag_columns(n: int) -> list[str]:
     return [f"{name}{k + 1}" if size > 1 else name for name, size in diag_layout(n) for k in range(size)]
 
 
-#: the layout of the default (n = 7) model
-DIAG = diag_layout(7)
 STOP_STALLED, STOP_UNSTABLE, STOP_TIME = "stalled", "unstable", "time limit"
 
 
@@ -184,7 +182,7 @@ class CasadiBackend:
         xn = x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
         qn = xn[:4] * (1.0 / ca.sqrt(xn[0] * xn[0] + xn[1] * xn[1] + xn[2] * xn[2] + xn[3] * xn[3]))
         xn = ca.vertcat(qn, xn[4:])
-        # diagnostics of the state x (start of the step), in DIAG order
+        # diagnostics of the state x (start of the step), in diag_layout(n) order
         p_e, _, r_0g = fns["kinematics"](q1n, x[4:])
         cf = fns["closed_forms"](q1n, x[4:])
         det_A, cTc = (cf[0], cf[4]) if n == 7 else (cf[0], ca.SX(0.0))
@@ -303,9 +301,6 @@ class CBackend:
         self._buf["S"][:] = spec.S
         _, pd, w0 = self._rates(np.asarray(x, float), spec)
         return self._diag(np.asarray(x, float), pd, w0)
-
-
-X_COLUMNS_DIAG = diag_columns(7)
 
 
 def make_backend(name: str, model: Model, law: str, variant: str = "cofactor", **kw):
