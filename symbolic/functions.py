@@ -16,7 +16,7 @@ import casadi as ca
 from . import closed_forms as cf
 from . import laws
 from .jacobian import generalized_jacobian
-from .kinematics import chain, quat_to_R
+from .kinematics import chain, joint_trig, quat_to_R
 from .model import Model
 from .momentum import inv3_spd, momentum
 
@@ -42,6 +42,12 @@ class _Sym:
     S: ca.SX
     ell: ca.SX
     param: ca.SX
+    cphi: ca.SX = None    # trig="core": cos(phi_i), sin(phi_i) as inputs
+    sphi: ca.SX = None
+
+#: Builder(trig=...): "sx" (default) sin and cos of the joint angles by the arithmetic of
+#: symbolic/trig.py, "libm" by CasADi's sin and cos, "core" as inputs cphi, sphi
+TRIG_MODES = ("sx", "libm", "core")
 
 
 def _function(name, inputs, outputs, names_in, names_out) -> ca.Function:
@@ -61,10 +67,20 @@ def _as_rows(X: ca.SX) -> list[list]:
 
 
 class Builder:
-    """Builds every symbolic quantity once for a model; ``functions()`` wraps them."""
+    """Builds every symbolic quantity once for a model; ``functions()`` wraps them.
 
-    def __init__(self, model: Model):
+    ``trig`` (TRIG_MODES) selects how cos(phi_i), sin(phi_i) enter: "sx", the public
+    functions (the arithmetic of symbolic/trig.py, which the double C evaluates in a
+    vectorizable loop); "libm", CasADi's cos and sin (the single-precision C, which calls
+    cosf and sinf); "core", the same graph with inputs (quat, cphi, sphi) in place of phi,
+    from which codegen emits the double C that follows its trig loop. Every mode builds
+    the identical graph below the trig values."""
+
+    def __init__(self, model: Model, trig: str = "sx"):
+        if trig not in TRIG_MODES:
+            raise ValueError(f"trig must be one of {TRIG_MODES}, got {trig!r}")
         self.model = model
+        self.trig = trig
         n = model.n
         s = _Sym(
             quat=ca.SX.sym("quat", 4),
@@ -76,7 +92,16 @@ class Builder:
         self.sym = s
         self.R0 = quat_to_R(s.quat)
         self.D = _blockdiag_rot(self.R0)
-        self.ch = chain(model, s.phi)
+        if trig == "core":
+            s.cphi, s.sphi = ca.SX.sym("cphi", n), ca.SX.sym("sphi", n)
+            cos_phi, sin_phi = [s.cphi[i] for i in range(n)], [s.sphi[i] for i in range(n)]
+            self._state_in = [s.quat, s.cphi, s.sphi]
+            self._state_names = ["quat", "cphi", "sphi"]
+        else:
+            cos_phi, sin_phi = joint_trig(s.phi, trig)
+            self._state_in = [s.quat, s.phi]
+            self._state_names = list(INPUTS_STATE)
+        self.ch = chain(model, cos_phi, sin_phi)
         self.mom = momentum(model, self.ch)
         self.J_b = generalized_jacobian(model, self.ch, self.mom)   # base frame
         rows = _as_rows(self.J_b)
@@ -143,9 +168,9 @@ class Builder:
         s, R0 = self.sym, self.R0
         return _function(
             "kinematics",
-            [s.quat, s.phi],
+            self._state_in,
             [ca.mtimes(R0, self.ch.p_e), ca.mtimes(R0, self.ch.R_e), ca.mtimes(R0, self.mom.r_0g)],
-            list(INPUTS_STATE),
+            self._state_names,
             ["p_e", "R_e", "r_0g"],
         )
 
@@ -153,7 +178,7 @@ class Builder:
         s, R0, D, m = self.sym, self.R0, self.D, self.mom
         return _function(
             "momentum",
-            [s.quat, s.phi],
+            self._state_in,
             [
                 ca.mtimes(ca.mtimes(D, m.H_b), D.T),
                 ca.mtimes(D, m.H_bphi),
@@ -162,14 +187,14 @@ class Builder:
                 ca.mtimes(ca.mtimes(R0, m.Ht_w_b), R0.T),
                 ca.mtimes(R0, m.Ht_wphi_b),
             ],
-            list(INPUTS_STATE),
+            self._state_names,
             ["H_b", "H_bphi", "Ht_w", "Ht_wphi"],
         )
 
     def gjacobian(self) -> ca.Function:
         s = self.sym
-        return _function("gjacobian", [s.quat, s.phi], [ca.mtimes(self.D, self.J_b)],
-                           list(INPUTS_STATE), ["J"])
+        return _function("gjacobian", self._state_in, [ca.mtimes(self.D, self.J_b)],
+                           self._state_names, ["J"])
 
     def closed_forms(self) -> ca.Function:
         """det(A), adj(A) (inertial frame: D adj(A^B) D^T), and for n = 7 n, c, c^T c."""
@@ -179,13 +204,13 @@ class Builder:
         if self.model.n == 7:
             outs += [self.n_cof, ca.mtimes(self.R0, self.c_b), self.cTc]
             names += ["n_cof", "c", "cTc"]
-        return _function("closed_forms", [s.quat, s.phi], outs, list(INPUTS_STATE), names)
+        return _function("closed_forms", self._state_in, outs, self._state_names, names)
 
     def _law_function(self, name: str, phidot: ca.SX, Ht_wphi_phidot: ca.SX | None = None) -> ca.Function:
         s = self.sym
-        return _function(name, [s.quat, s.phi, s.S, s.ell, s.param],
+        return _function(name, self._state_in + [s.S, s.ell, s.param],
                            [phidot, self._w0(phidot, Ht_wphi_phidot)],
-                           list(INPUTS_LAW), ["phidot", "w0"])
+                           self._state_names + list(INPUTS_LAW[2:]), ["phidot", "w0"])
 
     def law(self, name: str) -> ca.Function:
         s, J = self.sym, self.J_b
@@ -214,7 +239,7 @@ class Builder:
         s, R0 = self.sym, self.R0
         r = ca.horzcat(*[ca.mtimes(R0, rk) for rk in self.ch.r])
         R = ca.horzcat(*[ca.mtimes(R0, Rk) for Rk in self.ch.R])
-        return _function("body_poses", [s.quat, s.phi], [r, R], list(INPUTS_STATE), ["r", "R"])
+        return _function("body_poses", self._state_in, [r, R], self._state_names, ["r", "R"])
 
     def functions(self, include_unsupported: bool = False) -> dict[str, ca.Function]:
         """The public functions, in their canonical order. For n != 7 the two nullspace

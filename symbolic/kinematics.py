@@ -70,9 +70,23 @@ def quat_to_R(quat) -> ca.SX:
     )
 
 
-def _rz_sym(phi) -> ca.SX:
-    c, s = ca.cos(phi), ca.sin(phi)
+def _rz_sym(c, s) -> ca.SX:
+    """Rz(phi) from c = cos(phi), s = sin(phi)."""
     return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+
+
+def joint_trig(phi: ca.SX, trig: str) -> tuple[list, list]:
+    """(cos phi_i, sin phi_i) for every joint: ``trig`` = "sx", the arithmetic of
+    symbolic/trig.py (what the double-precision C evaluates, bit for bit), or "libm",
+    CasADi's cos and sin (what the single-precision C calls, cosf and sinf)."""
+    n = phi.shape[0]
+    if trig == "libm":
+        return [ca.cos(phi[i]) for i in range(n)], [ca.sin(phi[i]) for i in range(n)]
+    if trig == "sx":
+        from .trig import sincos_sx
+        sc = [sincos_sx(phi[i]) for i in range(n)]
+        return [c for _, c in sc], [s for s, _ in sc]
+    raise ValueError(f"trig must be 'sx' or 'libm', got {trig!r}")
 
 
 @dataclass
@@ -89,19 +103,22 @@ class Chain:
     z: list
     p_e: ca.SX
     R_e: ca.SX
+    e: list = None   # e[j] = p_e - p_j, accumulated from the tip (tip_vectors)
+    d: list = None   # d[i] = r_{i+1} - p_e, link centroid relative to the end effector
 
 
-def chain(model: Model, phi: ca.SX) -> Chain:
+def chain(model: Model, cos_phi: list, sin_phi: list) -> Chain:
     """Recursive kinematics, MATH.md section 1:
     R_i = R_{i-1} Rx(Qi_1) Ry(Qi_2) Rz(Qi_3 + phi_i), p_1 = c0, r_i = p_i - R_i cc(:,i,i),
-    p_{i+1} = r_i + R_i cc(:,i,i+1), p_e = r_n + R_n ce, z_i = R_i e_z.
+    p_{i+1} = r_i + R_i cc(:,i,i+1), p_e = r_n + R_n ce, z_i = R_i e_z,
+    from cos_phi[i] = cos(phi_i), sin_phi[i] = sin(phi_i) (joint_trig, or symbols).
     """
     R_prev = ca.SX.eye(3)
     R, r, p, z = [R_prev], [ca.SX.zeros(3, 1)], [], []
     p_i = ca.SX(model.c0.reshape(3, 1))
     for i, link in enumerate(model.links):
         C = ca.SX(_snap(rpy(link.Qi)))
-        R_i = ca.mtimes(ca.mtimes(R_prev, C), _rz_sym(phi[i]))
+        R_i = ca.mtimes(ca.mtimes(R_prev, C), _rz_sym(cos_phi[i], sin_phi[i]))
         r_i = p_i - ca.mtimes(R_i, ca.SX(link.cc_own.reshape(3, 1)))
         R.append(R_i)
         r.append(r_i)
@@ -112,7 +129,30 @@ def chain(model: Model, phi: ca.SX) -> Chain:
         R_prev = R_i
     p_e = r[-1] + ca.mtimes(R[-1], ca.SX(model.ce.reshape(3, 1)))
     R_e = ca.mtimes(R[-1], ca.SX(_snap(rpy(model.Qe))))
-    return Chain(R=R, r=r, p=p, z=z, p_e=p_e, R_e=R_e)
+    e, d = tip_vectors(model, R)
+    return Chain(R=R, r=r, p=p, z=z, p_e=p_e, R_e=R_e, e=e, d=d)
+
+
+def tip_vectors(model: Model, R: list) -> tuple[list, list]:
+    """Positions relative to the end effector, from the tip over the constant link vectors
+    l_i = cc(:,i,i+1) - cc(:,i,i) (ce - cc(:,n,n) for the last):
+        e_n = R_n l_n,  e_j = e_{j+1} + R_j l_j      (e_j = p_e - p_j),
+        d_i = -e_i - R_i cc(:,i,i)                    (d_i = r_i - p_e).
+    The same vectors as differences of the base-centroid positions of ``chain``, without
+    forming positions 2 m from the base centroid that would cancel (MATH.md section 1);
+    the laws are built from these alone (momentum._about_centroid, jacobian)."""
+    n = model.n
+    ell = [(lk.cc_next if lk.cc_next is not None else model.ce) - lk.cc_own for lk in model.links]
+    e = [None] * n
+    e[n - 1] = ca.mtimes(R[n], _const_col(ell[n - 1]))
+    for j in range(n - 2, -1, -1):
+        e[j] = e[j + 1] + ca.mtimes(R[j + 1], _const_col(ell[j]))
+    d = [-e[i] - ca.mtimes(R[i + 1], _const_col(model.links[i].cc_own)) for i in range(n)]
+    return e, d
+
+
+def _const_col(v) -> ca.SX:
+    return ca.SX(np.asarray(v, dtype=float).reshape(3, 1))
 
 
 def point_jacobians(ch: Chain, body: int, point: ca.SX) -> tuple[ca.SX, ca.SX]:

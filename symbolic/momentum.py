@@ -32,6 +32,7 @@ class Momentum:
     Ht_wphi: ca.SX   # eq. (2), likewise
     Ht_w_b: ca.SX = None     # the same Ht_w as H_w + M S(r_0g)^2 (from the base-centroid sums)
     Ht_wphi_b: ca.SX = None  # the same Ht_wphi as H_wphi - S(r_0g) H_vphi
+    terms: "CentroidTerms" = None   # tip-relative sums of Ht_w, Ht_wphi, reused by the Jacobian
 
     @property
     def H_b(self) -> ca.SX:
@@ -77,10 +78,12 @@ def _rotated_inertia(R: ca.SX, I: np.ndarray) -> ca.SX:
 
 
 def _neg_skew_sq(r: ca.SX, m: float = 1.0) -> ca.SX:
-    """-m S(r)^2 = m ((r.r) E - r r^T), on the upper triangle."""
+    """-m S(r)^2 = m ((r.r) E - r r^T), on the upper triangle: the diagonal entry a is
+    m (r_b^2 + r_c^2) over the two other axes (no r_a^2 added and taken away again)."""
     mr = m * r
-    rr = ca.dot(mr, r)
-    return _sym3({(a, b): (rr - mr[a] * r[b]) if a == b else -mr[a] * r[b] for a, b in _UPPER})
+    sq = [mr[a] * r[a] for a in range(3)]
+    return _sym3({(a, b): (sq[(a + 1) % 3] + sq[(a + 2) % 3]) if a == b else -mr[a] * r[b]
+                  for a, b in _UPPER})
 
 
 def momentum(model: Model, ch: Chain) -> Momentum:
@@ -119,7 +122,7 @@ def momentum(model: Model, ch: Chain) -> Momentum:
     H_w = ca.SX(model.I0) + K_j
     r_0g = c_j * (1.0 / M)
     S_g = skew(r_0g)
-    Ht_w, Ht_wphi = _about_centroid(model, ch, r_0g)
+    Ht_w, Ht_wphi, terms = _about_centroid(model, ch)
     return Momentum(
         M=M,
         r_0g=r_0g,
@@ -132,33 +135,58 @@ def momentum(model: Model, ch: Chain) -> Momentum:
         Ht_wphi=Ht_wphi,
         Ht_w_b=H_w - _neg_skew_sq(r_0g, M),
         Ht_wphi_b=H_wphi - ca.mtimes(S_g, H_vphi),
+        terms=terms,
     )
 
 
-def _about_centroid(model: Model, ch: Chain, r_0g: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """Ht_w and Ht_wphi of eq. (2) directly about the system centroid.
+@dataclass
+class CentroidTerms:
+    """Tip-relative sums shared by Ht_w, Ht_wphi and the generalized Jacobian
+    (``_about_centroid``; e_j = p_e - p_j, d_i = r_i - p_e from kinematics.tip_vectors):
+    M_j = sum_{i>=j} m_i, s_j = sum_{i>=j} m_i d_i, u = r_g - p_e."""
 
-    With rho_i = r_i - r_0g, q_j = p_j - r_0g and the suffix sums over the links i >= j
+    M_j: list
+    s_j: list
+    u: ca.SX
+
+
+def _about_centroid(model: Model, ch: Chain) -> tuple[ca.SX, ca.SX, CentroidTerms]:
+    """Ht_w and Ht_wphi of eq. (2) directly about the system centroid r_g.
+
+    With rho_i = r_i - r_g, q_j = p_j - r_g and the suffix sums over the links i >= j
     cg_j = sum m_i rho_i, Kg_j = sum (I_i' - m_i S(rho_i)^2),
         Ht_wphi[:, j] = sum_i I_i' z_j + m_i rho_i x (z_j x (rho_i - q_j)) = Kg_j z_j - cg_j x (z_j x q_j),
-        Ht_w = I0 - m0 S(r_0g)^2 + Kg_1
-    (the base centroid is at rho_0 = -r_0g). The same values as H_w + M S(r_0g)^2 and
-    H_wphi - S(r_0g) H_vphi (sum_i m_i rho_i over all bodies vanishes), without forming
-    H_vphi and the 3 x n product S(r_0g) H_vphi.
+        Ht_w = I0 - m0 S(rho_0)^2 + Kg_1,
+    the same values as H_w + M S(r_0g)^2 and H_wphi - S(r_0g) H_vphi (sum_i m_i rho_i over
+    all bodies vanishes), without forming H_vphi and the 3 x n product S(r_0g) H_vphi.
+    Every vector is measured from the end effector: with u = r_g - p_e =
+    (sum_i m_i d_i - m0 (c0 + e_1)) / M (the base centroid is the origin, p_e = c0 + e_1),
+        rho_i = d_i - u,  q_j = -(e_j + u),  rho_0 = -(c0 + e_1 + u);
+    no base-centroid position of the chain enters.
     """
     n = model.n
+    M = model.total_mass
+    M_j, s_j = [0.0] * n, [None] * n
+    acc_m, acc_s = 0.0, None
+    for j in reversed(range(n)):
+        m = model.links[j].mass
+        acc_m += m
+        acc_s = m * ch.d[j] if acc_s is None else acc_s + m * ch.d[j]
+        M_j[j], s_j[j] = acc_m, acc_s
+    pe = ca.SX(np.asarray(model.c0, dtype=float).reshape(3, 1)) + ch.e[0]     # p_e - r_0
+    u = (s_j[0] - model.m0 * pe) * (1.0 / M)
     cg, Kg = None, None
     cols = [None] * n
     for j in reversed(range(n)):
         link = model.links[j]
-        rho = ch.r[j + 1] - r_0g
+        rho = ch.d[j] - u
         body = _rotated_inertia(ch.R[j + 1], link.inertia) + _neg_skew_sq(rho, link.mass)
         cg = link.mass * rho if cg is None else cg + link.mass * rho
         Kg = body if Kg is None else Kg + body
         z = ch.z[j]
-        cols[j] = ca.mtimes(Kg, z) - ca.cross(cg, ca.cross(z, ch.p[j] - r_0g))
-    Ht_w = ca.SX(model.I0) + _neg_skew_sq(r_0g, model.m0) + Kg
-    return Ht_w, ca.horzcat(*cols)
+        cols[j] = ca.mtimes(Kg, z) + ca.cross(cg, ca.cross(z, ch.e[j] + u))   # q_j = -(e_j + u)
+    Ht_w = ca.SX(model.I0) + _neg_skew_sq(pe + u, model.m0) + Kg           # S(-r)^2 = S(r)^2
+    return Ht_w, ca.horzcat(*cols), CentroidTerms(M_j=M_j, s_j=s_j, u=u)
 
 
 def inv3_spd(A: ca.SX) -> ca.SX:
