@@ -12,6 +12,71 @@ from .spec import FUNCTION_DOC, INPUT_DOC, OUTPUT_DOC
 
 QUAT_TOL = "1e-5"
 
+
+def TRIG_LANES(n: int) -> int:
+    """Lanes of the double trig loop (sct_d_trig): n rounded up to a multiple of 8, so
+    that a vectorizer needs no remainder loop for 2, 4 or 8 doubles per vector."""
+    return 8 * ((n + 7) // 8)
+
+
+def _finite_expr(terms: list[str], lit: str) -> str:
+    """C expression true iff every term is finite, branch-free: t - t is +0 for a finite t
+    and NaN for an infinity or a NaN, a sum with a NaN term is NaN, and NaN == 0 is false
+    (the sum is a balanced tree, a short dependency chain). Like isfinite(), it relies on
+    IEEE arithmetic: not valid under -ffinite-math-only / -ffast-math."""
+    ts = [f"({t} - {t})" for t in terms]
+    while len(ts) > 1:
+        ts = [f"({ts[i]} + {ts[i + 1]})" if i + 1 < len(ts) else ts[i] for i in range(0, len(ts), 2)]
+    return f"{ts[0]} == 0.0{lit}"
+
+
+def _elements(name: str, size: int) -> list[str]:
+    return [name] if size == 1 else [f"{name}[{i}]" for i in range(size)]
+
+
+def _trig_c(model: Model, R: str) -> list[str]:
+    """sct_d_trig: cos and sin of the joint angles by symbolic/trig.py's steps."""
+    from symbolic import trig
+
+    lanes = TRIG_LANES(model.n)
+    fast = [st for st in trig.STEPS if not (st[1] in ("min", "max") and abs(st[3]) in (trig.X_CLAMP, trig.R_CLAMP))]
+    rename = {st[0]: st[2] for st in trig.STEPS if st not in fast}      # a dropped clamp passes its operand on
+
+    def resolve(a):
+        while isinstance(a, str) and a in rename:
+            a = rename[a]
+        return a
+
+    fast = tuple((nm, op, resolve(a), resolve(b)) for nm, op, a, b in fast)
+    out = [
+        "/* cos and sin of the joint angles (c, s: SCT_N values, then zeros up to the lane count):",
+        "   the steps of symbolic/trig.py, the same operations in the same order as CasADi's",
+        "   evaluation of symbolic/'s functions, so the results agree bit for bit; loops over",
+        f"   {lanes} lanes that compilers vectorize. For |phi_i| <= {trig.FAST_LIMIT:g} every clamp of the steps",
+        "   is an exact no-op (the reduction is exact and |r| <= pi/4 + 2e-10 < 0.7854;",
+        "   tests/test_trig.py) and the first loop leaves them out; otherwise the second runs",
+        "   all of them. */",
+        f"void sct_d_trig(const {R} *restrict phi, {R} *restrict c, {R} *restrict s);",
+        f"void sct_d_trig(const {R} *restrict phi, {R} *restrict c, {R} *restrict s)",
+        "{",
+        f"    {R} x[{lanes}];",
+        "    int i, fast = 1;",
+        "    for (i = 0; i < SCT_N; ++i) {",
+        "        x[i] = phi[i];",
+        f"        fast &= fabs(phi[i]) <= {trig.FAST_LIMIT!r};",
+        "    }",
+        f"    for (; i < {lanes}; ++i) {{",
+        "        x[i] = 0.0;",
+        "    }",
+        "    if (fast) {",
+        f"        for (i = 0; i < {lanes}; ++i) {{",
+    ]
+    out += trig.c_loop(R, "            ", steps=fast)
+    out += ["        }", "    } else {", f"        for (i = 0; i < {lanes}; ++i) {{"]
+    out += trig.c_loop(R, "            ")
+    out += ["        }", "    }", "}", ""]
+    return out
+
 STATUS = [
     ("SCT_OK", 0, "success"),
     ("SCT_E_NONFINITE", 1, "an input is NaN or infinite"),
@@ -154,19 +219,10 @@ def render_api_c(model: Model, specs, p: str, precision: str) -> str:
     ]
     for spec in specs:
         out.append(f"int sct_{p}_{spec.name}_raw(const {R} **arg, {R} **res, int *iw, {R} *w, int mem);")
+    out += [""]
+    if p == "d":
+        out += _trig_c(model, R)
     out += [
-        "",
-        f"static int all_finite(const {R} *x, int k)",
-        "{",
-        "    int i;",
-        "    for (i = 0; i < k; ++i) {",
-        "        if (!isfinite(x[i])) {",
-        "            return 0;",
-        "        }",
-        "    }",
-        "    return 1;",
-        "}",
-        "",
         f"static void zero({R} *x, int k)",
         "{",
         "    int i;",
@@ -200,10 +256,8 @@ def render_api_c(model: Model, specs, p: str, precision: str) -> str:
         out.append(f"    const {R} *arg[{len(spec.inputs)}];")
         out.append(f"    {R} *res[{len(spec.outputs)}];")
         out.append("    int st;")
-        checks = []
-        for name, size in spec.inputs:
-            checks.append(f"!all_finite(&{name}, 1)" if size == 1 else f"!all_finite({name}, {size})")
-        out.append(f"    if ({' || '.join(checks)}) {{")
+        terms = [t for name, size in spec.inputs for t in _elements(name, size)]
+        out.append(f"    if (!({_finite_expr(terms, lit)})) {{")
         out.append("        st = SCT_E_NONFINITE;")
         out.append("    } else {")
         out.append("        st = unit_quat(quat, q);")
@@ -223,8 +277,8 @@ def render_api_c(model: Model, specs, p: str, precision: str) -> str:
         for i, (name, _, _) in enumerate(spec.outputs):
             out.append(f"        res[{i}] = {name};")
         out.append(f"        (void)sct_{p}_{spec.name}_raw(arg, res, 0, 0, 0);")
-        fin = " || ".join(f"!all_finite({name}, {r * c})" for name, r, c in spec.outputs)
-        out.append(f"        if ({fin}) {{")
+        terms = [t for name, r, c in spec.outputs for t in _elements(name, r * c)]
+        out.append(f"        if (!({_finite_expr(terms, lit)})) {{")
         out.append("            st = SCT_E_SINGULAR;")
         out.append("        }")
         out.append("    }")

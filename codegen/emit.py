@@ -41,7 +41,8 @@ from symbolic.functions import Builder
 from symbolic.model import Model
 
 from . import VERSION
-from .api import render_api_c, render_build_files, render_header, render_info_c
+from .api import TRIG_LANES, render_api_c, render_build_files, render_header, render_info_c
+from .schedule import schedule_file
 
 PRECISIONS = {"d": "double", "f": "float"}
 
@@ -67,11 +68,13 @@ class FunctionSpec:
         return len(self.inputs) == 5
 
 
-def flat_functions(model: Model) -> tuple[list[FunctionSpec], dict[str, ca.Function]]:
+def flat_functions(model: Model, trig: str = "sx") -> tuple[list[FunctionSpec], dict[str, ca.Function]]:
     """The public functions with every output flattened row-major (vec(M^T)), so the C
-    API hands caller arrays straight to CasADi's result pointers."""
+    API hands caller arrays straight to CasADi's result pointers. ``trig``: the Builder
+    mode (symbolic.functions.TRIG_MODES); the specs are those of the public ("sx")
+    signature whatever the mode."""
     specs, flat = [], {}
-    for name, f in Builder(model).functions().items():
+    for name, f in Builder(model, trig=trig).functions().items():
         sx_in = f.sx_in()
         outs = f.call(sx_in)
         specs.append(
@@ -151,9 +154,9 @@ def banner(model: Model, what: str) -> str:
     )
 
 
-def generate_raw(flat: ca.Function, cname: str, precision: str) -> str:
-    """CasADi's C for one function, renamed ``cname`` (file ``cname``.c)."""
-    g = ca.Function(cname + "_raw", flat.sx_in(), flat.call(flat.sx_in()), flat.name_in(), flat.name_out())
+def generate_raw(flat: ca.Function, cname: str, precision: str, entry: str = "_raw") -> str:
+    """CasADi's C for one function, entry point ``cname + entry`` (file ``cname``.c)."""
+    g = ca.Function(cname + entry, flat.sx_in(), flat.call(flat.sx_in()), flat.name_in(), flat.name_out())
     opts = {"casadi_real": precision, "casadi_int": "int", "with_header": False, "verbose": False}
     with tempfile.TemporaryDirectory() as tmp:
         cg = ca.CodeGenerator(cname + ".c", opts)
@@ -162,19 +165,54 @@ def generate_raw(flat: ca.Function, cname: str, precision: str) -> str:
         return (Path(tmp) / (cname + ".c")).read_text()
 
 
+def raw_entry(model: Model, spec: FunctionSpec, cname: str) -> str:
+    """``cname``_raw for the double C: the public signature (phi as input), the trig loop
+    ``sct_d_trig`` (sct_d_api.c, symbolic/trig.py's steps), then the CasADi code of the
+    "core" graph (cos phi, sin phi as inputs) emitted above it."""
+    lanes = TRIG_LANES(model.n)
+    k = len(spec.inputs)
+    args = ["arg[0]", "cs", f"cs + {lanes}"] + [f"arg[{i}]" for i in range(2, k)]
+    lines = [
+        "",
+        "/* The public function: cos and sin of the joint angles (arg[1]) by sct_d_trig, the",
+        "   arithmetic of symbolic/trig.py (what CasADi evaluates for symbolic/'s functions, bit",
+        "   for bit), then the code above. */",
+        "void sct_d_trig(const casadi_real *restrict phi, casadi_real *restrict c, casadi_real *restrict s);",
+        f"CASADI_SYMBOL_EXPORT int {cname}_raw(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
+        "casadi_real* w, int mem) {",
+        f"  static const casadi_real zeros[{model.n}] = {{0}};",
+        f"  casadi_real cs[{2 * lanes}];",
+        f"  const casadi_real* a[{k + 1}];",
+        "  sct_d_trig(arg[1] ? arg[1] : zeros, cs, cs + " + str(lanes) + ");",
+    ]
+    lines += [f"  a[{i}] = {a};" for i, a in enumerate(args)]
+    lines += ["  return casadi_f0(a, res, iw, w, mem);", "}", ""]
+    return "\n".join(lines)
+
+
 def emit(model: Model, out_dir: str | Path, progress=None) -> list[Path]:
     """Write the complete ``generated/`` contents for ``model`` into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     specs, flat = flat_functions(model)
+    # double: the graph with cos, sin of the joint angles as inputs, behind the trig loop
+    # (symbolic/trig.py) of raw_entry; float: the graph with CasADi's cos and sin (cosf, sinf)
+    sources = {"d": flat_functions(model, trig="core")[1], "f": flat_functions(model, trig="libm")[1]}
     files: dict[str, str] = {}
     for p, precision in PRECISIONS.items():
         for spec in specs:
             cname = f"sct_{p}_{spec.name}"
             if progress:
                 progress(f"{cname}.c")
-            raw = postprocess(generate_raw(flat[spec.name], cname, precision), precision)
-            files[f"{cname}.c"] = banner(model, f"{spec.name} ({precision}), CasADi SX code") + raw
+            f = sources[p][spec.name]
+            if p == "d":
+                raw = schedule_file(postprocess(generate_raw(f, cname, precision, "_core"), precision))
+                raw += raw_entry(model, spec, cname)
+                what = f"{spec.name} ({precision}), CasADi SX code (cos, sin of phi as inputs) and its entry"
+            else:
+                raw = schedule_file(postprocess(generate_raw(f, cname, precision), precision))
+                what = f"{spec.name} ({precision}), CasADi SX code"
+            files[f"{cname}.c"] = banner(model, what) + raw
         files[f"sct_{p}_api.c"] = banner(model, f"checked C API ({precision})") + render_api_c(model, specs, p, precision)
     files["sct_info.c"] = banner(model, "function table") + render_info_c(specs)
     files["sc_teleop.h"] = banner(model, "sc-teleop public API") + render_header(model, specs, flat)

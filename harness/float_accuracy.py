@@ -360,7 +360,8 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
     from symbolic.functions import Builder
 
     samples, _ = make_samples(per_bin, seed, DET_BINS, [], progress)
-    b = Builder(load_model())
+    # CasADi's cos and sin, as the float library has them (the prototypes below are emitted in float)
+    b = Builder(load_model(), trig="libm")
     gj = b.gjacobian()
     R0f = ca.Function("R0", [b.sym.quat], [b.R0])
     c = CLaws()
