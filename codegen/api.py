@@ -13,24 +13,38 @@ from .spec import FUNCTION_DOC, INPUT_DOC, OUTPUT_DOC
 QUAT_TOL = "1e-5"
 
 
-def TRIG_LANES(n: int) -> int:
-    """Lanes of the double trig loop (sct_d_trig): n rounded up to a multiple of 8, so
-    that a vectorizer needs no remainder loop for 2, 4 or 8 doubles per vector."""
-    return 8 * ((n + 7) // 8)
+#: lanes of one block of the double trig loop (sct_d_trig)
+TRIG_BLOCK = 4
+
+
+def trig_blocks(n: int) -> list[int]:
+    """First joint of each block of TRIG_BLOCK angles that sct_d_trig evaluates: 0, 4, ...
+    and a last block ending at joint n (overlapping the one before it when 4 does not divide
+    n; n >= 6). Each block reads phi and writes c, s in place: no copy into a padded array,
+    whose scalar stores a vector load could not take from the store buffer."""
+    return sorted(set(list(range(0, n - TRIG_BLOCK, TRIG_BLOCK)) + [n - TRIG_BLOCK]))
+
+
+def _tree(ts: list[str]) -> str:
+    while len(ts) > 1:
+        ts = [f"({ts[i]} + {ts[i + 1]})" if i + 1 < len(ts) else ts[i] for i in range(0, len(ts), 2)]
+    return ts[0]
 
 
 def _finite_expr(terms: list[str], lit: str) -> str:
-    """C expression true iff every term is finite, branch-free: t - t is +0 for a finite t
-    and NaN for an infinity or a NaN, a sum with a NaN term is NaN, and NaN == 0 is false
-    (the sum is a balanced tree, a short dependency chain). Like isfinite(), it relies on
-    IEEE arithmetic: not valid under -ffinite-math-only / -ffast-math."""
-    ts = [f"({t} - {t})" for t in terms]
-    while len(ts) > 1:
-        ts = [f"({ts[i]} + {ts[i + 1]})" if i + 1 < len(ts) else ts[i] for i in range(0, len(ts), 2)]
-    return f"{ts[0]} == 0.0{lit}"
+    """C expression true iff every term is finite. Fast path, branch-free: the sum of the
+    terms (a balanced tree, a short dependency chain) is finite if they all are, unless it
+    overflows; s - s is +0 for a finite s and NaN for an infinity or a NaN, and NaN == 0 is
+    false. Only when the sum is not finite (a non-finite term, or finite terms so large that
+    they overflow) does the exact test run: t - t == 0 for every term. Like isfinite(), it
+    relies on IEEE arithmetic: not valid under -ffinite-math-only / -ffast-math."""
+    s = _tree(list(terms))
+    exact = _tree([f"({t} - {t})" for t in terms])
+    return f"(({s}) - ({s}) == 0.0{lit} || {exact} == 0.0{lit})"
 
 
 def _elements(name: str, size: int) -> list[str]:
+    """The C expressions of an input's values (a scalar input is passed by value)."""
     return [name] if size == 1 else [f"{name}[{i}]" for i in range(size)]
 
 
@@ -38,7 +52,6 @@ def _trig_c(model: Model, R: str) -> list[str]:
     """sct_d_trig: cos and sin of the joint angles by symbolic/trig.py's steps."""
     from symbolic import trig
 
-    lanes = TRIG_LANES(model.n)
     fast = [st for st in trig.STEPS if not (st[1] in ("min", "max") and abs(st[3]) in (trig.X_CLAMP, trig.R_CLAMP))]
     rename = {st[0]: st[2] for st in trig.STEPS if st not in fast}      # a dropped clamp passes its operand on
 
@@ -48,31 +61,29 @@ def _trig_c(model: Model, R: str) -> list[str]:
         return a
 
     fast = tuple((nm, op, resolve(a), resolve(b)) for nm, op, a, b in fast)
+    blocks = trig_blocks(model.n)
     out = [
-        "/* cos and sin of the joint angles (c, s: SCT_N values, then zeros up to the lane count):",
-        "   the steps of symbolic/trig.py, the same operations in the same order as CasADi's",
-        "   evaluation of symbolic/'s functions, so the results agree bit for bit; loops over",
-        f"   {lanes} lanes that compilers vectorize. For |phi_i| <= {trig.FAST_LIMIT:g} every clamp of the steps",
+        "/* cos and sin of the joint angles (c, s: SCT_N values each): the steps of",
+        "   symbolic/trig.py, the same operations in the same order as CasADi's evaluation of",
+        "   symbolic/'s functions, so the results agree bit for bit; in blocks of",
+        f"   {TRIG_BLOCK} joints (first joints {', '.join(map(str, blocks))}; an overlap computes a joint twice, to the",
+        "   same value) that compilers vectorize. For |phi_i| <= " + f"{trig.FAST_LIMIT:g} every clamp of the steps",
         "   is an exact no-op (the reduction is exact and |r| <= pi/4 + 2e-10 < 0.7854;",
-        "   tests/test_trig.py) and the first loop leaves them out; otherwise the second runs",
-        "   all of them. */",
+        "   tests/test_trig.py) and the fast blocks leave them out; otherwise all of them run. */",
         f"void sct_d_trig(const {R} *restrict phi, {R} *restrict c, {R} *restrict s);",
         f"void sct_d_trig(const {R} *restrict phi, {R} *restrict c, {R} *restrict s)",
         "{",
-        f"    {R} x[{lanes}];",
         "    int i, fast = 1;",
         "    for (i = 0; i < SCT_N; ++i) {",
-        "        x[i] = phi[i];",
         f"        fast &= fabs(phi[i]) <= {trig.FAST_LIMIT!r};",
         "    }",
-        f"    for (; i < {lanes}; ++i) {{",
-        "        x[i] = 0.0;",
-        "    }",
         "    if (fast) {",
-        f"        for (i = 0; i < {lanes}; ++i) {{",
     ]
-    out += trig.c_loop(R, "            ", steps=fast)
-    out += ["        }", "    } else {", f"        for (i = 0; i < {lanes}; ++i) {{"]
+    for b in blocks:
+        out += [f"        for (i = {b}; i < {b + TRIG_BLOCK}; ++i) {{"]
+        out += trig.c_loop(R, "            ", steps=fast)
+        out += ["        }"]
+    out += ["    } else {", "        for (i = 0; i < SCT_N; ++i) {"]
     out += trig.c_loop(R, "            ")
     out += ["        }", "    }", "}", ""]
     return out
@@ -277,7 +288,7 @@ def render_api_c(model: Model, specs, p: str, precision: str) -> str:
         for i, (name, _, _) in enumerate(spec.outputs):
             out.append(f"        res[{i}] = {name};")
         out.append(f"        (void)sct_{p}_{spec.name}_raw(arg, res, 0, 0, 0);")
-        terms = [t for name, r, c in spec.outputs for t in _elements(name, r * c)]
+        terms = [f"{name}[{i}]" for name, r, c in spec.outputs for i in range(r * c)]   # arrays, also 1 x 1
         out.append(f"        if (!({_finite_expr(terms, lit)})) {{")
         out.append("            st = SCT_E_SINGULAR;")
         out.append("        }")

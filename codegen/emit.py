@@ -41,7 +41,7 @@ from symbolic.functions import Builder
 from symbolic.model import Model
 
 from . import VERSION
-from .api import TRIG_LANES, render_api_c, render_build_files, render_header, render_info_c
+from .api import render_api_c, render_build_files, render_header, render_info_c
 from .schedule import schedule_file
 
 PRECISIONS = {"d": "double", "f": "float"}
@@ -169,9 +169,9 @@ def raw_entry(model: Model, spec: FunctionSpec, cname: str) -> str:
     """``cname``_raw for the double C: the public signature (phi as input), the trig loop
     ``sct_d_trig`` (sct_d_api.c, symbolic/trig.py's steps), then the CasADi code of the
     "core" graph (cos phi, sin phi as inputs) emitted above it."""
-    lanes = TRIG_LANES(model.n)
+    n = model.n
     k = len(spec.inputs)
-    args = ["arg[0]", "cs", f"cs + {lanes}"] + [f"arg[{i}]" for i in range(2, k)]
+    args = ["arg[0]", "cs", f"cs + {n}"] + [f"arg[{i}]" for i in range(2, k)]
     lines = [
         "",
         "/* The public function: cos and sin of the joint angles (arg[1]) by sct_d_trig, the",
@@ -180,10 +180,10 @@ def raw_entry(model: Model, spec: FunctionSpec, cname: str) -> str:
         "void sct_d_trig(const casadi_real *restrict phi, casadi_real *restrict c, casadi_real *restrict s);",
         f"CASADI_SYMBOL_EXPORT int {cname}_raw(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
         "casadi_real* w, int mem) {",
-        f"  static const casadi_real zeros[{model.n}] = {{0}};",
-        f"  casadi_real cs[{2 * lanes}];",
+        f"  static const casadi_real zeros[{n}] = {{0}};",
+        f"  casadi_real cs[{2 * n}];",
         f"  const casadi_real* a[{k + 1}];",
-        "  sct_d_trig(arg[1] ? arg[1] : zeros, cs, cs + " + str(lanes) + ");",
+        f"  sct_d_trig(arg[1] ? arg[1] : zeros, cs, cs + {n});",
     ]
     lines += [f"  a[{i}] = {a};" for i, a in enumerate(args)]
     lines += ["  return casadi_f0(a, res, iw, w, mem);", "}", ""]

@@ -17,15 +17,237 @@ int sct_d_sc_pinv_raw(const sct_d_real **arg, sct_d_real **res, int *iw, sct_d_r
 int sct_d_sc_nullspace_raw(const sct_d_real **arg, sct_d_real **res, int *iw, sct_d_real *w, int mem);
 int sct_d_dls_raw(const sct_d_real **arg, sct_d_real **res, int *iw, sct_d_real *w, int mem);
 
-static int all_finite(const sct_d_real *x, int k)
+/* cos and sin of the joint angles (c, s: SCT_N values each): the steps of
+   symbolic/trig.py, the same operations in the same order as CasADi's evaluation of
+   symbolic/'s functions, so the results agree bit for bit; in blocks of
+   4 joints (first joints 0, 3; an overlap computes a joint twice, to the
+   same value) that compilers vectorize. For |phi_i| <= 1e+06 every clamp of the steps
+   is an exact no-op (the reduction is exact and |r| <= pi/4 + 2e-10 < 0.7854;
+   tests/test_trig.py) and the fast blocks leave them out; otherwise all of them run. */
+void sct_d_trig(const sct_d_real *restrict phi, sct_d_real *restrict c, sct_d_real *restrict s);
+void sct_d_trig(const sct_d_real *restrict phi, sct_d_real *restrict c, sct_d_real *restrict s)
 {
-    int i;
-    for (i = 0; i < k; ++i) {
-        if (!isfinite(x[i])) {
-            return 0;
+    int i, fast = 1;
+    for (i = 0; i < SCT_N; ++i) {
+        fast &= fabs(phi[i]) <= 1000000.0;
+    }
+    if (fast) {
+        for (i = 0; i < 4; ++i) {
+            const sct_d_real x_i = phi[i];
+            const sct_d_real v_t = x_i * 0.6366197723675814;
+            const sct_d_real v_k = (v_t + 6755399441055744.0) + -6755399441055744.0;
+            const sct_d_real v_kp1 = v_k * 1.5707963267341256;
+            const sct_d_real v_kp2 = v_k * 6.077100506506192e-11;
+            const sct_d_real v_r0 = x_i - v_kp1;
+            const sct_d_real v_r1 = v_r0 - v_kp2;
+            const sct_d_real v_z = v_r1 * v_r1;
+            const sct_d_real v_z2 = v_z * v_z;
+            const sct_d_real v_z4 = v_z2 * v_z2;
+            const sct_d_real v_rz = v_r1 * v_z;
+            const sct_d_real v_sa0 = v_z * 0.00833333333332249;
+            const sct_d_real v_sa = v_sa0 + -0.16666666666666632;
+            const sct_d_real v_sb0 = v_z * 2.7557313707070068e-06;
+            const sct_d_real v_sb = v_sb0 + -0.0001984126982985795;
+            const sct_d_real v_sc0 = v_z * 1.58969099521155e-10;
+            const sct_d_real v_sc = v_sc0 + -2.5050760253406863e-08;
+            const sct_d_real v_sd0 = v_z2 * v_sb;
+            const sct_d_real v_sd = v_sa + v_sd0;
+            const sct_d_real v_se0 = v_z4 * v_sc;
+            const sct_d_real v_se = v_sd + v_se0;
+            const sct_d_real v_sf = v_rz * v_se;
+            const sct_d_real v_sr = v_r1 + v_sf;
+            const sct_d_real v_ca0 = v_z * -0.001388888888887411;
+            const sct_d_real v_ca = v_ca0 + 0.0416666666666666;
+            const sct_d_real v_cb0 = v_z * -2.7557314351390663e-07;
+            const sct_d_real v_cb = v_cb0 + 2.480158728947673e-05;
+            const sct_d_real v_cc0 = v_z * -1.1359647557788195e-11;
+            const sct_d_real v_cc = v_cc0 + 2.087572321298175e-09;
+            const sct_d_real v_cd0 = v_z2 * v_cb;
+            const sct_d_real v_cd = v_ca + v_cd0;
+            const sct_d_real v_ce0 = v_z4 * v_cc;
+            const sct_d_real v_ce = v_cd + v_ce0;
+            const sct_d_real v_cf = v_z2 * v_ce;
+            const sct_d_real v_hz = v_z * 0.5;
+            const sct_d_real v_w = 1.0 - v_hz;
+            const sct_d_real v_w1 = 1.0 - v_w;
+            const sct_d_real v_w2 = v_w1 - v_hz;
+            const sct_d_real v_w3 = v_w2 + v_cf;
+            const sct_d_real v_cr = v_w + v_w3;
+            const sct_d_real v_kh = v_k * 0.5;
+            const sct_d_real v_kh1 = v_kh - 0.25;
+            const sct_d_real v_h = (v_kh1 + 6755399441055744.0) + -6755399441055744.0;
+            const sct_d_real v_h_2 = v_h * 2.0;
+            const sct_d_real v_p = v_k - v_h_2;
+            const sct_d_real v_kq = v_k * 0.25;
+            const sct_d_real v_kq1 = v_kq - 0.375;
+            const sct_d_real v_h2 = (v_kq1 + 6755399441055744.0) + -6755399441055744.0;
+            const sct_d_real v_h2_2 = v_h2 * 2.0;
+            const sct_d_real v_p2 = v_h - v_h2_2;
+            const sct_d_real v_p2_2 = v_p2 * 2.0;
+            const sct_d_real v_sgn_s = 1.0 - v_p2_2;
+            const sct_d_real v_p_2 = v_p * 2.0;
+            const sct_d_real v_alt = 1.0 - v_p_2;
+            const sct_d_real v_sgn_c = v_sgn_s * v_alt;
+            const sct_d_real v_q = 1.0 - v_p;
+            const sct_d_real v_ps = v_p * v_sgn_s;
+            const sct_d_real v_qs = v_q * v_sgn_s;
+            const sct_d_real v_pc = v_p * v_sgn_c;
+            const sct_d_real v_qc = v_q * v_sgn_c;
+            const sct_d_real v_s1 = v_ps * v_cr;
+            const sct_d_real v_s2 = v_qs * v_sr;
+            const sct_d_real v_s = v_s1 + v_s2;
+            const sct_d_real v_c1 = v_pc * v_sr;
+            const sct_d_real v_c2 = v_qc * v_cr;
+            const sct_d_real v_c = v_c1 + v_c2;
+            s[i] = v_s;
+            c[i] = v_c;
+        }
+        for (i = 3; i < 7; ++i) {
+            const sct_d_real x_i = phi[i];
+            const sct_d_real v_t = x_i * 0.6366197723675814;
+            const sct_d_real v_k = (v_t + 6755399441055744.0) + -6755399441055744.0;
+            const sct_d_real v_kp1 = v_k * 1.5707963267341256;
+            const sct_d_real v_kp2 = v_k * 6.077100506506192e-11;
+            const sct_d_real v_r0 = x_i - v_kp1;
+            const sct_d_real v_r1 = v_r0 - v_kp2;
+            const sct_d_real v_z = v_r1 * v_r1;
+            const sct_d_real v_z2 = v_z * v_z;
+            const sct_d_real v_z4 = v_z2 * v_z2;
+            const sct_d_real v_rz = v_r1 * v_z;
+            const sct_d_real v_sa0 = v_z * 0.00833333333332249;
+            const sct_d_real v_sa = v_sa0 + -0.16666666666666632;
+            const sct_d_real v_sb0 = v_z * 2.7557313707070068e-06;
+            const sct_d_real v_sb = v_sb0 + -0.0001984126982985795;
+            const sct_d_real v_sc0 = v_z * 1.58969099521155e-10;
+            const sct_d_real v_sc = v_sc0 + -2.5050760253406863e-08;
+            const sct_d_real v_sd0 = v_z2 * v_sb;
+            const sct_d_real v_sd = v_sa + v_sd0;
+            const sct_d_real v_se0 = v_z4 * v_sc;
+            const sct_d_real v_se = v_sd + v_se0;
+            const sct_d_real v_sf = v_rz * v_se;
+            const sct_d_real v_sr = v_r1 + v_sf;
+            const sct_d_real v_ca0 = v_z * -0.001388888888887411;
+            const sct_d_real v_ca = v_ca0 + 0.0416666666666666;
+            const sct_d_real v_cb0 = v_z * -2.7557314351390663e-07;
+            const sct_d_real v_cb = v_cb0 + 2.480158728947673e-05;
+            const sct_d_real v_cc0 = v_z * -1.1359647557788195e-11;
+            const sct_d_real v_cc = v_cc0 + 2.087572321298175e-09;
+            const sct_d_real v_cd0 = v_z2 * v_cb;
+            const sct_d_real v_cd = v_ca + v_cd0;
+            const sct_d_real v_ce0 = v_z4 * v_cc;
+            const sct_d_real v_ce = v_cd + v_ce0;
+            const sct_d_real v_cf = v_z2 * v_ce;
+            const sct_d_real v_hz = v_z * 0.5;
+            const sct_d_real v_w = 1.0 - v_hz;
+            const sct_d_real v_w1 = 1.0 - v_w;
+            const sct_d_real v_w2 = v_w1 - v_hz;
+            const sct_d_real v_w3 = v_w2 + v_cf;
+            const sct_d_real v_cr = v_w + v_w3;
+            const sct_d_real v_kh = v_k * 0.5;
+            const sct_d_real v_kh1 = v_kh - 0.25;
+            const sct_d_real v_h = (v_kh1 + 6755399441055744.0) + -6755399441055744.0;
+            const sct_d_real v_h_2 = v_h * 2.0;
+            const sct_d_real v_p = v_k - v_h_2;
+            const sct_d_real v_kq = v_k * 0.25;
+            const sct_d_real v_kq1 = v_kq - 0.375;
+            const sct_d_real v_h2 = (v_kq1 + 6755399441055744.0) + -6755399441055744.0;
+            const sct_d_real v_h2_2 = v_h2 * 2.0;
+            const sct_d_real v_p2 = v_h - v_h2_2;
+            const sct_d_real v_p2_2 = v_p2 * 2.0;
+            const sct_d_real v_sgn_s = 1.0 - v_p2_2;
+            const sct_d_real v_p_2 = v_p * 2.0;
+            const sct_d_real v_alt = 1.0 - v_p_2;
+            const sct_d_real v_sgn_c = v_sgn_s * v_alt;
+            const sct_d_real v_q = 1.0 - v_p;
+            const sct_d_real v_ps = v_p * v_sgn_s;
+            const sct_d_real v_qs = v_q * v_sgn_s;
+            const sct_d_real v_pc = v_p * v_sgn_c;
+            const sct_d_real v_qc = v_q * v_sgn_c;
+            const sct_d_real v_s1 = v_ps * v_cr;
+            const sct_d_real v_s2 = v_qs * v_sr;
+            const sct_d_real v_s = v_s1 + v_s2;
+            const sct_d_real v_c1 = v_pc * v_sr;
+            const sct_d_real v_c2 = v_qc * v_cr;
+            const sct_d_real v_c = v_c1 + v_c2;
+            s[i] = v_s;
+            c[i] = v_c;
+        }
+    } else {
+        for (i = 0; i < SCT_N; ++i) {
+            const sct_d_real x_i = phi[i];
+            const sct_d_real v_xc0 = x_i > 1000000000000000.0 ? 1000000000000000.0 : x_i;
+            const sct_d_real v_xc = v_xc0 < -1000000000000000.0 ? -1000000000000000.0 : v_xc0;
+            const sct_d_real v_t = v_xc * 0.6366197723675814;
+            const sct_d_real v_k = (v_t + 6755399441055744.0) + -6755399441055744.0;
+            const sct_d_real v_kp1 = v_k * 1.5707963267341256;
+            const sct_d_real v_kp2 = v_k * 6.077100506506192e-11;
+            const sct_d_real v_r0 = v_xc - v_kp1;
+            const sct_d_real v_r1 = v_r0 - v_kp2;
+            const sct_d_real v_r2 = v_r1 > 0.7854 ? 0.7854 : v_r1;
+            const sct_d_real v_r = v_r2 < -0.7854 ? -0.7854 : v_r2;
+            const sct_d_real v_z = v_r * v_r;
+            const sct_d_real v_z2 = v_z * v_z;
+            const sct_d_real v_z4 = v_z2 * v_z2;
+            const sct_d_real v_rz = v_r * v_z;
+            const sct_d_real v_sa0 = v_z * 0.00833333333332249;
+            const sct_d_real v_sa = v_sa0 + -0.16666666666666632;
+            const sct_d_real v_sb0 = v_z * 2.7557313707070068e-06;
+            const sct_d_real v_sb = v_sb0 + -0.0001984126982985795;
+            const sct_d_real v_sc0 = v_z * 1.58969099521155e-10;
+            const sct_d_real v_sc = v_sc0 + -2.5050760253406863e-08;
+            const sct_d_real v_sd0 = v_z2 * v_sb;
+            const sct_d_real v_sd = v_sa + v_sd0;
+            const sct_d_real v_se0 = v_z4 * v_sc;
+            const sct_d_real v_se = v_sd + v_se0;
+            const sct_d_real v_sf = v_rz * v_se;
+            const sct_d_real v_sr = v_r + v_sf;
+            const sct_d_real v_ca0 = v_z * -0.001388888888887411;
+            const sct_d_real v_ca = v_ca0 + 0.0416666666666666;
+            const sct_d_real v_cb0 = v_z * -2.7557314351390663e-07;
+            const sct_d_real v_cb = v_cb0 + 2.480158728947673e-05;
+            const sct_d_real v_cc0 = v_z * -1.1359647557788195e-11;
+            const sct_d_real v_cc = v_cc0 + 2.087572321298175e-09;
+            const sct_d_real v_cd0 = v_z2 * v_cb;
+            const sct_d_real v_cd = v_ca + v_cd0;
+            const sct_d_real v_ce0 = v_z4 * v_cc;
+            const sct_d_real v_ce = v_cd + v_ce0;
+            const sct_d_real v_cf = v_z2 * v_ce;
+            const sct_d_real v_hz = v_z * 0.5;
+            const sct_d_real v_w = 1.0 - v_hz;
+            const sct_d_real v_w1 = 1.0 - v_w;
+            const sct_d_real v_w2 = v_w1 - v_hz;
+            const sct_d_real v_w3 = v_w2 + v_cf;
+            const sct_d_real v_cr = v_w + v_w3;
+            const sct_d_real v_kh = v_k * 0.5;
+            const sct_d_real v_kh1 = v_kh - 0.25;
+            const sct_d_real v_h = (v_kh1 + 6755399441055744.0) + -6755399441055744.0;
+            const sct_d_real v_h_2 = v_h * 2.0;
+            const sct_d_real v_p = v_k - v_h_2;
+            const sct_d_real v_kq = v_k * 0.25;
+            const sct_d_real v_kq1 = v_kq - 0.375;
+            const sct_d_real v_h2 = (v_kq1 + 6755399441055744.0) + -6755399441055744.0;
+            const sct_d_real v_h2_2 = v_h2 * 2.0;
+            const sct_d_real v_p2 = v_h - v_h2_2;
+            const sct_d_real v_p2_2 = v_p2 * 2.0;
+            const sct_d_real v_sgn_s = 1.0 - v_p2_2;
+            const sct_d_real v_p_2 = v_p * 2.0;
+            const sct_d_real v_alt = 1.0 - v_p_2;
+            const sct_d_real v_sgn_c = v_sgn_s * v_alt;
+            const sct_d_real v_q = 1.0 - v_p;
+            const sct_d_real v_ps = v_p * v_sgn_s;
+            const sct_d_real v_qs = v_q * v_sgn_s;
+            const sct_d_real v_pc = v_p * v_sgn_c;
+            const sct_d_real v_qc = v_q * v_sgn_c;
+            const sct_d_real v_s1 = v_ps * v_cr;
+            const sct_d_real v_s2 = v_qs * v_sr;
+            const sct_d_real v_s = v_s1 + v_s2;
+            const sct_d_real v_c1 = v_pc * v_sr;
+            const sct_d_real v_c2 = v_qc * v_cr;
+            const sct_d_real v_c = v_c1 + v_c2;
+            s[i] = v_s;
+            c[i] = v_c;
         }
     }
-    return 1;
 }
 
 static void zero(sct_d_real *x, int k)
@@ -59,7 +281,7 @@ int sct_d_kinematics(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_re
     const sct_d_real *arg[2];
     sct_d_real *res[3];
     int st;
-    if (!all_finite(quat, 4) || !all_finite(phi, 7)) {
+    if (!(((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) - (((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) == 0.0 || (((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + (((phi[4] - phi[4]) + (phi[5] - phi[5])) + (phi[6] - phi[6]))) == 0.0))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -71,7 +293,7 @@ int sct_d_kinematics(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_re
         res[1] = R_e;
         res[2] = r_0g;
         (void)sct_d_kinematics_raw(arg, res, 0, 0, 0);
-        if (!all_finite(p_e, 3) || !all_finite(R_e, 9) || !all_finite(r_0g, 3)) {
+        if (!(((((((p_e[0] + p_e[1]) + (p_e[2] + R_e[0])) + ((R_e[1] + R_e[2]) + (R_e[3] + R_e[4]))) + (((R_e[5] + R_e[6]) + (R_e[7] + R_e[8])) + ((r_0g[0] + r_0g[1]) + r_0g[2])))) - (((((p_e[0] + p_e[1]) + (p_e[2] + R_e[0])) + ((R_e[1] + R_e[2]) + (R_e[3] + R_e[4]))) + (((R_e[5] + R_e[6]) + (R_e[7] + R_e[8])) + ((r_0g[0] + r_0g[1]) + r_0g[2])))) == 0.0 || (((((p_e[0] - p_e[0]) + (p_e[1] - p_e[1])) + ((p_e[2] - p_e[2]) + (R_e[0] - R_e[0]))) + (((R_e[1] - R_e[1]) + (R_e[2] - R_e[2])) + ((R_e[3] - R_e[3]) + (R_e[4] - R_e[4])))) + ((((R_e[5] - R_e[5]) + (R_e[6] - R_e[6])) + ((R_e[7] - R_e[7]) + (R_e[8] - R_e[8]))) + (((r_0g[0] - r_0g[0]) + (r_0g[1] - r_0g[1])) + (r_0g[2] - r_0g[2])))) == 0.0))) {
             st = SCT_E_SINGULAR;
         }
     }
@@ -89,7 +311,7 @@ int sct_d_momentum(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_real
     const sct_d_real *arg[2];
     sct_d_real *res[4];
     int st;
-    if (!all_finite(quat, 4) || !all_finite(phi, 7)) {
+    if (!(((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) - (((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) == 0.0 || (((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + (((phi[4] - phi[4]) + (phi[5] - phi[5])) + (phi[6] - phi[6]))) == 0.0))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -102,7 +324,7 @@ int sct_d_momentum(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_real
         res[2] = Ht_w;
         res[3] = Ht_wphi;
         (void)sct_d_momentum_raw(arg, res, 0, 0, 0);
-        if (!all_finite(H_b, 36) || !all_finite(H_bphi, 42) || !all_finite(Ht_w, 9) || !all_finite(Ht_wphi, 21)) {
+        if (!((((((((((H_b[0] + H_b[1]) + (H_b[2] + H_b[3])) + ((H_b[4] + H_b[5]) + (H_b[6] + H_b[7]))) + (((H_b[8] + H_b[9]) + (H_b[10] + H_b[11])) + ((H_b[12] + H_b[13]) + (H_b[14] + H_b[15])))) + ((((H_b[16] + H_b[17]) + (H_b[18] + H_b[19])) + ((H_b[20] + H_b[21]) + (H_b[22] + H_b[23]))) + (((H_b[24] + H_b[25]) + (H_b[26] + H_b[27])) + ((H_b[28] + H_b[29]) + (H_b[30] + H_b[31]))))) + (((((H_b[32] + H_b[33]) + (H_b[34] + H_b[35])) + ((H_bphi[0] + H_bphi[1]) + (H_bphi[2] + H_bphi[3]))) + (((H_bphi[4] + H_bphi[5]) + (H_bphi[6] + H_bphi[7])) + ((H_bphi[8] + H_bphi[9]) + (H_bphi[10] + H_bphi[11])))) + ((((H_bphi[12] + H_bphi[13]) + (H_bphi[14] + H_bphi[15])) + ((H_bphi[16] + H_bphi[17]) + (H_bphi[18] + H_bphi[19]))) + (((H_bphi[20] + H_bphi[21]) + (H_bphi[22] + H_bphi[23])) + ((H_bphi[24] + H_bphi[25]) + (H_bphi[26] + H_bphi[27])))))) + ((((((H_bphi[28] + H_bphi[29]) + (H_bphi[30] + H_bphi[31])) + ((H_bphi[32] + H_bphi[33]) + (H_bphi[34] + H_bphi[35]))) + (((H_bphi[36] + H_bphi[37]) + (H_bphi[38] + H_bphi[39])) + ((H_bphi[40] + H_bphi[41]) + (Ht_w[0] + Ht_w[1])))) + ((((Ht_w[2] + Ht_w[3]) + (Ht_w[4] + Ht_w[5])) + ((Ht_w[6] + Ht_w[7]) + (Ht_w[8] + Ht_wphi[0]))) + (((Ht_wphi[1] + Ht_wphi[2]) + (Ht_wphi[3] + Ht_wphi[4])) + ((Ht_wphi[5] + Ht_wphi[6]) + (Ht_wphi[7] + Ht_wphi[8]))))) + ((((Ht_wphi[9] + Ht_wphi[10]) + (Ht_wphi[11] + Ht_wphi[12])) + ((Ht_wphi[13] + Ht_wphi[14]) + (Ht_wphi[15] + Ht_wphi[16]))) + ((Ht_wphi[17] + Ht_wphi[18]) + (Ht_wphi[19] + Ht_wphi[20])))))) - ((((((((H_b[0] + H_b[1]) + (H_b[2] + H_b[3])) + ((H_b[4] + H_b[5]) + (H_b[6] + H_b[7]))) + (((H_b[8] + H_b[9]) + (H_b[10] + H_b[11])) + ((H_b[12] + H_b[13]) + (H_b[14] + H_b[15])))) + ((((H_b[16] + H_b[17]) + (H_b[18] + H_b[19])) + ((H_b[20] + H_b[21]) + (H_b[22] + H_b[23]))) + (((H_b[24] + H_b[25]) + (H_b[26] + H_b[27])) + ((H_b[28] + H_b[29]) + (H_b[30] + H_b[31]))))) + (((((H_b[32] + H_b[33]) + (H_b[34] + H_b[35])) + ((H_bphi[0] + H_bphi[1]) + (H_bphi[2] + H_bphi[3]))) + (((H_bphi[4] + H_bphi[5]) + (H_bphi[6] + H_bphi[7])) + ((H_bphi[8] + H_bphi[9]) + (H_bphi[10] + H_bphi[11])))) + ((((H_bphi[12] + H_bphi[13]) + (H_bphi[14] + H_bphi[15])) + ((H_bphi[16] + H_bphi[17]) + (H_bphi[18] + H_bphi[19]))) + (((H_bphi[20] + H_bphi[21]) + (H_bphi[22] + H_bphi[23])) + ((H_bphi[24] + H_bphi[25]) + (H_bphi[26] + H_bphi[27])))))) + ((((((H_bphi[28] + H_bphi[29]) + (H_bphi[30] + H_bphi[31])) + ((H_bphi[32] + H_bphi[33]) + (H_bphi[34] + H_bphi[35]))) + (((H_bphi[36] + H_bphi[37]) + (H_bphi[38] + H_bphi[39])) + ((H_bphi[40] + H_bphi[41]) + (Ht_w[0] + Ht_w[1])))) + ((((Ht_w[2] + Ht_w[3]) + (Ht_w[4] + Ht_w[5])) + ((Ht_w[6] + Ht_w[7]) + (Ht_w[8] + Ht_wphi[0]))) + (((Ht_wphi[1] + Ht_wphi[2]) + (Ht_wphi[3] + Ht_wphi[4])) + ((Ht_wphi[5] + Ht_wphi[6]) + (Ht_wphi[7] + Ht_wphi[8]))))) + ((((Ht_wphi[9] + Ht_wphi[10]) + (Ht_wphi[11] + Ht_wphi[12])) + ((Ht_wphi[13] + Ht_wphi[14]) + (Ht_wphi[15] + Ht_wphi[16]))) + ((Ht_wphi[17] + Ht_wphi[18]) + (Ht_wphi[19] + Ht_wphi[20])))))) == 0.0 || ((((((((H_b[0] - H_b[0]) + (H_b[1] - H_b[1])) + ((H_b[2] - H_b[2]) + (H_b[3] - H_b[3]))) + (((H_b[4] - H_b[4]) + (H_b[5] - H_b[5])) + ((H_b[6] - H_b[6]) + (H_b[7] - H_b[7])))) + ((((H_b[8] - H_b[8]) + (H_b[9] - H_b[9])) + ((H_b[10] - H_b[10]) + (H_b[11] - H_b[11]))) + (((H_b[12] - H_b[12]) + (H_b[13] - H_b[13])) + ((H_b[14] - H_b[14]) + (H_b[15] - H_b[15]))))) + (((((H_b[16] - H_b[16]) + (H_b[17] - H_b[17])) + ((H_b[18] - H_b[18]) + (H_b[19] - H_b[19]))) + (((H_b[20] - H_b[20]) + (H_b[21] - H_b[21])) + ((H_b[22] - H_b[22]) + (H_b[23] - H_b[23])))) + ((((H_b[24] - H_b[24]) + (H_b[25] - H_b[25])) + ((H_b[26] - H_b[26]) + (H_b[27] - H_b[27]))) + (((H_b[28] - H_b[28]) + (H_b[29] - H_b[29])) + ((H_b[30] - H_b[30]) + (H_b[31] - H_b[31])))))) + ((((((H_b[32] - H_b[32]) + (H_b[33] - H_b[33])) + ((H_b[34] - H_b[34]) + (H_b[35] - H_b[35]))) + (((H_bphi[0] - H_bphi[0]) + (H_bphi[1] - H_bphi[1])) + ((H_bphi[2] - H_bphi[2]) + (H_bphi[3] - H_bphi[3])))) + ((((H_bphi[4] - H_bphi[4]) + (H_bphi[5] - H_bphi[5])) + ((H_bphi[6] - H_bphi[6]) + (H_bphi[7] - H_bphi[7]))) + (((H_bphi[8] - H_bphi[8]) + (H_bphi[9] - H_bphi[9])) + ((H_bphi[10] - H_bphi[10]) + (H_bphi[11] - H_bphi[11]))))) + (((((H_bphi[12] - H_bphi[12]) + (H_bphi[13] - H_bphi[13])) + ((H_bphi[14] - H_bphi[14]) + (H_bphi[15] - H_bphi[15]))) + (((H_bphi[16] - H_bphi[16]) + (H_bphi[17] - H_bphi[17])) + ((H_bphi[18] - H_bphi[18]) + (H_bphi[19] - H_bphi[19])))) + ((((H_bphi[20] - H_bphi[20]) + (H_bphi[21] - H_bphi[21])) + ((H_bphi[22] - H_bphi[22]) + (H_bphi[23] - H_bphi[23]))) + (((H_bphi[24] - H_bphi[24]) + (H_bphi[25] - H_bphi[25])) + ((H_bphi[26] - H_bphi[26]) + (H_bphi[27] - H_bphi[27]))))))) + (((((((H_bphi[28] - H_bphi[28]) + (H_bphi[29] - H_bphi[29])) + ((H_bphi[30] - H_bphi[30]) + (H_bphi[31] - H_bphi[31]))) + (((H_bphi[32] - H_bphi[32]) + (H_bphi[33] - H_bphi[33])) + ((H_bphi[34] - H_bphi[34]) + (H_bphi[35] - H_bphi[35])))) + ((((H_bphi[36] - H_bphi[36]) + (H_bphi[37] - H_bphi[37])) + ((H_bphi[38] - H_bphi[38]) + (H_bphi[39] - H_bphi[39]))) + (((H_bphi[40] - H_bphi[40]) + (H_bphi[41] - H_bphi[41])) + ((Ht_w[0] - Ht_w[0]) + (Ht_w[1] - Ht_w[1]))))) + (((((Ht_w[2] - Ht_w[2]) + (Ht_w[3] - Ht_w[3])) + ((Ht_w[4] - Ht_w[4]) + (Ht_w[5] - Ht_w[5]))) + (((Ht_w[6] - Ht_w[6]) + (Ht_w[7] - Ht_w[7])) + ((Ht_w[8] - Ht_w[8]) + (Ht_wphi[0] - Ht_wphi[0])))) + ((((Ht_wphi[1] - Ht_wphi[1]) + (Ht_wphi[2] - Ht_wphi[2])) + ((Ht_wphi[3] - Ht_wphi[3]) + (Ht_wphi[4] - Ht_wphi[4]))) + (((Ht_wphi[5] - Ht_wphi[5]) + (Ht_wphi[6] - Ht_wphi[6])) + ((Ht_wphi[7] - Ht_wphi[7]) + (Ht_wphi[8] - Ht_wphi[8])))))) + (((((Ht_wphi[9] - Ht_wphi[9]) + (Ht_wphi[10] - Ht_wphi[10])) + ((Ht_wphi[11] - Ht_wphi[11]) + (Ht_wphi[12] - Ht_wphi[12]))) + (((Ht_wphi[13] - Ht_wphi[13]) + (Ht_wphi[14] - Ht_wphi[14])) + ((Ht_wphi[15] - Ht_wphi[15]) + (Ht_wphi[16] - Ht_wphi[16])))) + (((Ht_wphi[17] - Ht_wphi[17]) + (Ht_wphi[18] - Ht_wphi[18])) + ((Ht_wphi[19] - Ht_wphi[19]) + (Ht_wphi[20] - Ht_wphi[20])))))) == 0.0))) {
             st = SCT_E_SINGULAR;
         }
     }
@@ -121,7 +343,7 @@ int sct_d_gjacobian(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_rea
     const sct_d_real *arg[2];
     sct_d_real *res[1];
     int st;
-    if (!all_finite(quat, 4) || !all_finite(phi, 7)) {
+    if (!(((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) - (((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) == 0.0 || (((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + (((phi[4] - phi[4]) + (phi[5] - phi[5])) + (phi[6] - phi[6]))) == 0.0))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -131,7 +353,7 @@ int sct_d_gjacobian(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_rea
         arg[1] = phi;
         res[0] = J;
         (void)sct_d_gjacobian_raw(arg, res, 0, 0, 0);
-        if (!all_finite(J, 42)) {
+        if (!(((((((((J[0] + J[1]) + (J[2] + J[3])) + ((J[4] + J[5]) + (J[6] + J[7]))) + (((J[8] + J[9]) + (J[10] + J[11])) + ((J[12] + J[13]) + (J[14] + J[15])))) + ((((J[16] + J[17]) + (J[18] + J[19])) + ((J[20] + J[21]) + (J[22] + J[23]))) + (((J[24] + J[25]) + (J[26] + J[27])) + ((J[28] + J[29]) + (J[30] + J[31]))))) + ((((J[32] + J[33]) + (J[34] + J[35])) + ((J[36] + J[37]) + (J[38] + J[39]))) + (J[40] + J[41])))) - (((((((J[0] + J[1]) + (J[2] + J[3])) + ((J[4] + J[5]) + (J[6] + J[7]))) + (((J[8] + J[9]) + (J[10] + J[11])) + ((J[12] + J[13]) + (J[14] + J[15])))) + ((((J[16] + J[17]) + (J[18] + J[19])) + ((J[20] + J[21]) + (J[22] + J[23]))) + (((J[24] + J[25]) + (J[26] + J[27])) + ((J[28] + J[29]) + (J[30] + J[31]))))) + ((((J[32] + J[33]) + (J[34] + J[35])) + ((J[36] + J[37]) + (J[38] + J[39]))) + (J[40] + J[41])))) == 0.0 || (((((((J[0] - J[0]) + (J[1] - J[1])) + ((J[2] - J[2]) + (J[3] - J[3]))) + (((J[4] - J[4]) + (J[5] - J[5])) + ((J[6] - J[6]) + (J[7] - J[7])))) + ((((J[8] - J[8]) + (J[9] - J[9])) + ((J[10] - J[10]) + (J[11] - J[11]))) + (((J[12] - J[12]) + (J[13] - J[13])) + ((J[14] - J[14]) + (J[15] - J[15]))))) + (((((J[16] - J[16]) + (J[17] - J[17])) + ((J[18] - J[18]) + (J[19] - J[19]))) + (((J[20] - J[20]) + (J[21] - J[21])) + ((J[22] - J[22]) + (J[23] - J[23])))) + ((((J[24] - J[24]) + (J[25] - J[25])) + ((J[26] - J[26]) + (J[27] - J[27]))) + (((J[28] - J[28]) + (J[29] - J[29])) + ((J[30] - J[30]) + (J[31] - J[31])))))) + (((((J[32] - J[32]) + (J[33] - J[33])) + ((J[34] - J[34]) + (J[35] - J[35]))) + (((J[36] - J[36]) + (J[37] - J[37])) + ((J[38] - J[38]) + (J[39] - J[39])))) + ((J[40] - J[40]) + (J[41] - J[41])))) == 0.0))) {
             st = SCT_E_SINGULAR;
         }
     }
@@ -147,7 +369,7 @@ int sct_d_closed_forms(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_
     const sct_d_real *arg[2];
     sct_d_real *res[5];
     int st;
-    if (!all_finite(quat, 4) || !all_finite(phi, 7)) {
+    if (!(((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) - (((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) == 0.0 || (((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + (((phi[4] - phi[4]) + (phi[5] - phi[5])) + (phi[6] - phi[6]))) == 0.0))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -161,7 +383,7 @@ int sct_d_closed_forms(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_
         res[3] = c;
         res[4] = cTc;
         (void)sct_d_closed_forms_raw(arg, res, 0, 0, 0);
-        if (!all_finite(det_A, 1) || !all_finite(adj_A, 36) || !all_finite(n_cof, 7) || !all_finite(c, 3) || !all_finite(cTc, 1)) {
+        if (!(((((((((det_A[0] + adj_A[0]) + (adj_A[1] + adj_A[2])) + ((adj_A[3] + adj_A[4]) + (adj_A[5] + adj_A[6]))) + (((adj_A[7] + adj_A[8]) + (adj_A[9] + adj_A[10])) + ((adj_A[11] + adj_A[12]) + (adj_A[13] + adj_A[14])))) + ((((adj_A[15] + adj_A[16]) + (adj_A[17] + adj_A[18])) + ((adj_A[19] + adj_A[20]) + (adj_A[21] + adj_A[22]))) + (((adj_A[23] + adj_A[24]) + (adj_A[25] + adj_A[26])) + ((adj_A[27] + adj_A[28]) + (adj_A[29] + adj_A[30]))))) + ((((adj_A[31] + adj_A[32]) + (adj_A[33] + adj_A[34])) + ((adj_A[35] + n_cof[0]) + (n_cof[1] + n_cof[2]))) + (((n_cof[3] + n_cof[4]) + (n_cof[5] + n_cof[6])) + ((c[0] + c[1]) + (c[2] + cTc[0])))))) - (((((((det_A[0] + adj_A[0]) + (adj_A[1] + adj_A[2])) + ((adj_A[3] + adj_A[4]) + (adj_A[5] + adj_A[6]))) + (((adj_A[7] + adj_A[8]) + (adj_A[9] + adj_A[10])) + ((adj_A[11] + adj_A[12]) + (adj_A[13] + adj_A[14])))) + ((((adj_A[15] + adj_A[16]) + (adj_A[17] + adj_A[18])) + ((adj_A[19] + adj_A[20]) + (adj_A[21] + adj_A[22]))) + (((adj_A[23] + adj_A[24]) + (adj_A[25] + adj_A[26])) + ((adj_A[27] + adj_A[28]) + (adj_A[29] + adj_A[30]))))) + ((((adj_A[31] + adj_A[32]) + (adj_A[33] + adj_A[34])) + ((adj_A[35] + n_cof[0]) + (n_cof[1] + n_cof[2]))) + (((n_cof[3] + n_cof[4]) + (n_cof[5] + n_cof[6])) + ((c[0] + c[1]) + (c[2] + cTc[0])))))) == 0.0 || (((((((det_A[0] - det_A[0]) + (adj_A[0] - adj_A[0])) + ((adj_A[1] - adj_A[1]) + (adj_A[2] - adj_A[2]))) + (((adj_A[3] - adj_A[3]) + (adj_A[4] - adj_A[4])) + ((adj_A[5] - adj_A[5]) + (adj_A[6] - adj_A[6])))) + ((((adj_A[7] - adj_A[7]) + (adj_A[8] - adj_A[8])) + ((adj_A[9] - adj_A[9]) + (adj_A[10] - adj_A[10]))) + (((adj_A[11] - adj_A[11]) + (adj_A[12] - adj_A[12])) + ((adj_A[13] - adj_A[13]) + (adj_A[14] - adj_A[14]))))) + (((((adj_A[15] - adj_A[15]) + (adj_A[16] - adj_A[16])) + ((adj_A[17] - adj_A[17]) + (adj_A[18] - adj_A[18]))) + (((adj_A[19] - adj_A[19]) + (adj_A[20] - adj_A[20])) + ((adj_A[21] - adj_A[21]) + (adj_A[22] - adj_A[22])))) + ((((adj_A[23] - adj_A[23]) + (adj_A[24] - adj_A[24])) + ((adj_A[25] - adj_A[25]) + (adj_A[26] - adj_A[26]))) + (((adj_A[27] - adj_A[27]) + (adj_A[28] - adj_A[28])) + ((adj_A[29] - adj_A[29]) + (adj_A[30] - adj_A[30])))))) + (((((adj_A[31] - adj_A[31]) + (adj_A[32] - adj_A[32])) + ((adj_A[33] - adj_A[33]) + (adj_A[34] - adj_A[34]))) + (((adj_A[35] - adj_A[35]) + (n_cof[0] - n_cof[0])) + ((n_cof[1] - n_cof[1]) + (n_cof[2] - n_cof[2])))) + ((((n_cof[3] - n_cof[3]) + (n_cof[4] - n_cof[4])) + ((n_cof[5] - n_cof[5]) + (n_cof[6] - n_cof[6]))) + (((c[0] - c[0]) + (c[1] - c[1])) + ((c[2] - c[2]) + (cTc[0] - cTc[0])))))) == 0.0))) {
             st = SCT_E_SINGULAR;
         }
     }
@@ -181,7 +403,7 @@ int sct_d_pinv(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d_re
     const sct_d_real *arg[5];
     sct_d_real *res[2];
     int st;
-    if (!all_finite(quat, 4) || !all_finite(phi, 7) || !all_finite(S, 6) || !all_finite(&ell, 1) || !all_finite(&param, 1)) {
+    if (!((((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) - ((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) == 0.0 || ((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + ((((phi[4] - phi[4]) + (phi[5] - phi[5])) + ((phi[6] - phi[6]) + (S[0] - S[0]))) + (((S[1] - S[1]) + (S[2] - S[2])) + ((S[3] - S[3]) + (S[4] - S[4]))))) + (((S[5] - S[5]) + (ell - ell)) + (param - param))) == 0.0))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -195,7 +417,7 @@ int sct_d_pinv(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d_re
         res[0] = phidot;
         res[1] = w0;
         (void)sct_d_pinv_raw(arg, res, 0, 0, 0);
-        if (!all_finite(phidot, 7) || !all_finite(w0, 3)) {
+        if (!(((((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) - (((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) == 0.0 || (((((phidot[0] - phidot[0]) + (phidot[1] - phidot[1])) + ((phidot[2] - phidot[2]) + (phidot[3] - phidot[3]))) + (((phidot[4] - phidot[4]) + (phidot[5] - phidot[5])) + ((phidot[6] - phidot[6]) + (w0[0] - w0[0])))) + ((w0[1] - w0[1]) + (w0[2] - w0[2]))) == 0.0))) {
             st = SCT_E_SINGULAR;
         }
     }
@@ -212,7 +434,7 @@ int sct_d_nullspace(const sct_d_real quat[4], const sct_d_real phi[7], const sct
     const sct_d_real *arg[5];
     sct_d_real *res[2];
     int st;
-    if (!all_finite(quat, 4) || !all_finite(phi, 7) || !all_finite(S, 6) || !all_finite(&ell, 1) || !all_finite(&param, 1)) {
+    if (!((((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) - ((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) == 0.0 || ((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + ((((phi[4] - phi[4]) + (phi[5] - phi[5])) + ((phi[6] - phi[6]) + (S[0] - S[0]))) + (((S[1] - S[1]) + (S[2] - S[2])) + ((S[3] - S[3]) + (S[4] - S[4]))))) + (((S[5] - S[5]) + (ell - ell)) + (param - param))) == 0.0))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -226,7 +448,7 @@ int sct_d_nullspace(const sct_d_real quat[4], const sct_d_real phi[7], const sct
         res[0] = phidot;
         res[1] = w0;
         (void)sct_d_nullspace_raw(arg, res, 0, 0, 0);
-        if (!all_finite(phidot, 7) || !all_finite(w0, 3)) {
+        if (!(((((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) - (((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) == 0.0 || (((((phidot[0] - phidot[0]) + (phidot[1] - phidot[1])) + ((phidot[2] - phidot[2]) + (phidot[3] - phidot[3]))) + (((phidot[4] - phidot[4]) + (phidot[5] - phidot[5])) + ((phidot[6] - phidot[6]) + (w0[0] - w0[0])))) + ((w0[1] - w0[1]) + (w0[2] - w0[2]))) == 0.0))) {
             st = SCT_E_SINGULAR;
         }
     }
@@ -243,7 +465,7 @@ int sct_d_sc_pinv(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d
     const sct_d_real *arg[5];
     sct_d_real *res[2];
     int st;
-    if (!all_finite(quat, 4) || !all_finite(phi, 7) || !all_finite(S, 6) || !all_finite(&ell, 1) || !all_finite(&param, 1)) {
+    if (!((((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) - ((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) == 0.0 || ((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + ((((phi[4] - phi[4]) + (phi[5] - phi[5])) + ((phi[6] - phi[6]) + (S[0] - S[0]))) + (((S[1] - S[1]) + (S[2] - S[2])) + ((S[3] - S[3]) + (S[4] - S[4]))))) + (((S[5] - S[5]) + (ell - ell)) + (param - param))) == 0.0))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -257,7 +479,7 @@ int sct_d_sc_pinv(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d
         res[0] = phidot;
         res[1] = w0;
         (void)sct_d_sc_pinv_raw(arg, res, 0, 0, 0);
-        if (!all_finite(phidot, 7) || !all_finite(w0, 3)) {
+        if (!(((((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) - (((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) == 0.0 || (((((phidot[0] - phidot[0]) + (phidot[1] - phidot[1])) + ((phidot[2] - phidot[2]) + (phidot[3] - phidot[3]))) + (((phidot[4] - phidot[4]) + (phidot[5] - phidot[5])) + ((phidot[6] - phidot[6]) + (w0[0] - w0[0])))) + ((w0[1] - w0[1]) + (w0[2] - w0[2]))) == 0.0))) {
             st = SCT_E_SINGULAR;
         }
     }
@@ -274,7 +496,7 @@ int sct_d_sc_nullspace(const sct_d_real quat[4], const sct_d_real phi[7], const 
     const sct_d_real *arg[5];
     sct_d_real *res[2];
     int st;
-    if (!all_finite(quat, 4) || !all_finite(phi, 7) || !all_finite(S, 6) || !all_finite(&ell, 1) || !all_finite(&param, 1)) {
+    if (!((((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) - ((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) == 0.0 || ((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + ((((phi[4] - phi[4]) + (phi[5] - phi[5])) + ((phi[6] - phi[6]) + (S[0] - S[0]))) + (((S[1] - S[1]) + (S[2] - S[2])) + ((S[3] - S[3]) + (S[4] - S[4]))))) + (((S[5] - S[5]) + (ell - ell)) + (param - param))) == 0.0))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -291,7 +513,7 @@ int sct_d_sc_nullspace(const sct_d_real quat[4], const sct_d_real phi[7], const 
         res[0] = phidot;
         res[1] = w0;
         (void)sct_d_sc_nullspace_raw(arg, res, 0, 0, 0);
-        if (!all_finite(phidot, 7) || !all_finite(w0, 3)) {
+        if (!(((((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) - (((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) == 0.0 || (((((phidot[0] - phidot[0]) + (phidot[1] - phidot[1])) + ((phidot[2] - phidot[2]) + (phidot[3] - phidot[3]))) + (((phidot[4] - phidot[4]) + (phidot[5] - phidot[5])) + ((phidot[6] - phidot[6]) + (w0[0] - w0[0])))) + ((w0[1] - w0[1]) + (w0[2] - w0[2]))) == 0.0))) {
             st = SCT_E_SINGULAR;
         }
     }
@@ -308,7 +530,7 @@ int sct_d_dls(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d_rea
     const sct_d_real *arg[5];
     sct_d_real *res[2];
     int st;
-    if (!all_finite(quat, 4) || !all_finite(phi, 7) || !all_finite(S, 6) || !all_finite(&ell, 1) || !all_finite(&param, 1)) {
+    if (!((((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) - ((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) == 0.0 || ((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + ((((phi[4] - phi[4]) + (phi[5] - phi[5])) + ((phi[6] - phi[6]) + (S[0] - S[0]))) + (((S[1] - S[1]) + (S[2] - S[2])) + ((S[3] - S[3]) + (S[4] - S[4]))))) + (((S[5] - S[5]) + (ell - ell)) + (param - param))) == 0.0))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -325,7 +547,7 @@ int sct_d_dls(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d_rea
         res[0] = phidot;
         res[1] = w0;
         (void)sct_d_dls_raw(arg, res, 0, 0, 0);
-        if (!all_finite(phidot, 7) || !all_finite(w0, 3)) {
+        if (!(((((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) - (((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) == 0.0 || (((((phidot[0] - phidot[0]) + (phidot[1] - phidot[1])) + ((phidot[2] - phidot[2]) + (phidot[3] - phidot[3]))) + (((phidot[4] - phidot[4]) + (phidot[5] - phidot[5])) + ((phidot[6] - phidot[6]) + (w0[0] - w0[0])))) + ((w0[1] - w0[1]) + (w0[2] - w0[2]))) == 0.0))) {
             st = SCT_E_SINGULAR;
         }
     }

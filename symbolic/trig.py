@@ -13,8 +13,9 @@ double-precision functions evaluate them with the steps in ``STEPS`` instead of 
   the polynomials grow);
 * sin r and cos r by fdlibm's minimax kernels (__kernel_sin, __kernel_cos, |r| <= pi/4,
   below 1 ulp), evaluated by Estrin's scheme (shorter dependency chains than Horner);
-* the quadrant q = k mod 4 from two more roundings (floor(k/2) = round(k/2 - 1/4);
-  p = k - 2 floor(k/2), p2 = floor(k/2) - 2 floor(k/4), each in {0, 1}) and the exact selection
+* the quadrant q = k mod 4 from two more roundings (floor(k/2) = round(k/2 - 1/4),
+  floor(k/4) = round(k/4 - 3/8); p = k - 2 floor(k/2), p2 = floor(k/2) - 2 floor(k/4), each
+  in {0, 1}) and the exact selection
   sin x = (p sa) cos r + ((1 - p) sa) sin r, cos x = (p sb) sin r + ((1 - p) sb) cos r,
   sa = 1 - 2 p2, sb = sa (1 - 2 p) (the products are by 0 and +-1, so nothing rounds).
 
@@ -90,10 +91,11 @@ STEPS = (
     ("w2", "sub", "w1", "hz"),
     ("w3", "add", "w2", "cf"),
     ("cr", "add", "w", "w3"),
-    # quadrant: h = floor(k / 2) = round(k / 2 - 1/4), p = k - 2 h; h2 = floor(h / 2), p2 = h - 2 h2
+    # quadrant: h = floor(k / 2) = round(k / 2 - 1/4), p = k - 2 h;
+    # h2 = floor(k / 4) = round(k / 4 - 3/8) (from k, in parallel), p2 = h - 2 h2
     ("kh", "mul", "k", 0.5), ("kh1", "sub", "kh", 0.25), ("h", "round", "kh1", None),
     ("h_2", "mul", "h", 2.0), ("p", "sub", "k", "h_2"),
-    ("hh", "mul", "h", 0.5), ("hh1", "sub", "hh", 0.25), ("h2", "round", "hh1", None),
+    ("kq", "mul", "k", 0.25), ("kq1", "sub", "kq", 0.375), ("h2", "round", "kq1", None),
     ("h2_2", "mul", "h2", 2.0), ("p2", "sub", "h", "h2_2"),
     ("p2_2", "mul", "p2", 2.0), ("sgn_s", "sub", 1.0, "p2_2"),
     ("p_2", "mul", "p", 2.0), ("alt", "sub", 1.0, "p_2"), ("sgn_c", "mul", "sgn_s", "alt"),
@@ -140,11 +142,11 @@ def _c_literal(v: float) -> str:
 
 
 def c_loop(real: str, indent: str = "        ", steps=None) -> list[str]:
-    """The body of the C loop over lanes ``i``: the same operations as ``sincos_sx`` on
-    ``x[i]``, written to ``s[i]`` and ``c[i]`` (min and max as comparisons, which a
+    """The body of the C loop over joints ``i``: the same operations as ``sincos_sx`` on
+    ``phi[i]``, written to ``s[i]`` and ``c[i]`` (min and max as comparisons, which a
     vectorizer turns into vector min/max or masks; the same values as fmin/fmax for every
     non-NaN argument, and the checked API admits finite angles only)."""
-    out = [f"{indent}const {real} x_i = x[i];"]
+    out = [f"{indent}const {real} x_i = phi[i];"]
     names = {"x": "x_i"}
     for name, op, a, b in (STEPS if steps is None else steps):
         u = names[a] if isinstance(a, str) else _c_literal(a)

@@ -142,3 +142,42 @@ def test_generate_for_a_six_joint_model_leaves_out_the_nullspace_laws(tmp_path):
     assert "#define SCT_N 6 " in header
     assert "sct_d_sc_pinv(" in header and "sct_d_sc_nullspace(" not in header
     assert load_model(model_file).sha256 in header
+
+
+@pytest.mark.parametrize("p", ["d", "f"])
+def test_wrappers_check_every_input_and_output_value(p):
+    """Each checked wrapper's finiteness tests name every input value (scalars by value)
+    and every output element (1 x 1 outputs too: they are arrays; `det_A - det_A` of the
+    pointer would compile and test nothing)."""
+    from codegen.emit import flat_functions
+
+    api = (GENERATED / f"sct_{p}_api.c").read_text()
+    specs, _ = flat_functions(load_model())
+    for spec in specs:
+        body = api[api.index(f"int sct_{p}_{spec.name}("):]
+        body = body[:body.index("\n}\n")]
+        tests = re.findall(r"if \(!\((.*)\)\) \{", body)
+        assert len(tests) == 2, spec.name
+        want_in = [n if s == 1 else f"{n}[{i}]" for n, s in spec.inputs for i in range(s)]
+        want_out = [f"{n}[{i}]" for n, r, c in spec.outputs for i in range(r * c)]
+        for want, expr in ((want_in, tests[0]), (want_out, tests[1])):
+            for v in want:
+                assert f"({v} - {v})" in expr, (spec.name, v)
+
+
+def test_nonfinite_scalar_output_would_be_caught(tmp_path):
+    """The generated output test rejects an infinite 1 x 1 output: compile the test
+    expression of sct_d_closed_forms with det_A[0] = inf and the rest finite."""
+    api = (GENERATED / "sct_d_api.c").read_text()
+    body = api[api.index("int sct_d_closed_forms("):]
+    expr = re.findall(r"if \(!\((.*)\)\) \{", body[:body.index("\n}\n")])[1]
+    names = sorted(set(re.findall(r"\b([A-Za-z_]\w*)\[\d+\]", expr)))
+    decl = "".join(f"double {n}[64]; " for n in names)
+    src = ("#include <math.h>\n#include <stdio.h>\nint main(void) { " + decl +
+           "int i; for (i = 0; i < 64; ++i) { " + " ".join(f"{n}[i] = 0.5;" for n in names) + " } "
+           "det_A[0] = INFINITY; printf(\"%d\\n\", (" + expr + ")); "
+           "det_A[0] = 1e308; adj_A[0] = 1e308; printf(\"%d\\n\", (" + expr + ")); return 0; }\n")
+    (tmp_path / "t.c").write_text(src)
+    subprocess.run(["gcc", "-std=c99", "-O2", str(tmp_path / "t.c"), "-o", str(tmp_path / "t")], check=True)
+    out = subprocess.run([str(tmp_path / "t")], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["0", "1"]      # infinite: rejected; finite but overflowing sum: accepted (exact test)

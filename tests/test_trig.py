@@ -15,12 +15,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from codegen.api import TRIG_LANES, _trig_c
+from codegen.api import _trig_c
 from symbolic import load_model, trig
 
 MODEL = load_model()
 N = MODEL.n
-LANES = TRIG_LANES(N)
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +28,7 @@ def c_trig(tmp_path_factory):
     user's -march=native build and of a generic one."""
     d = tmp_path_factory.mktemp("trig")
     src = d / "trig.c"
-    src.write_text("#include <math.h>\n#define SCT_N %d\n" % N + "\n".join(_trig_c(MODEL, "double")))
+    src.write_text("#include <math.h>\n#define SCT_N %d\ntypedef double sct_d_real;\n" % N + "\n".join(_trig_c(MODEL, "sct_d_real")))
     libs = {}
     for tag, flags in (("native", ["-march=native"]), ("generic", [])):
         so = d / f"trig_{tag}.so"
@@ -40,7 +39,7 @@ def c_trig(tmp_path_factory):
 
 
 def run_c(lib, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """sct_d_trig over x in groups of N angles (the lanes beyond N are checked to be cos 0, sin 0)."""
+    """sct_d_trig over x in groups of N angles."""
     P = ctypes.POINTER(ctypes.c_double)
     x = np.asarray(x, float)
     pad = (-len(x)) % N
@@ -48,10 +47,9 @@ def run_c(lib, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     s, c = np.zeros(len(xs)), np.zeros(len(xs))
     for k in range(0, len(xs), N):
         phi = np.ascontiguousarray(xs[k:k + N])
-        co, so = np.zeros(LANES), np.zeros(LANES)
+        co, so = np.zeros(N), np.zeros(N)
         lib.sct_d_trig(phi.ctypes.data_as(P), co.ctypes.data_as(P), so.ctypes.data_as(P))
-        assert np.all(co[N:] == 1.0) and np.all(so[N:] == 0.0)
-        s[k:k + N], c[k:k + N] = so[:N], co[:N]
+        s[k:k + N], c[k:k + N] = so, co
     return s[:len(x)], c[:len(x)]
 
 
@@ -86,7 +84,7 @@ def huge() -> np.ndarray:
 
 @pytest.mark.parametrize("tag", ["native", "generic"])
 def test_c_loop_equals_casadi_bit_for_bit(c_trig, sx_trig, tag):
-    """Fast loop (|x| <= 1e6) and full loop (any finite x): the same doubles as CasADi."""
+    """Fast blocks (|x| <= 1e6) and the full loop (any finite x): the same doubles as CasADi."""
     for x in (samples(), huge(), np.concatenate([samples()[:5], huge()[:2]])):
         s_c, c_c = run_c(c_trig[tag], x)
         s_x, c_x = run_sx(sx_trig, x)
@@ -158,3 +156,19 @@ def test_derivatives_are_those_of_sin_and_cos():
     ds, dc = (np.array(v).ravel() for v in d.map(len(xs))(xs.reshape(1, -1)))
     assert np.abs(ds - np.cos(xs)).max() <= 1e-14
     assert np.abs(dc + np.sin(xs)).max() <= 1e-14
+
+
+@pytest.mark.parametrize("n", [6, 7, 8, 9, 12, 13])
+def test_blocks_cover_every_joint(n):
+    from codegen.api import TRIG_BLOCK, trig_blocks
+
+    b = trig_blocks(n)
+    covered = {i for s in b for i in range(s, s + TRIG_BLOCK)}
+    assert covered == set(range(n)) and b[0] == 0 and b[-1] + TRIG_BLOCK == n
+
+
+def test_generated_library_has_this_trig_loop():
+    """generated/sct_d_api.c contains exactly the function this file tests."""
+    from codegen.build import GENERATED
+
+    assert "\n".join(_trig_c(MODEL, "sct_d_real")) in (GENERATED / "sct_d_api.c").read_text()
