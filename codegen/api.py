@@ -31,21 +31,31 @@ def _tree(ts: list[str]) -> str:
     return ts[0]
 
 
-def _finite_expr(terms: list[str], lit: str) -> str:
-    """C expression true iff every term is finite. Fast path, branch-free: the sum of the
-    terms (a balanced tree, a short dependency chain) is finite if they all are, unless it
-    overflows; s - s is +0 for a finite s and NaN for an infinity or a NaN, and NaN == 0 is
-    false. Only when the sum is not finite (a non-finite term, or finite terms so large that
-    they overflow) does the exact test run: t - t == 0 for every term. Like isfinite(), it
-    relies on IEEE arithmetic: not valid under -ffinite-math-only / -ffast-math."""
-    s = _tree(list(terms))
-    exact = _tree([f"({t} - {t})" for t in terms])
-    return f"(({s}) - ({s}) == 0.0{lit} || {exact} == 0.0{lit})"
+#: arrays longer than this are summed and tested in loops (compact code, few registers on
+#: an MCU); shorter ones, and scalars, inline
+INLINE_FINITE = 16
 
 
-def _elements(name: str, size: int) -> list[str]:
-    """The C expressions of an input's values (a scalar input is passed by value)."""
-    return [name] if size == 1 else [f"{name}[{i}]" for i in range(size)]
+def _finite_expr(arrays: list[tuple[str, int, bool]], lit: str) -> str:
+    """C expression true iff every value of ``arrays`` (name, size, is_scalar) is finite.
+    Fast path, branch-free: the sum of the values (a balanced tree; long arrays through
+    sum_of) is finite if they all are, unless it overflows; s - s is +0 for a finite s and
+    NaN for an infinity or a NaN, and NaN == 0 is false. Only when the sum is not finite (a
+    non-finite value, or finite values so large that they overflow) does the exact test run:
+    x - x == 0 for every value. Like isfinite(), it relies on IEEE arithmetic: not valid
+    under -ffinite-math-only / -ffast-math."""
+    small, big = [], []
+    for name, size, scalar in arrays:
+        if scalar:
+            small.append(name)
+        elif size > INLINE_FINITE:
+            big.append((name, size))
+        else:
+            small += [f"{name}[{i}]" for i in range(size)]
+    total = _tree(small + [f"sum_of({n}, {k})" for n, k in big])
+    exact = [f"{_tree([f'({t} - {t})' for t in small])} == 0.0{lit}"] if small else []
+    exact += [f"each_finite({n}, {k})" for n, k in big]
+    return f"(({total}) - ({total}) == 0.0{lit} || ({' && '.join(exact)}))"
 
 
 def _trig_c(model: Model, R: str) -> list[str]:
@@ -234,6 +244,29 @@ def render_api_c(model: Model, specs, p: str, precision: str) -> str:
     if p == "d":
         out += _trig_c(model, R)
     out += [
+        "/* the sum of x[0..k-1] (the fast path of the finiteness tests, see the wrappers) */",
+        f"static {R} sum_of(const {R} *x, int k)",
+        "{",
+        f"    {R} s = 0.0{lit};",
+        "    int i;",
+        "    for (i = 0; i < k; ++i) {",
+        "        s = s + x[i];",
+        "    }",
+        "    return s;",
+        "}",
+        "",
+        "/* 1 if every x[i] is finite: x - x is 0 for a finite x, NaN otherwise */",
+        f"static int each_finite(const {R} *x, int k)",
+        "{",
+        "    int i;",
+        "    for (i = 0; i < k; ++i) {",
+        f"        if (!(x[i] - x[i] == 0.0{lit})) {{",
+        "            return 0;",
+        "        }",
+        "    }",
+        "    return 1;",
+        "}",
+        "",
         f"static void zero({R} *x, int k)",
         "{",
         "    int i;",
@@ -267,8 +300,8 @@ def render_api_c(model: Model, specs, p: str, precision: str) -> str:
         out.append(f"    const {R} *arg[{len(spec.inputs)}];")
         out.append(f"    {R} *res[{len(spec.outputs)}];")
         out.append("    int st;")
-        terms = [t for name, size in spec.inputs for t in _elements(name, size)]
-        out.append(f"    if (!({_finite_expr(terms, lit)})) {{")
+        arrays = [(name, size, size == 1) for name, size in spec.inputs]
+        out.append(f"    if (!({_finite_expr(arrays, lit)})) {{")
         out.append("        st = SCT_E_NONFINITE;")
         out.append("    } else {")
         out.append("        st = unit_quat(quat, q);")
@@ -288,8 +321,8 @@ def render_api_c(model: Model, specs, p: str, precision: str) -> str:
         for i, (name, _, _) in enumerate(spec.outputs):
             out.append(f"        res[{i}] = {name};")
         out.append(f"        (void)sct_{p}_{spec.name}_raw(arg, res, 0, 0, 0);")
-        terms = [f"{name}[{i}]" for name, r, c in spec.outputs for i in range(r * c)]   # arrays, also 1 x 1
-        out.append(f"        if (!({_finite_expr(terms, lit)})) {{")
+        arrays = [(name, r * c, False) for name, r, c in spec.outputs]       # arrays, also 1 x 1
+        out.append(f"        if (!({_finite_expr(arrays, lit)})) {{")
         out.append("            st = SCT_E_SINGULAR;")
         out.append("        }")
         out.append("    }")

@@ -10,8 +10,9 @@ the same statements in a list-scheduling order: among the statements whose opera
 ready it takes the one that ends the life of most operands (fewest live values), then the
 one on the longest remaining dependency path (latency weights: 20 for sqrt, 14 for a
 division, 4 otherwise), then the earliest in CasADi's order. Reads of the inputs and
-writes of the outputs keep CasADi's relative order (a write stays after the reads before it
-and before the reads after it, so the code means the same even for overlapping arrays).
+writes of the outputs keep their order relative to each other (a write stays after the reads
+before it and before the reads after it, so the code means the same even if an output array
+overlaps an input array; the output arrays themselves must not overlap, as for CasADi's code).
 
 Nothing else changes: every statement keeps its text, operands and operation, so the
 function computes bit for bit what CasADi computes. Measured: harness/reports/bench.md.
@@ -69,16 +70,15 @@ def schedule_body(lines: list[str], real: str = "casadi_real") -> list[str]:
         current[lhs] = len(text) - 1
     n = len(text)
     deps = [set(o) for o in ops]
-    last_store, loads = None, []  # a store after the loads before it, a load after the store before it
+    # a write after every read before it, a read after every write before it (writes of
+    # distinct output elements need no order among themselves)
+    loads, stores = [], []
     for i in range(n):
         if text[i].startswith("if (res["):
             deps[i].update(loads)
-            if last_store is not None:
-                deps[i].add(last_store)
-            last_store, loads = i, []
+            stores.append(i)
         elif is_mem[i]:
-            if last_store is not None:
-                deps[i].add(last_store)
+            deps[i].update(stores)
             loads.append(i)
     users: list[list[int]] = [[] for _ in range(n)]
     for i, d in enumerate(deps):

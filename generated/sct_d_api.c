@@ -250,6 +250,29 @@ void sct_d_trig(const sct_d_real *restrict phi, sct_d_real *restrict c, sct_d_re
     }
 }
 
+/* the sum of x[0..k-1] (the fast path of the finiteness tests, see the wrappers) */
+static sct_d_real sum_of(const sct_d_real *x, int k)
+{
+    sct_d_real s = 0.0;
+    int i;
+    for (i = 0; i < k; ++i) {
+        s = s + x[i];
+    }
+    return s;
+}
+
+/* 1 if every x[i] is finite: x - x is 0 for a finite x, NaN otherwise */
+static int each_finite(const sct_d_real *x, int k)
+{
+    int i;
+    for (i = 0; i < k; ++i) {
+        if (!(x[i] - x[i] == 0.0)) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
 static void zero(sct_d_real *x, int k)
 {
     int i;
@@ -281,7 +304,7 @@ int sct_d_kinematics(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_re
     const sct_d_real *arg[2];
     sct_d_real *res[3];
     int st;
-    if (!(((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) - (((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) == 0.0 || (((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + (((phi[4] - phi[4]) + (phi[5] - phi[5])) + (phi[6] - phi[6]))) == 0.0))) {
+    if (!(((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) - (((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) == 0.0 || ((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + (((phi[4] - phi[4]) + (phi[5] - phi[5])) + (phi[6] - phi[6]))) == 0.0)))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -293,7 +316,7 @@ int sct_d_kinematics(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_re
         res[1] = R_e;
         res[2] = r_0g;
         (void)sct_d_kinematics_raw(arg, res, 0, 0, 0);
-        if (!(((((((p_e[0] + p_e[1]) + (p_e[2] + R_e[0])) + ((R_e[1] + R_e[2]) + (R_e[3] + R_e[4]))) + (((R_e[5] + R_e[6]) + (R_e[7] + R_e[8])) + ((r_0g[0] + r_0g[1]) + r_0g[2])))) - (((((p_e[0] + p_e[1]) + (p_e[2] + R_e[0])) + ((R_e[1] + R_e[2]) + (R_e[3] + R_e[4]))) + (((R_e[5] + R_e[6]) + (R_e[7] + R_e[8])) + ((r_0g[0] + r_0g[1]) + r_0g[2])))) == 0.0 || (((((p_e[0] - p_e[0]) + (p_e[1] - p_e[1])) + ((p_e[2] - p_e[2]) + (R_e[0] - R_e[0]))) + (((R_e[1] - R_e[1]) + (R_e[2] - R_e[2])) + ((R_e[3] - R_e[3]) + (R_e[4] - R_e[4])))) + ((((R_e[5] - R_e[5]) + (R_e[6] - R_e[6])) + ((R_e[7] - R_e[7]) + (R_e[8] - R_e[8]))) + (((r_0g[0] - r_0g[0]) + (r_0g[1] - r_0g[1])) + (r_0g[2] - r_0g[2])))) == 0.0))) {
+        if (!(((((((p_e[0] + p_e[1]) + (p_e[2] + R_e[0])) + ((R_e[1] + R_e[2]) + (R_e[3] + R_e[4]))) + (((R_e[5] + R_e[6]) + (R_e[7] + R_e[8])) + ((r_0g[0] + r_0g[1]) + r_0g[2])))) - (((((p_e[0] + p_e[1]) + (p_e[2] + R_e[0])) + ((R_e[1] + R_e[2]) + (R_e[3] + R_e[4]))) + (((R_e[5] + R_e[6]) + (R_e[7] + R_e[8])) + ((r_0g[0] + r_0g[1]) + r_0g[2])))) == 0.0 || ((((((p_e[0] - p_e[0]) + (p_e[1] - p_e[1])) + ((p_e[2] - p_e[2]) + (R_e[0] - R_e[0]))) + (((R_e[1] - R_e[1]) + (R_e[2] - R_e[2])) + ((R_e[3] - R_e[3]) + (R_e[4] - R_e[4])))) + ((((R_e[5] - R_e[5]) + (R_e[6] - R_e[6])) + ((R_e[7] - R_e[7]) + (R_e[8] - R_e[8]))) + (((r_0g[0] - r_0g[0]) + (r_0g[1] - r_0g[1])) + (r_0g[2] - r_0g[2])))) == 0.0)))) {
             st = SCT_E_SINGULAR;
         }
     }
@@ -311,7 +334,7 @@ int sct_d_momentum(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_real
     const sct_d_real *arg[2];
     sct_d_real *res[4];
     int st;
-    if (!(((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) - (((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) == 0.0 || (((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + (((phi[4] - phi[4]) + (phi[5] - phi[5])) + (phi[6] - phi[6]))) == 0.0))) {
+    if (!(((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) - (((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) == 0.0 || ((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + (((phi[4] - phi[4]) + (phi[5] - phi[5])) + (phi[6] - phi[6]))) == 0.0)))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -324,7 +347,7 @@ int sct_d_momentum(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_real
         res[2] = Ht_w;
         res[3] = Ht_wphi;
         (void)sct_d_momentum_raw(arg, res, 0, 0, 0);
-        if (!((((((((((H_b[0] + H_b[1]) + (H_b[2] + H_b[3])) + ((H_b[4] + H_b[5]) + (H_b[6] + H_b[7]))) + (((H_b[8] + H_b[9]) + (H_b[10] + H_b[11])) + ((H_b[12] + H_b[13]) + (H_b[14] + H_b[15])))) + ((((H_b[16] + H_b[17]) + (H_b[18] + H_b[19])) + ((H_b[20] + H_b[21]) + (H_b[22] + H_b[23]))) + (((H_b[24] + H_b[25]) + (H_b[26] + H_b[27])) + ((H_b[28] + H_b[29]) + (H_b[30] + H_b[31]))))) + (((((H_b[32] + H_b[33]) + (H_b[34] + H_b[35])) + ((H_bphi[0] + H_bphi[1]) + (H_bphi[2] + H_bphi[3]))) + (((H_bphi[4] + H_bphi[5]) + (H_bphi[6] + H_bphi[7])) + ((H_bphi[8] + H_bphi[9]) + (H_bphi[10] + H_bphi[11])))) + ((((H_bphi[12] + H_bphi[13]) + (H_bphi[14] + H_bphi[15])) + ((H_bphi[16] + H_bphi[17]) + (H_bphi[18] + H_bphi[19]))) + (((H_bphi[20] + H_bphi[21]) + (H_bphi[22] + H_bphi[23])) + ((H_bphi[24] + H_bphi[25]) + (H_bphi[26] + H_bphi[27])))))) + ((((((H_bphi[28] + H_bphi[29]) + (H_bphi[30] + H_bphi[31])) + ((H_bphi[32] + H_bphi[33]) + (H_bphi[34] + H_bphi[35]))) + (((H_bphi[36] + H_bphi[37]) + (H_bphi[38] + H_bphi[39])) + ((H_bphi[40] + H_bphi[41]) + (Ht_w[0] + Ht_w[1])))) + ((((Ht_w[2] + Ht_w[3]) + (Ht_w[4] + Ht_w[5])) + ((Ht_w[6] + Ht_w[7]) + (Ht_w[8] + Ht_wphi[0]))) + (((Ht_wphi[1] + Ht_wphi[2]) + (Ht_wphi[3] + Ht_wphi[4])) + ((Ht_wphi[5] + Ht_wphi[6]) + (Ht_wphi[7] + Ht_wphi[8]))))) + ((((Ht_wphi[9] + Ht_wphi[10]) + (Ht_wphi[11] + Ht_wphi[12])) + ((Ht_wphi[13] + Ht_wphi[14]) + (Ht_wphi[15] + Ht_wphi[16]))) + ((Ht_wphi[17] + Ht_wphi[18]) + (Ht_wphi[19] + Ht_wphi[20])))))) - ((((((((H_b[0] + H_b[1]) + (H_b[2] + H_b[3])) + ((H_b[4] + H_b[5]) + (H_b[6] + H_b[7]))) + (((H_b[8] + H_b[9]) + (H_b[10] + H_b[11])) + ((H_b[12] + H_b[13]) + (H_b[14] + H_b[15])))) + ((((H_b[16] + H_b[17]) + (H_b[18] + H_b[19])) + ((H_b[20] + H_b[21]) + (H_b[22] + H_b[23]))) + (((H_b[24] + H_b[25]) + (H_b[26] + H_b[27])) + ((H_b[28] + H_b[29]) + (H_b[30] + H_b[31]))))) + (((((H_b[32] + H_b[33]) + (H_b[34] + H_b[35])) + ((H_bphi[0] + H_bphi[1]) + (H_bphi[2] + H_bphi[3]))) + (((H_bphi[4] + H_bphi[5]) + (H_bphi[6] + H_bphi[7])) + ((H_bphi[8] + H_bphi[9]) + (H_bphi[10] + H_bphi[11])))) + ((((H_bphi[12] + H_bphi[13]) + (H_bphi[14] + H_bphi[15])) + ((H_bphi[16] + H_bphi[17]) + (H_bphi[18] + H_bphi[19]))) + (((H_bphi[20] + H_bphi[21]) + (H_bphi[22] + H_bphi[23])) + ((H_bphi[24] + H_bphi[25]) + (H_bphi[26] + H_bphi[27])))))) + ((((((H_bphi[28] + H_bphi[29]) + (H_bphi[30] + H_bphi[31])) + ((H_bphi[32] + H_bphi[33]) + (H_bphi[34] + H_bphi[35]))) + (((H_bphi[36] + H_bphi[37]) + (H_bphi[38] + H_bphi[39])) + ((H_bphi[40] + H_bphi[41]) + (Ht_w[0] + Ht_w[1])))) + ((((Ht_w[2] + Ht_w[3]) + (Ht_w[4] + Ht_w[5])) + ((Ht_w[6] + Ht_w[7]) + (Ht_w[8] + Ht_wphi[0]))) + (((Ht_wphi[1] + Ht_wphi[2]) + (Ht_wphi[3] + Ht_wphi[4])) + ((Ht_wphi[5] + Ht_wphi[6]) + (Ht_wphi[7] + Ht_wphi[8]))))) + ((((Ht_wphi[9] + Ht_wphi[10]) + (Ht_wphi[11] + Ht_wphi[12])) + ((Ht_wphi[13] + Ht_wphi[14]) + (Ht_wphi[15] + Ht_wphi[16]))) + ((Ht_wphi[17] + Ht_wphi[18]) + (Ht_wphi[19] + Ht_wphi[20])))))) == 0.0 || ((((((((H_b[0] - H_b[0]) + (H_b[1] - H_b[1])) + ((H_b[2] - H_b[2]) + (H_b[3] - H_b[3]))) + (((H_b[4] - H_b[4]) + (H_b[5] - H_b[5])) + ((H_b[6] - H_b[6]) + (H_b[7] - H_b[7])))) + ((((H_b[8] - H_b[8]) + (H_b[9] - H_b[9])) + ((H_b[10] - H_b[10]) + (H_b[11] - H_b[11]))) + (((H_b[12] - H_b[12]) + (H_b[13] - H_b[13])) + ((H_b[14] - H_b[14]) + (H_b[15] - H_b[15]))))) + (((((H_b[16] - H_b[16]) + (H_b[17] - H_b[17])) + ((H_b[18] - H_b[18]) + (H_b[19] - H_b[19]))) + (((H_b[20] - H_b[20]) + (H_b[21] - H_b[21])) + ((H_b[22] - H_b[22]) + (H_b[23] - H_b[23])))) + ((((H_b[24] - H_b[24]) + (H_b[25] - H_b[25])) + ((H_b[26] - H_b[26]) + (H_b[27] - H_b[27]))) + (((H_b[28] - H_b[28]) + (H_b[29] - H_b[29])) + ((H_b[30] - H_b[30]) + (H_b[31] - H_b[31])))))) + ((((((H_b[32] - H_b[32]) + (H_b[33] - H_b[33])) + ((H_b[34] - H_b[34]) + (H_b[35] - H_b[35]))) + (((H_bphi[0] - H_bphi[0]) + (H_bphi[1] - H_bphi[1])) + ((H_bphi[2] - H_bphi[2]) + (H_bphi[3] - H_bphi[3])))) + ((((H_bphi[4] - H_bphi[4]) + (H_bphi[5] - H_bphi[5])) + ((H_bphi[6] - H_bphi[6]) + (H_bphi[7] - H_bphi[7]))) + (((H_bphi[8] - H_bphi[8]) + (H_bphi[9] - H_bphi[9])) + ((H_bphi[10] - H_bphi[10]) + (H_bphi[11] - H_bphi[11]))))) + (((((H_bphi[12] - H_bphi[12]) + (H_bphi[13] - H_bphi[13])) + ((H_bphi[14] - H_bphi[14]) + (H_bphi[15] - H_bphi[15]))) + (((H_bphi[16] - H_bphi[16]) + (H_bphi[17] - H_bphi[17])) + ((H_bphi[18] - H_bphi[18]) + (H_bphi[19] - H_bphi[19])))) + ((((H_bphi[20] - H_bphi[20]) + (H_bphi[21] - H_bphi[21])) + ((H_bphi[22] - H_bphi[22]) + (H_bphi[23] - H_bphi[23]))) + (((H_bphi[24] - H_bphi[24]) + (H_bphi[25] - H_bphi[25])) + ((H_bphi[26] - H_bphi[26]) + (H_bphi[27] - H_bphi[27]))))))) + (((((((H_bphi[28] - H_bphi[28]) + (H_bphi[29] - H_bphi[29])) + ((H_bphi[30] - H_bphi[30]) + (H_bphi[31] - H_bphi[31]))) + (((H_bphi[32] - H_bphi[32]) + (H_bphi[33] - H_bphi[33])) + ((H_bphi[34] - H_bphi[34]) + (H_bphi[35] - H_bphi[35])))) + ((((H_bphi[36] - H_bphi[36]) + (H_bphi[37] - H_bphi[37])) + ((H_bphi[38] - H_bphi[38]) + (H_bphi[39] - H_bphi[39]))) + (((H_bphi[40] - H_bphi[40]) + (H_bphi[41] - H_bphi[41])) + ((Ht_w[0] - Ht_w[0]) + (Ht_w[1] - Ht_w[1]))))) + (((((Ht_w[2] - Ht_w[2]) + (Ht_w[3] - Ht_w[3])) + ((Ht_w[4] - Ht_w[4]) + (Ht_w[5] - Ht_w[5]))) + (((Ht_w[6] - Ht_w[6]) + (Ht_w[7] - Ht_w[7])) + ((Ht_w[8] - Ht_w[8]) + (Ht_wphi[0] - Ht_wphi[0])))) + ((((Ht_wphi[1] - Ht_wphi[1]) + (Ht_wphi[2] - Ht_wphi[2])) + ((Ht_wphi[3] - Ht_wphi[3]) + (Ht_wphi[4] - Ht_wphi[4]))) + (((Ht_wphi[5] - Ht_wphi[5]) + (Ht_wphi[6] - Ht_wphi[6])) + ((Ht_wphi[7] - Ht_wphi[7]) + (Ht_wphi[8] - Ht_wphi[8])))))) + (((((Ht_wphi[9] - Ht_wphi[9]) + (Ht_wphi[10] - Ht_wphi[10])) + ((Ht_wphi[11] - Ht_wphi[11]) + (Ht_wphi[12] - Ht_wphi[12]))) + (((Ht_wphi[13] - Ht_wphi[13]) + (Ht_wphi[14] - Ht_wphi[14])) + ((Ht_wphi[15] - Ht_wphi[15]) + (Ht_wphi[16] - Ht_wphi[16])))) + (((Ht_wphi[17] - Ht_wphi[17]) + (Ht_wphi[18] - Ht_wphi[18])) + ((Ht_wphi[19] - Ht_wphi[19]) + (Ht_wphi[20] - Ht_wphi[20])))))) == 0.0))) {
+        if (!(((((((Ht_w[0] + Ht_w[1]) + (Ht_w[2] + Ht_w[3])) + ((Ht_w[4] + Ht_w[5]) + (Ht_w[6] + Ht_w[7]))) + ((Ht_w[8] + sum_of(H_b, 36)) + (sum_of(H_bphi, 42) + sum_of(Ht_wphi, 21))))) - (((((Ht_w[0] + Ht_w[1]) + (Ht_w[2] + Ht_w[3])) + ((Ht_w[4] + Ht_w[5]) + (Ht_w[6] + Ht_w[7]))) + ((Ht_w[8] + sum_of(H_b, 36)) + (sum_of(H_bphi, 42) + sum_of(Ht_wphi, 21))))) == 0.0 || ((((((Ht_w[0] - Ht_w[0]) + (Ht_w[1] - Ht_w[1])) + ((Ht_w[2] - Ht_w[2]) + (Ht_w[3] - Ht_w[3]))) + (((Ht_w[4] - Ht_w[4]) + (Ht_w[5] - Ht_w[5])) + ((Ht_w[6] - Ht_w[6]) + (Ht_w[7] - Ht_w[7])))) + (Ht_w[8] - Ht_w[8])) == 0.0 && each_finite(H_b, 36) && each_finite(H_bphi, 42) && each_finite(Ht_wphi, 21))))) {
             st = SCT_E_SINGULAR;
         }
     }
@@ -343,7 +366,7 @@ int sct_d_gjacobian(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_rea
     const sct_d_real *arg[2];
     sct_d_real *res[1];
     int st;
-    if (!(((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) - (((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) == 0.0 || (((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + (((phi[4] - phi[4]) + (phi[5] - phi[5])) + (phi[6] - phi[6]))) == 0.0))) {
+    if (!(((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) - (((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) == 0.0 || ((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + (((phi[4] - phi[4]) + (phi[5] - phi[5])) + (phi[6] - phi[6]))) == 0.0)))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -353,7 +376,7 @@ int sct_d_gjacobian(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_rea
         arg[1] = phi;
         res[0] = J;
         (void)sct_d_gjacobian_raw(arg, res, 0, 0, 0);
-        if (!(((((((((J[0] + J[1]) + (J[2] + J[3])) + ((J[4] + J[5]) + (J[6] + J[7]))) + (((J[8] + J[9]) + (J[10] + J[11])) + ((J[12] + J[13]) + (J[14] + J[15])))) + ((((J[16] + J[17]) + (J[18] + J[19])) + ((J[20] + J[21]) + (J[22] + J[23]))) + (((J[24] + J[25]) + (J[26] + J[27])) + ((J[28] + J[29]) + (J[30] + J[31]))))) + ((((J[32] + J[33]) + (J[34] + J[35])) + ((J[36] + J[37]) + (J[38] + J[39]))) + (J[40] + J[41])))) - (((((((J[0] + J[1]) + (J[2] + J[3])) + ((J[4] + J[5]) + (J[6] + J[7]))) + (((J[8] + J[9]) + (J[10] + J[11])) + ((J[12] + J[13]) + (J[14] + J[15])))) + ((((J[16] + J[17]) + (J[18] + J[19])) + ((J[20] + J[21]) + (J[22] + J[23]))) + (((J[24] + J[25]) + (J[26] + J[27])) + ((J[28] + J[29]) + (J[30] + J[31]))))) + ((((J[32] + J[33]) + (J[34] + J[35])) + ((J[36] + J[37]) + (J[38] + J[39]))) + (J[40] + J[41])))) == 0.0 || (((((((J[0] - J[0]) + (J[1] - J[1])) + ((J[2] - J[2]) + (J[3] - J[3]))) + (((J[4] - J[4]) + (J[5] - J[5])) + ((J[6] - J[6]) + (J[7] - J[7])))) + ((((J[8] - J[8]) + (J[9] - J[9])) + ((J[10] - J[10]) + (J[11] - J[11]))) + (((J[12] - J[12]) + (J[13] - J[13])) + ((J[14] - J[14]) + (J[15] - J[15]))))) + (((((J[16] - J[16]) + (J[17] - J[17])) + ((J[18] - J[18]) + (J[19] - J[19]))) + (((J[20] - J[20]) + (J[21] - J[21])) + ((J[22] - J[22]) + (J[23] - J[23])))) + ((((J[24] - J[24]) + (J[25] - J[25])) + ((J[26] - J[26]) + (J[27] - J[27]))) + (((J[28] - J[28]) + (J[29] - J[29])) + ((J[30] - J[30]) + (J[31] - J[31])))))) + (((((J[32] - J[32]) + (J[33] - J[33])) + ((J[34] - J[34]) + (J[35] - J[35]))) + (((J[36] - J[36]) + (J[37] - J[37])) + ((J[38] - J[38]) + (J[39] - J[39])))) + ((J[40] - J[40]) + (J[41] - J[41])))) == 0.0))) {
+        if (!(((sum_of(J, 42)) - (sum_of(J, 42)) == 0.0 || (each_finite(J, 42))))) {
             st = SCT_E_SINGULAR;
         }
     }
@@ -369,7 +392,7 @@ int sct_d_closed_forms(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_
     const sct_d_real *arg[2];
     sct_d_real *res[5];
     int st;
-    if (!(((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) - (((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) == 0.0 || (((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + (((phi[4] - phi[4]) + (phi[5] - phi[5])) + (phi[6] - phi[6]))) == 0.0))) {
+    if (!(((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) - (((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + ((phi[4] + phi[5]) + phi[6]))) == 0.0 || ((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + (((phi[4] - phi[4]) + (phi[5] - phi[5])) + (phi[6] - phi[6]))) == 0.0)))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -383,7 +406,7 @@ int sct_d_closed_forms(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_
         res[3] = c;
         res[4] = cTc;
         (void)sct_d_closed_forms_raw(arg, res, 0, 0, 0);
-        if (!(((((((((det_A[0] + adj_A[0]) + (adj_A[1] + adj_A[2])) + ((adj_A[3] + adj_A[4]) + (adj_A[5] + adj_A[6]))) + (((adj_A[7] + adj_A[8]) + (adj_A[9] + adj_A[10])) + ((adj_A[11] + adj_A[12]) + (adj_A[13] + adj_A[14])))) + ((((adj_A[15] + adj_A[16]) + (adj_A[17] + adj_A[18])) + ((adj_A[19] + adj_A[20]) + (adj_A[21] + adj_A[22]))) + (((adj_A[23] + adj_A[24]) + (adj_A[25] + adj_A[26])) + ((adj_A[27] + adj_A[28]) + (adj_A[29] + adj_A[30]))))) + ((((adj_A[31] + adj_A[32]) + (adj_A[33] + adj_A[34])) + ((adj_A[35] + n_cof[0]) + (n_cof[1] + n_cof[2]))) + (((n_cof[3] + n_cof[4]) + (n_cof[5] + n_cof[6])) + ((c[0] + c[1]) + (c[2] + cTc[0])))))) - (((((((det_A[0] + adj_A[0]) + (adj_A[1] + adj_A[2])) + ((adj_A[3] + adj_A[4]) + (adj_A[5] + adj_A[6]))) + (((adj_A[7] + adj_A[8]) + (adj_A[9] + adj_A[10])) + ((adj_A[11] + adj_A[12]) + (adj_A[13] + adj_A[14])))) + ((((adj_A[15] + adj_A[16]) + (adj_A[17] + adj_A[18])) + ((adj_A[19] + adj_A[20]) + (adj_A[21] + adj_A[22]))) + (((adj_A[23] + adj_A[24]) + (adj_A[25] + adj_A[26])) + ((adj_A[27] + adj_A[28]) + (adj_A[29] + adj_A[30]))))) + ((((adj_A[31] + adj_A[32]) + (adj_A[33] + adj_A[34])) + ((adj_A[35] + n_cof[0]) + (n_cof[1] + n_cof[2]))) + (((n_cof[3] + n_cof[4]) + (n_cof[5] + n_cof[6])) + ((c[0] + c[1]) + (c[2] + cTc[0])))))) == 0.0 || (((((((det_A[0] - det_A[0]) + (adj_A[0] - adj_A[0])) + ((adj_A[1] - adj_A[1]) + (adj_A[2] - adj_A[2]))) + (((adj_A[3] - adj_A[3]) + (adj_A[4] - adj_A[4])) + ((adj_A[5] - adj_A[5]) + (adj_A[6] - adj_A[6])))) + ((((adj_A[7] - adj_A[7]) + (adj_A[8] - adj_A[8])) + ((adj_A[9] - adj_A[9]) + (adj_A[10] - adj_A[10]))) + (((adj_A[11] - adj_A[11]) + (adj_A[12] - adj_A[12])) + ((adj_A[13] - adj_A[13]) + (adj_A[14] - adj_A[14]))))) + (((((adj_A[15] - adj_A[15]) + (adj_A[16] - adj_A[16])) + ((adj_A[17] - adj_A[17]) + (adj_A[18] - adj_A[18]))) + (((adj_A[19] - adj_A[19]) + (adj_A[20] - adj_A[20])) + ((adj_A[21] - adj_A[21]) + (adj_A[22] - adj_A[22])))) + ((((adj_A[23] - adj_A[23]) + (adj_A[24] - adj_A[24])) + ((adj_A[25] - adj_A[25]) + (adj_A[26] - adj_A[26]))) + (((adj_A[27] - adj_A[27]) + (adj_A[28] - adj_A[28])) + ((adj_A[29] - adj_A[29]) + (adj_A[30] - adj_A[30])))))) + (((((adj_A[31] - adj_A[31]) + (adj_A[32] - adj_A[32])) + ((adj_A[33] - adj_A[33]) + (adj_A[34] - adj_A[34]))) + (((adj_A[35] - adj_A[35]) + (n_cof[0] - n_cof[0])) + ((n_cof[1] - n_cof[1]) + (n_cof[2] - n_cof[2])))) + ((((n_cof[3] - n_cof[3]) + (n_cof[4] - n_cof[4])) + ((n_cof[5] - n_cof[5]) + (n_cof[6] - n_cof[6]))) + (((c[0] - c[0]) + (c[1] - c[1])) + ((c[2] - c[2]) + (cTc[0] - cTc[0])))))) == 0.0))) {
+        if (!(((((((det_A[0] + n_cof[0]) + (n_cof[1] + n_cof[2])) + ((n_cof[3] + n_cof[4]) + (n_cof[5] + n_cof[6]))) + (((c[0] + c[1]) + (c[2] + cTc[0])) + sum_of(adj_A, 36)))) - (((((det_A[0] + n_cof[0]) + (n_cof[1] + n_cof[2])) + ((n_cof[3] + n_cof[4]) + (n_cof[5] + n_cof[6]))) + (((c[0] + c[1]) + (c[2] + cTc[0])) + sum_of(adj_A, 36)))) == 0.0 || ((((((det_A[0] - det_A[0]) + (n_cof[0] - n_cof[0])) + ((n_cof[1] - n_cof[1]) + (n_cof[2] - n_cof[2]))) + (((n_cof[3] - n_cof[3]) + (n_cof[4] - n_cof[4])) + ((n_cof[5] - n_cof[5]) + (n_cof[6] - n_cof[6])))) + (((c[0] - c[0]) + (c[1] - c[1])) + ((c[2] - c[2]) + (cTc[0] - cTc[0])))) == 0.0 && each_finite(adj_A, 36))))) {
             st = SCT_E_SINGULAR;
         }
     }
@@ -403,7 +426,7 @@ int sct_d_pinv(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d_re
     const sct_d_real *arg[5];
     sct_d_real *res[2];
     int st;
-    if (!((((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) - ((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) == 0.0 || ((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + ((((phi[4] - phi[4]) + (phi[5] - phi[5])) + ((phi[6] - phi[6]) + (S[0] - S[0]))) + (((S[1] - S[1]) + (S[2] - S[2])) + ((S[3] - S[3]) + (S[4] - S[4]))))) + (((S[5] - S[5]) + (ell - ell)) + (param - param))) == 0.0))) {
+    if (!((((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) - ((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) == 0.0 || (((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + ((((phi[4] - phi[4]) + (phi[5] - phi[5])) + ((phi[6] - phi[6]) + (S[0] - S[0]))) + (((S[1] - S[1]) + (S[2] - S[2])) + ((S[3] - S[3]) + (S[4] - S[4]))))) + (((S[5] - S[5]) + (ell - ell)) + (param - param))) == 0.0)))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -417,7 +440,7 @@ int sct_d_pinv(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d_re
         res[0] = phidot;
         res[1] = w0;
         (void)sct_d_pinv_raw(arg, res, 0, 0, 0);
-        if (!(((((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) - (((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) == 0.0 || (((((phidot[0] - phidot[0]) + (phidot[1] - phidot[1])) + ((phidot[2] - phidot[2]) + (phidot[3] - phidot[3]))) + (((phidot[4] - phidot[4]) + (phidot[5] - phidot[5])) + ((phidot[6] - phidot[6]) + (w0[0] - w0[0])))) + ((w0[1] - w0[1]) + (w0[2] - w0[2]))) == 0.0))) {
+        if (!(((((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) - (((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) == 0.0 || ((((((phidot[0] - phidot[0]) + (phidot[1] - phidot[1])) + ((phidot[2] - phidot[2]) + (phidot[3] - phidot[3]))) + (((phidot[4] - phidot[4]) + (phidot[5] - phidot[5])) + ((phidot[6] - phidot[6]) + (w0[0] - w0[0])))) + ((w0[1] - w0[1]) + (w0[2] - w0[2]))) == 0.0)))) {
             st = SCT_E_SINGULAR;
         }
     }
@@ -434,7 +457,7 @@ int sct_d_nullspace(const sct_d_real quat[4], const sct_d_real phi[7], const sct
     const sct_d_real *arg[5];
     sct_d_real *res[2];
     int st;
-    if (!((((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) - ((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) == 0.0 || ((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + ((((phi[4] - phi[4]) + (phi[5] - phi[5])) + ((phi[6] - phi[6]) + (S[0] - S[0]))) + (((S[1] - S[1]) + (S[2] - S[2])) + ((S[3] - S[3]) + (S[4] - S[4]))))) + (((S[5] - S[5]) + (ell - ell)) + (param - param))) == 0.0))) {
+    if (!((((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) - ((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) == 0.0 || (((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + ((((phi[4] - phi[4]) + (phi[5] - phi[5])) + ((phi[6] - phi[6]) + (S[0] - S[0]))) + (((S[1] - S[1]) + (S[2] - S[2])) + ((S[3] - S[3]) + (S[4] - S[4]))))) + (((S[5] - S[5]) + (ell - ell)) + (param - param))) == 0.0)))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -448,7 +471,7 @@ int sct_d_nullspace(const sct_d_real quat[4], const sct_d_real phi[7], const sct
         res[0] = phidot;
         res[1] = w0;
         (void)sct_d_nullspace_raw(arg, res, 0, 0, 0);
-        if (!(((((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) - (((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) == 0.0 || (((((phidot[0] - phidot[0]) + (phidot[1] - phidot[1])) + ((phidot[2] - phidot[2]) + (phidot[3] - phidot[3]))) + (((phidot[4] - phidot[4]) + (phidot[5] - phidot[5])) + ((phidot[6] - phidot[6]) + (w0[0] - w0[0])))) + ((w0[1] - w0[1]) + (w0[2] - w0[2]))) == 0.0))) {
+        if (!(((((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) - (((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) == 0.0 || ((((((phidot[0] - phidot[0]) + (phidot[1] - phidot[1])) + ((phidot[2] - phidot[2]) + (phidot[3] - phidot[3]))) + (((phidot[4] - phidot[4]) + (phidot[5] - phidot[5])) + ((phidot[6] - phidot[6]) + (w0[0] - w0[0])))) + ((w0[1] - w0[1]) + (w0[2] - w0[2]))) == 0.0)))) {
             st = SCT_E_SINGULAR;
         }
     }
@@ -465,7 +488,7 @@ int sct_d_sc_pinv(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d
     const sct_d_real *arg[5];
     sct_d_real *res[2];
     int st;
-    if (!((((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) - ((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) == 0.0 || ((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + ((((phi[4] - phi[4]) + (phi[5] - phi[5])) + ((phi[6] - phi[6]) + (S[0] - S[0]))) + (((S[1] - S[1]) + (S[2] - S[2])) + ((S[3] - S[3]) + (S[4] - S[4]))))) + (((S[5] - S[5]) + (ell - ell)) + (param - param))) == 0.0))) {
+    if (!((((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) - ((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) == 0.0 || (((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + ((((phi[4] - phi[4]) + (phi[5] - phi[5])) + ((phi[6] - phi[6]) + (S[0] - S[0]))) + (((S[1] - S[1]) + (S[2] - S[2])) + ((S[3] - S[3]) + (S[4] - S[4]))))) + (((S[5] - S[5]) + (ell - ell)) + (param - param))) == 0.0)))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -479,7 +502,7 @@ int sct_d_sc_pinv(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d
         res[0] = phidot;
         res[1] = w0;
         (void)sct_d_sc_pinv_raw(arg, res, 0, 0, 0);
-        if (!(((((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) - (((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) == 0.0 || (((((phidot[0] - phidot[0]) + (phidot[1] - phidot[1])) + ((phidot[2] - phidot[2]) + (phidot[3] - phidot[3]))) + (((phidot[4] - phidot[4]) + (phidot[5] - phidot[5])) + ((phidot[6] - phidot[6]) + (w0[0] - w0[0])))) + ((w0[1] - w0[1]) + (w0[2] - w0[2]))) == 0.0))) {
+        if (!(((((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) - (((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) == 0.0 || ((((((phidot[0] - phidot[0]) + (phidot[1] - phidot[1])) + ((phidot[2] - phidot[2]) + (phidot[3] - phidot[3]))) + (((phidot[4] - phidot[4]) + (phidot[5] - phidot[5])) + ((phidot[6] - phidot[6]) + (w0[0] - w0[0])))) + ((w0[1] - w0[1]) + (w0[2] - w0[2]))) == 0.0)))) {
             st = SCT_E_SINGULAR;
         }
     }
@@ -496,7 +519,7 @@ int sct_d_sc_nullspace(const sct_d_real quat[4], const sct_d_real phi[7], const 
     const sct_d_real *arg[5];
     sct_d_real *res[2];
     int st;
-    if (!((((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) - ((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) == 0.0 || ((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + ((((phi[4] - phi[4]) + (phi[5] - phi[5])) + ((phi[6] - phi[6]) + (S[0] - S[0]))) + (((S[1] - S[1]) + (S[2] - S[2])) + ((S[3] - S[3]) + (S[4] - S[4]))))) + (((S[5] - S[5]) + (ell - ell)) + (param - param))) == 0.0))) {
+    if (!((((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) - ((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) == 0.0 || (((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + ((((phi[4] - phi[4]) + (phi[5] - phi[5])) + ((phi[6] - phi[6]) + (S[0] - S[0]))) + (((S[1] - S[1]) + (S[2] - S[2])) + ((S[3] - S[3]) + (S[4] - S[4]))))) + (((S[5] - S[5]) + (ell - ell)) + (param - param))) == 0.0)))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -513,7 +536,7 @@ int sct_d_sc_nullspace(const sct_d_real quat[4], const sct_d_real phi[7], const 
         res[0] = phidot;
         res[1] = w0;
         (void)sct_d_sc_nullspace_raw(arg, res, 0, 0, 0);
-        if (!(((((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) - (((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) == 0.0 || (((((phidot[0] - phidot[0]) + (phidot[1] - phidot[1])) + ((phidot[2] - phidot[2]) + (phidot[3] - phidot[3]))) + (((phidot[4] - phidot[4]) + (phidot[5] - phidot[5])) + ((phidot[6] - phidot[6]) + (w0[0] - w0[0])))) + ((w0[1] - w0[1]) + (w0[2] - w0[2]))) == 0.0))) {
+        if (!(((((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) - (((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) == 0.0 || ((((((phidot[0] - phidot[0]) + (phidot[1] - phidot[1])) + ((phidot[2] - phidot[2]) + (phidot[3] - phidot[3]))) + (((phidot[4] - phidot[4]) + (phidot[5] - phidot[5])) + ((phidot[6] - phidot[6]) + (w0[0] - w0[0])))) + ((w0[1] - w0[1]) + (w0[2] - w0[2]))) == 0.0)))) {
             st = SCT_E_SINGULAR;
         }
     }
@@ -530,7 +553,7 @@ int sct_d_dls(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d_rea
     const sct_d_real *arg[5];
     sct_d_real *res[2];
     int st;
-    if (!((((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) - ((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) == 0.0 || ((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + ((((phi[4] - phi[4]) + (phi[5] - phi[5])) + ((phi[6] - phi[6]) + (S[0] - S[0]))) + (((S[1] - S[1]) + (S[2] - S[2])) + ((S[3] - S[3]) + (S[4] - S[4]))))) + (((S[5] - S[5]) + (ell - ell)) + (param - param))) == 0.0))) {
+    if (!((((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) - ((((((quat[0] + quat[1]) + (quat[2] + quat[3])) + ((phi[0] + phi[1]) + (phi[2] + phi[3]))) + (((phi[4] + phi[5]) + (phi[6] + S[0])) + ((S[1] + S[2]) + (S[3] + S[4])))) + ((S[5] + ell) + param))) == 0.0 || (((((((quat[0] - quat[0]) + (quat[1] - quat[1])) + ((quat[2] - quat[2]) + (quat[3] - quat[3]))) + (((phi[0] - phi[0]) + (phi[1] - phi[1])) + ((phi[2] - phi[2]) + (phi[3] - phi[3])))) + ((((phi[4] - phi[4]) + (phi[5] - phi[5])) + ((phi[6] - phi[6]) + (S[0] - S[0]))) + (((S[1] - S[1]) + (S[2] - S[2])) + ((S[3] - S[3]) + (S[4] - S[4]))))) + (((S[5] - S[5]) + (ell - ell)) + (param - param))) == 0.0)))) {
         st = SCT_E_NONFINITE;
     } else {
         st = unit_quat(quat, q);
@@ -547,7 +570,7 @@ int sct_d_dls(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d_rea
         res[0] = phidot;
         res[1] = w0;
         (void)sct_d_dls_raw(arg, res, 0, 0, 0);
-        if (!(((((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) - (((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) == 0.0 || (((((phidot[0] - phidot[0]) + (phidot[1] - phidot[1])) + ((phidot[2] - phidot[2]) + (phidot[3] - phidot[3]))) + (((phidot[4] - phidot[4]) + (phidot[5] - phidot[5])) + ((phidot[6] - phidot[6]) + (w0[0] - w0[0])))) + ((w0[1] - w0[1]) + (w0[2] - w0[2]))) == 0.0))) {
+        if (!(((((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) - (((((phidot[0] + phidot[1]) + (phidot[2] + phidot[3])) + ((phidot[4] + phidot[5]) + (phidot[6] + w0[0]))) + (w0[1] + w0[2]))) == 0.0 || ((((((phidot[0] - phidot[0]) + (phidot[1] - phidot[1])) + ((phidot[2] - phidot[2]) + (phidot[3] - phidot[3]))) + (((phidot[4] - phidot[4]) + (phidot[5] - phidot[5])) + ((phidot[6] - phidot[6]) + (w0[0] - w0[0])))) + ((w0[1] - w0[1]) + (w0[2] - w0[2]))) == 0.0)))) {
             st = SCT_E_SINGULAR;
         }
     }

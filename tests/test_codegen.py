@@ -146,9 +146,10 @@ def test_generate_for_a_six_joint_model_leaves_out_the_nullspace_laws(tmp_path):
 
 @pytest.mark.parametrize("p", ["d", "f"])
 def test_wrappers_check_every_input_and_output_value(p):
-    """Each checked wrapper's finiteness tests name every input value (scalars by value)
+    """Each checked wrapper's finiteness tests cover every input value (scalars by value)
     and every output element (1 x 1 outputs too: they are arrays; `det_A - det_A` of the
-    pointer would compile and test nothing)."""
+    pointer would compile and test nothing), inline or, for long arrays, by the loops."""
+    from codegen.api import INLINE_FINITE
     from codegen.emit import flat_functions
 
     api = (GENERATED / f"sct_{p}_api.c").read_text()
@@ -158,26 +159,45 @@ def test_wrappers_check_every_input_and_output_value(p):
         body = body[:body.index("\n}\n")]
         tests = re.findall(r"if \(!\((.*)\)\) \{", body)
         assert len(tests) == 2, spec.name
-        want_in = [n if s == 1 else f"{n}[{i}]" for n, s in spec.inputs for i in range(s)]
-        want_out = [f"{n}[{i}]" for n, r, c in spec.outputs for i in range(r * c)]
-        for want, expr in ((want_in, tests[0]), (want_out, tests[1])):
-            for v in want:
-                assert f"({v} - {v})" in expr, (spec.name, v)
+        arrays = ([(n, s, s == 1) for n, s in spec.inputs], [(n, r * c, False) for n, r, c in spec.outputs])
+        for group, expr in zip(arrays, tests):
+            for name, size, scalar in group:
+                if scalar:
+                    assert f"({name} - {name})" in expr, (spec.name, name)
+                elif size > INLINE_FINITE:
+                    assert f"sum_of({name}, {size})" in expr and f"each_finite({name}, {size})" in expr
+                else:
+                    for i in range(size):
+                        v = f"{name}[{i}]"
+                        assert f"({v} - {v})" in expr and v in expr.split("||")[0], (spec.name, v)
 
 
-def test_nonfinite_scalar_output_would_be_caught(tmp_path):
-    """The generated output test rejects an infinite 1 x 1 output: compile the test
-    expression of sct_d_closed_forms with det_A[0] = inf and the rest finite."""
+def _api_test_program(fn: str, setup: str) -> str:
+    """A program that evaluates sct_d_<fn>'s output test after ``setup`` (C statements on
+    the output arrays, 64 doubles each, preset to 0.5), with the API's helpers."""
     api = (GENERATED / "sct_d_api.c").read_text()
-    body = api[api.index("int sct_d_closed_forms("):]
+    helpers = api[api.index("static sct_d_real sum_of("):api.index("static void zero(")]
+    body = api[api.index(f"int sct_d_{fn}("):]
     expr = re.findall(r"if \(!\((.*)\)\) \{", body[:body.index("\n}\n")])[1]
-    names = sorted(set(re.findall(r"\b([A-Za-z_]\w*)\[\d+\]", expr)))
-    decl = "".join(f"double {n}[64]; " for n in names)
-    src = ("#include <math.h>\n#include <stdio.h>\nint main(void) { " + decl +
-           "int i; for (i = 0; i < 64; ++i) { " + " ".join(f"{n}[i] = 0.5;" for n in names) + " } "
-           "det_A[0] = INFINITY; printf(\"%d\\n\", (" + expr + ")); "
-           "det_A[0] = 1e308; adj_A[0] = 1e308; printf(\"%d\\n\", (" + expr + ")); return 0; }\n")
-    (tmp_path / "t.c").write_text(src)
-    subprocess.run(["gcc", "-std=c99", "-O2", str(tmp_path / "t.c"), "-o", str(tmp_path / "t")], check=True)
+    names = sorted(set(re.findall(r"\b([A-Za-z_]\w*)\[\d+\]", expr)) |
+                   set(re.findall(r"(?:sum_of|each_finite)\((\w+),", expr)))
+    return ("#include <math.h>\n#include <stdio.h>\ntypedef double sct_d_real;\n" + helpers +
+            "int main(void) { " + "".join(f"double {n}[64]; " for n in names) +
+            "int i; for (i = 0; i < 64; ++i) { " + " ".join(f"{n}[i] = 0.5;" for n in names) + " } " +
+            setup + f" printf(\"%d\\n\", ({expr})); return 0; }}\n")
+
+
+@pytest.mark.parametrize("setup, finite", [
+    ("", 1),
+    ("det_A[0] = INFINITY;", 0),                     # the 1 x 1 output
+    ("cTc[0] = NAN;", 0),
+    ("adj_A[35] = -INFINITY;", 0),                   # a long array, through the loops
+    ("adj_A[0] = NAN; adj_A[1] = INFINITY;", 0),
+    ("det_A[0] = 1e308; adj_A[0] = 1e308;", 1),      # finite, the sum overflows: the exact test decides
+    ("n_cof[6] = 1e308; c[2] = 1e308;", 1),
+])
+def test_output_test_of_the_wrapper(tmp_path, setup, finite):
+    (tmp_path / "t.c").write_text(_api_test_program("closed_forms", setup))
+    subprocess.run(["gcc", "-std=c99", "-O2", str(tmp_path / "t.c"), "-o", str(tmp_path / "t"), "-lm"], check=True)
     out = subprocess.run([str(tmp_path / "t")], capture_output=True, text=True, check=True).stdout.split()
-    assert out == ["0", "1"]      # infinite: rejected; finite but overflowing sum: accepted (exact test)
+    assert out == [str(finite)]
