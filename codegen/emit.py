@@ -3,8 +3,10 @@
 Layout of the output folder (``generated/`` for the default model)::
 
     sc_teleop.h            public API: status codes, sizes, both precisions, docs
-    sct_d_<fn>.c           CasADi code of <fn>, double   (raw entry sct_d_<fn>_raw)
-    sct_f_<fn>.c           CasADi code of <fn>, float    (raw entry sct_f_<fn>_raw)
+    sct_d_<fn>.c           CasADi code of <fn>, double, with cos and sin of phi as inputs
+                           (entry sct_d_<fn>_core), and raw_entry's sct_d_<fn>_raw, which
+                           computes them with sct_d_trig (symbolic/trig.py) and calls it
+    sct_f_<fn>.c           CasADi code of <fn>, float, with cosf/sinf (raw entry sct_f_<fn>_raw)
     sct_d_api.c            checked wrappers sct_d_<fn>(), generic sct_d_call()
     sct_f_api.c            the same in float
     sct_info.c             function table (names, sizes) shared by both precisions
@@ -19,6 +21,9 @@ Post-processing of CasADi's output (the emitter's job, not the compiler flags'):
   ``f`` suffix (``%.9g`` round-trips a float exactly); ``sin, cos, sqrt, fabs, fmax`` become
   ``sinf, cosf, sqrtf, fabsf, fmaxf``. The value of every constant is then the float
   rounding of the double one, which is what a float evaluation of the same math means.
+* both: the statements of CasADi's functions are re-ordered by codegen.schedule (the same
+  operations, bit for bit the same results, an order chosen for register pressure and
+  dependency chains).
 * both: CasADi's evaluation signature has work-space parameters that SX code does not
   use; ``(void)`` casts keep ``-Wextra -Werror`` builds clean. ``casadi_fmax`` returns
   ``(x >= y || y != y) ? x : y`` instead of calling ``fmax`` (the same value for every
@@ -71,8 +76,8 @@ class FunctionSpec:
 def flat_functions(model: Model, trig: str = "sx") -> tuple[list[FunctionSpec], dict[str, ca.Function]]:
     """The public functions with every output flattened row-major (vec(M^T)), so the C
     API hands caller arrays straight to CasADi's result pointers. ``trig``: the Builder
-    mode (symbolic.functions.TRIG_MODES); the specs are those of the public ("sx")
-    signature whatever the mode."""
+    mode (symbolic.functions.TRIG_MODES); the specs describe that mode's signature ("core":
+    cphi, sphi in place of phi)."""
     specs, flat = [], {}
     for name, f in Builder(model, trig=trig).functions().items():
         sx_in = f.sx_in()
