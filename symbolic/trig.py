@@ -107,67 +107,47 @@ STEPS = (
 )
 
 
-def _operand(env: dict, a):
-    return env[a] if isinstance(a, str) else a
+def _c_literal(v: float) -> str:
+    s = repr(float(v))
+    return s if ("e" in s or "." in s) else s + ".0"
+
+
+#: each op of STEPS: (on CasADi SX, as C text). round: (u + M) + (-M), not (u + M) - M,
+#: which CasADi simplifies to u; in the graph floor() of that integer, which is the integer,
+#: with derivative 0; the C has no floor. min, max: C comparisons, which a vectorizer turns
+#: into vector min/max or masks, the same values as fmin/fmax for every non-NaN argument
+#: (the checked API admits finite angles only).
+_OPS = {
+    "add": (lambda u, v: u + v, "{u} + {v}"),
+    "sub": (lambda u, v: u - v, "{u} - {v}"),
+    "mul": (lambda u, v: u * v, "{u} * {v}"),
+    "min": (ca.fmin, "{u} > {v} ? {v} : {u}"),
+    "max": (ca.fmax, "{u} < {v} ? {v} : {u}"),
+    "round": (lambda u, _: ca.floor((u + MAGIC) + (-MAGIC)),
+              "({u} + " + _c_literal(MAGIC) + ") + " + _c_literal(-MAGIC)),
+}
 
 
 def sincos_sx(x: ca.SX) -> tuple[ca.SX, ca.SX]:
     """(sin x, cos x) of a scalar SX by ``STEPS``."""
     env = {"x": x}
     for name, op, a, b in STEPS:
-        u = _operand(env, a)
-        v = None if b is None else _operand(env, b)
-        if op == "add":
-            env[name] = u + v
-        elif op == "sub":
-            env[name] = u - v
-        elif op == "mul":
-            env[name] = u * v
-        elif op == "min":
-            env[name] = ca.fmin(u, v)
-        elif op == "max":
-            env[name] = ca.fmax(u, v)
-        elif op == "round":
-            # (u + M) + (-M), not (u + M) - M, which CasADi simplifies to u; floor of that
-            # integer is the integer, with derivative 0
-            env[name] = ca.floor((u + MAGIC) + (-MAGIC))
-        else:  # pragma: no cover - STEPS is a constant table
-            raise ValueError(op)
+        u = env[a] if isinstance(a, str) else a
+        v = None if b is None else (env[b] if isinstance(b, str) else b)
+        env[name] = _OPS[op][0](u, v)
     return env["s"], env["c"]
-
-
-def _c_literal(v: float) -> str:
-    s = repr(float(v))
-    return s if ("e" in s or "." in s) else s + ".0"
 
 
 def c_loop(real: str, indent: str = "        ", steps=None) -> list[str]:
     """The body of the C loop over joints ``i``: the same operations as ``sincos_sx`` on
-    ``phi[i]``, written to ``s[i]`` and ``c[i]`` (min and max as comparisons, which a
-    vectorizer turns into vector min/max or masks; the same values as fmin/fmax for every
-    non-NaN argument, and the checked API admits finite angles only)."""
+    ``phi[i]`` (``steps``, default STEPS), written to ``s[i]`` and ``c[i]``."""
     out = [f"{indent}const {real} x_i = phi[i];"]
     names = {"x": "x_i"}
     for name, op, a, b in (STEPS if steps is None else steps):
         u = names[a] if isinstance(a, str) else _c_literal(a)
         v = None if b is None else (names[b] if isinstance(b, str) else _c_literal(b))
-        var = f"v_{name}"
-        if op == "add":
-            e = f"{u} + {v}"
-        elif op == "sub":
-            e = f"{u} - {v}"
-        elif op == "mul":
-            e = f"{u} * {v}"
-        elif op == "min":
-            e = f"{u} > {v} ? {v} : {u}"
-        elif op == "max":
-            e = f"{u} < {v} ? {v} : {u}"
-        elif op == "round":
-            e = f"({u} + {_c_literal(MAGIC)}) + {_c_literal(-MAGIC)}"
-        else:  # pragma: no cover
-            raise ValueError(op)
-        out.append(f"{indent}const {real} {var} = {e};")
-        names[name] = var
+        out.append(f"{indent}const {real} v_{name} = " + _OPS[op][1].format(u=u, v=v) + ";")
+        names[name] = f"v_{name}"
     out.append(f"{indent}s[i] = {names['s']};")
     out.append(f"{indent}c[i] = {names['c']};")
     return out
