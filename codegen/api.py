@@ -22,6 +22,8 @@ def trig_blocks(n: int) -> list[int]:
     and a last block ending at joint n (overlapping the one before it when 4 does not divide
     n; n >= 6). Each block reads phi and writes c, s in place: no copy into a padded array,
     whose scalar stores a vector load could not take from the store buffer."""
+    if n < TRIG_BLOCK:
+        raise ValueError(f"the trig blocks need n >= {TRIG_BLOCK} joints, got {n}")
     return sorted(set(list(range(0, n - TRIG_BLOCK, TRIG_BLOCK)) + [n - TRIG_BLOCK]))
 
 
@@ -77,9 +79,17 @@ def _trig_c(model: Model, R: str) -> list[str]:
         "   symbolic/trig.py, the same operations in the same order as CasADi's evaluation of",
         "   symbolic/'s functions, so the results agree bit for bit; in blocks of",
         f"   {TRIG_BLOCK} joints (first joints {', '.join(map(str, blocks))}; an overlap computes a joint twice, to the",
-        "   same value) that compilers vectorize. For |phi_i| <= " + f"{trig.FAST_LIMIT:g} every clamp of the steps",
-        "   is an exact no-op (the reduction is exact and |r| <= pi/4 + 2e-10 < 0.7854;",
-        "   tests/test_trig.py) and the fast blocks leave them out; otherwise all of them run. */",
+        "   same value) that compilers vectorize. For |phi_i| <= " + f"{trig.FAST_LIMIT:g} the clamps are exact no-ops",
+        "   (the reduction is exact and |r| <= pi/4 + 1.6e-10 < 0.7854; tests/test_trig.py) and",
+        "   the fast blocks leave them out; otherwise all steps run. They need IEEE double",
+        "   arithmetic as written: no -ffast-math, no contraction to fused multiply-adds",
+        "   (-std=c99 turns it off), no excess precision. */",
+        "#if defined(__FAST_MATH__)",
+        '#error "generated/ needs IEEE arithmetic: build it without -ffast-math"',
+        "#endif",
+        "#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0",
+        '#error "generated/ needs double arithmetic without excess precision (FLT_EVAL_METHOD 0)"',
+        "#endif",
         f"void sct_d_trig(const {R} *restrict phi, {R} *restrict c, {R} *restrict s);",
         f"void sct_d_trig(const {R} *restrict phi, {R} *restrict c, {R} *restrict s)",
         "{",
@@ -232,6 +242,7 @@ def render_api_c(model: Model, specs, p: str, precision: str) -> str:
     fs = "f" if precision == "float" else ""        # math suffix
     lit = "f" if precision == "float" else ""       # literal suffix
     out = [
+        "#include <float.h>",
         "#include <math.h>",
         "",
         '#include "sc_teleop.h"',

@@ -181,8 +181,10 @@ def raw_entry(model: Model, spec: FunctionSpec, cname: str) -> str:
         "",
         "/* The public function: cos and sin of the joint angles (arg[1]) by sct_d_trig, the",
         "   arithmetic of symbolic/trig.py (what CasADi evaluates for symbolic/'s functions, bit",
-        "   for bit), then the code above. */",
-        "void sct_d_trig(const casadi_real *restrict phi, casadi_real *restrict c, casadi_real *restrict s);",
+        "   for bit), then the code above.",
+        "   sct_d_trig is defined in sct_d_api.c (with restrict-qualified parameters, which do",
+        "   not change its type). */",
+        "void sct_d_trig(const casadi_real *phi, casadi_real *c, casadi_real *s);",
         f"CASADI_SYMBOL_EXPORT int {cname}_raw(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
         "casadi_real* w, int mem) {",
         f"  static const casadi_real zeros[{n}] = {{0}};",
@@ -212,7 +214,10 @@ def emit(model: Model, out_dir: str | Path, progress=None) -> list[Path]:
             f = sources[p][spec.name]
             if p == "d":
                 raw = schedule_file(postprocess(generate_raw(f, cname, precision, "_core"), precision))
-                raw += raw_entry(model, spec, cname)
+                close = '\n#ifdef __cplusplus\n} /* extern "C" */\n#endif\n'
+                if raw.count(close) != 1:
+                    raise RuntimeError(f"{cname}: CasADi's closing extern \"C\" block not found")
+                raw = raw.replace(close, raw_entry(model, spec, cname) + close)   # inside it: C linkage
                 what = f"{spec.name} ({precision}), CasADi SX code (cos, sin of phi as inputs) and its entry"
             else:
                 raw = schedule_file(postprocess(generate_raw(f, cname, precision), precision))

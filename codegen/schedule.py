@@ -52,6 +52,8 @@ def schedule_body(lines: list[str], real: str = "casadi_real") -> list[str]:
             continue
         m = _STORE.match(s)
         if m:
+            if m[3] not in current:
+                raise ScheduleError(f"{s!r} writes {m[3]} before any assignment")
             text.append(f"if (res[{m[1]}]!=0) res[{m[1]}][{m[2]}]=%s;")
             ops.append([current[m[3]]])
             is_mem.append(True)
@@ -153,7 +155,7 @@ _FUNC = re.compile(r"^static int (casadi_f\d+)\(const casadi_real\*\* arg, casad
 def schedule_file(text: str) -> str:
     """``schedule_body`` applied to every ``casadi_f<k>`` of a generated file."""
     lines = text.split("\n")
-    out, i = [], 0
+    out, i, done = [], 0, 0
     while i < len(lines):
         out.append(lines[i])
         if _FUNC.match(lines[i]):
@@ -163,7 +165,10 @@ def schedule_file(text: str) -> str:
             out.append("  (void)iw; (void)w; (void)mem;")
             out.extend(schedule_body(lines[i + 1:j]))
             out.append("  return 0;")
+            done += 1
             i = j
             continue
         i += 1
+    if done == 0:
+        raise ScheduleError("no CasADi function body found (has CasADi's signature changed?)")
     return "\n".join(out)

@@ -1931,14 +1931,12 @@ CASADI_SYMBOL_EXPORT int sct_d_momentum_core_work_bytes(casadi_int *sz_arg, casa
 }
 
 
-#ifdef __cplusplus
-} /* extern "C" */
-#endif
-
 /* The public function: cos and sin of the joint angles (arg[1]) by sct_d_trig, the
    arithmetic of symbolic/trig.py (what CasADi evaluates for symbolic/'s functions, bit
-   for bit), then the code above. */
-void sct_d_trig(const casadi_real *restrict phi, casadi_real *restrict c, casadi_real *restrict s);
+   for bit), then the code above.
+   sct_d_trig is defined in sct_d_api.c (with restrict-qualified parameters, which do
+   not change its type). */
+void sct_d_trig(const casadi_real *phi, casadi_real *c, casadi_real *s);
 CASADI_SYMBOL_EXPORT int sct_d_momentum_raw(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   static const casadi_real zeros[7] = {0};
   casadi_real cs[14];
@@ -1949,3 +1947,7 @@ CASADI_SYMBOL_EXPORT int sct_d_momentum_raw(const casadi_real** arg, casadi_real
   a[2] = cs + 7;
   return casadi_f0(a, res, iw, w, mem);
 }
+
+#ifdef __cplusplus
+} /* extern "C" */
+#endif

@@ -3,21 +3,26 @@
 MATH.md section 1 needs cos(phi_i) and sin(phi_i) for the rotations Rz(phi_i). The
 double-precision functions evaluate them with the steps in ``STEPS`` instead of libm:
 
-* x is clamped to +-1e15 (no-op for any angle a robot has; beyond, no reduction of this
-  kind means anything, and the clamp keeps every rounded value below 2^51);
-* k = round(x 2/pi) (to nearest, by adding and subtracting 1.5 * 2^52: exact for
-  |x 2/pi| < 2^51); r = (x - k P1) - k P2, the two-part Cody-Waite reduction of fdlibm (P1 = pio2_1 has 33 significant bits, so k P1
-  and x - k P1 are exact for |k| < 2^20, |x| < 1.6e6; P2 = pio2_1t = pi/2 - P1 to 53 bits);
-* r is clamped to +-0.7854 (a no-op whenever the reduction is exact, |r| <= pi/4 + 1e-16;
-  for larger |x| it keeps sin and cos finite and within [-1.0001, 1.0001] instead of letting
-  the polynomials grow);
+* x is clamped to +-1e15 (a no-op for any angle a robot has; beyond, no reduction of this
+  kind means anything, and the clamp keeps k below 2^51, where the quadrant arithmetic below
+  is exact);
+* k = round(x 2/pi) (to nearest, by adding and subtracting 1.5 * 2^52, exact for
+  |x 2/pi| < 2^51); r = (x - k P1) - k P2, the two-part Cody-Waite reduction of fdlibm
+  (P1 = pio2_1 has 33 significant bits, so k P1 and x - k P1 are exact for |k| < 2^20,
+  |x| < 1.6e6; P2 = pio2_1t = pi/2 - P1 to 53 bits);
+* r is clamped to +-0.7854 (both clamps are no-ops for |x| <= FAST_LIMIT = 1e6, where
+  |r| <= pi/4 + 1.6e-10, measured at the rounding boundaries by tests/test_trig.py; for
+  larger |x| it keeps sin and cos finite and within [-1.0001, 1.0001] instead of letting the
+  polynomials grow);
 * sin r and cos r by fdlibm's minimax kernels (__kernel_sin, __kernel_cos, |r| <= pi/4,
   below 1 ulp), evaluated by Estrin's scheme (shorter dependency chains than Horner);
 * the quadrant q = k mod 4 from two more roundings (floor(k/2) = round(k/2 - 1/4),
   floor(k/4) = round(k/4 - 3/8); p = k - 2 floor(k/2), p2 = floor(k/2) - 2 floor(k/4), each
   in {0, 1}) and the exact selection
   sin x = (p sa) cos r + ((1 - p) sa) sin r, cos x = (p sb) sin r + ((1 - p) sb) cos r,
-  sa = 1 - 2 p2, sb = sa (1 - 2 p) (the products are by 0 and +-1, so nothing rounds).
+  sa = 1 - 2 p2, sb = sa (1 - 2 p) (the products are by 0 and +-1, so nothing rounds);
+* a guard g = 0 for a finite x, NaN otherwise (|x| <= DBL_MAX), is added to both: the
+  clamps would turn a NaN or an infinity into a number, the guard keeps it NaN.
 
 Measured against numpy's sin and cos on 48,009 angles in [-1e6, 1e6] (random, and where
 the rounding of k flips): at most 1.11e-16 absolute (`pytest -s tests/test_trig.py`).
@@ -26,10 +31,11 @@ Why: libm's sin and cos are calls that a C compiler cannot vectorize, and in
 sc_nullspace they are over a sixth of the time (codegen/bench.py). These steps use only
 +, -, * and comparisons, so the generated C evaluates them for all joints in one loop that
 compilers vectorize (``c_loop``), with the same operations in the same order as CasADi's
-evaluation of ``sincos_sx``: C and CasADi agree bit for bit. In the CasADi graph each
+evaluation of ``sincos_sx``: C and CasADi agree bit for bit for every finite angle, and
+both give NaN for a NaN or infinite one. In the CasADi graph each
 rounding (u + M) + (-M) is wrapped in floor() (floor of an integer is that integer, and its
 derivative is 0, so derivatives with respect to x are those of sin and cos); the C loop
-omits the floor, and needs no comparison or select outside the clamps.
+omits the floor, and needs no comparison or select outside the clamps and the guard.
 
 Single precision is not built from these steps (the constants are for double): the float C
 keeps sinf and cosf (codegen.emit).
@@ -42,6 +48,7 @@ import casadi as ca
 #: 1.5 * 2^52: y + MAGIC - MAGIC rounds y to an integer (round to nearest even, |y| < 2^51)
 MAGIC = 6755399441055744.0
 X_CLAMP = 1e15
+DBL_MAX = 1.7976931348623157e308
 #: |x| up to which the clamps are exact no-ops (codegen's trig loop leaves them out there)
 FAST_LIMIT = 1e6
 TWO_OVER_PI = 6.36619772367581382433e-01
@@ -53,8 +60,8 @@ S = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.984126982985794
 C = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
      -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
 
-#: (name, op, a, b): op in add, sub, mul, round (to an integer), min, max; operands are
-#: earlier names, "x", or float constants. Outputs "s" and "c".
+#: (name, op, a, b): op in add, sub, mul, round (to an integer), min, max, guard (0 if a
+#: is finite, else NaN); operands are earlier names, "x", or float constants. Outputs "s", "c".
 STEPS = (
     ("xc0", "min", "x", X_CLAMP),
     ("xc", "max", "xc0", -X_CLAMP),
@@ -102,8 +109,11 @@ STEPS = (
     ("q", "sub", 1.0, "p"),
     ("ps", "mul", "p", "sgn_s"), ("qs", "mul", "q", "sgn_s"),
     ("pc", "mul", "p", "sgn_c"), ("qc", "mul", "q", "sgn_c"),
-    ("s1", "mul", "ps", "cr"), ("s2", "mul", "qs", "sr"), ("s", "add", "s1", "s2"),
-    ("c1", "mul", "pc", "sr"), ("c2", "mul", "qc", "cr"), ("c", "add", "c1", "c2"),
+    ("s1", "mul", "ps", "cr"), ("s2", "mul", "qs", "sr"), ("s0", "add", "s1", "s2"),
+    ("c1", "mul", "pc", "sr"), ("c2", "mul", "qc", "cr"), ("c0", "add", "c1", "c2"),
+    # NaN for a non-finite x (which the clamps would have made a number), +0 otherwise
+    ("g", "guard", "x", None),
+    ("s", "add", "s0", "g"), ("c", "add", "c0", "g"),
 )
 
 
@@ -112,7 +122,8 @@ def _c_literal(v: float) -> str:
     return s if ("e" in s or "." in s) else s + ".0"
 
 
-#: each op of STEPS: (on CasADi SX, as C text). round: (u + M) + (-M), not (u + M) - M,
+#: each op of STEPS: (on CasADi SX, as C text). guard: CasADi's if_else(c, 0, NaN) is
+#: if_else_zero(!c, NaN), the C ternary the same value. round: (u + M) + (-M), not (u + M) - M,
 #: which CasADi simplifies to u; in the graph floor() of that integer, which is the integer,
 #: with derivative 0; the C has no floor. min, max: C comparisons, which a vectorizer turns
 #: into vector min/max or masks, the same values as fmin/fmax for every non-NaN argument
@@ -125,6 +136,8 @@ _OPS = {
     "max": (ca.fmax, "{u} < {v} ? {v} : {u}"),
     "round": (lambda u, _: ca.floor((u + MAGIC) + (-MAGIC)),
               "({u} + " + _c_literal(MAGIC) + ") + " + _c_literal(-MAGIC)),
+    "guard": (lambda u, _: ca.if_else(ca.fabs(u) <= DBL_MAX, 0.0, float("nan")),
+              "fabs({u}) <= " + _c_literal(DBL_MAX) + " ? 0.0 : NAN"),
 }
 
 

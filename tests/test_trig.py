@@ -97,13 +97,23 @@ def test_accuracy_against_libm(sx_trig):
     s, c = run_sx(sx_trig, x)
     err = max(np.abs(s - np.sin(x)).max(), np.abs(c - np.cos(x)).max())
     print(f"max |sincos_sx - numpy| over {len(x)} angles in [-1e6, 1e6]: {err:.3g}")
-    assert err <= 2.3e-16
+    assert err <= 1.2e-16
 
 
 def test_finite_and_bounded_for_every_finite_angle(sx_trig):
     s, c = run_sx(sx_trig, huge())
     assert np.all(np.isfinite(s)) and np.all(np.isfinite(c))
     assert np.abs(s).max() <= 1.0001 and np.abs(c).max() <= 1.0001
+
+
+@pytest.mark.parametrize("tag", ["native", "generic"])
+def test_nan_and_infinity_give_nan_in_casadi_and_c(c_trig, sx_trig, tag):
+    """A non-finite angle is not turned into a finite sine (the clamps would: the guard
+    step keeps it NaN)."""
+    x = np.array([np.nan, np.inf, -np.inf, 0.5, 1.0, 2.0, 3.0])
+    for s, c in (run_sx(sx_trig, x), run_c(c_trig[tag], x)):
+        assert np.all(np.isnan(s[:3])) and np.all(np.isnan(c[:3]))
+        assert np.all(np.isfinite(s[3:])) and np.all(np.isfinite(c[3:]))
 
 
 def _steps_in_python(x: float) -> dict:
@@ -114,7 +124,8 @@ def _steps_in_python(x: float) -> dict:
         v = None if b is None else (env[b] if isinstance(b, str) else b)
         env[name] = {"add": lambda: u + v, "sub": lambda: u - v, "mul": lambda: u * v,
                      "min": lambda: min(u, v), "max": lambda: max(u, v),
-                     "round": lambda: float(math.floor((u + trig.MAGIC) + (-trig.MAGIC)))}[op]()
+                     "round": lambda: float(math.floor((u + trig.MAGIC) + (-trig.MAGIC))),
+                     "guard": lambda: 0.0 if abs(u) <= trig.DBL_MAX else math.nan}[op]()
     return env
 
 
