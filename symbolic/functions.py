@@ -165,7 +165,7 @@ class Builder:
     # -- functions -------------------------------------------------------------------
 
     def kinematics(self) -> ca.Function:
-        s, R0 = self.sym, self.R0
+        R0 = self.R0
         return _function(
             "kinematics",
             self._state_in,
@@ -175,7 +175,7 @@ class Builder:
         )
 
     def momentum(self) -> ca.Function:
-        s, R0, D, m = self.sym, self.R0, self.D, self.mom
+        R0, D, m = self.R0, self.D, self.mom
         return _function(
             "momentum",
             self._state_in,
@@ -192,13 +192,12 @@ class Builder:
         )
 
     def gjacobian(self) -> ca.Function:
-        s = self.sym
         return _function("gjacobian", self._state_in, [ca.mtimes(self.D, self.J_b)],
                            self._state_names, ["J"])
 
     def closed_forms(self) -> ca.Function:
         """det(A), adj(A) (inertial frame: D adj(A^B) D^T), and for n = 7 n, c, c^T c."""
-        s, D = self.sym, self.D
+        D = self.D
         adj = ca.mtimes(ca.mtimes(D, ca.mtimes(self.W_b, self.W_b.T)), D.T)
         outs, names = [self.det_A, adj], ["det_A", "adj_A"]
         if self.model.n == 7:
@@ -236,7 +235,7 @@ class Builder:
     def body_poses(self) -> ca.Function:
         """Centroids r_k (3 x (n+1), base centroid at the origin) and attitudes R_k
         (3 x 3(n+1), horizontally stacked), inertial frame. For tests and plotting."""
-        s, R0 = self.sym, self.R0
+        R0 = self.R0
         r = ca.horzcat(*[ca.mtimes(R0, rk) for rk in self.ch.r])
         R = ca.horzcat(*[ca.mtimes(R0, Rk) for Rk in self.ch.R])
         return _function("body_poses", self._state_in, [r, R], self._state_names, ["r", "R"])
