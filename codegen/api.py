@@ -64,15 +64,7 @@ def _trig_c(model: Model, R: str) -> list[str]:
     """sct_d_trig: cos and sin of the joint angles by symbolic/trig.py's steps."""
     from symbolic import trig
 
-    fast = [st for st in trig.STEPS if not (st[1] in ("min", "max") and abs(st[3]) in (trig.X_CLAMP, trig.R_CLAMP))]
-    rename = {st[0]: st[2] for st in trig.STEPS if st not in fast}      # a dropped clamp passes its operand on
-
-    def resolve(a):
-        while isinstance(a, str) and a in rename:
-            a = rename[a]
-        return a
-
-    fast = tuple((nm, op, resolve(a), resolve(b)) for nm, op, a, b in fast)
+    fast = trig.fast_steps()
     blocks = trig_blocks(model.n)
     out = [
         "/* cos and sin of the joint angles (c, s: SCT_N values each): the steps of",

@@ -117,6 +117,23 @@ STEPS = (
 )
 
 
+#: the clamp steps: exact no-ops for |x| <= FAST_LIMIT (tests/test_trig.py)
+CLAMP_STEPS = ("xc0", "xc", "r2", "r")
+
+
+def fast_steps() -> tuple:
+    """STEPS without the clamps, each use of a clamp's result reading its operand instead:
+    the same values for |x| <= FAST_LIMIT (codegen's fast trig blocks)."""
+    passes = {name: a for name, _, a, _ in STEPS if name in CLAMP_STEPS}
+
+    def resolve(a):
+        while isinstance(a, str) and a in passes:
+            a = passes[a]
+        return a
+
+    return tuple((name, op, resolve(a), resolve(b)) for name, op, a, b in STEPS if name not in CLAMP_STEPS)
+
+
 def _c_literal(v: float) -> str:
     s = repr(float(v))
     return s if ("e" in s or "." in s) else s + ".0"

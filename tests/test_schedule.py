@@ -90,7 +90,20 @@ def test_output_writes_keep_their_order_against_input_reads():
     assert pos["arg[0][0]"] < pos["res[0][0]"] < pos["arg[0][1]"] < pos["res[0][1]"]
 
 
-@pytest.mark.parametrize("bad", ["  a1=(a0*a0);", "  w[3]=a0;", "  goto done;"])
-def test_unknown_statements_are_an_error(bad):
+LOAD = "  a0=arg[0]? arg[0][0] : 0;"
+
+
+@pytest.mark.parametrize("body", [
+    ["  a1=(a0*a0);"],                          # reads a variable never assigned
+    [LOAD, "  if (res[0]!=0) res[0][0]=a7;"],   # writes one
+    [LOAD, "  w[3]=a0;"],                       # a statement form CasADi's SX code does not have
+    [LOAD, "  goto done;"],
+])
+def test_unknown_statements_are_an_error(body):
     with pytest.raises(ScheduleError):
-        schedule_body(["  a0=arg[0]? arg[0][0] : 0;", bad] if "a0*a0" not in bad else [bad])
+        schedule_body(body)
+
+
+def test_a_file_without_casadi_functions_is_an_error():
+    with pytest.raises(ScheduleError):
+        schedule_file("int f(void) { return 0; }\n")

@@ -129,6 +129,14 @@ def _steps_in_python(x: float) -> dict:
     return env
 
 
+def test_fast_steps_are_the_steps_without_the_clamps():
+    fast = trig.fast_steps()
+    assert {n for n, *_ in trig.STEPS} - {n for n, *_ in fast} == set(trig.CLAMP_STEPS)
+    assert all(op not in ("min", "max") for _, op, _, _ in fast)
+    used = {a for _, _, a, b in fast for a in (a, b) if isinstance(a, str)}
+    assert not used & set(trig.CLAMP_STEPS) and "x" in used
+
+
 def test_clamps_are_no_ops_up_to_the_fast_limit():
     """The fast C loop leaves the clamps out for |x| <= FAST_LIMIT: there the reduction is
     exact enough that |r| stays below R_CLAMP, and x below X_CLAMP. Checked where |r| is
