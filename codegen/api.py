@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from symbolic.model import Model
+from sc_teleop.symbolic.model import Model
 
 from . import VERSION
 from .spec import FUNCTION_DOC, INPUT_DOC, OUTPUT_DOC
@@ -62,7 +62,7 @@ def _finite_expr(arrays: list[tuple[str, int, bool]], lit: str) -> str:
 
 def _trig_c(model: Model, R: str) -> list[str]:
     """sct_d_trig: cos and sin of the joint angles by symbolic/trig.py's steps."""
-    from symbolic import trig
+    from sc_teleop.symbolic import trig
 
     fast = trig.fast_steps()
     blocks = trig_blocks(model.n)

@@ -42,8 +42,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from symbolic.functions import Builder
-from symbolic.model import Model
+from sc_teleop.symbolic.functions import Builder
+from sc_teleop.symbolic.model import Model
 
 from . import VERSION
 from .api import render_api_c, render_build_files, render_header, render_info_c

@@ -31,11 +31,11 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from codegen.emit import FunctionSpec, flat_functions
-from harness import reference as ref
-from harness.configs import SingularSearch, random_phi, random_quat
-from symbolic.functions import Builder
-from symbolic.model import Model
+from sc_teleop.codegen.emit import FunctionSpec, flat_functions
+from sc_teleop.harness import reference as ref
+from sc_teleop.harness.configs import SingularSearch, random_phi, random_quat
+from sc_teleop.symbolic.functions import Builder
+from sc_teleop.symbolic.model import Model
 
 TOL_C_CASADI = 1e-12
 TOL_C_REF = 1e-10

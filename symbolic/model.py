@@ -41,59 +41,11 @@ from pathlib import Path
 
 import numpy as np
 
-DEFAULT_MODEL = Path(__file__).resolve().parent.parent / "models" / "rrc7.toml"
+from .fields import DEFAULT_MODEL, FIELDS, MIN_JOINTS, MODELS, ModelError, Reader, frozen
+from .urdf import import_urdf
 
-#: Minimum joint count: a 6-D end-effector task needs at least 6 joints.
-MIN_JOINTS = 6
 
-# section -> {key: (SpaceDyn symbol, meaning, required)}
-FIELDS: dict[str, dict[str, tuple[str, str, bool]]] = {
-    "model": {
-        "name": ("", "model name", True),
-        "description": ("", "free text", False),
-    },
-    "provenance": {
-        "source": ("", "where the numbers come from", False),
-        "reconstructed": ("", "fields that are reconstructions, not given by the source", False),
-        "source_sha256": ("", "sha256 of the source file (written by import-urdf)", False),
-        "command": ("", "the command that wrote this file (import-urdf)", False),
-    },
-    "urdf": {
-        "file": ("", "URDF of the arm, path relative to this TOML file (replaces links, end_effector, c0)", True),
-        "tip": ("", "URDF link whose frame origin is the end-effector point (default: the movable tree's leaf)", False),
-        "freeze": ("", "URDF joints treated as fixed at position 0", False),
-        "mount": ("", "URDF root link frame origin relative to the satellite centroid, base frame [m] "
-                      "(default: the default model's c0)", False),
-    },
-    "base": {
-        "mass": ("m0", "base mass [kg]", True),
-        "inertia": ("I0", "base inertia about its centroid, base frame [kg m^2]", True),
-        "centroid_to_joint1": ("c0", "base centroid -> joint 1, base frame [m]", True),
-    },
-    "links": {
-        "mass": ("m(i)", "link mass [kg]", True),
-        "inertia": ("I(:,:,i)", "link inertia about its centroid, link frame [kg m^2]", True),
-        "centroid_to_joint": ("cc(:,i,i)", "centroid of link i -> joint i, link frame [m]", True),
-        "centroid_to_next_joint": ("cc(:,i,i+1)", "centroid of link i -> joint i+1 [m]", False),
-        "joint_rpy": ("Qi(:,i)", "roll-pitch-yaw of frame i in frame i-1 at phi_i = 0 [rad]", True),
-        "joint_type": ("J_type(i)", '"revolute" (about the link z axis)', True),
-    },
-    "end_effector": {
-        "centroid_to_point": ("ce", "centroid of link n -> end-effector point, link-n frame [m]", True),
-        "point_rpy": ("Qe", "roll-pitch-yaw of the end-effector frame in link n [rad]", False),
-    },
-}
 _REQUIRED_SECTIONS = ("model", "base", "links", "end_effector")
-
-
-class ModelError(ValueError):
-    """A model file is unreadable or invalid; ``str()`` is one line naming file and field."""
-
-    def __init__(self, path: str | Path, field: str, message: str):
-        self.path = str(path)
-        self.field = field
-        self.reason = message
-        super().__init__(f"{self.path}: {field}: {message}")
 
 
 @dataclass(frozen=True)
@@ -154,106 +106,10 @@ class Model:
         return json.dumps(self.to_spacedyn(), indent=2)
 
 
-# ---------------------------------------------------------------------------- parsing
-
-_ANGLE = re.compile(
-    r"^\s*(?P<sign>[+-])?\s*(?:(?P<k>\d+(?:\.\d*)?)\s*\*\s*)?pi\s*(?:/\s*(?P<d>\d+(?:\.\d*)?))?\s*$"
-)
-
-
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, dtype=float)
-    a.setflags(write=False)
-    return a
-
-
-class _Reader:
-    def __init__(self, path: Path):
-        self.path = path
-
-    def fail(self, field: str, message: str) -> ModelError:
-        return ModelError(self.path, field, message)
-
-    def number(self, value, field: str, angle: bool = False) -> float:
-        if isinstance(value, bool):
-            raise self.fail(field, f"expected a number, got boolean {value!r}")
-        if isinstance(value, (int, float)):
-            try:
-                x = float(value)
-            except OverflowError:        # TOML integers have no size limit
-                raise self.fail(field, f"number too large: {str(value)[:20]}...") from None
-        elif angle and isinstance(value, str):
-            m = _ANGLE.match(value)
-            if not m:
-                raise self.fail(field, f"cannot read angle {value!r} (use a number or e.g. \"-pi/2\")")
-            if m["d"] is not None and float(m["d"]) == 0.0:
-                raise self.fail(field, f"division by zero in angle {value!r}")
-            x = math.pi * float(m["k"] or 1.0) / float(m["d"] or 1.0)
-            x = -x if m["sign"] == "-" else x
-        else:
-            raise self.fail(field, f"expected a number, got {type(value).__name__} {value!r}")
-        if not math.isfinite(x):
-            raise self.fail(field, f"must be finite, got {x!r}")
-        return x
-
-    def vector(self, value, field: str, length: int = 3, angle: bool = False) -> np.ndarray:
-        if not isinstance(value, list):
-            raise self.fail(field, f"expected a list of {length} numbers, got {type(value).__name__}")
-        if len(value) != length:
-            raise self.fail(field, f"expected {length} numbers, got {len(value)}")
-        return _frozen([self.number(v, f"{field}[{k}]", angle) for k, v in enumerate(value)])
-
-    def mass(self, value, field: str) -> float:
-        x = self.number(value, field)
-        if x <= 0.0:
-            raise self.fail(field, f"mass must be positive, got {x!r}")
-        return x
-
-    def inertia(self, value, field: str) -> np.ndarray:
-        """Diagonal [Ixx, Iyy, Izz] or full 3x3; symmetric, positive definite, physical."""
-        if isinstance(value, list) and len(value) == 3 and all(isinstance(r, list) for r in value):
-            rows = [self.vector(r, f"{field}[{k}]") for k, r in enumerate(value)]
-            I = np.array(rows)
-        elif isinstance(value, list) and len(value) == 3:
-            I = np.diag(self.vector(value, field))
-        else:
-            raise self.fail(field, "expected [Ixx, Iyy, Izz] or a 3x3 list of lists")
-        scale = max(np.abs(I).max(), 1e-300)
-        if np.abs(I - I.T).max() > 1e-12 * scale:
-            raise self.fail(field, "inertia must be symmetric")
-        lam = np.linalg.eigvalsh(I)
-        if lam[0] <= 0.0:
-            raise self.fail(field, f"inertia must be positive definite (eigenvalues {lam.tolist()})")
-        # A rigid body's principal moments obey the triangle inequality.
-        if lam[2] > lam[0] + lam[1] + 1e-9 * scale:
-            raise self.fail(
-                field, f"principal moments {lam.tolist()} violate the triangle inequality (not a rigid body)"
-            )
-        return _frozen(I)
-
-    def table(self, doc: dict, section: str, field: str) -> dict:
-        if section not in doc:
-            raise self.fail(field, "missing section")
-        t = doc[section]
-        if not isinstance(t, dict):
-            raise self.fail(field, f"expected a table, got {type(t).__name__}")
-        return t
-
-    def check_keys(self, t: dict, section: str, field: str) -> None:
-        spec = FIELDS[section]
-        for key in t:
-            if key not in spec:
-                shown = key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
-                raise self.fail(f"{field}.{shown}", f"unknown key (allowed: {', '.join(spec)})")
-        for key, (_, _, required) in spec.items():
-            if required and key not in t:
-                raise self.fail(f"{field}.{key}", "missing required field")
-
-
 def load_model(path: str | Path | None = None) -> Model:
     """Parse and validate a TOML model file (default: ``models/rrc7.toml``)."""
     path = Path(path) if path is not None else DEFAULT_MODEL
-    rd = _Reader(path)
+    rd = Reader(path)
     try:
         raw = path.read_bytes()
     except OSError as e:
@@ -356,10 +212,9 @@ def load_model(path: str | Path | None = None) -> Model:
     )
 
 
-def _expand_urdf(doc: dict, rd: _Reader, raw: bytes) -> tuple[dict, bytes]:
+def _expand_urdf(doc: dict, rd: Reader, raw: bytes) -> tuple[dict, bytes]:
     """A document with ``[urdf]``: build [base], [[links]], [end_effector] from the URDF
     (symbolic/urdf.py). Returns the expanded document and the bytes to hash (TOML + URDF)."""
-    from .urdf import import_urdf   # late: urdf.py imports this module
 
     u = rd.table(doc, "urdf", "urdf")
     rd.check_keys(u, "urdf", "urdf")

@@ -28,7 +28,7 @@ Measured against numpy's sin and cos on 48,009 angles in [-1e6, 1e6] (random, an
 the rounding of k flips): at most 1.11e-16 absolute (`pytest -s tests/test_trig.py`).
 
 Why: libm's sin and cos are calls that a C compiler cannot vectorize, and in
-sc_nullspace they are over a sixth of the time (codegen/bench.py). These steps use only
+sc_nullspace they are over a sixth of the time (harness/bench/benchmark.py). These steps use only
 +, -, * and comparisons, so the generated C evaluates them for all joints in one loop that
 compilers vectorize (``c_loop``), with the same operations in the same order as CasADi's
 evaluation of ``sincos_sx``: C and CasADi agree bit for bit for every finite angle, and

@@ -37,14 +37,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import shlex
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .model import DEFAULT_MODEL, MIN_JOINTS, ModelError, _Reader, load_model
+from .fields import MIN_JOINTS, ModelError, Reader, default_mount
 
 #: Movable joint types we model (both revolute; limits are ignored).
 SUPPORTED = ("revolute", "continuous")
@@ -170,7 +169,7 @@ class _Body:
 class _Urdf:
     def __init__(self, path: Path, data: bytes):
         self.path = path
-        self.rd = _Reader(path)
+        self.rd = Reader(path)
         try:
             root = ET.fromstring(data)
         except ET.ParseError as e:
@@ -359,7 +358,7 @@ def import_urdf(
     I_sat = np.asarray(base_inertia, dtype=float)
     I_sat = np.diag(I_sat) if I_sat.shape == (3,) else I_sat
     if mount is None:
-        mount = load_model(DEFAULT_MODEL).c0
+        mount = default_mount()
     mount = np.array(mount, dtype=float) + 0.0
     freeze = list(freeze)
     for j in freeze:
@@ -480,7 +479,7 @@ def import_urdf(
         I = sum(Ik + _pa(m, x - c) for m, x, Ik in parts) if len(parts) > 1 else parts[0][2]
         return float(M), c + 0.0, 0.5 * (I + I.T) + 0.0
 
-    rd = _Reader(path)
+    rd = Reader(path)
     A = [np.eye(3)] + [axis_alignment(bodies[k].joint.axis) for k in chain[1:]]
     links = []
     for i, k in enumerate(chain[1:], start=1):
@@ -644,79 +643,3 @@ def to_toml(imp: Imported, command: str) -> str:
 def _toml_string(s: str) -> str:
     """A TOML basic string (JSON's escapes are valid TOML)."""
     return json.dumps(s, ensure_ascii=False)
-
-
-# ----------------------------------------------------------------------------- CLI
-
-
-def _cli_numbers(values, option: str) -> list[float]:
-    out = []
-    for v in values:
-        try:
-            x = float(v)
-        except ValueError:
-            raise ModelError("sc-teleop import-urdf", option, f"cannot read {v!r} as a number") from None
-        if not math.isfinite(x):
-            raise ModelError("sc-teleop import-urdf", option, f"must be finite, got {v!r}")
-        out.append(x)
-    return out
-
-
-def command_line(args) -> str:
-    """The canonical command of ``args`` (written into the TOML; independent of how the
-    program was started)."""
-    argv = ["sc-teleop", "import-urdf", args.urdf, "--base-mass", args.base_mass, "--base-inertia", *args.base_inertia]
-    if args.mount is not None:
-        argv += ["--mount", *args.mount]
-    if args.tip is not None:
-        argv += ["--tip", args.tip]
-    for j in args.freeze:
-        argv += ["--freeze", j]
-    if args.name is not None:
-        argv += ["--name", args.name]
-    argv += ["--out", args.out]
-    return shlex.join(argv)
-
-
-def cmd_import_urdf(args) -> int:
-    opts = "sc-teleop import-urdf"
-    (m0,) = _cli_numbers([args.base_mass], "--base-mass")
-    I0 = _cli_numbers(args.base_inertia, "--base-inertia")
-    mount = None if args.mount is None else _cli_numbers(args.mount, "--mount")
-    rd = _Reader(Path(opts))
-    m0 = rd.mass(m0, "--base-mass")
-    I0 = rd.inertia(I0, "--base-inertia")
-    if args.name is not None and not args.name.strip():
-        raise ModelError(opts, "--name", "expected a non-empty name")
-    if args.name is not None and not all(c.isalnum() or c in "_-." for c in args.name):
-        raise ModelError(opts, "--name", f"use letters, digits, '_', '-', '.' only, got {args.name!r}")
-    imp = import_urdf(args.urdf, base_mass=m0, base_inertia=I0, mount=mount, tip=args.tip,
-                      freeze=args.freeze, name=args.name, opt_path=opts)
-    text = to_toml(imp, command_line(args))
-    out = Path(args.out)
-    try:
-        out.write_text(text, encoding="utf-8")
-    except OSError as e:
-        raise ModelError(out, "(file)", f"cannot write: {e.strerror or e}") from None
-    model = load_model(out)                  # self-check: the file reads back
-    print(f"wrote {out}: model '{model.name}', n = {model.n} joints ({', '.join(imp.joint_names)}), "
-          f"tip {imp.tip}, m0 = {model.m0:.12g} kg, total mass {model.total_mass:.12g} kg")
-    return 0
-
-
-def register(subparsers) -> None:
-    p = subparsers.add_parser("import-urdf", help="a serial arm in URDF -> TOML model on a free-flying base (issue 8)")
-    p.add_argument("urdf", help="URDF file of the arm")
-    p.add_argument("--base-mass", required=True, metavar="KG", help="satellite mass [kg]")
-    p.add_argument("--base-inertia", required=True, nargs=3, metavar=("IXX", "IYY", "IZZ"),
-                   help="satellite principal inertia about its centroid, base frame [kg m^2]")
-    p.add_argument("--mount", nargs=3, default=None, metavar=("X", "Y", "Z"),
-                   help="URDF root link frame origin relative to the satellite centroid, base frame [m] "
-                        "(default: c0 of models/rrc7.toml)")
-    p.add_argument("--tip", default=None, metavar="LINK",
-                   help="end-effector link (its frame origin is the point; default: the movable tree's leaf)")
-    p.add_argument("--freeze", action="append", default=[], metavar="JOINT",
-                   help="treat a movable joint as fixed at position 0 (repeatable)")
-    p.add_argument("--name", default=None, help="model name (default: the URDF robot name)")
-    p.add_argument("--out", required=True, metavar="MODEL.toml", help="model file to write")
-    p.set_defaults(func=cmd_import_urdf)

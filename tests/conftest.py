@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from harness.configs import SingularSearch, random_phi, random_quat
-from symbolic import load_model
-from symbolic.functions import Builder
+from sc_teleop.harness.configs import SingularSearch, random_phi, random_quat
+from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.functions import Builder
+
+#: the checkout's committed reports (tests hold them current)
+REPORTS = Path(__file__).resolve().parents[1] / "harness" / "reports"
 
 STATE_FUNCTIONS = ("kinematics", "momentum", "gjacobian", "closed_forms")
 #: param per law: eps for sc_nullspace (the paper's 0.01), lambda for dls

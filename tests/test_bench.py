@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("pinocchio")
 
-from codegen.cli import main  # noqa: E402
+from sc_teleop.harness.cli import main  # noqa: E402
 
 
 def test_bench_quick_runs_and_writes_the_report(tmp_path, capsys):

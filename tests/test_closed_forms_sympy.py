@@ -31,7 +31,7 @@ from sympy.combinatorics import Permutation
 from sympy.polys.domains import ZZ
 from sympy.polys.matrices import DomainMatrix
 
-from symbolic.closed_forms import (
+from sc_teleop.symbolic.closed_forms import (
     adj_gram,
     cofactor_vector,
     deleted_row_minors,
@@ -395,7 +395,7 @@ def test_cramer_route_equals_transposed_jacobian_times_adjugate_identically(m):
     """closed_forms.cramer_null_and_sc: x == J^T adj(J J^T) b and n == cofactor vector, as
     polynomial identities in the entries of a generic m x (m+1) J and a generic b
     (ZZ[J, b]; m = 4 is the 4 x 5 case)."""
-    from symbolic.closed_forms import cramer_null_and_sc
+    from sc_teleop.symbolic.closed_forms import cramer_null_and_sc
 
     syms = [sp.Symbol(f"j_{i}_{k}") for i in range(m) for k in range(m + 1)]
     bsyms = [sp.Symbol(f"b_{i}") for i in range(m)]
@@ -413,7 +413,7 @@ def test_cramer_route_equals_transposed_jacobian_times_adjugate_identically(m):
 
 @pytest.mark.parametrize("seed", range(5))
 def test_cramer_route_numeric_6x7_full_and_rank_deficient(seed):
-    from symbolic.closed_forms import cramer_null_and_sc
+    from sc_teleop.symbolic.closed_forms import cramer_null_and_sc
 
     rng = np.random.default_rng(seed)
     for rank in (6, 5):

@@ -14,10 +14,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from codegen import VERSION
-from codegen.build import GENERATED
-from codegen.emit import emit, tree_digest
-from symbolic import load_model
+from sc_teleop.codegen import VERSION
+from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
+from sc_teleop.codegen.emit import emit, tree_digest
+from sc_teleop.symbolic import load_model
 
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
 FLOAT_STRICT = STRICT + ["-Wdouble-promotion", "-Wfloat-conversion"]
@@ -30,7 +30,7 @@ def _files(folder: Path) -> list[str]:
 def test_checked_in_generated_equals_fresh_generation(tmp_path):
     """`sc-teleop generate --out DIR` writes the complete generated/: diff -r is empty."""
     out = tmp_path / "gen"
-    r = subprocess.run([sys.executable, "-m", "codegen.cli", "generate", "--out", str(out), "--quiet"],
+    r = subprocess.run([sys.executable, "-m", "sc_teleop.harness.cli", "generate", "--out", str(out), "--quiet"],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert _files(out) == _files(GENERATED), "file sets differ"
@@ -117,7 +117,7 @@ def test_plain_makefile_builds_float_library_for_firmware(tmp_path):
                         "-lm", "-o", str(exe)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     out = subprocess.run([str(exe)], capture_output=True, text=True).stdout.split()
-    from symbolic.functions import Builder
+    from sc_teleop.symbolic.functions import Builder
 
     phi1 = [0.0, -1.5707964, 0.0, 1.5707964, 0.0, 1.5707964, 0.0]
     S = [-0.70710677, 0.0, -0.70710677, 0.0, 0.0, 0.0]
@@ -135,7 +135,7 @@ def test_generate_for_a_six_joint_model_leaves_out_the_nullspace_laws(tmp_path):
     model_file = tmp_path / "six.toml"
     model_file.write_text(head + "[end_effector]\ncentroid_to_point = [0.0492, 0.0, 0.05]\n")
     out = tmp_path / "gen6"
-    r = subprocess.run([sys.executable, "-m", "codegen.cli", "generate", "--model", str(model_file),
+    r = subprocess.run([sys.executable, "-m", "sc_teleop.harness.cli", "generate", "--model", str(model_file),
                         "--out", str(out), "--quiet"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     header = (out / "sc_teleop.h").read_text()
@@ -149,8 +149,8 @@ def test_wrappers_check_every_input_and_output_value(p):
     """Each checked wrapper's finiteness tests cover every input value (scalars by value)
     and every output element (1 x 1 outputs too: they are arrays; `det_A - det_A` of the
     pointer would compile and test nothing), inline or, for long arrays, by the loops."""
-    from codegen.api import INLINE_FINITE
-    from codegen.emit import flat_functions
+    from sc_teleop.codegen.api import INLINE_FINITE
+    from sc_teleop.codegen.emit import flat_functions
 
     api = (GENERATED / f"sct_{p}_api.c").read_text()
     specs, _ = flat_functions(load_model())

@@ -7,13 +7,19 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from codegen import cross, embedded
-from codegen.build import GENERATED, ROOT, build
-from codegen.cli import main as cli_main
+from sc_teleop.harness.targets import cross
+
+from sc_teleop.harness.targets import embedded
+from sc_teleop.harness.build import build
+from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
+
+ROOT = Path(__file__).resolve().parents[1]
+from sc_teleop.harness.cli import main as cli_main
 
 needs_m4 = pytest.mark.skipif(not cross.have_m4(), reason="arm-none-eabi-gcc/binutils not installed "
                               f"(apt-get install {cross.APT_M4}; CI installs them)")

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import harness.reference as ref
+from sc_teleop.harness import reference as ref
 from conftest import LAW_PARAM, STATE_FUNCTIONS, evaluate, unit_screws
 
 TOL = 1e-10

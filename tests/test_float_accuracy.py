@@ -8,7 +8,8 @@ import re
 import numpy as np
 import pytest
 
-from harness import float_accuracy as fa
+from conftest import REPORTS
+from sc_teleop.harness.checks import float_accuracy as fa
 
 #: a few bins of each group: the shallowest, the edges of the stated bounds, the deepest
 DET_SEL = (0, 5, 7, 11)          # [1, 1e-1), [1e-5, 1e-6), [1e-7, 1e-8), [1e-11, 1e-12]
@@ -66,7 +67,7 @@ def test_table_has_all_bins(small_run):
 
 
 def test_committed_report_has_every_bin_and_holds():
-    text = fa.REPORT.read_text()
+    text = (REPORTS / fa.REPORT_NAME).read_text()
     m = re.search(r"seed (\d+); (\d+) configurations per bin", text)
     assert m, "report header"
     n = int(m.group(2))

@@ -8,9 +8,9 @@ import subprocess
 import numpy as np
 import pytest
 
-from codegen.build import build
-from harness.compare import compare, make_samples
-from symbolic import load_model
+from sc_teleop.harness.build import build
+from sc_teleop.harness.compare import compare, make_samples
+from sc_teleop.symbolic import load_model
 
 PHI1 = [0.0, -1.5707963267948966, 0.0, 1.5707963267948966, 0.0, 1.5707963267948966, 0.0]
 S1 = [-0.7071067811865476, 0.0, -0.7071067811865476, 0.0, 0.0, 0.0]

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from symbolic import closed_forms as cf
+from sc_teleop.symbolic import closed_forms as cf
 
 FLOAT_OPS = (math.sqrt, max, abs, lambda a, b: 1 if a >= b else 0)
 

@@ -7,12 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from harness import identify as idf
-from harness.simulate import PHI1, PHI2, wrap
-from symbolic import load_model
-from symbolic.kinematics import rpy
+from sc_teleop.harness.paper import identify as idf
+from sc_teleop.harness.paper.simulate import PHI1, PHI2, wrap
+from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.model import MODELS
+from sc_teleop.symbolic.kinematics import rpy
 
-_B = idf.ROOT_MODELS / "rrc7_reading_b.toml"
+_B = MODELS / "rrc7_reading_b.toml"
 #: MODEL.md reading B: models/rrc7_reading_b.toml once identify has replaced the default
 READING_B = load_model(_B if _B.exists() else None)
 

@@ -7,8 +7,8 @@ import re
 
 import numpy as np
 
-from symbolic import DEFAULT_MODEL, load_model
-from symbolic.functions import Builder
+from sc_teleop.symbolic import DEFAULT_MODEL, load_model
+from sc_teleop.symbolic.functions import Builder
 
 QI_X = ["0", "-pi/2", "pi/2", "-pi/2", "pi/2", "-pi/2", "pi/2"]
 

@@ -66,7 +66,7 @@ def results(tmp_path_factory):
             (path.write_text(data, encoding="utf-8") if isinstance(data, str) else path.write_bytes(data))
         for cmd in COMMANDS:
             out = folder / f"out-{cid}-{cmd}"
-            jobs[cid, cmd] = (path, out, [sys.executable, "-m", "codegen.cli", *_command(cmd, path, out)])
+            jobs[cid, cmd] = (path, out, [sys.executable, "-m", "sc_teleop.harness.cli", *_command(cmd, path, out)])
     with ThreadPoolExecutor(max_workers=4) as pool:
         futs = {k: pool.submit(subprocess.run, argv, capture_output=True, text=True, cwd=REPO, timeout=120)
                 for k, (_, _, argv) in jobs.items()}
@@ -97,6 +97,6 @@ def test_reproduce_rejects_a_valid_six_joint_model_with_one_line(tmp_path):
 
     path = tmp_path / "six.toml"
     path.write_text(six_joints(TEXT), encoding="utf-8")
-    r = subprocess.run([sys.executable, "-m", "codegen.cli", "reproduce", "--model", str(path), "--out",
+    r = subprocess.run([sys.executable, "-m", "sc_teleop.harness.cli", "reproduce", "--model", str(path), "--out",
                         str(tmp_path / "out"), "--quiet"], capture_output=True, text=True, cwd=REPO, timeout=120)
     assert "Traceback" not in r.stderr and r.returncode == 2 and len(r.stderr.splitlines()) == 1, r.stderr[-500:]

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import symbolic
-from symbolic import ModelError, load_model
+import sc_teleop.symbolic as symbolic
+from sc_teleop.symbolic import ModelError, load_model
 
 REPO = Path(__file__).resolve().parents[1]
 SHIPPED = REPO / "models" / "rrc7.toml"
@@ -178,7 +178,7 @@ def test_to_spacedyn_returns_copies(shipped):
 
 def _cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "codegen.cli", *args],
+        [sys.executable, "-m", "sc_teleop.harness.cli", *args],
         capture_output=True, text=True, cwd=cwd or REPO, timeout=60,
     )
 

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import pytest
 
-from harness import claims as cl
-from harness.reproduce import cached_runs, measure_all
-from harness.simulate import DEFAULT_DT, STOP_STALLED, STOP_UNSTABLE, UNSTABLE_SPEED
+from sc_teleop.harness.paper import claims as cl
+from sc_teleop.harness.paper.reproduce import cached_runs, measure_all
+from sc_teleop.harness.paper.simulate import DEFAULT_DT, STOP_STALLED, STOP_UNSTABLE, UNSTABLE_SPEED
 
 
 @pytest.fixture(scope="session")

@@ -57,8 +57,8 @@ import pytest
 
 pin = pytest.importorskip("pinocchio")
 
-from symbolic import load_model  # noqa: E402
-from symbolic.functions import Builder  # noqa: E402
+from sc_teleop.symbolic import load_model  # noqa: E402
+from sc_teleop.symbolic.functions import Builder  # noqa: E402
 
 N_CONFIGS = 120
 SEED = 20240611

@@ -16,7 +16,7 @@ import pytest
 # Make the repo root importable however pytest is started (harness/ has no __init__.py).
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from harness.reference import (  # noqa: E402
+from sc_teleop.harness.reference import (  # noqa: E402
     LAWS,
     adjugate,
     body_frames,

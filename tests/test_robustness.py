@@ -25,8 +25,8 @@ import math
 import numpy as np
 import pytest
 
-from codegen.build import ensure_built
-from harness import robustness as rb
+from sc_teleop.harness.build import ensure_built
+from sc_teleop.harness.checks import robustness as rb
 
 #: committed report values (double, 2-norm) and the asserted bounds (see the module docstring)
 REPORT_SUP = {"sc_pinv": 0.7838, "sc_nullspace": 127.9}
@@ -139,7 +139,7 @@ def test_nul_byte_line_is_rejected_alone_with_its_number(asan_exe):
 
 
 def test_robustness_subcommand_is_registered():
-    from codegen.cli import build_parser
+    from sc_teleop.harness.cli import build_parser
 
     args = build_parser().parse_args(["robustness", "--samples", "2000", "--seed", "3"])
     assert args.func is rb.cmd_robustness and args.samples == 2000 and args.seed == 3

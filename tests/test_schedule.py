@@ -15,8 +15,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from codegen.emit import generate_raw, postprocess
-from codegen.schedule import ScheduleError, schedule_body, schedule_file
+from sc_teleop.codegen.emit import generate_raw, postprocess
+from sc_teleop.codegen.schedule import ScheduleError, schedule_body, schedule_file
 
 
 def _function() -> ca.Function:

@@ -17,12 +17,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from codegen.build import build, build_dir
-from codegen.emit import emit, tree_digest
-from harness.compare import compare, make_samples
-from harness.model_runs import render, run_model
-from symbolic import load_model
-from symbolic.functions import Builder, UnsupportedForModel
+from sc_teleop.harness.build import build, shared_library_path
+from sc_teleop.codegen.emit import emit, tree_digest
+from sc_teleop.harness.compare import compare, make_samples
+from sc_teleop.harness.paper.runs import render, run_model
+from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.functions import Builder, UnsupportedForModel
 
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = {"panda": ROOT / "models" / "panda.toml", "ur5": ROOT / "models" / "ur5.toml"}
@@ -66,7 +66,7 @@ def test_compare(pipeline, precision):
 
 def test_reproduce_style_runs(pipeline):
     model, gen, _ = pipeline
-    lib = build_dir(generated=gen) / "libsct_shared.so"
+    lib = shared_library_path(gen)
     res = run_model(model, lib_path=lib)
     assert sorted(res.runs) == sorted(["pinv", "sc_pinv"] + (["sc_nullspace"] if model.n == 7 else []))
     assert sorted(res.c_runs) == sorted(res.runs)
@@ -99,7 +99,7 @@ def test_reproduce_style_runs_default_model():
 
 
 def test_bench_smoke(pipeline):
-    from codegen.bench import render, run_bench
+    from sc_teleop.harness.bench.benchmark import render, run_bench
 
     model, gen, _ = pipeline
     res = run_bench(1, True, progress=lambda m: None, model_file=MODELS[model.name], generated=gen)
@@ -131,7 +131,7 @@ def test_square_jacobian_sc_pinv_is_det_adj():
 def test_square_jacobian_sc_pinv_at_a_singularity_is_finite():
     """At rank J = 5 (found by harness/configs.SingularSearch) sc_pinv = l det(J) adj(J) S
     is finite and as small as det(J) (adj(J) has rank 1 there, det(J) = 0)."""
-    from harness.configs import SingularSearch
+    from sc_teleop.harness.configs import SingularSearch
 
     model = load_model(MODELS["ur5"])
     b = Builder(model)
@@ -162,7 +162,7 @@ def test_nullspace_laws_refused_for_n6():
 
 
 def test_cli_runs_rejects_bad_phi0():
-    r = subprocess.run([sys.executable, "-m", "codegen.cli", "runs", "--model", str(MODELS["ur5"]),
+    r = subprocess.run([sys.executable, "-m", "sc_teleop.harness.cli", "runs", "--model", str(MODELS["ur5"]),
                         "--phi0", "0", "1", "--no-report"], capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 2
     assert "phi0 needs 6 angles, got 2" in r.stderr

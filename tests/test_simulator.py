@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from harness import claims as cl
-from harness import reference as ref
-from harness.reproduce import cached_runs
-from harness.simulate import (DEFAULT_DT, PHI1, S_PAPER, STALL_RATIO, RunSpec, SimulationError,
+from sc_teleop.harness.paper import claims as cl
+from sc_teleop.harness import reference as ref
+from sc_teleop.harness.paper.reproduce import cached_runs
+from sc_teleop.harness.paper.simulate import (DEFAULT_DT, PHI1, S_PAPER, STALL_RATIO, RunSpec, SimulationError,
                               load_shared, make_backend, quat_mul, quat_rate, rotation_vector, simulate)
-from symbolic.functions import Builder
+from sc_teleop.symbolic.functions import Builder
 
 from conftest import unit_screws
 
@@ -57,7 +57,7 @@ def test_rotation_vector_is_the_axis_angle_of_the_quaternion():
 def test_unit_null_vector_law_matches_its_definition(model, functions):
     """phidot = x - u sbar_u c_u^T Ht_wphi x with u = n/|n| (eq. 13, unit reading), computed
     here literally with numpy from the reference, against the simulator's division-free form."""
-    from harness.simulate import unit_variant_law
+    from sc_teleop.harness.paper.simulate import unit_variant_law
 
     law = unit_variant_law(Builder(model), functions)
     sd = model.to_spacedyn()

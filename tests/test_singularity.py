@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import evaluate, unit_screws
-from harness.configs import AlgorithmicSearch, random_phi
+from sc_teleop.harness.configs import AlgorithmicSearch, random_phi
 
 SC_LAWS = ("sc_pinv", "sc_nullspace")
 
@@ -98,8 +98,8 @@ def test_non_sc_laws_non_finite_where_det_A_is_exactly_zero():
     exactly 0 in floating point (no float joint angle gives an exactly singular J, so the
     closed forms are evaluated on such a J directly)."""
     import casadi as ca
-    from symbolic import closed_forms as cf
-    from symbolic import laws
+    from sc_teleop.symbolic import closed_forms as cf
+    from sc_teleop.symbolic import laws
 
     rng = np.random.default_rng(3)
     J = rng.standard_normal((6, 7))

@@ -15,8 +15,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from codegen.api import _trig_c
-from symbolic import load_model, trig
+from sc_teleop.codegen.api import _trig_c
+from sc_teleop.symbolic import load_model, trig
 
 MODEL = load_model()
 N = MODEL.n
@@ -179,7 +179,7 @@ def test_derivatives_are_those_of_sin_and_cos():
 
 @pytest.mark.parametrize("n", [6, 7, 8, 9, 12, 13])
 def test_blocks_cover_every_joint(n):
-    from codegen.api import TRIG_BLOCK, trig_blocks
+    from sc_teleop.codegen.api import TRIG_BLOCK, trig_blocks
 
     b = trig_blocks(n)
     covered = {i for s in b for i in range(s, s + TRIG_BLOCK)}
@@ -188,6 +188,6 @@ def test_blocks_cover_every_joint(n):
 
 def test_generated_library_has_this_trig_loop():
     """generated/sct_d_api.c contains exactly the function this file tests."""
-    from codegen.build import GENERATED
+    from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
 
     assert "\n".join(_trig_c(MODEL, "sct_d_real")) in (GENERATED / "sct_d_api.c").read_text()

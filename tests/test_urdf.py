@@ -35,9 +35,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from symbolic import ModelError, load_model
-from symbolic.functions import Builder
-from symbolic.urdf import (
+from sc_teleop.symbolic import ModelError, load_model
+from sc_teleop.symbolic.functions import Builder
+from sc_teleop.symbolic.urdf import (
     axis_alignment,
     import_urdf,
     matrix_to_spacedyn_rpy,
@@ -661,7 +661,7 @@ def test_urdf_section(tmp_path):
 
 
 def _cli(*args, cwd=REPO):
-    return subprocess.run([sys.executable, "-m", "codegen.cli", "import-urdf", *map(str, args)], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "sc_teleop.harness.cli", "import-urdf", *map(str, args)], cwd=cwd,
                           capture_output=True, text=True, timeout=120)
 
 
@@ -699,7 +699,7 @@ def test_cli_writes_model_and_info_reads_it(tmp_path):
     text = out.read_text()
     assert text.startswith("# sc-teleop robot model written by `sc-teleop import-urdf`")
     assert "--mount 0 0.5 0 --tip ee_link --name ur5_small" in text
-    r = subprocess.run([sys.executable, "-m", "codegen.cli", "info", "--model", str(out)], cwd=REPO,
+    r = subprocess.run([sys.executable, "-m", "sc_teleop.harness.cli", "info", "--model", str(out)], cwd=REPO,
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and "ur5_small" in r.stdout, r.stderr
 
@@ -718,7 +718,7 @@ def _readme_commands() -> list[list[str]]:
 def test_shipped_models_are_current(tmp_path, monkeypatch, which):
     """The command in models/urdf/README.md reproduces the file byte for byte (run in a copy of
     the folder layout, so the command line written into the file is the same)."""
-    from codegen import cli
+    from sc_teleop.harness import cli
 
     (cmd,) = [c for c in _readme_commands() if c[-1] == f"models/{which}"]
     (tmp_path / "models" / "urdf").mkdir(parents=True)

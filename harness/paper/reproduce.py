@@ -15,12 +15,13 @@ import sys
 import time
 from pathlib import Path
 
-from harness import claims as cl
-from harness import figures
-from harness.simulate import DEFAULT_DT, SimulationError, Trajectory, load_shared, make_backend, simulate
+from sc_teleop.harness.paper import claims as cl
+from sc_teleop.harness.paper import figures
+from sc_teleop.harness.paper.simulate import DEFAULT_DT, SimulationError, Trajectory, load_shared, make_backend, simulate
 
-ROOT = Path(__file__).resolve().parent.parent
-DEFAULT_OUT = ROOT / "out" / "reproduce"
+from sc_teleop.harness.paths import out_dir
+
+OUT_SUB = "reproduce"
 REPORT = "reproduce.md"
 
 
@@ -63,7 +64,7 @@ def cached_runs(model, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: f
 
 def measure_all(model, runs: dict, unit: dict) -> list[cl.Claim]:
     """C1-C8 for the cofactor reading, then C3, C4, C8 for the unit null-vector reading."""
-    from symbolic.functions import Builder
+    from sc_teleop.symbolic.functions import Builder
 
     poses = Builder(model).body_poses()
     claims = cl.measure(runs, poses)
@@ -156,7 +157,7 @@ def write_report(path: Path, model, backend: str, dt: float, t_max: float, runs:
 
 def reproduce(out: Path, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: float = cl.T_MAX,
               model_path=None, csv: bool = True, quiet: bool = False) -> list[cl.Claim]:
-    from symbolic import load_model
+    from sc_teleop.symbolic import load_model
 
     progress = None if quiet else _progress
     t0 = time.perf_counter()
@@ -185,7 +186,7 @@ def cmd_reproduce(args) -> int:
     if not (args.dt > 0) or not (args.t_max > 0):
         print("sc-teleop: error: --dt and --t-max must be positive", file=sys.stderr)
         return 2
-    from symbolic import load_model
+    from sc_teleop.symbolic import load_model
 
     model = load_model(args.model)      # a ModelError becomes one line, exit 2, in codegen.cli
     if model.n != 7:
@@ -194,14 +195,14 @@ def cmd_reproduce(args) -> int:
         return 2
     try:
         if args.backend == "c":
-            from codegen.build import BuildError, ensure_built
+            from sc_teleop.harness.build import BuildError, ensure_built
 
             try:
                 ensure_built()
             except BuildError as e:
                 print(f"sc-teleop: error: {e}", file=sys.stderr)
                 return 2
-        reproduce(Path(args.out), args.backend, args.dt, args.t_max, args.model, not args.no_csv, args.quiet)
+        reproduce(out_dir(OUT_SUB, args.out), args.backend, args.dt, args.t_max, args.model, not args.no_csv, args.quiet)
     except SimulationError as e:
         print(f"sc-teleop: error: {e}", file=sys.stderr)
         return 2
@@ -210,9 +211,9 @@ def cmd_reproduce(args) -> int:
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("reproduce", help="the paper's runs, Figures 1-6 and the claims table")
-    p.add_argument("--out", default=str(DEFAULT_OUT), help="output folder (default: out/reproduce/)")
+    p.add_argument("--out", default=None, help=f"output folder (default: ./out/{OUT_SUB}/)")
     p.add_argument("--backend", choices=["casadi", "c"], default="casadi",
-                   help="CasADi Functions or the generated C in the loop (build/harness/libsct_shared.so)")
+                   help="CasADi Functions or the generated C in the loop (libsct_shared of the shipped generated/)")
     p.add_argument("--dt", type=float, default=DEFAULT_DT, help=f"RK4 step [s] (default {DEFAULT_DT:g})")
     p.add_argument("--t-max", type=float, default=cl.T_MAX, help=f"time limit per run [s] (default {cl.T_MAX:g})")
     p.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml)")
@@ -222,6 +223,6 @@ def register(subparsers) -> None:
 
 
 def main_job_step() -> int:
-    """`sc-teleop all`: reproduce with the defaults into out/reproduce/ (prints the claims table)."""
-    return cmd_reproduce(argparse.Namespace(out=str(DEFAULT_OUT), backend="casadi", dt=DEFAULT_DT,
+    """`sc-teleop all`: reproduce with the defaults into ./out/reproduce/ (prints the claims table)."""
+    return cmd_reproduce(argparse.Namespace(out=None, backend="casadi", dt=DEFAULT_DT,
                                             t_max=cl.T_MAX, model=None, no_csv=False, quiet=False))

@@ -22,7 +22,7 @@ inside the step where it happens by bisection on the step length, so the reporte
 Two back ends with one interface (``make_backend``): ``casadi`` (the named
 ``casadi.Function`` objects of ``symbolic.functions``, composed symbolically into one RK4
 step Function that ``mapaccum`` repeats ``CHUNK`` times per call), and ``c`` (the
-generated C, ``build/harness/libsct_shared.so``, called through ctypes at every RK4
+generated C, ``libsct_shared.so (harness.build.shared_library_path)``, called through ctypes at every RK4
 stage). Both integrate the same arithmetic; their trajectories agree to 1e-9.
 
 Null-vector reading (MATH.md section 5, open question): ``variant="cofactor"`` is the
@@ -47,8 +47,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from symbolic.functions import Builder
-from symbolic.model import Model
+from sc_teleop.symbolic.functions import Builder
+from sc_teleop.symbolic.model import Model
 
 #: the paper's command (SIMULATION STUDY): S = [-1/sqrt2, 0, -1/sqrt2, 0, 0, 0], l = 3, eps = 0.01
 S_PAPER = (-1.0 / math.sqrt(2.0), 0.0, -1.0 / math.sqrt(2.0), 0.0, 0.0, 0.0)
@@ -204,14 +204,10 @@ class CasadiBackend:
         return np.array(self.step(x, 0.0, ca.DM(spec.S), spec.ell, spec.param)[1]).ravel()
 
 
-def shared_library_path() -> Path:
-    from codegen.build import build_dir
-
-    return build_dir() / "libsct_shared.so"
-
-
 def load_shared(model: Model, path: Path | None = None) -> ctypes.CDLL:
     """libsct_shared.so, checked to be generated from ``model`` (same file sha256 and n)."""
+    from sc_teleop.harness.build import shared_library_path
+
     path = Path(path) if path is not None else shared_library_path()
     if not path.exists():
         raise SimulationError(f"{path} not found (run `sc-teleop build`)")

@@ -41,11 +41,10 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.simulate import (DEFAULT_DT, ELL_PAPER, EPS_PAPER, PHI1, STOP_STALLED, STOP_UNSTABLE, RunSpec,
+from sc_teleop.harness.paper.simulate import (DEFAULT_DT, ELL_PAPER, EPS_PAPER, PHI1, STOP_STALLED, STOP_UNSTABLE, RunSpec,
                               SimulationError, Trajectory, load_shared, make_backend, simulate)
 
-ROOT = Path(__file__).resolve().parent.parent
-DEFAULT_OUT = ROOT / "harness" / "reports"
+from sc_teleop.harness.paths import out_dir
 START_SAMPLES = 400
 START_SEED = 0
 T_MAX = 500.0
@@ -107,8 +106,8 @@ def _closed_forms_at(builder):
 
 def experiment(model, phi0=None) -> tuple[np.ndarray, tuple, float, float, float]:
     """(phi0, S, l, eps, det(A(phi0))) for ``model`` (module docstring)."""
-    from symbolic import load_model
-    from symbolic.functions import Builder
+    from sc_teleop.symbolic import load_model
+    from sc_teleop.symbolic.functions import Builder
 
     b = Builder(model)
     cf_at = _closed_forms_at(b)
@@ -236,14 +235,14 @@ def figure(res: ModelRuns, path: Path) -> None:
 
 
 def cmd_runs(args) -> int:
-    from symbolic import load_model
+    from sc_teleop.symbolic import load_model
 
     model = load_model(args.model)
     lib = None
     if args.generated is not None:
-        from codegen.build import build_dir
+        from sc_teleop.harness.build import shared_library_path
 
-        lib = build_dir(generated=args.generated) / "libsct_shared.so"
+        lib = shared_library_path(args.generated)
         if not lib.exists():
             print(f"sc-teleop: runs: {lib} not found (run `sc-teleop build --generated {args.generated}`)",
                   file=sys.stderr)
@@ -261,9 +260,9 @@ def cmd_runs(args) -> int:
     text = render(res, command)
     print(text)
     if not args.no_report:
-        out = Path(args.out)
+        out = out_dir("reports", args.out)
         out.mkdir(parents=True, exist_ok=True)
-        stem = Path(model.path).stem
+        stem = model.name
         (out / f"runs_{stem}.md").write_text(text.replace("\n\n| law", f"\n\n![runs](figures/runs_{stem}.png)\n\n| law", 1))
         (out / "figures").mkdir(exist_ok=True)
         figure(res, out / "figures" / f"runs_{stem}.png")
@@ -279,6 +278,6 @@ def register(subparsers) -> None:
                         "the generated C in the loop (check R4)")
     p.add_argument("--phi0", type=float, nargs="+", default=None, help="start configuration [rad]")
     p.add_argument("--t-max", type=float, default=T_MAX, help=f"time limit per run [s] (default {T_MAX:g})")
-    p.add_argument("--out", default=str(DEFAULT_OUT), help="report folder (default harness/reports)")
+    p.add_argument("--out", default=None, help="report folder (default ./out/reports): runs_<model>.md, figures/")
     p.add_argument("--no-report", action="store_true", help="print only")
     p.set_defaults(func=cmd_runs)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.simulate import Trajectory
+from sc_teleop.harness.paper.simulate import Trajectory
 
 #: the time axis of Figures 1-5 ends where the run has covered this share of its travel
 #: (the SC runs creep towards their stall for minutes; the CSV holds the whole run)

@@ -4,7 +4,7 @@ cmake_minimum_required(VERSION 3.13)
 project(sct_harness C)
 
 option(SCT_SANITIZE "Build with -fsanitize=address,undefined" OFF)
-set(SCT_GENERATED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../generated" CACHE PATH "folder written by sc-teleop generate")
+set(SCT_GENERATED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../../generated" CACHE PATH "folder written by sc-teleop generate")
 
 if(SCT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
@@ -25,10 +25,8 @@ set_target_properties(sct_shared PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON
 target_compile_options(sct_shared PRIVATE -Wall -Wextra -Wpedantic -Werror)
 target_link_libraries(sct_shared PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,sc_teleop>")
 
-# The fixed-rate teleoperation loop example (issue 5), when present.
-if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/teleop_loop.c")
-  add_executable(teleop_loop teleop_loop.c)
-  set_target_properties(teleop_loop PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
-  target_compile_options(teleop_loop PRIVATE -Wall -Wextra -Wpedantic -Werror)
-  target_link_libraries(teleop_loop PRIVATE sc_teleop)
-endif()
+# The fixed-rate teleoperation loop example.
+add_executable(teleop_loop teleop_loop.c)
+set_target_properties(teleop_loop PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_compile_options(teleop_loop PRIVATE -Wall -Wextra -Wpedantic -Werror)
+target_link_libraries(teleop_loop PRIVATE sc_teleop)

@@ -39,11 +39,10 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.simulate import EPS_PAPER, PHI1, PHI2, S_PAPER, quat_rate, wrap
-from symbolic.kinematics import rpy
+from sc_teleop.harness.paper.simulate import EPS_PAPER, PHI1, PHI2, S_PAPER, quat_rate, wrap
+from sc_teleop.symbolic.kinematics import rpy
 
 HALF_PI = math.pi / 2
-ROOT_MODELS = Path(__file__).resolve().parent.parent / "models"
 #: Qi(:,1) in multiples of pi/2 that are the 24 distinct axis-aligned rotations
 _QUARTERS = (0, 1, 2, -1)
 
@@ -89,7 +88,7 @@ THETA_BASE_MAX = math.radians(10.0)
 def link_gap(signs, yaws=None) -> float:
     """Angle [rad] between link n's attitude at phi1 and at phi2 relative to frame 1's mount
     (independent of Qi1, c0, ce and the masses)."""
-    from symbolic.kinematics import rot_z
+    from sc_teleop.symbolic.kinematics import rot_z
 
     yaws = yaws or (0,) * len(signs)
     Ra, Rb = np.eye(3), np.eye(3)
@@ -111,7 +110,7 @@ def static_mismatch(base, cand: Candidate) -> tuple[float, float]:
     phi1, travel along the line), positions relative to the system centroid with the base
     attitude held at E (numpy reference kinematics). On a run-3 path the first is the base
     rotation times the lever arm (~1 deg x 2.5 m), and the travel is positive."""
-    from harness import reference as ref
+    from sc_teleop.harness import reference as ref
 
     sd = candidate_model(base, cand).to_spacedyn()
     k1, k2 = ref.kinematics(sd, [1, 0, 0, 0], PHI1), ref.kinematics(sd, [1, 0, 0, 0], PHI2)
@@ -138,7 +137,7 @@ def run3_path(model, dt: float, horizon: float, law_fn=None):
     """Run 3 (sc_nullspace from phi1, l = 3, eps = 0.01) by RK4 as in harness.simulate:
     returns (t, phi rows, joint speed, max base rotation angle [rad])."""
     if law_fn is None:
-        from symbolic.functions import Builder
+        from sc_teleop.symbolic.functions import Builder
 
         law_fn = Builder(model).law("sc_nullspace")
     S = np.array(S_PAPER)
@@ -349,7 +348,7 @@ def report(res: dict, base_name: str) -> str:
 
 
 def cmd_identify(args) -> int:
-    from symbolic import load_model
+    from sc_teleop.symbolic import load_model
 
     base = load_model(args.model)
     signs = None

@@ -11,6 +11,8 @@ import sys
 
 import numpy as np
 
+from sc_teleop.harness.paths import SHIPPED_GENERATED, out_dir
+
 EXIT_USAGE = 2
 
 
@@ -20,8 +22,8 @@ def _fail(msg: str) -> int:
 
 
 def cmd_info(args) -> int:
-    from symbolic import build_functions, load_model  # noqa: F401  (load errors surface here)
-    from symbolic.functions import Builder
+    from sc_teleop.symbolic import build_functions, load_model  # noqa: F401  (load errors surface here)
+    from sc_teleop.symbolic.functions import Builder
 
     model = load_model(args.model)
     if args.json:
@@ -55,18 +57,13 @@ def _progress(msg: str) -> None:
 
 def cmd_generate(args) -> int:
     import time
-    from pathlib import Path
 
-    from symbolic import load_model
-
-    from .build import GENERATED
-    from .emit import emit, instruction_counts
+    from sc_teleop.codegen.emit import emit, instruction_counts
+    from sc_teleop.symbolic import load_model
 
     t0 = time.perf_counter()
     model = load_model(args.model)
-    out = Path(args.out) if args.out else GENERATED
-    if args.model is not None and args.out is None:
-        return _fail("--model needs --out (generated/ holds the default model's code)")
+    out = out_dir("generated", args.out)
     files = emit(model, out, progress=None if args.quiet else (lambda f: _progress(f"  emitting {f}")))
     dt = time.perf_counter() - t0
     counts = instruction_counts(model)
@@ -79,7 +76,7 @@ def cmd_generate(args) -> int:
 def cmd_build(args) -> int:
     import time
 
-    from .build import BuildError, build
+    from sc_teleop.harness.build import BuildError, build
 
     t0 = time.perf_counter()
     try:
@@ -91,18 +88,17 @@ def cmd_build(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from harness.compare import main_compare
-    from symbolic import load_model
+    from sc_teleop.harness.compare import main_compare
+    from sc_teleop.symbolic import load_model
 
-    from .build import BuildError, ensure_built
+    from sc_teleop.harness.build import BuildError, check_generated, ensure_built
 
     if args.samples < 1:
         return _fail("--samples must be at least 1")
     model = load_model(args.model)
     generated = args.generated
-    if args.model is not None and generated is None:
-        return _fail("--model needs --generated DIR (the folder `generate --model ... --out DIR` wrote)")
     try:
+        check_generated(model, generated)
         exe = ensure_built(sanitize=args.sanitize, generated=generated)
     except BuildError as e:
         return _fail(str(e))
@@ -112,12 +108,23 @@ def cmd_compare(args) -> int:
 
 
 def cmd_all(args) -> int:
-    """The main job: regenerate, build, compare (and, as they land, the paper's runs)."""
+    """The main job: regenerate into ./out/generated (and say whether it equals the shipped
+    generated/), build, compare both precisions, then the plugins' steps (reproduce)."""
+    from sc_teleop.codegen.emit import tree_digest
+
     ns = argparse.Namespace
+    gen = str(out_dir("generated"))
+
+    def same_as_shipped(_):
+        same = tree_digest(gen) == tree_digest(SHIPPED_GENERATED)
+        print(f"{gen} {'is identical to' if same else 'DIFFERS from'} the shipped {SHIPPED_GENERATED}")
+        return 0
+
     steps = [
-        ("generate", cmd_generate, ns(model=None, out=None, quiet=True)),
-        ("build", cmd_build, ns(sanitize=False, generated=None, verbose=False)),
-        ("compare", cmd_compare, ns(model=None, generated=None, samples=args.samples, precision="both",
+        ("generate", cmd_generate, ns(model=None, out=gen, quiet=True)),
+        ("generate (check)", same_as_shipped, None),
+        ("build", cmd_build, ns(sanitize=False, generated=gen, verbose=False)),
+        ("compare", cmd_compare, ns(model=None, generated=gen, samples=args.samples, precision="both",
                                     sanitize=False, seed=0, quiet=False)),
     ]
     for mod in _plugins():
@@ -142,13 +149,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     gen = sub.add_parser("generate", help="emit C (double and float) for a model")
     gen.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml)")
-    gen.add_argument("--out", default=None, help="output folder (default: generated/)")
+    gen.add_argument("--out", default=None, help="output folder (default: ./out/generated)")
     gen.add_argument("--quiet", action="store_true")
     gen.set_defaults(func=cmd_generate)
 
     bld = sub.add_parser("build", help="build the harness and the generated library (CMake)")
     bld.add_argument("--sanitize", action="store_true", help="build with -fsanitize=address,undefined")
-    bld.add_argument("--generated", default=None, help="generated folder (default: generated/)")
+    bld.add_argument("--generated", default=None, help="generated folder (default: the shipped generated/)")
     bld.add_argument("--verbose", action="store_true")
     bld.set_defaults(func=cmd_build)
 
@@ -173,8 +180,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 #: Modules that add subcommands: each has register(subparsers); a module may also define
 #: main_job_step() -> int, run by `sc-teleop all` after compare.
-PLUGINS = ("harness.reproduce", "harness.model_runs", "harness.identify", "codegen.embedded", "codegen.bench",
-           "harness.robustness", "harness.float_accuracy", "symbolic.urdf")
+PLUGINS = ("sc_teleop.harness.paper.reproduce", "sc_teleop.harness.paper.runs", "sc_teleop.harness.paper.identify",
+           "sc_teleop.harness.targets.embedded", "sc_teleop.harness.bench.benchmark",
+           "sc_teleop.harness.checks.robustness", "sc_teleop.harness.checks.float_accuracy", "sc_teleop.harness.import_urdf")
 
 
 def _plugins():
@@ -191,7 +199,7 @@ def _plugins():
 
 
 def main(argv: list[str] | None = None) -> int:
-    from symbolic.model import ModelError
+    from sc_teleop.symbolic.model import ModelError
 
     args = build_parser().parse_args(argv)
     try:

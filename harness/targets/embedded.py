@@ -5,7 +5,7 @@ Linux under qemu-arm against the x86-64 build.
    -mfloat-abi=hard, -O2 and -Os, -ffreestanding): per function the instruction count of
    CasADi's evaluation body and of the checked wrapper, flash, stack, the libm calls that
    remain. Fails (exit 1) on any double-precision helper, double math call, .f64
-   instruction, allocation or stdio symbol (codegen/cross.py says how each is measured).
+   instruction, allocation or stdio symbol (harness/targets/cross.py says how each is measured).
 2. Cross-ISA equivalence: sct_harness built for arm-linux-gnueabihf (static) and run under
    qemu-arm on the same rows as the x86-64 build: double results within 1e-12 relative
    (harness.compare's error measure with the typical-size floor), float results within
@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import cross
-from .build import GENERATED, ROOT
+from sc_teleop.harness.targets import cross
+from sc_teleop.harness.paths import SHIPPED_GENERATED, report_path
 
-REPORT = ROOT / "harness" / "reports" / "embedded.md"
+REPORT_NAME = "embedded.md"
 #: issue 5's targets for sc_nullspace (Cortex-M4F, -O2)
 TARGET_FUNCTION = "sc_nullspace"
 TARGET_OPT = "-O2"
@@ -137,7 +137,7 @@ class CrossRow:
 
 def specs_from_harness(exe_cmd: list[str]):
     """FunctionSpecs from ``sct_harness --list`` (what the built code says about itself)."""
-    from .emit import FunctionSpec
+    from sc_teleop.codegen.emit import FunctionSpec
 
     text = subprocess.run([*exe_cmd, "--list"], capture_output=True, text=True, check=True).stdout
     specs = []
@@ -173,10 +173,10 @@ def _run_rows(cmd: list[str], name: str, precision: str, rows: np.ndarray,
 def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: int = 50, seed: int = 0,
               progress=None) -> tuple[list[CrossRow], dict]:
     """The armhf harness under qemu-arm vs the x86-64 harness on the same rows."""
-    from harness import compare as hc
-    from symbolic import load_model
+    from sc_teleop.harness import compare as hc
+    from sc_teleop.symbolic import load_model
 
-    from .build import ensure_built
+    from sc_teleop.harness.build import ensure_built
 
     x86 = [str(ensure_built(generated=generated))]
     arm_exe = cross.build_armhf_harness(generated, progress=progress)
@@ -257,7 +257,7 @@ def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: 
 
 def _rel(path: str) -> str:
     try:
-        return str(Path(path).resolve().relative_to(ROOT))
+        return str(Path(path).resolve().relative_to(Path.cwd()))
     except ValueError:
         return str(path)
 
@@ -291,10 +291,10 @@ def cross_table(rows: list[CrossRow], meta: dict) -> str:
 # --- the command ------------------------------------------------------------------------------------
 
 def run(args) -> int:
-    from .build import BuildError
+    from sc_teleop.harness.build import BuildError
 
     progress = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
-    gen = Path(args.generated).resolve() if args.generated else GENERATED
+    gen = Path(args.generated).resolve() if args.generated else SHIPPED_GENERATED
     opts = list(cross.OPT_LEVELS) if args.opt == "both" else [f"-{args.opt}"]
     if args.samples < 1:
         print("sc-teleop: error: --samples must be at least 1", file=sys.stderr)
@@ -325,8 +325,8 @@ def run(args) -> int:
         ok &= all(r.ok for r in rows)
     text = "\n".join(parts)
     print(text)
-    if args.report:
-        path = Path(args.report)
+    if args.report is not None:
+        path = report_path(REPORT_NAME, args.report or None)
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text("# Embedded targets (written by `sc-teleop embedded --report`)\n\n"
                         "Regenerate with `sc-teleop embedded --report` after `sc-teleop generate`; every number "
@@ -353,8 +353,8 @@ def register(subparsers) -> None:
                                                               "(plus 10%% near-singular; default 500)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-qemu", action="store_true", help="skip the cross-ISA equivalence")
-    p.add_argument("--report", nargs="?", const=str(REPORT), default=None, metavar="FILE",
-                   help=f"also write the tables as markdown (default file: {REPORT.relative_to(ROOT)})")
+    p.add_argument("--report", nargs="?", const="", default=None, metavar="FILE",
+                   help=f"also write the tables as markdown (default file: ./out/reports/{REPORT_NAME})")
     p.add_argument("--require-targets", action="store_true",
                    help=f"exit 1 unless {TARGET_FUNCTION} meets issue 5's targets at {TARGET_OPT}")
     p.add_argument("--quiet", action="store_true", help="no progress messages")

@@ -28,7 +28,7 @@ Everything is measured from what ``generated/`` and ``symbolic/`` hold when it r
   (both precisions, -O2) there.
 
 The table goes to stdout and, with the machine's CPU model, compiler and versions, to
-harness/reports/bench.md (``--out``). ``--quick`` is the smoke mode (few inputs, few
+./out/reports/bench.md (``--out``). ``--quick`` is the smoke mode (few inputs, few
 iterations, the Pinocchio baseline with native flags only); it writes a report only when
 ``--out`` is given. Benchmarks are not unit tests: CI runs only the smoke mode.
 """
@@ -51,12 +51,13 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
-GENERATED = ROOT / "generated"
-BENCH_SRC = ROOT / "harness" / "bench"
-BUILD_ROOT = ROOT / "build"
-DEFAULT_OUT = ROOT / "harness" / "reports" / "bench.md"
-EIGEN_INC = Path("/usr/include/eigen3")
+from sc_teleop.harness.paths import BENCH_SOURCES as BENCH_SRC
+from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
+from sc_teleop.harness.paths import cache_root, report_path
+
+#: Eigen's headers: Debian's libeigen3-dev, or the cmeel-eigen wheel (the test extra)
+EIGEN_DIRS = (Path("/usr/include/eigen3"),)
+EIGEN_INSTALL = "pip install cmeel-eigen (or apt-get install libeigen3-dev)"
 
 #: (tag, flags, label); "native" is "ours" in the ratios
 FLAG_SETS = (("native", "-O2 -march=native", "C -O2 -march=native"), ("generic", "-O2", "C -O2"))
@@ -113,17 +114,31 @@ def pinocchio_prefix() -> Path:
     raise BenchError("Pinocchio's C++ headers not found: install the `pin` wheel (pip install pin)")
 
 
+def eigen_include() -> Path:
+    """The folder holding ``Eigen/Core``: the cmeel prefix of the pip wheels first, then Debian's."""
+    candidates = []
+    try:
+        import cmeel  # noqa: F401
+
+        candidates += [Path(p).parent / "cmeel.prefix" / "include" / "eigen3" for p in cmeel.__path__]
+    except ImportError:
+        pass
+    for c in candidates + list(EIGEN_DIRS):
+        if (c / "Eigen" / "Core").exists():
+            return c
+    raise BenchError(f"Eigen's headers not found: {EIGEN_INSTALL}")
+
+
 def check_eigen() -> None:
-    if not (EIGEN_INC / "Eigen" / "Core").exists():
-        raise BenchError(f"Eigen not found in {EIGEN_INC}: apt-get install libeigen3-dev")
+    eigen_include()
 
 
 def _eigen_version() -> str:
     try:
-        text = (EIGEN_INC / "Eigen" / "src" / "Core" / "util" / "Macros.h").read_text()
+        text = (eigen_include() / "Eigen" / "src" / "Core" / "util" / "Macros.h").read_text()
         v = [re.search(rf"#define EIGEN_{k}_VERSION (\d+)", text).group(1) for k in ("WORLD", "MAJOR", "MINOR")]
         return ".".join(v)
-    except (OSError, AttributeError):
+    except (OSError, AttributeError, BenchError):
         return "?"
 
 
@@ -187,7 +202,7 @@ def machine_info() -> dict[str, str]:
 def make_inputs(model, specs, n: int, seed: int) -> dict[str, np.ndarray]:
     """Rows of every function's inputs concatenated in declared order (one shared set of
     configurations; laws get their param)."""
-    from harness.configs import random_phi, random_quat
+    from sc_teleop.harness.configs import random_phi, random_quat
 
     rng = np.random.default_rng(seed)
     quat, phi = random_quat(rng, n), random_phi(rng, n, model.n)
@@ -239,10 +254,10 @@ def build(tag: str, flags: str, targets: list[str], jobs: int, gen: Path = GENER
     if shutil.which("make") is None:
         raise BenchError("make not found on PATH")
     tools = f"{flags}\n{os.environ.get('CC', 'cc')}\n{os.environ.get('CXX', 'c++')}\n{cpu_info()}\n"
-    bdir = _fresh_dir(BUILD_ROOT / f"bench-{prefix}{tag}", tools + f"{gen}\n")
-    pin_dir = _fresh_dir(BUILD_ROOT / f"bench-pin-{tag}", tools)
+    bdir = _fresh_dir(cache_root() / f"bench-{prefix}{tag}", tools + f"{gen}\n")
+    pin_dir = _fresh_dir(cache_root() / f"bench-pin-{tag}", tools)
     cmd = ["make", "-C", str(BENCH_SRC), f"-j{jobs}", f"BUILD={bdir}", f"OPT={flags}", f"GEN={gen}",
-           f"EIGEN_INC={EIGEN_INC}", f"CC={os.environ.get('CC', 'cc')}", f"CXX={os.environ.get('CXX', 'c++')}",
+           f"EIGEN_INC={eigen_include()}", f"CC={os.environ.get('CC', 'cc')}", f"CXX={os.environ.get('CXX', 'c++')}",
            f"PIN_OBJ={pin_dir / 'pin_baseline.o'}"]
     if any("pin" in t for t in targets):
         cmd.append(f"PIN_PREFIX={pinocchio_prefix()}")
@@ -312,6 +327,7 @@ class Results:
     regen: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     command: str = ""
+    model_name: str = ""
 
 
 # --------------------------------------------------------------------------- measurements
@@ -362,9 +378,9 @@ def split_args(spec, rows: np.ndarray) -> list[tuple]:
 
 
 def regen_compile(jobs: int, model=None, gen_dir: Path = GENERATED) -> dict[str, float]:
-    from symbolic import load_model
+    from sc_teleop.symbolic import load_model
 
-    from .emit import emit, tree_digest
+    from sc_teleop.codegen.emit import emit, tree_digest
 
     model = load_model() if model is None else model
     with tempfile.TemporaryDirectory(prefix="sct-bench-regen-") as tmp:
@@ -386,11 +402,11 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print,
     `sc-teleop generate --model ... --out DIR` wrote). The Pinocchio + Eigen baseline is
     the sc_nullspace law and runs for n = 7 models; for other n the generated sc_pinv is
     checked against the numpy reference instead."""
-    from harness import reference as ref
-    from symbolic import load_model
-    from symbolic.functions import Builder
+    from sc_teleop.harness import reference as ref
+    from sc_teleop.symbolic import load_model
+    from sc_teleop.symbolic.functions import Builder
 
-    from .emit import flat_functions, instruction_counts
+    from sc_teleop.codegen.emit import flat_functions, instruction_counts
 
     gen = Path(generated).resolve() if generated is not None else GENERATED
     if not (gen / "Makefile").exists():
@@ -411,6 +427,7 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print,
     if not m or m.group(1) != model.sha256:
         raise BenchError(f"{gen} was emitted from a different model file than {model.path}: "
                          f"run `sc-teleop generate{'' if model_file is None else ' --model ... --out ' + str(gen)}`")
+    res.model_name = model.name
     res.info["model"] = f"{model.name} (n = {model.n}, {Path(model.path).name}, sha256 {model.sha256[:16]})"
     with_pin = model.n == 7
     tag_prefix = "" if model_file is None else f"{model.name}-"
@@ -422,7 +439,7 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print,
     builds = {}
     for tag, flags, _ in FLAG_SETS:
         targets = ["sct_bench"] + (["sct_pin_bench"] if with_pin and (tag == "native" or not quick) else [])
-        progress(f"building {BUILD_ROOT / ('bench-' + tag_prefix + tag)} ({flags}): {', '.join(targets)}")
+        progress(f"building {cache_root() / ('bench-' + tag_prefix + tag)} ({flags}): {', '.join(targets)}")
         t0 = time.perf_counter()
         builds[tag] = (build(tag, flags, targets, jobs, gen, tag_prefix), targets)
         progress(f"  ({time.perf_counter() - t0:.0f} s)")
@@ -587,7 +604,7 @@ def render_report(res: Results, table: str) -> str:
     out = [
         "# sc-teleop bench",
         "",
-        "Written by `sc-teleop bench` (codegen/bench.py); regenerate with that command, do not edit.",
+        "Written by `sc-teleop bench` (harness/bench/benchmark.py); regenerate with that command, do not edit.",
         "",
         f"- date: {i['date']}",
         f"- CPU: {i['cpu']}",
@@ -670,8 +687,8 @@ def cmd_bench(args) -> int:
         print(f"check: {c}")
     for n in res.notes:
         print(f"note: {n}")
-    default_out = DEFAULT_OUT if args.model is None else DEFAULT_OUT.with_name(f"bench_{Path(args.model).stem}.md")
-    out = Path(args.out) if args.out else (None if args.quick else default_out)
+    name = "bench.md" if args.model is None else f"bench_{res.model_name}.md"
+    out = report_path(name, args.out) if args.out or not args.quick else None
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(render_report(res, table))
@@ -685,9 +702,9 @@ def register(subparsers) -> None:
                    help=f"timed repeats per measurement (default {REPEATS}, quick {REPEATS_QUICK})")
     p.add_argument("--quick", action="store_true",
                    help="smoke mode: few inputs and iterations; writes a report only with --out")
-    p.add_argument("--out", default=None, help=f"report file (default {DEFAULT_OUT.relative_to(ROOT)})")
+    p.add_argument("--out", default=None, help="report file (default ./out/reports/bench.md, bench_<model>.md for --model)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random inputs")
     p.add_argument("--model", default=None,
-                   help="TOML model file (default: models/rrc7.toml); report harness/reports/bench_<stem>.md")
+                   help="TOML model file (default: models/rrc7.toml)")
     p.add_argument("--generated", default=None, help="generated folder of --model (`generate --model M --out DIR`)")
     p.set_defaults(func=cmd_bench)

@@ -1,14 +1,15 @@
 #!/bin/sh
 # Build the libFuzzer target for the harness parser with ASan + UBSan and run it for
-# SECONDS (default 60) from the seed corpus in harness/fuzz/corpus/ (written if missing).
+# SECONDS (default 60) from a seed corpus in $OUT/corpus/ (written if missing).
 # Needs clang with -fsanitize=fuzzer (Debian: apt-get install clang). Not part of CI.
 set -e
-ROOT=$(cd "$(dirname "$0")/../.." && pwd)
-OUT=${OUT:-$ROOT/build/libfuzzer}
+ROOT=$(cd "$(dirname "$0")/../../.." && pwd)
+GEN=${GEN:-$ROOT/generated}
+OUT=${OUT:-${SC_TELEOP_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/sc-teleop}/libfuzzer}
 SECONDS_=${1:-60}
 mkdir -p "$OUT/corpus"
 clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
-    -I "$ROOT/generated" "$ROOT/harness/fuzz/fuzz_parser.c" "$ROOT"/generated/sct_[df]_*.c "$ROOT/generated/sct_info.c" \
+    -I "$GEN" "$ROOT/harness/c/fuzz/fuzz_parser.c" "$GEN"/sct_[df]_*.c "$GEN/sct_info.c" \
     -lm -o "$OUT/fuzz_parser"
 printf '\0001 0 0 0 0 0 0 0 0 0 0\n' > "$OUT/corpus/kin"
 printf '\0021 0 0 0 0 -1.5 0 1.5 0 1.5 0 -0.7 0 -0.7 0 0 0 3 0.01\n' > "$OUT/corpus/scn"

@@ -35,7 +35,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .build import BUILD_ROOT, GENERATED, HARNESS_SRC
+from sc_teleop.harness.paths import C_SOURCES, SHIPPED_GENERATED, cache_root
 
 M4_TRIPLE = "arm-none-eabi"
 LINUX_TRIPLE = "arm-linux-gnueabihf"
@@ -350,7 +350,7 @@ def _stack_chain(root: str, frames: dict[str, int], graph: dict[str, set]) -> tu
 
 def build_m4(generated: str | Path | None = None, opts=OPT_LEVELS, jobs: int | None = None,
              progress=None) -> M4Report:
-    gen = Path(generated).resolve() if generated is not None else GENERATED
+    gen = Path(generated).resolve() if generated is not None else SHIPPED_GENERATED
     gcc, objdump, nm, size = (tool(M4_TRIPLE, t) for t in ("gcc", "objdump", "nm", "size"))
     names = function_names(gen)
     srcs = [s for s in sources(gen) if s.startswith("sct_f_") or not s.startswith("sct_d_")]
@@ -368,7 +368,7 @@ def build_m4(generated: str | Path | None = None, opts=OPT_LEVELS, jobs: int | N
     for opt in opts:
         flags = M4_CPU + [opt] + M4_COMMON
         # objects are cached by (flags, compiler, header, source) and the links by all objects
-        cdir = BUILD_ROOT / "embedded" / f"cortex-m4{opt}-{_digest(gen, ['sc_teleop.h'], flags + [version])}"
+        cdir = cache_root() / "embedded" / f"cortex-m4{opt}-{_digest(gen, ['sc_teleop.h'], flags + [version])}"
         odir = cdir / f"link-{_digest(gen, srcs, [])}"
         odir.mkdir(parents=True, exist_ok=True)
 
@@ -493,13 +493,13 @@ def build_m4(generated: str | Path | None = None, opts=OPT_LEVELS, jobs: int | N
 def build_armhf_harness(generated: str | Path | None = None, progress=None) -> Path:
     """sct_harness for arm-linux-gnueabihf, static, ``-O2 -std=c99`` (no -ffp-contract
     flag: -std=c99 implies off; the fused-instruction count of the result is checked)."""
-    gen = Path(generated).resolve() if generated is not None else GENERATED
+    gen = Path(generated).resolve() if generated is not None else SHIPPED_GENERATED
     gcc = tool(LINUX_TRIPLE, "gcc")
     srcs = sources(gen)
     flags = ["-O2", "-std=c99", "-static", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
     version = _run([gcc, "--version"]).splitlines()[0]
-    h = _digest(gen, srcs, flags + [version, (HARNESS_SRC / "sct_harness.c").read_text()])
-    odir = BUILD_ROOT / "armhf" / h
+    h = _digest(gen, srcs, flags + [version, (C_SOURCES / "sct_harness.c").read_text()])
+    odir = cache_root() / "armhf" / h
     exe = odir / "sct_harness"
     if exe.exists():
         return exe
@@ -514,7 +514,7 @@ def build_armhf_harness(generated: str | Path | None = None, progress=None) -> P
         return obj
 
     with ThreadPoolExecutor(max_workers=jobs) as ex:
-        objs = list(ex.map(cc, [HARNESS_SRC / "sct_harness.c"] + [gen / s for s in srcs]))
+        objs = list(ex.map(cc, [C_SOURCES / "sct_harness.c"] + [gen / s for s in srcs]))
     tmp = odir / "sct_harness.tmp"
     _run([gcc, "-static", *map(str, objs), "-lm", "-o", str(tmp)])
     tmp.replace(exe)

@@ -32,6 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sc_teleop.harness.paths import report_path
+
 LAWS = ("sc_pinv", "sc_nullspace")
 EPS = 0.01
 ELL = 1.0
@@ -40,7 +42,7 @@ DET_BINS = [(10.0 ** -k, 10.0 ** -(k + 1)) for k in range(12)]
 #: c^T c bins [kg^2 m^4]: (hi, lo); hi = inf for ">= 1"; the last spans two decades
 CTC_BINS = [(np.inf, 1.0)] + [(10.0 ** -k, 10.0 ** -(k + 1)) for k in range(6)] + [(1e-6, 1e-8)]
 DIAG_PER_BIN = 50
-REPORT = Path(__file__).resolve().parent / "reports" / "float_accuracy.md"
+REPORT_NAME = "float_accuracy.md"
 
 #: The precision a user can count on (README_float.md), checked by the command on every
 #: run and asserted by tests/test_float_accuracy.py: (group, lowest bin edge, laws,
@@ -96,10 +98,10 @@ def _bisect_out(fdet, ps: np.ndarray, u: np.ndarray, target: float, iters: int =
 
 def make_samples(per_bin: int, seed: int, det_bins=DET_BINS, ctc_bins=CTC_BINS, progress=None):
     """(samples, typical det(A)): per_bin samples in every det(A) and c^T c bin."""
-    from harness.compare import api_normalized
-    from harness.configs import AlgorithmicSearch, SingularSearch, random_phi, random_quat
-    from symbolic import load_model
-    from symbolic.functions import Builder
+    from sc_teleop.harness.compare import api_normalized
+    from sc_teleop.harness.configs import AlgorithmicSearch, SingularSearch, random_phi, random_quat
+    from sc_teleop.symbolic import load_model
+    from sc_teleop.symbolic.functions import Builder
 
     rng = np.random.default_rng(seed)
     model = load_model()
@@ -153,12 +155,12 @@ def make_samples(per_bin: int, seed: int, det_bins=DET_BINS, ctc_bins=CTC_BINS, 
 
 
 class CLaws:
-    """sct_d_<law> and sct_f_<law> of build/harness/libsct_shared.so through ctypes."""
+    """sct_d_<law> and sct_f_<law> of libsct_shared.so (harness.build.shared_library_path) through ctypes."""
 
     def __init__(self):
-        from codegen.build import ensure_built
-        from harness.simulate import load_shared
-        from symbolic import load_model
+        from sc_teleop.harness.build import ensure_built
+        from sc_teleop.harness.paper.simulate import load_shared
+        from sc_teleop.symbolic import load_model
 
         ensure_built()
         self.lib = load_shared(load_model())
@@ -299,8 +301,8 @@ def alt_jacobian(builder):
     shipped J against this previous form. Identical in exact arithmetic."""
     import casadi as ca
 
-    from symbolic.kinematics import point_jacobians, skew
-    from symbolic.momentum import inv3_spd
+    from sc_teleop.symbolic.kinematics import point_jacobians, skew
+    from sc_teleop.symbolic.momentum import inv3_spd
 
     ch, mom, n = builder.ch, builder.mom, builder.model.n
     J_Te, _ = point_jacobians(ch, n, ch.p_e)
@@ -318,13 +320,13 @@ class _ProtoX:
 
         import casadi as ca
 
-        from codegen.emit import generate_raw, postprocess
-        from symbolic import closed_forms as cf
+        from sc_teleop.codegen.emit import generate_raw, postprocess
+        from sc_teleop.symbolic import closed_forms as cf
 
         Sb = ca.SX.sym("Sb", 6)
         rows = [[J[i, k] for k in range(J.shape[1])] for i in range(6)]
         if output == "x":
-            from symbolic.functions import LAW_REFLECTIONS, SX_OPS
+            from sc_teleop.symbolic.functions import LAW_REFLECTIONS, SX_OPS
 
             x = ca.vertcat(*cf.householder_sc(SX_OPS, rows, [Sb[i] for i in range(6)], False,
                                               LAW_REFLECTIONS if len(rows[0]) == 7 else None)[0])
@@ -355,9 +357,9 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
     on J from several sources, against the double C. Returns (table lines, {column: {bin: (median, max)}})."""
     import casadi as ca
 
-    from symbolic import closed_forms as cf
-    from symbolic import load_model
-    from symbolic.functions import Builder
+    from sc_teleop.symbolic import closed_forms as cf
+    from sc_teleop.symbolic import load_model
+    from sc_teleop.symbolic.functions import Builder
 
     samples, _ = make_samples(per_bin, seed, DET_BINS, [], progress)
     # CasADi's cos and sin, as the float library has them (the prototypes below are emitted in float)
@@ -379,7 +381,7 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
     proto_Jalt = _ProtoX(b, Jalt, "altJ_J", Path(tmpdir.name), output="J")
     ulps_alt = ([], [])
 
-    from symbolic.functions import LAW_REFLECTIONS
+    from sc_teleop.symbolic.functions import LAW_REFLECTIONS
 
     def _ops(dt):
         return (lambda v: dt(np.sqrt(v)), lambda a, b_: dt(max(a, b_)), lambda v: dt(abs(v)),
@@ -502,13 +504,14 @@ def cmd_float_accuracy(args) -> int:
         k = min(args.per_bin, DIAG_PER_BIN)
         diag = (diagnose(k, args.seed, progress)[0], k)
     argv = ["sc-teleop", "float-accuracy", "--per-bin", str(args.per_bin), "--seed", str(args.seed)]
-    argv += (["--diagnose"] if args.diagnose else []) + (["--report"] if args.report else [])
+    argv += (["--diagnose"] if args.diagnose else []) + (["--report"] if args.report is not None else [])
     text = render(res, argv, time.perf_counter() - t0, diag)
     print(text)
-    if args.report:
-        REPORT.parent.mkdir(parents=True, exist_ok=True)
-        REPORT.write_text(text)
-        print(f"wrote {REPORT}", file=sys.stderr)
+    if args.report is not None:
+        path = report_path(REPORT_NAME, args.report or None)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+        print(f"wrote {path}", file=sys.stderr)
     return 0 if all(r[-1] for r in res.check()) else 1
 
 
@@ -516,7 +519,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("float-accuracy", help="float vs double C of sc_pinv, sc_nullspace, binned by det(A) and c^T c")
     p.add_argument("--per-bin", type=int, default=200, help="configurations per bin (default 200)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--report", action="store_true", help=f"also write {REPORT.relative_to(REPORT.parents[2])}")
+    p.add_argument("--report", nargs="?", const="", default=None, metavar="FILE",
+                   help=f"also write the report (default file: ./out/reports/{REPORT_NAME})")
     p.add_argument("--diagnose", action="store_true",
                    help=f"also the float-formulation experiments (sc_pinv, min(per-bin, {DIAG_PER_BIN}) per det(A) bin)")
     p.add_argument("--quiet", action="store_true", help="no progress messages")

@@ -28,13 +28,14 @@
    exactly one output line, no sanitizer report, exit status 0 or 2. NUL bytes are fuzzed
    separately (``nul_byte_check``): the harness misreports them (see the report).
 
-``--report`` writes harness/reports/robustness.md.
+``--report`` writes ./out/reports/robustness.md (or the file named).
 """
 
 from __future__ import annotations
 
 import ctypes
 import math
+import os
 import re
 import subprocess
 import sys
@@ -45,8 +46,9 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
-REPORT = ROOT / "harness" / "reports" / "robustness.md"
+from sc_teleop.harness.paths import C_SOURCES, cache_root, report_path
+
+REPORT_NAME = "robustness.md"
 LAWS = ("pinv", "nullspace", "sc_pinv", "sc_nullspace", "dls")
 SC_LAWS = ("sc_pinv", "sc_nullspace")
 EPS = 0.01          # sc_nullspace clamp (the paper's)
@@ -67,8 +69,8 @@ class CLib:
     """The five laws and closed_forms of libsct_shared.so in double and float."""
 
     def __init__(self, model=None, path=None):
-        from harness.simulate import load_shared
-        from symbolic import load_model
+        from sc_teleop.harness.paper.simulate import load_shared
+        from sc_teleop.symbolic import load_model
 
         self.model = model if model is not None else load_model()
         self.lib = load_shared(self.model, path)
@@ -241,7 +243,7 @@ class BoundResult:
 
 def singular_points(builder, rng, k_kin: int = 6, k_alg: int = 4):
     """Root-found points of det(A) = 0 and of c = 0 (J regular there)."""
-    from harness.configs import AlgorithmicSearch, SingularSearch, random_phi
+    from sc_teleop.harness.configs import AlgorithmicSearch, SingularSearch, random_phi
 
     ss = SingularSearch(builder)
     typical = ss.typical_det(rng, 200)
@@ -262,8 +264,8 @@ def singular_points(builder, rng, k_kin: int = 6, k_alg: int = 4):
 
 def search_bound(samples: int = 1_000_000, c_samples: int = 100_000, seed: int = 0, starts: int = 6,
                  nm_iters: int = 400, lib: CLib | None = None, progress=None) -> BoundResult:
-    from harness.configs import random_phi
-    from symbolic.functions import Builder
+    from sc_teleop.harness.configs import random_phi
+    from sc_teleop.symbolic.functions import Builder
 
     t0 = time.perf_counter()
     lib = lib if lib is not None else CLib()
@@ -395,7 +397,7 @@ def ray_table(rows, title) -> str:
 def wrist_aligned(model) -> list[tuple[str, np.ndarray, float]]:
     """Configurations where two joint axes i, i+2 are parallel: z_i and z_{i+2} are related by
     frame i+1's rotation only, so scan phi_{i+1}. Returns (name, phi, |z_i x z_{i+2}|)."""
-    from symbolic.kinematics import rot_x, rot_y
+    from sc_teleop.symbolic.kinematics import rot_x, rot_y
 
     def rz(t):
         c, s = math.cos(t), math.sin(t)
@@ -454,7 +456,7 @@ def _expect_ok(law, ell_sane=True) -> set:
 
 
 def exact_singular_checks(lib: CLib, seed: int = 1, k_kin: int = 3, k_alg: int = 2) -> list[Check]:
-    from symbolic.functions import Builder
+    from sc_teleop.symbolic.functions import Builder
 
     rng = np.random.default_rng(seed)
     builder = Builder(lib.model)
@@ -757,7 +759,7 @@ def nul_byte_check(exe: Path) -> dict:
 
 
 def run_libfuzzer(seconds: float) -> str:
-    """Build and run harness/fuzz/fuzz_parser.c (libFuzzer + ASan + UBSan) for ``seconds``;
+    """Build and run harness/c/fuzz/fuzz_parser.c (libFuzzer + ASan + UBSan) for ``seconds``;
     a one-line summary for the report."""
     import shutil
 
@@ -765,16 +767,17 @@ def run_libfuzzer(seconds: float) -> str:
         return ("not run: clang is not installed (no -fsanitize=fuzzer); the Python-driven corpus under gcc's "
                 "ASan + UBSan stands in for it")
     if seconds <= 0:
-        return "not run in this report (`sc-teleop robustness --libfuzzer SECONDS` or harness/fuzz/run_libfuzzer.sh)"
-    r = subprocess.run(["sh", str(ROOT / "harness" / "fuzz" / "run_libfuzzer.sh"), str(int(seconds))],
-                       capture_output=True, text=True, timeout=seconds + 600)
+        return "not run in this report (`sc-teleop robustness --libfuzzer SECONDS` or harness/c/fuzz/run_libfuzzer.sh)"
+    r = subprocess.run(["sh", str(C_SOURCES / "fuzz" / "run_libfuzzer.sh"), str(int(seconds))],
+                       capture_output=True, text=True, timeout=seconds + 600,
+                       env={**os.environ, "OUT": str(cache_root() / "libfuzzer")})
     text = r.stdout + r.stderr
     runs = re.search(r"Done (\d+) runs in (\d+) second", text)
     cov = re.findall(r"cov: (\d+) ft: (\d+)", text)
     crash = "ERROR: AddressSanitizer" in text or "runtime error" in text or "deadly signal" in text
     if r.returncode != 0 or not runs:
         return f"FAILED (exit {r.returncode}{', crash found' if crash else ''}): {text.strip().splitlines()[-1:]}"
-    return (f"harness/fuzz/fuzz_parser.c (the harness main() fed by fmemopen, clang -fsanitize=fuzzer,address,"
+    return (f"harness/c/fuzz/fuzz_parser.c (the harness main() fed by fmemopen, clang -fsanitize=fuzzer,address,"
             f"undefined): {runs.group(1)} runs in {runs.group(2)} s, coverage {cov[-1][0] if cov else '?'} edges / "
             f"{cov[-1][1] if cov else '?'} features, no crash and no sanitizer report")
 
@@ -852,8 +855,8 @@ class CLibModelName:
 
 
 def cmd_robustness(args) -> int:
-    from codegen.build import BuildError, build, ensure_built
-    from harness.simulate import SimulationError
+    from sc_teleop.harness.build import BuildError, build, ensure_built
+    from sc_teleop.harness.paper.simulate import SimulationError
 
     if args.samples < 1000 or args.c_samples < 1:
         print("sc-teleop: error: --samples must be at least 1000 and --c-samples at least 1", file=sys.stderr)
@@ -862,8 +865,7 @@ def cmd_robustness(args) -> int:
     t0 = time.perf_counter()
     try:
         ensure_built()
-        asan = build(sanitize=True) if not Path(ROOT / "build" / "harness-asan" / "sct_harness").exists() \
-            else ensure_built(sanitize=True)
+        asan = ensure_built(sanitize=True)
         lib = CLib()
     except (BuildError, SimulationError) as e:
         print(f"sc-teleop: error: {e}", file=sys.stderr)
@@ -896,23 +898,25 @@ def cmd_robustness(args) -> int:
     lf = run_libfuzzer(args.libfuzzer)
     print(f"libFuzzer: {lf}")
     if args.report is not None:
-        write_report(Path(args.report), res, checks, qp, fz, nul, time.perf_counter() - t0, lf)
-        print(f"wrote {args.report}")
+        path = report_path(REPORT_NAME, args.report or None)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_report(path, res, checks, qp, fz, nul, time.perf_counter() - t0, lf)
+        print(f"wrote {path}")
     return 0 if (n_fail == 0 and not qp and not fz.problems) else 1
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("robustness", help="bounded SC output, no NaN/Inf, parser fuzz (issue 7)")
+    p = subparsers.add_parser("robustness", help="bounded SC output, no NaN/Inf, parser fuzz")
     p.add_argument("--samples", type=int, default=1_000_000, help="random configurations screened (default 1e6)")
     p.add_argument("--c-samples", type=int, default=100_000,
                    help="of those, evaluated through the C in both precisions (default 1e5)")
     p.add_argument("--starts", type=int, default=16, help="Nelder-Mead starts from the worst samples (default 16)")
     p.add_argument("--nm-iters", type=int, default=600, help="Nelder-Mead iterations per start (default 600)")
     p.add_argument("--libfuzzer", type=float, default=0.0, metavar="SECONDS",
-                   help="also build and run the libFuzzer target (harness/fuzz/, needs clang) for SECONDS")
+                   help="also build and run the libFuzzer target (harness/c/fuzz/, needs clang) for SECONDS")
     p.add_argument("--fuzz-lines", type=int, default=100_000, help="fuzz lines (default 1e5)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--report", nargs="?", const=str(REPORT), default=None, metavar="FILE",
-                   help=f"write the report (default file: {REPORT.relative_to(ROOT)})")
+    p.add_argument("--report", nargs="?", const="", default=None, metavar="FILE",
+                   help=f"write the report (default file: ./out/reports/{REPORT_NAME})")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=cmd_robustness)

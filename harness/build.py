@@ -1,0 +1,102 @@
+"""Build the C harness (sct_harness, libsct_shared, teleop_loop) and the generated
+library it links, with CMake, in a cache folder keyed by the sources (harness.paths)."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from sc_teleop.harness.paths import C_SOURCES, SHIPPED_GENERATED, cache_dir, prune, tree_hash
+
+
+class BuildError(RuntimeError):
+    pass
+
+
+def generated_dir(generated: str | Path | None = None) -> Path:
+    """The generated folder to build: ``generated`` or the shipped one."""
+    return Path(generated).resolve() if generated is not None else SHIPPED_GENERATED
+
+
+def build_dir(sanitize: bool = False, generated: str | Path | None = None) -> Path:
+    """The build folder for these sources: the same sources give the same folder."""
+    kind = "harness-asan" if sanitize else "harness"
+    gen = generated_dir(generated)
+    if not gen.is_dir():
+        raise BuildError(f"{gen}: no such folder (run `sc-teleop generate --out {gen}` first)")
+    return cache_dir(kind, tree_hash(gen, C_SOURCES, f"sanitize={sanitize}"))
+
+
+def harness_path(sanitize: bool = False, generated: str | Path | None = None) -> Path:
+    return build_dir(sanitize, generated) / "sct_harness"
+
+
+def shared_library_path(generated: str | Path | None = None) -> Path:
+    return build_dir(False, generated) / "libsct_shared.so"
+
+
+def build(sanitize: bool = False, generated: str | Path | None = None, quiet: bool = True,
+          jobs: int | None = None) -> Path:
+    """Configure and build ``sct_harness`` against ``generated`` (default: the shipped C)."""
+    if shutil.which("cmake") is None:
+        raise BuildError("cmake not found on PATH")
+    gen = generated_dir(generated)
+    if not (gen / "CMakeLists.txt").exists():
+        raise BuildError(f"{gen}: no generated sources (run `sc-teleop generate --out {gen}` first)")
+    bdir = build_dir(sanitize, generated)
+    cfg = [
+        "cmake", "-S", str(C_SOURCES), "-B", str(bdir),
+        f"-DCMAKE_BUILD_TYPE={'RelWithDebInfo' if sanitize else 'Release'}",
+        f"-DSCT_SANITIZE={'ON' if sanitize else 'OFF'}",
+        f"-DSCT_GENERATED_DIR={gen}",
+    ]
+    jobs = jobs or os.cpu_count() or 2
+    for cmd in (cfg, ["cmake", "--build", str(bdir), "-j", str(jobs)]):
+        r = subprocess.run(cmd, capture_output=quiet, text=True)
+        if r.returncode != 0:
+            detail = (r.stdout or "")[-3000:] + (r.stderr or "")[-3000:] if quiet else ""
+            raise BuildError(f"{' '.join(cmd[:3])} failed (exit {r.returncode})\n{detail}")
+    exe = bdir / "sct_harness"
+    if not exe.exists():
+        raise BuildError(f"{exe} was not produced")
+    prune(bdir.parent.name)
+    return exe
+
+
+def ensure_built(sanitize: bool = False, generated: str | Path | None = None) -> Path:
+    """The harness for these sources, built if no cached build of them exists."""
+    exe = harness_path(sanitize, generated)
+    if exe.exists():
+        os.utime(exe.parent)          # most recently used, for prune
+        return exe
+    print(f"building {exe} ...", file=sys.stderr)
+    return build(sanitize, generated)
+
+
+def header_model(generated: str | Path | None = None) -> tuple[str, str]:
+    """(SCT_MODEL_NAME, SCT_MODEL_SHA256) of a generated folder's header."""
+    gen = generated_dir(generated)
+    try:
+        header = (gen / "sc_teleop.h").read_text()
+    except OSError:
+        raise BuildError(f"{gen}: no sc_teleop.h (run `sc-teleop generate --out {gen}` first)") from None
+    name = re.search(r'#define SCT_MODEL_NAME "([^"]*)"', header)
+    sha = re.search(r'#define SCT_MODEL_SHA256 "([0-9a-f]+)"', header)
+    if not (name and sha):
+        raise BuildError(f"{gen}/sc_teleop.h: no SCT_MODEL_NAME / SCT_MODEL_SHA256 (not written by sc-teleop generate)")
+    return name.group(1), sha.group(1)
+
+
+def check_generated(model, generated: str | Path | None = None) -> Path:
+    """The generated folder, checked to be emitted from ``model`` (the header's model hash)."""
+    gen = generated_dir(generated)
+    name, sha = header_model(gen)
+    if sha != model.sha256:
+        raise BuildError(f"{gen} was generated from model '{name}' (sha256 {sha[:16]}), not from {model.path} "
+                         f"('{model.name}', sha256 {model.sha256[:16]}): run `sc-teleop generate --model "
+                         f"{model.path} --out DIR` and pass --generated DIR")
+    return gen
