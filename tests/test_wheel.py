@@ -1,0 +1,87 @@
+"""The package as a user gets it: a wheel installed into a fresh virtual environment, its
+commands run from an empty folder outside the checkout.
+
+The venv sees the system's site-packages for the dependencies (casadi, numpy, ...), so
+nothing is downloaded; sc_teleop itself comes from the wheel, which the test checks.
+Every command must work from package data alone and write only where it is told (or
+under ./out of the current folder), never into site-packages.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _run(argv, cwd, env, timeout=600) -> subprocess.CompletedProcess:
+    r = subprocess.run(argv, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout)
+    assert r.returncode == 0, f"{' '.join(map(str, argv))} exited {r.returncode}:\n{r.stdout[-2000:]}\n{r.stderr[-3000:]}"
+    return r
+
+
+def _tree(folder: Path) -> dict[str, int]:
+    return {str(p.relative_to(folder)): p.stat().st_mtime_ns for p in folder.rglob("*")
+            if p.is_file() and "__pycache__" not in p.parts}
+
+
+@pytest.fixture(scope="module")
+def wheel_env(tmp_path_factory):
+    base = tmp_path_factory.mktemp("wheel")
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env["SC_TELEOP_CACHE"] = str(base / "cache")
+    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(base / "dist"), str(REPO)], base, env)
+    (whl,) = (base / "dist").glob("sc_teleop-*.whl")
+    _run([sys.executable, "-m", "venv", "--system-site-packages", str(base / "venv")], base, env)
+    py = base / "venv" / "bin" / "python"
+    _run([str(py), "-m", "pip", "install", "-q", "--no-deps", str(whl)], base, env)
+    site = Path(_run([str(py), "-c", "import sc_teleop, pathlib; print(pathlib.Path(sc_teleop.__file__).parent)"],
+                     base, env).stdout.strip())
+    work = base / "empty"
+    work.mkdir()
+    return {"whl": whl, "py": py, "cli": base / "venv" / "bin" / "sc-teleop", "site": site, "work": work,
+            "env": env, "before": _tree(site)}
+
+
+def test_wheel_installs_one_top_level_package(wheel_env):
+    with zipfile.ZipFile(wheel_env["whl"]) as z:
+        tops = {n.split("/")[0] for n in z.namelist() if not n.split("/")[0].endswith(".dist-info")}
+        top_level = z.read(next(n for n in z.namelist() if n.endswith("dist-info/top_level.txt"))).decode().split()
+        names = set(z.namelist())
+    assert tops == {"sc_teleop"} and top_level == ["sc_teleop"]
+    for data in ("sc_teleop/models/rrc7.toml", "sc_teleop/generated/sc_teleop.h", "sc_teleop/generated/CMakeLists.txt",
+                 "sc_teleop/harness/c/sct_harness.c", "sc_teleop/harness/c/CMakeLists.txt",
+                 "sc_teleop/harness/bench/sct_bench.c", "sc_teleop/symbolic/MATH.md"):
+        assert data in names, f"{data} is not in the wheel"
+    assert not any(n.startswith("sc_teleop/tests/") for n in names)
+
+
+def test_wheel_is_the_imported_package_and_old_names_are_gone(wheel_env):
+    assert str(wheel_env["site"]).startswith(str(wheel_env["py"].parent.parent)), wheel_env["site"]
+    for name in ("symbolic", "codegen", "harness"):
+        r = subprocess.run([str(wheel_env["py"]), "-c", f"import {name}"], cwd=wheel_env["work"], env=wheel_env["env"],
+                           capture_output=True, text=True)
+        assert r.returncode != 0 and "ModuleNotFoundError" in r.stderr, f"`import {name}` works in the venv"
+
+
+def test_wheel_commands_run_from_an_empty_folder(wheel_env):
+    cli, work, env = str(wheel_env["cli"]), wheel_env["work"], wheel_env["env"]
+    info = _run([cli, "info"], work, env).stdout
+    assert "rrc7" in info and "n = 7" in info
+    gen = _run([cli, "generate", "--out", "g", "--quiet"], work, env).stdout
+    shipped = sorted(p.name for p in (wheel_env["site"] / "generated").iterdir())
+    assert f"generated {len(shipped)} files" in gen and sorted(p.name for p in (work / "g").iterdir()) == shipped
+    _run([cli, "build", "--generated", "g"], work, env)
+    cmp_ = _run([cli, "compare", "--generated", "g", "--samples", "200", "--quiet"], work, env).stdout
+    assert cmp_.rstrip().splitlines()[-1].endswith(" passed, 0 failed"), cmp_[-500:]
+    rep = _run([cli, "reproduce", "--out", "r", "--quiet", "--no-csv"], work, env).stdout
+    assert (work / "r" / "reproduce.md").is_file() and (work / "r" / "figures" / "figure1.png").is_file()
+    assert "wrote r/reproduce.md" in rep
+    assert sorted(p.name for p in work.iterdir()) == ["g", "r"], "a command wrote outside the folders it was given"
+    assert _tree(wheel_env["site"]) == wheel_env["before"], "a command wrote into site-packages"
