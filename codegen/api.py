@@ -152,7 +152,7 @@ def render_header(model: Model, specs, flat: dict[str, ca.Function]) -> str:
         " *",
         " * No function allocates: CasADi's SX code keeps its intermediates in locals.",
         " * The functions are reentrant (no static state).",
-        " * The math: shared/spec/MATH.md; the SC laws never divide by a quantity that can",
+        " * The math: symbolic/MATH.md; the SC laws never divide by a quantity that can",
         " * vanish (sbar = 1/max(c^T c, eps) is the only clamp).",
         " */",
         "",

@@ -31,10 +31,10 @@ OUTPUT_DOC = {
 }
 
 FUNCTION_DOC = {
-    "kinematics": "Forward kinematics (MATH.md section 1).",
+    "kinematics": "Forward kinematics (symbolic/MATH.md section 1).",
     "momentum": "Momentum matrices H_b, H_bphi (eq. 1) and Ht_w, Ht_wphi (eq. 2).",
-    "gjacobian": "Generalized Jacobian J = J_m - J_b H_b^-1 H_bphi (MATH.md section 3).",
-    "closed_forms": "det(A), adj(A), n, c, c^T c for A = J J^T (MATH.md section 4); never divides.",
+    "gjacobian": "Generalized Jacobian J = J_m - J_b H_b^-1 H_bphi (symbolic/MATH.md section 3).",
+    "closed_forms": "det(A), adj(A), n, c, c^T c for A = J J^T (symbolic/MATH.md section 4); never divides.",
     "pinv": "phidot = J^T A^-1 (l S) (eqs. 6, 10). Status SCT_E_SINGULAR (and zero outputs) where the result is not finite.",
     "nullspace": "phidot = (E - n c^T Ht_wphi/(c^T c)) J^T A^-1 (l S) (eqs. 9, 11). SCT_E_SINGULAR where not finite.",
     "sc_pinv": "SC pseudoinverse, phidot = l J^T adj(A) S (eq. 14). Never divides.",

@@ -5,7 +5,7 @@ Singular configurations of a 6 x 7 generalized Jacobian form a set of codimensio
 1-D root search does not find them. We solve n_cof(phi) = 0 by Gauss-Newton with
 least-squares steps (rank-deficient at the solution), which converges to a nearby point
 of the singular set, and then step back along a random direction to a chosen level
-det(A)/typical. det(A) and n do not depend on the base attitude (MATH.md section 3), so
+det(A)/typical. det(A) and n do not depend on the base attitude (symbolic/MATH.md section 3), so
 the attitude is drawn independently.
 """
 

@@ -1,5 +1,5 @@
 """Symbolic core: model file -> CasADi SX kinematics, momentum, generalized Jacobian,
-closed forms and the five velocity laws (shared/spec/MATH.md)."""
+closed forms and the five velocity laws (symbolic/MATH.md)."""
 
 from .functions import Builder, UnsupportedForModel, build_functions
 from .laws import LAW_NAMES, NULLSPACE_LAWS

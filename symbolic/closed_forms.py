@@ -1,4 +1,4 @@
-"""Closed forms that never divide (paper eq. 12; MATH.md section 4).
+"""Closed forms that never divide (paper eq. 12; symbolic/MATH.md section 4).
 
 For J (m x n, n >= m; m = 6 here) and A = J J^T this module builds, with products and
 sums only:

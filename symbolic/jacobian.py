@@ -1,4 +1,4 @@
-"""Generalized Jacobian (Yoshida & Umetani 1989; paper eq. 4; MATH.md section 3)."""
+"""Generalized Jacobian (Yoshida & Umetani 1989; paper eq. 4; symbolic/MATH.md section 3)."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ def generalized_jacobian(model: Model, ch: Chain, mom: Momentum) -> ca.SX:
         J_Te[:, j] - H_vphi[:, j] / M = z_j x (e_j (1 - M_j / M) - s_j / M),
     and p_e - r_0g = -u, u = r_g - p_e = (sum_i m_i d_i - m0 (c0 + e_1)) / M. Identical in
     exact arithmetic; in float it halves the direction error of the SC laws near
-    singularities (harness/float_accuracy.py). In the inertial frame J = diag(R_0, R_0) J_GJ^B.
+    singularities (harness/checks/float_accuracy.py). In the inertial frame J = diag(R_0, R_0) J_GJ^B.
     """
     n = model.n
     M = model.total_mass

@@ -1,4 +1,4 @@
-"""Forward kinematics of the free-flying chain (MATH.md section 1, SpaceDyn ``calc_pos``).
+"""Forward kinematics of the free-flying chain (symbolic/MATH.md section 1, SpaceDyn ``calc_pos``).
 
 Everything is first computed in the **base frame** with the base centroid at the origin
 (r_0 = 0, R_0 = E); the attitude enters only through one rotation at the end. This is
@@ -108,7 +108,7 @@ class Chain:
 
 
 def chain(model: Model, cos_phi: list, sin_phi: list) -> Chain:
-    """Recursive kinematics, MATH.md section 1:
+    """Recursive kinematics, symbolic/MATH.md section 1:
     R_i = R_{i-1} Rx(Qi_1) Ry(Qi_2) Rz(Qi_3 + phi_i), p_1 = c0, r_i = p_i - R_i cc(:,i,i),
     p_{i+1} = r_i + R_i cc(:,i,i+1), p_e = r_n + R_n ce, z_i = R_i e_z,
     from cos_phi[i] = cos(phi_i), sin_phi[i] = sin(phi_i) (joint_trig, or symbols).
@@ -139,7 +139,7 @@ def tip_vectors(model: Model, R: list) -> tuple[list, list]:
         e_n = R_n l_n,  e_j = e_{j+1} + R_j l_j      (e_j = p_e - p_j),
         d_i = -e_i - R_i cc(:,i,i)                    (d_i = r_i - p_e).
     The same vectors as differences of the base-centroid positions of ``chain``, without
-    forming positions 2 m from the base centroid that would cancel (MATH.md section 1);
+    forming positions 2 m from the base centroid that would cancel (symbolic/MATH.md section 1);
     the laws are built from these alone (momentum._about_centroid, jacobian)."""
     n = model.n
     ell = [(lk.cc_next if lk.cc_next is not None else model.ce) - lk.cc_own for lk in model.links]
@@ -157,7 +157,7 @@ def _const_col(v) -> ca.SX:
 
 def point_jacobians(ch: Chain, body: int, point: ca.SX) -> tuple[ca.SX, ca.SX]:
     """J_T, J_R (3 x n) of a point fixed on link ``body`` (1..n), base held fixed:
-    column j <= body is z_j x (point - p_j), resp. z_j; zero beyond (MATH.md section 2)."""
+    column j <= body is z_j x (point - p_j), resp. z_j; zero beyond (symbolic/MATH.md section 2)."""
     n = len(ch.p)
     JT, JR = [], []
     for j in range(n):

@@ -1,4 +1,4 @@
-"""The five velocity laws (MATH.md section 5; paper eqs. 6-14).
+"""The five velocity laws (symbolic/MATH.md section 5; paper eqs. 6-14).
 
 Command xdot = ell S (S a unit screw [v; w] in the inertial frame, ell a scalar).
 All laws are evaluated in the base frame: with D = diag(R_0, R_0) orthogonal,
@@ -67,7 +67,7 @@ def pinv(x, det_A, ell):
 
 
 def sc_pinv(x, ell):
-    """Eq. (14) (typo fixed, MATH.md section 5): phidot = ell J^T adj(J J^T) S = ell x."""
+    """Eq. (14) (typo fixed, symbolic/MATH.md section 5): phidot = ell J^T adj(J J^T) S = ell x."""
     return ell * x
 
 

@@ -1,4 +1,4 @@
-"""Momentum equations of the free-flying robot (paper eqs. 1-2, MATH.md section 2).
+"""Momentum equations of the free-flying robot (paper eqs. 1-2, symbolic/MATH.md section 2).
 
 Computed in the base frame (R_0 = E, r_0 = 0) and rotated into the inertial frame by the
 caller where needed: with D = diag(R_0, R_0), H_b = D H_b^B D^T, H_bphi = D H_bphi^B,
@@ -19,7 +19,7 @@ from .model import Model
 
 @dataclass
 class Momentum:
-    """Base-frame momentum blocks (MATH.md section 2)."""
+    """Base-frame momentum blocks (symbolic/MATH.md section 2)."""
 
     M: float
     r_0g: ca.SX      # system centroid relative to base centroid
@@ -90,7 +90,7 @@ def momentum(model: Model, ch: Chain) -> Momentum:
     """H_b, H_bphi (eq. 1, SpaceDyn ``calc_hh``: angular momentum about the base centroid)
     and Ht_w, Ht_wphi (eq. 2, about the system centroid, P = 0 eliminated).
 
-    Composite-body form of the sums in MATH.md section 2 (r_0 = 0 in the base frame).
+    Composite-body form of the sums in symbolic/MATH.md section 2 (r_0 = 0 in the base frame).
     With the suffix sums over the links i >= j carried by joint j,
     M_j = sum m_i, c_j = sum m_i r_i, K_j = sum (I_i' - m_i S(r_i)^2),
     and J_Ti[:, j] = z_j x (r_i - p_j), J_Ri[:, j] = z_j, the columns are

@@ -1,6 +1,6 @@
 """sin and cos of the joint angles by arithmetic, one definition for CasADi and C.
 
-MATH.md section 1 needs cos(phi_i) and sin(phi_i) for the rotations Rz(phi_i). The
+symbolic/MATH.md section 1 needs cos(phi_i) and sin(phi_i) for the rotations Rz(phi_i). The
 double-precision functions evaluate them with the steps in ``STEPS`` instead of libm:
 
 * x is clamped to +-1e15 (a no-op for any angle a robot has; beyond, no reduction of this

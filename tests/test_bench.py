@@ -1,4 +1,4 @@
-"""Smoke test of `sc-teleop bench` (issue 6): the quick mode runs end to end, so the
+"""Smoke test of `sc-teleop bench`: the quick mode runs end to end, so the
 benchmark keeps working. It is not a timed test: no timing is asserted, only that every
 part ran, the Pinocchio baseline was checked against the generated C, and the report has
 the table. Building the Pinocchio + Eigen baseline takes about a minute."""

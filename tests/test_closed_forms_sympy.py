@@ -1,4 +1,4 @@
-"""Proof of the division-free closed forms of symbolic/closed_forms.py (MATH.md section 4).
+"""Proof of the division-free closed forms of symbolic/closed_forms.py (symbolic/MATH.md section 4).
 
 The functions in ``symbolic.closed_forms`` only add, subtract and multiply, so they can be
 run on matrices whose entries are independent symbols. An identity that then holds as a
@@ -238,7 +238,7 @@ def test_cofactor_vector_norm_squared_equals_gram_det(size):
 
 @pytest.mark.parametrize("size", COFACTOR_CASES)
 def test_cofactor_vector_entries_are_signed_column_deleted_dets(size):
-    """n_k = (-1)^(k+1) det(J without column k), k = 1..m+1 (MATH.md section 4)."""
+    """n_k = (-1)^(k+1) det(J without column k), k = 1..m+1 (symbolic/MATH.md section 4)."""
     G = generic(*size)
     nv = cofactor_vector(G.L)
     for k in range(1, G.n + 1):

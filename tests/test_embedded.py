@@ -1,4 +1,4 @@
-"""Embedded targets (issue 5): the float library on Cortex-M4F (no double math, no malloc,
+"""Embedded targets: the float library on Cortex-M4F (no double math, no malloc,
 sc_nullspace's budget), the harness on 32-bit ARM Linux under qemu-arm against x86-64,
 and the fixed-rate teleoperation loop."""
 

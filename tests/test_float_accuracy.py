@@ -23,7 +23,7 @@ def small_run():
                   ctc_bins=[fa.CTC_BINS[i] for i in CTC_SEL])
 
 
-def test_bins_cover_the_issue():
+def test_bins_cover_twelve_decades_of_det_and_the_ctc_range():
     assert len(fa.DET_BINS) == 12
     assert fa.DET_BINS[0] == (1.0, 0.1)
     assert fa.DET_BINS[-1][1] == pytest.approx(1e-12)
@@ -77,7 +77,7 @@ def test_committed_report_has_every_bin_and_holds():
 
 
 def test_alt_jacobian_is_J(builder):
-    """The previous base-centroid form of J's linear rows (float_accuracy.alt_jacobian) is J."""
+    """The base-centroid form of J's linear rows (float_accuracy.alt_jacobian) is J."""
     import casadi as ca
 
     f = ca.Function("d", [builder.sym.phi], [fa.alt_jacobian(builder) - builder.J_b, builder.J_b])

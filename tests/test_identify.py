@@ -14,7 +14,7 @@ from sc_teleop.symbolic.model import MODELS
 from sc_teleop.symbolic.kinematics import rpy
 
 _B = MODELS / "rrc7_reading_b.toml"
-#: MODEL.md reading B: models/rrc7_reading_b.toml once identify has replaced the default
+#: symbolic/MODEL.md reading B: models/rrc7_reading_b.toml once identify has replaced the default
 READING_B = load_model(_B if _B.exists() else None)
 
 
@@ -37,7 +37,7 @@ def test_candidate_model_of_a_model_file_is_the_same_model():
 
 def test_restricted_search_refinds_the_reading_b_residual():
     """Smoke version of `sc-teleop identify`: reading B against its six single sign flips,
-    c0 length 2 m only; the winner is reading B with C7 = 0.2038 rad (MODEL.md)."""
+    c0 length 2 m only; the winner is reading B with C7 = 0.2038 rad (symbolic/MODEL.md)."""
     b = idf.of_model(READING_B)
     flips = [b.signs] + [tuple(-s if j == k else s for j, s in enumerate(b.signs)) for k in range(6)]
     res = idf.identify(READING_B, qi1="model", dt=0.02, horizon=3.0, top=1, c0_lengths=(2.0,),

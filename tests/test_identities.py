@@ -1,4 +1,4 @@
-"""MATH.md section 4-5 identities on the CasADi functions, random and near-singular."""
+"""symbolic/MATH.md section 4-5 identities on the CasADi functions, random and near-singular."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""MODEL.md "Independent numbers": SpaceDyn v2r1 values for an illustrative model,
+"""symbolic/MODEL.md "Independent numbers": SpaceDyn v2r1 values for an illustrative model,
 reproduced by the symbolic functions to 1e-4."""
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def test_spacedyn_singular_values_and_end_effector_position(tmp_path):
 
 
 def test_reading_b_det_A_at_phi1_matches_model_md():
-    """MODEL.md reading B: det(J J^T) = 0.0491 at the start of the paper's runs."""
+    """symbolic/MODEL.md reading B: det(J J^T) = 0.0491 at the start of the paper's runs."""
     f = Builder(load_model(DEFAULT_MODEL.parent / "rrc7_reading_b.toml")).functions()
     phi1 = [0.0, -np.pi / 2, 0.0, np.pi / 2, 0.0, np.pi / 2, 0.0]
     det = f["closed_forms"]([1.0, 0.0, 0.0, 0.0], phi1)[0]

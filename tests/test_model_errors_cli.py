@@ -1,4 +1,4 @@
-"""Issue 7, item 5: model-file validation errors come out cleanly through ``generate``,
+"""Model-file validation errors come out cleanly through ``generate``,
 ``compare`` and ``reproduce`` too (not only ``info``, tests/test_model_file.py): exit status 2,
 exactly one stderr line ``sc-teleop: error: <file>: <field>: ...``, no traceback, nothing on
 stdout and no output folder written.

@@ -1,6 +1,6 @@
 """The model file: the shipped models/rrc7.toml, ``sc-teleop info``, and malformed files.
 
-(a) the shipped file parses to the paper's appendix values (shared/spec/MODEL.md) plus the
+(a) the shipped file parses to the paper's appendix values (symbolic/MODEL.md) plus the
     Reading B reconstruction, and the parsed Model is immutable;
 (b) ``sc-teleop info`` / ``info --json`` work and the JSON has exactly the SpaceDyn keys;
 (c) malformed files, generated in a temporary folder by editing the shipped file's text,
@@ -32,7 +32,7 @@ SHIPPED = REPO / "models" / "rrc7.toml"
 READING_B = REPO / "models" / "rrc7_reading_b.toml"
 PI = math.pi
 
-# ---------------------------------------------------------------- the paper's numbers (MODEL.md)
+# ---------------------------------------------------------------- the paper's numbers (symbolic/MODEL.md)
 M0 = 2469.0
 I0_DIAG = [7010.0, 2320.0, 6200.0]
 MASSES = [20.0] * 6 + [37.0]
@@ -114,7 +114,7 @@ def test_reading_b_model_unknowns_are_model_md_reading_b():
 
 
 def test_shipped_and_reading_b_models_differ_only_in_reconstructed_fields(shipped):
-    """The default model (identified by `sc-teleop identify`, issue 4) keeps every number
+    """The default model (identified by `sc-teleop identify`) keeps every number
     the paper gives and marks all it changes as reconstructed."""
     b = load_model(READING_B)
     assert set(shipped.reconstructed) == RECONSTRUCTED

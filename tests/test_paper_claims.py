@@ -1,8 +1,8 @@
-"""The paper's claims C1-C8 (shared/spec/PAPER_CLAIMS.md) as assertions on simulated runs.
+"""The paper's claims C1-C8 (harness/paper/CLAIMS.md) as assertions on simulated runs.
 
 Each test computes its quantity from the runs of ``harness.claims.paper_runs`` (RK4,
 dt = 0.01 s, CasADi back end; one set of runs shared by all tests) and asserts the bound
-PAPER_CLAIMS.md states. Where the reconstructed model does not reproduce the paper the
+harness/paper/CLAIMS.md states. Where the reconstructed model does not reproduce the paper the
 assertion is kept and the test is a strict expected failure whose reason gives the value
 measured when it was written (`sc-teleop reproduce` prints the current one).
 """
@@ -71,7 +71,7 @@ def test_c3_sc_nullspace_reconfigures_fast_at_the_start(claims, variant):
 def _cofactor_no_speedup(run: str, rebound: str):
     return pytest.param("cofactor", marks=pytest.mark.xfail(strict=True, reason=(
         f"measured late rebound {rebound} in {run}: with the cofactor n, c = Ht_wphi n vanishes together "
-        "with det(A) and the motion, so the joint speed decays to the stall (MATH.md section 5); the unit "
+        "with det(A) and the motion, so the joint speed decays to the stall (symbolic/MATH.md section 5); the unit "
         "null vector reproduces the speed-up")))
 
 
@@ -118,7 +118,7 @@ def test_c6_sc_nullspace_turns_the_base_less_at_equal_travel(claims, tag):
 
 @pytest.mark.xfail(strict=True, reason=(
     "measured 0.1321 rad (max-norm 0.092) at t = 1.55 s for the model identified by `sc-teleop identify` "
-    "(0.2038 rad for MODEL.md reading B); no axis-aligned choice searched reaches 0.05 rad"))
+    "(0.2038 rad for symbolic/MODEL.md reading B); no axis-aligned choice searched reaches 0.05 rad"))
 def test_c7_run3_passes_within_0_05_rad_of_phi2(claims):
     assert quantity(claims, "C7", "min |wrap(phi - phi2)|").value <= cl.C7_BOUND
 
@@ -181,7 +181,7 @@ def step_changes(model, claims):
 
 
 def test_halving_the_step_changes_no_reported_quantity_by_more_than_1e_3(step_changes):
-    """PAPER_CLAIMS.md: every reported quantity has converged in the step (C8's values at the
+    """harness/paper/CLAIMS.md: every reported quantity has converged in the step (C8's values at the
     nullspace blow-up are held to it separately below)."""
     bad = {k: v for k, v in step_changes.items() if not _at_nullspace_blowup(k) and not v <= 1e-3}
     assert not bad, bad

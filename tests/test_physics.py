@@ -1,5 +1,5 @@
 """Physics of the symbolic equations: zero momentum body by body, the generalized
-Jacobian against the motion it predicts, and attitude invariance (MATH.md sections 2-3)."""
+Jacobian against the motion it predicts, and attitude invariance (symbolic/MATH.md sections 2-3)."""
 
 from __future__ import annotations
 

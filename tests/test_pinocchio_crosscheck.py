@@ -1,5 +1,5 @@
 """Cross-check of the symbolic momentum, generalized Jacobian and kinematics against
-Pinocchio (an independent rigid-body library), MATH.md sections 1-3.
+Pinocchio (an independent rigid-body library), symbolic/MATH.md sections 1-3.
 
 Run for every shipped model (models/*.toml; the URDF-based ones are also checked against
 Pinocchio's own URDF parser in tests/test_urdf.py). The robot is rebuilt as a Pinocchio
@@ -278,7 +278,7 @@ def test_centroidal_momentum_matches_pinocchio_centroidal_map(setup):
 
 
 def test_base_jacobian_block_matches_pinocchio(setup):
-    """Jf_b D^T = J_b = [E, -S(p_e - r_0); 0, E] (MATH.md section 3)."""
+    """Jf_b D^T = J_b = [E, -S(p_e - r_0); 0, E] (symbolic/MATH.md section 3)."""
     _, _, _, rows = setup
     for _, _, ours, ref in rows:
         J_b = np.eye(6)

@@ -1,7 +1,7 @@
 """Self-checks of the numpy reference implementation (harness/reference).
 
 Every test asserts a number with a tolerance. Models are built here from the numbers
-in shared/spec/MODEL.md (the paper's appendix plus a stated choice of the unknown Qi,
+in symbolic/MODEL.md (the paper's appendix plus a stated choice of the unknown Qi,
 c0, ce, Qe), so these tests do not depend on the project's model loader.
 """
 
@@ -37,7 +37,7 @@ S_PAPER = np.array([-1.0 / np.sqrt(2.0), 0.0, -1.0 / np.sqrt(2.0), 0.0, 0.0, 0.0
 
 
 def appendix_model() -> dict:
-    """Masses, inertias and cc of the paper's appendix (MODEL.md 'Given by the paper')."""
+    """Masses, inertias and cc of the paper's appendix (symbolic/MODEL.md 'Given by the paper')."""
     inertia_diagonals = [
         [0.2452, 0.2452, 0.1],
         [0.1, 1.315, 1.315],
@@ -65,7 +65,7 @@ def appendix_model() -> dict:
 
 
 def reading_b_model() -> dict:
-    """MODEL.md reading B: the project's default reconstruction."""
+    """symbolic/MODEL.md reading B: the project's default reconstruction."""
     model = appendix_model()
     x_rot = [PI / 2, -PI / 2, -PI / 2, -PI / 2, -PI / 2, PI / 2]
     model.update(
@@ -78,7 +78,7 @@ def reading_b_model() -> dict:
 
 
 def independent_numbers_model() -> dict:
-    """MODEL.md 'Independent numbers to check against' (SpaceDyn v2r1 output)."""
+    """symbolic/MODEL.md 'Independent numbers to check against' (SpaceDyn v2r1 output)."""
     model = appendix_model()
     x_rot = [0.0, -PI / 2, PI / 2, -PI / 2, PI / 2, -PI / 2, PI / 2]
     model.update(
@@ -138,7 +138,7 @@ def rel_err(a, b) -> float:
 
 
 def test_independent_numbers_match_spacedyn():
-    """MODEL.md 'Independent numbers': singular values of J and p_e to 1e-4."""
+    """symbolic/MODEL.md 'Independent numbers': singular values of J and p_e to 1e-4."""
     model = independent_numbers_model()
     phi = np.array([0.0, -PI / 2, 0.0, PI / 2, 0.0, PI / 2, 0.0])
     J = gjacobian(model, IDENTITY_QUAT, phi)["J"]
@@ -162,7 +162,7 @@ def test_cofactor_vector_is_null_vector(quat, phi):
 
 @pytest.mark.parametrize("quat,phi", list(random_configs(8, seed=2)))
 def test_cofactor_norm_squared_equals_det_A(quat, phi):
-    """Cauchy-Binet: |n|^2 = det(J J^T) (MATH.md section 4)."""
+    """Cauchy-Binet: |n|^2 = det(J J^T) (symbolic/MATH.md section 4)."""
     cf = closed_forms(reading_b_model(), quat, phi)
     assert abs(cf["n_cof"] @ cf["n_cof"] - cf["det_A"]) <= 1e-10 * abs(cf["det_A"])
 
@@ -274,7 +274,7 @@ def test_zero_momentum_by_finite_differences(quat, phi):
 
 @pytest.mark.parametrize("quat,phi", list(random_configs(3, seed=7)))
 def test_centroidal_matrices_agree_with_base_matrices(quat, phi):
-    """MATH.md section 2: Ht_w = H_w + M S(r_0g)^2, Ht_wphi = H_bphi[3:] - S(r_0g) H_bphi[:3].
+    """symbolic/MATH.md section 2: Ht_w = H_w + M S(r_0g)^2, Ht_wphi = H_bphi[3:] - S(r_0g) H_bphi[:3].
     The two pairs are summed separately in the code, so this cross-checks both."""
     model = reading_b_model()
     mom = momentum(model, quat, phi)
@@ -340,7 +340,7 @@ def test_det_A_and_cTc_independent_of_base_attitude(phi_seed):
 
 
 def test_reading_b_det_A_at_phi1_matches_model_md():
-    """MODEL.md reading B: det(J J^T) is about 0.0491 at the start of the runs (measured 0.049139)."""
+    """symbolic/MODEL.md reading B: det(J J^T) is about 0.0491 at the start of the runs (measured 0.049139)."""
     det_A = float(closed_forms(reading_b_model(), IDENTITY_QUAT, PHI1)["det_A"])
     assert det_A == pytest.approx(0.0491, rel=1e-3)
 

@@ -1,4 +1,4 @@
-"""The whole pipeline for every shipped robot besides the default (issue 8): the Franka
+"""The whole pipeline for every shipped robot besides the default: the Franka
 Panda (n = 7) and the UR5 (n = 6) from example-robot-data, on the paper's base.
 
 For each: generate (deterministic), build the harness, compare C == CasADi == reference

@@ -1,4 +1,4 @@
-"""The zero-momentum simulator (harness/simulate.py; MATH.md section 6)."""
+"""The zero-momentum simulator (harness/simulate.py; symbolic/MATH.md section 6)."""
 
 from __future__ import annotations
 
@@ -150,7 +150,7 @@ def test_system_centroid_stays_fixed_and_the_base_starts_at_the_origin(both_back
 
 
 def test_joint_path_does_not_depend_on_the_command_magnitude(model):
-    """MATH.md section 6: phidot = l f(phi, R_0), so the run at l/2 is the run at l slowed by 2."""
+    """symbolic/MATH.md section 6: phidot = l f(phi, R_0), so the run at l/2 is the run at l slowed by 2."""
     spec = RunSpec("r", "sc_nullspace", PHI1, 2.0, param=cl.EPS_PAPER)
     fast = simulate(model, spec, 0.005)
     slow = simulate(model, dataclasses.replace(spec, ell=spec.ell / 2, t_max=4.0), 0.01)

@@ -1,5 +1,5 @@
 """SC laws stay finite and bounded at singular configurations; the non-SC laws fail there
-(MATH.md section 5: pinv and nullspace signal a singularity by a non-finite result at
+(symbolic/MATH.md section 5: pinv and nullspace signal a singularity by a non-finite result at
 det(A) = 0, resp. c^T c = 0, and by a magnitude growing like 1/det(A) near it)."""
 
 from __future__ import annotations

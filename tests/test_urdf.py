@@ -1,4 +1,4 @@
-"""URDF import (issue 8, parts 1 and 4): symbolic/urdf.py, ``sc-teleop import-urdf`` and
+"""URDF import: symbolic/urdf.py, ``sc-teleop import-urdf`` and
 ``[urdf]`` sections of model files.
 
 (a) Pinocchio cross-check: each shipped URDF model (models/panda.toml, models/ur5.toml,

@@ -1,4 +1,4 @@
-"""``sc-teleop bench``: how fast the generated C is, against the baselines (issue 6).
+"""``sc-teleop bench``: how fast the generated C is, against the baselines.
 
 Everything is measured from what ``generated/`` and ``symbolic/`` hold when it runs:
 
@@ -72,7 +72,7 @@ CHECK_TOL = 1e-9
 REF_TOL = 1e-10
 #: param per law (eps for sc_nullspace, lambda for dls), as in harness/compare.py
 LAW_PARAM = {"sc_nullspace": 0.01, "dls": 0.05}
-#: issue 6 targets
+#: the performance targets (speed-up over Pinocchio, SX instructions, regenerate + compile)
 TARGET_SPEEDUP = 10.0
 TARGET_SX = 4000
 TARGET_REGEN_S = 20.0
@@ -579,12 +579,12 @@ def render(res: Results) -> str:
     lines.append(f"regenerate + compile: {rg['total']:.1f} s (emit {rg['emit']:.1f} s in-process, "
                  f"make -j{rg['jobs']} of all generated sources at -O2 {rg['compile']:.1f} s)")
     lines.append("")
-    # targets (issue 6); the speed-up against the baseline with the same flags, same run
+    # targets; the speed-up against the baseline with the same flags, same run
     native = res.pin.get(ours_tag)
     speedup = native["pinocchio"].median / native["sc_nullspace_direct"].median if native else float("nan")
     sx = res.sx.get("sc_nullspace", 0)
     ok = lambda c: "met" if c else "NOT met"  # noqa: E731
-    lines.append("targets (issue 6):")
+    lines.append("targets:")
     lines.append("")
     lines.append("| target | measured | |")
     lines.append("|---|---:|---|")

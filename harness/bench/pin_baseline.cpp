@@ -1,5 +1,5 @@
 // pin_baseline: the sc_nullspace law computed numerically with Pinocchio + Eigen, the
-// baseline of `sc-teleop bench` (issue 6).
+// baseline of `sc-teleop bench`.
 //
 //   sct_pin_bench MODEL INPUTS REPEATS MIN_MS [--dump OUT]
 //
@@ -10,7 +10,7 @@
 // the base centroid frame, RZ joints placed at c0 / cc_next - cc_own with rotation
 // Rx Ry Rz(Qi), link inertias at -cc_own, an end-effector frame at ce - cc_own_n.
 //
-// Per call, from (quat, phi, S, l, eps) to phidot, the law of MATH.md section 5:
+// Per call, from (quat, phi, S, l, eps) to phidot, the law of symbolic/MATH.md section 5:
 //   computeCentroidalMap (forward kinematics, com, Ag, the world joint Jacobians), the
 //   end-effector frame Jacobian (LOCAL_WORLD_ALIGNED) from those; converted to momentum
 //   about the base centroid and [v0; w0] coordinates:

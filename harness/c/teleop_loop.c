@@ -1,4 +1,4 @@
-/* teleop_loop: a fixed-rate teleoperation loop over the generated laws (issue 5).
+/* teleop_loop: a fixed-rate teleoperation loop over the generated laws (the embedded and cross targets run it).
  *
  *   teleop_loop [options] [COMMANDS|-]
  *

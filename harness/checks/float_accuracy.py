@@ -1,4 +1,4 @@
-"""Float accuracy of the SC laws (issue 7, item 4): `sc-teleop float-accuracy`.
+"""Float accuracy of the SC laws: `sc-teleop float-accuracy`.
 
 For sc_pinv and sc_nullspace, the float C (sct_f_*) against the double C (sct_d_*) on
 identical inputs, binned
@@ -286,19 +286,18 @@ DIAG_COLUMNS = (
     ("Jr_float_rev", "as Jr_float, rows of [S | J] in reverse order (angular rows first)"),
     ("Jr_float_norm", "as Jr_float, rows ordered by decreasing norm"),
     ("proto_C", "the prototype emission of the shipped formulation (CasADi float C of x from J^B, S^B given): check that it is C"),
-    ("proto_altJ", "the same with J's linear rows in the previous base-centroid form (alt_jacobian): before the change"),
+    ("proto_altJ", "the same with J's linear rows in the base-centroid form (alt_jacobian), the alternative to the shipped tip-relative form"),
     ("phi_ulp", "double C at phi moved by 1 float32 ulp per joint (random sign) vs double C: the problem's own sensitivity"),
 )
 
 
 def alt_jacobian(builder):
-    """J^B with the linear rows in the base-centroid form the project shipped before this
-    measurement: J_v = J_Te - H_vphi / M - S(p_e - r_0g) G, J_Te[:, j] = z_j x (p_e - p_j),
+    """J^B with the linear rows in the base-centroid form: J_v = J_Te - H_vphi / M - S(p_e - r_0g) G, J_Te[:, j] = z_j x (p_e - p_j),
     positions measured from the base centroid (|c0| = 2 m for rrc7), which cancel in float.
 
-    symbolic/jacobian.py now computes the linear rows relative to the end effector (this
-    module measured that it halves the float direction error); the diagnostic compares the
-    shipped J against this previous form. Identical in exact arithmetic."""
+    symbolic/jacobian.py computes the linear rows relative to the end effector (this module
+    measures the float direction error of both); the diagnostic compares the shipped J
+    against this form. Identical in exact arithmetic."""
     import casadi as ca
 
     from sc_teleop.symbolic.kinematics import point_jacobians, skew
@@ -442,7 +441,7 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
     stats["J_ulps"] = {"lin": (float(np.median(ul)), float(ul.max())), "ang": (float(np.median(ua)), float(ua.max()))}
     lines += ["", f"Error of float C's J (sct_f_gjacobian, base frame) per row, in units of 2^-24 of the row's largest "
               f"entry, over these {len(ul)} configurations: linear rows median {np.median(ul):.3g}, max {ul.max():.3g}; "
-              f"angular rows median {np.median(ua):.3g}, max {ua.max():.3g} (one rounding: <= 0.5). With the previous "
+              f"angular rows median {np.median(ua):.3g}, max {ua.max():.3g} (one rounding: <= 0.5). With the "
               f"base-centroid form (float, same emission): linear rows median {np.median(ulps_alt[0]):.3g}, max {np.max(ulps_alt[0]):.3g}; "
               f"angular rows median {np.median(ulps_alt[1]):.3g}, max {np.max(ulps_alt[1]):.3g}."]
     stats["J_ulps_alt"] = {"lin": (float(np.median(ulps_alt[0])), float(np.max(ulps_alt[0]))),

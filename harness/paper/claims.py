@@ -1,10 +1,10 @@
-"""The paper's claims C1-C8 (shared/spec/PAPER_CLAIMS.md) measured on simulated runs.
+"""The paper's claims C1-C8 (harness/paper/CLAIMS.md) measured on simulated runs.
 
 Every quantity is computed from trajectories of ``harness.simulate``; nothing is stored.
 Runs are compared at equal end-effector travel along the commanded line, not at equal
-time, because the SC laws slow the end effector by det(J J^T) (PAPER_CLAIMS.md).
+time, because the SC laws slow the end effector by det(J J^T) (harness/paper/CLAIMS.md).
 
-Definitions used where the claim's words need a number (PAPER_CLAIMS.md gives the rest):
+Definitions used where the claim's words need a number (harness/paper/CLAIMS.md gives the rest):
 
 * "near the end" of a run: the states whose travel is at least LATE_FRACTION of the run's
   final travel;
@@ -13,9 +13,9 @@ Definitions used where the claim's words need a number (PAPER_CLAIMS.md gives th
   monotone decay gives 1);
 * "c^T c falls below eps": the quantity the law's clamp compares with eps falls below eps
   in the late states: c^T c for the cofactor reading of sc_nullspace, c_u^T c_u =
-  c^T c / det(A) for the unit null-vector reading (MATH.md section 5);
+  c^T c / det(A) for the unit null-vector reading (symbolic/MATH.md section 5);
 * C7's bound: the paper gives phi2 to 4 decimals and says it "matches" a configuration
-  of run 3; the issue asks whether any reconstruction fits within C7_BOUND = 0.05 rad.
+  of run 3; the claim is read as: some reconstruction fits within C7_BOUND = 0.05 rad.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from sc_teleop.harness.paper.simulate import (EPS_PAPER, PHI1, PHI2, UNSTABLE_SP
 
 #: time limit of every run [s]: long enough that every SC run of the default model stalls
 T_MAX = 500.0
-#: C8's nullspace run uses l = 0.1 (the joint path does not depend on l, MATH.md section 6):
+#: C8's nullspace run uses l = 0.1 (the joint path does not depend on l, symbolic/MATH.md section 6):
 #: at l = 3 its initial joint speed (104 rad/s) already exceeds the 100 rad/s stop rule
 ELL_C8 = 0.1
 #: step of the non-SC runs (1 and 8) relative to the SC runs': their joint rates grow like
@@ -51,7 +51,7 @@ C8_RISE = 10.0
 
 
 def paper_runs(t_max: float = T_MAX, variant: str = "cofactor") -> dict[str, RunSpec]:
-    """The paper's five runs (MATH.md section 6) and the nullspace run of C8.
+    """The paper's five runs (symbolic/MATH.md section 6) and the nullspace run of C8.
 
     ``variant`` selects the null-vector reading of sc_nullspace (runs 3 and 4)."""
     eps = EPS_PAPER

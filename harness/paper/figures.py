@@ -3,7 +3,7 @@
 Figures 1-5: joint velocities over time (and the joint speed on a log scale, where a late
 rise stays visible after the fast initial phase) and the end-effector path in the x-z plane.
 Figure 6: base attitude reaction, (a) runs 2 vs 3, (b) runs 5 vs 4, plotted against the
-end-effector travel (runs are compared at equal travel, PAPER_CLAIMS.md) and over time.
+end-effector travel (runs are compared at equal travel, harness/paper/CLAIMS.md) and over time.
 """
 
 from __future__ import annotations

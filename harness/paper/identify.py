@@ -1,9 +1,9 @@
-"""``sc-teleop identify``: search the model data the paper leaves out (MODEL.md) for the
+"""``sc-teleop identify``: search the model data the paper leaves out (symbolic/MODEL.md) for the
 choice that brings the run-3 path closest to phi2 (claim C7).
 
 The paper took phi2 "from the previous path data", a configuration attained shortly after
 run 3 started (sc_nullspace from phi1, eq. 13). phi2 therefore tests the reconstruction.
-Unknowns and how they are searched (MODEL.md, "What is known about the search"):
+Unknowns and how they are searched (symbolic/MODEL.md, "What is known about the search"):
 
 * Qi(:,2..7): x-rotations of +-pi/2 (consecutive joint axes perpendicular, as the
   Robotics Research arm's alternating roll/pitch modules require): 2^6 sign patterns;

@@ -1,10 +1,10 @@
-"""``sc-teleop reproduce``: the paper's runs (MATH.md section 6), Figures 1-6 and claims C1-C8.
+"""``sc-teleop reproduce``: the paper's runs (symbolic/MATH.md section 6), Figures 1-6 and claims C1-C8.
 
 Writes into DIR (default ``out/reproduce/``): ``runs/<run>.csv`` (t, phi, phidot, p_e,
 base rotation vector, det(A), c^T c and helpers), ``figures/figure1..6.png`` and
 ``reproduce.md`` (the runs and the claims table); prints the claims table.
 Runs 3 and 4 (and C3, C4, C8) are also evaluated with the unit null-vector reading of
-sc_nullspace (MATH.md section 5, open question), which exists in the CasADi back end only.
+sc_nullspace (symbolic/MATH.md section 5, open question), which exists in the CasADi back end only.
 """
 
 from __future__ import annotations
@@ -126,8 +126,8 @@ def write_report(path: Path, model, backend: str, dt: float, t_max: float, runs:
         "",
         f"Written by `sc-teleop reproduce` (model `{model.name}`, file sha256 `{model.sha256[:16]}`, "
         f"back end `{backend}`, RK4 step {dt:g} s, time limit {t_max:g} s, {elapsed:.1f} s). "
-        "S = [-1/sqrt2, 0, -1/sqrt2, 0, 0, 0], l = 3, eps = 0.01 (MATH.md section 6); "
-        f"the C8 run uses l = {cl.ELL_C8:g} (same joint path, MATH.md section 6). "
+        "S = [-1/sqrt2, 0, -1/sqrt2, 0, 0, 0], l = 3, eps = 0.01 (symbolic/MATH.md section 6); "
+        f"the C8 run uses l = {cl.ELL_C8:g} (same joint path, symbolic/MATH.md section 6). "
         "Stop rules: end-effector speed < 1e-6 of initial (stalled), joint speed > 100 rad/s "
         "(unstable), time limit.",
         "",
@@ -137,19 +137,19 @@ def write_report(path: Path, model, backend: str, dt: float, t_max: float, runs:
         "",
         "## Claims",
         "",
-        "Definitions: `harness/claims.py`; a claim that fails is kept as PAPER_CLAIMS.md states it "
+        "Definitions: `harness/claims.py`; a claim that fails is kept as harness/paper/CLAIMS.md states it "
         "and its test is an expected failure (`tests/test_paper_claims.py`).",
         "",
         *claims_markdown(claims),
         "",
-        "**Open question (MATH.md section 5), the null-vector reading:** " + speedup_answer(claims),
+        "**Open question (symbolic/MATH.md section 5), the null-vector reading:** " + speedup_answer(claims),
         "",
         "## Figures",
         "",
     ]
     for k in range(1, 7):
         lines += [f"![Figure {k}]({figs_rel}/figure{k}.png)", ""]
-    lines += ["Figures 3 and 4 with the unit null vector n/|n| (MATH.md section 5):", ""]
+    lines += ["Figures 3 and 4 with the unit null vector n/|n| (symbolic/MATH.md section 5):", ""]
     for k in (3, 4):
         lines += [f"![Figure {k}, unit null vector]({figs_rel}/figure{k}_unit.png)", ""]
     path.write_text("\n".join(lines) + "\n")

@@ -1,4 +1,4 @@
-"""``sc-teleop runs``: reproduce-style runs of the laws for any model (issue 8).
+"""``sc-teleop runs``: reproduce-style runs of the laws for any model.
 
 The paper's runs (``sc-teleop reproduce``) start from its arm's configurations phi1, phi2
 with its command S; for another arm they mean nothing. This command builds the same
@@ -53,7 +53,7 @@ T_MAX = 500.0
 PINV_STEP = 0.03
 #: sc_nullspace's step relative to sc_pinv's: its projection makes a fast start-up transient
 #: (Panda: 13 rad/s at t = 0.05 s) that the simulator's 0.01 s RK4 step does not resolve: the
-#: end effector's distance from the commanded line was 8.7e-5, 3.9e-6, 2.1e-7 of the travel at
+#: end effector's distance from the commanded line is 8.7e-5, 3.9e-6, 2.1e-7 of the travel at
 #: steps 0.01, 0.005, 0.0025 s (RK4's h^4: integration error, not the law's)
 SC_NULLSPACE_STEP = 0.25
 R1_TRAVEL = 0.01

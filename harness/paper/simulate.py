@@ -1,4 +1,4 @@
-"""Zero-momentum simulator of the free-flying robot under a velocity law (MATH.md section 6).
+"""Zero-momentum simulator of the free-flying robot under a velocity law (symbolic/MATH.md section 6).
 
 State x = [q; phi]: base attitude quaternion q = [w, x, y, z] (base -> inertial) and the
 joint angles. One evaluation of a law gives phidot and the base angular velocity
@@ -13,7 +13,7 @@ quaternion normalized as the C API does (q * (1/sqrt(|q|^2)); the CasADi back en
 that arithmetic symbolically), and q is renormalized after every step: the exact flow
 keeps |q| = 1, RK4 does not, and the drift would otherwise enter R_0.
 
-Stop rules (PAPER_CLAIMS.md): end-effector speed |J phidot| below STALL_RATIO of its
+Stop rules (harness/paper/CLAIMS.md): end-effector speed |J phidot| below STALL_RATIO of its
 initial value ("stalled"), joint speed |phidot| above UNSTABLE_SPEED rad/s or a non-finite
 rate ("unstable"), or the time limit ("time limit"). A stall or instability is located
 inside the step where it happens by bisection on the step length, so the reported stop
@@ -25,7 +25,7 @@ step Function that ``mapaccum`` repeats ``CHUNK`` times per call), and ``c`` (th
 generated C, ``libsct_shared.so (harness.build.shared_library_path)``, called through ctypes at every RK4
 stage). Both integrate the same arithmetic; their trajectories agree to 1e-9.
 
-Null-vector reading (MATH.md section 5, open question): ``variant="cofactor"`` is the
+Null-vector reading (symbolic/MATH.md section 5, open question): ``variant="cofactor"`` is the
 project's sc_nullspace (eq. 13 with the cofactor vector n). ``variant="unit"`` uses the
 unit null vector u = n/|n|: with c_u = Ht_wphi u, eq. (13) becomes
 phidot = x - u sbar_u c_u^T Ht_wphi x, sbar_u = 1/max(c_u^T c_u, eps), x = l J^T adj(A) S;
@@ -138,7 +138,7 @@ def wrap(a):
 # ------------------------------------------------------------------------ back ends
 
 def unit_variant_law(builder: Builder, fns: dict) -> ca.Function:
-    """sc_nullspace with the unit null vector n/|n| (module docstring; MATH.md section 5)."""
+    """sc_nullspace with the unit null vector n/|n| (module docstring; symbolic/MATH.md section 5)."""
     s = builder.sym
     q, phi, S, ell, eps = s.quat, s.phi, s.S, s.ell, s.param
     x, _ = fns["sc_pinv"](q, phi, S, ell, eps)
@@ -423,7 +423,7 @@ class Trajectory:
 # ------------------------------------------------------------------------ integrator
 
 def _violation(d: np.ndarray, n: int, v0: float, first: bool) -> str | None:
-    """The stop rule a state's diagnostics meet, if any (PAPER_CLAIMS.md)."""
+    """The stop rule a state's diagnostics meet, if any (harness/paper/CLAIMS.md)."""
     if not np.all(np.isfinite(d)) or np.linalg.norm(d[:n]) > UNSTABLE_SPEED:
         return STOP_UNSTABLE
     if not first and np.linalg.norm(d[-6:]) < STALL_RATIO * v0:

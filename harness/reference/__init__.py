@@ -1,6 +1,6 @@
 """Independent numpy reference implementation of the sc-teleop mathematics.
 
-Normative equations: shared/spec/MATH.md; paper: Nenchev & Yoshida,
+Normative equations: symbolic/MATH.md; paper: Nenchev & Yoshida,
 "Singularity-consistent teleoperation techniques for redundant free-flying robots".
 Derived independently of the CasADi version in symbolic/ so that agreement between
 the two means something.

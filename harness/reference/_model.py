@@ -1,7 +1,7 @@
 """Input validation and conversion for the reference implementation.
 
-The robot model arrives as a plain dict in SpaceDyn notation (MATH.md section 1,
-MODEL.md). Everything is converted to float numpy arrays here once, so the
+The robot model arrives as a plain dict in SpaceDyn notation (symbolic/MATH.md section 1,
+symbolic/MODEL.md). Everything is converted to float numpy arrays here once, so the
 numeric modules can assume clean shapes and only ever raise on bad input here.
 """
 

@@ -1,6 +1,6 @@
-"""Division-free closed forms: det(A), adj(A), cofactor null vector, c (MATH.md section 4).
+"""Division-free closed forms: det(A), adj(A), cofactor null vector, c (symbolic/MATH.md section 4).
 
-A = J J^T is 6x6 (the paper's J^T J in eqs. (10), (13) is a dimension typo, see MATH.md).
+A = J J^T is 6x6 (the paper's J^T J in eqs. (10), (13) is a dimension typo, see symbolic/MATH.md).
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ def cofactor_null_vector(J: np.ndarray) -> np.ndarray:
     """n_k = (-1)^(k+1) det(J with column k removed), k = 1..n, for a (n-1) x n J.
 
     Laplace expansion of det([J_row; J]) (a repeated row) shows J n = 0, and
-    Cauchy-Binet gives |n|^2 = det(J J^T) (MATH.md section 4).
+    Cauchy-Binet gives |n|^2 = det(J J^T) (symbolic/MATH.md section 4).
     """
     rows, cols = J.shape
     if cols != rows + 1:

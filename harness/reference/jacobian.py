@@ -1,4 +1,4 @@
-"""Generalized Jacobian J_GJ (MATH.md section 3; Yoshida & Umetani 1989, paper ref. [11])."""
+"""Generalized Jacobian J_GJ (symbolic/MATH.md section 3; Yoshida & Umetani 1989, paper ref. [11])."""
 
 from __future__ import annotations
 

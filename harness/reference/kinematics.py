@@ -1,4 +1,4 @@
-"""Recursive forward kinematics in SpaceDyn notation (MATH.md section 1).
+"""Recursive forward kinematics in SpaceDyn notation (symbolic/MATH.md section 1).
 
 Positions are relative to the base centroid r_0 (taken as the origin) and are
 expressed in inertial axes; R_0 is the active base -> inertial rotation.
@@ -31,7 +31,7 @@ def rot_z(a: float) -> np.ndarray:
 
 
 def rpy(q, extra_yaw: float = 0.0) -> np.ndarray:
-    """SpaceDyn roll-pitch-yaw: Rx(q1) Ry(q2) Rz(q3 + extra_yaw) (MATH.md section 1).
+    """SpaceDyn roll-pitch-yaw: Rx(q1) Ry(q2) Rz(q3 + extra_yaw) (symbolic/MATH.md section 1).
 
     The joint angle enters as an extra rotation about the *last* (z) axis, which is
     why it is added to the yaw rather than applied as a separate factor elsewhere.
@@ -81,7 +81,7 @@ def _frames(mdl: dict, q: np.ndarray, phi: np.ndarray) -> dict:
 
 
 def body_frames(model, quat, phi) -> dict:
-    """Centroids and frames of all bodies (MATH.md section 1).
+    """Centroids and frames of all bodies (symbolic/MATH.md section 1).
 
     Returns r (n+1, 3) centroids with the base at row 0, R (n+1, 3, 3) body
     attitudes, p (n, 3) joint positions, z (n, 3) joint axes, all inertial.
@@ -97,7 +97,7 @@ def _system_centroid(mdl: dict, r: np.ndarray) -> np.ndarray:
 
 
 def kinematics(model, quat, phi) -> dict:
-    """End-effector pose and system centroid (MATH.md section 1).
+    """End-effector pose and system centroid (symbolic/MATH.md section 1).
 
     p_e = r_n + R_n ce, R_e = R_n Rx(Qe1) Ry(Qe2) Rz(Qe3), and r_0g = r_g - r_0
     (which equals r_g because r_0 is the origin).

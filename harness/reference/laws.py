@@ -1,4 +1,4 @@
-"""The five redundancy-resolution laws (MATH.md section 5; paper eqs. (6)-(14)).
+"""The five redundancy-resolution laws (symbolic/MATH.md section 5; paper eqs. (6)-(14)).
 
 Each law(model, quat, phi, S, ell, param) returns the joint rates phidot (n,) and
 the base angular velocity w0 (3,) it causes under zero momentum,
@@ -80,7 +80,7 @@ def sc_nullspace(model, quat, phi, S, ell, param) -> dict:
     """phidot = ell (E - sbar n c^T Ht_wphi) J^T adj(A) S, sbar = 1/max(c^T c, eps): paper eq. (13).
 
     param = eps. The clamp reads the paper's "restrict it when it reaches a certain
-    small value eps" as bounding sbar by 1/eps (MATH.md section 5).
+    small value eps" as bounding sbar by 1/eps (symbolic/MATH.md section 5).
     """
     mdl, f, S, ell = _setup(model, quat, phi, S, ell)
     _require_seven(mdl, "sc_nullspace")

@@ -1,4 +1,4 @@
-"""Momentum matrices built by summing body contributions (MATH.md section 2).
+"""Momentum matrices built by summing body contributions (symbolic/MATH.md section 2).
 
 Each body k = 0..n gets a 6 x (6+n) velocity map G_k with
 [v_k; omega_k] = G_k [v0; w0; phidot] (inertial frame). The momentum matrices are
@@ -41,7 +41,7 @@ def body_velocity_maps(model, quat, phi) -> np.ndarray:
     """Per-body velocity maps G (n+1, 6, 6+n) with [v_k; omega_k] = G[k] [v0; w0; phidot].
 
     Body 0 is the base. Velocities are of the body centroids, inertial frame
-    (MATH.md section 2: omega_i = w0 + J_Ri phidot, v_i = v0 + w0 x (r_i - r_0) + J_Ti phidot).
+    (symbolic/MATH.md section 2: omega_i = w0 + J_Ri phidot, v_i = v0 + w0 x (r_i - r_0) + J_Ti phidot).
     """
     mdl = as_model(model)
     f = _frames(mdl, as_quat(quat), as_phi(phi, mdl["n"]))
@@ -69,7 +69,7 @@ def _momentum(mdl: dict, f: dict) -> dict:
         H[3:6] += I_w[k] @ Gw + masses[k] * skew(r[k] - r[0]) @ Gv
     H_b, H_bphi = H[:, 0:6], H[:, 6:]
 
-    # Eq. (2) as stated in MATH.md: composite inertia and coupling momentum about r_g.
+    # Eq. (2) as stated in symbolic/MATH.md: composite inertia and coupling momentum about r_g.
     r_g = _system_centroid(mdl, r)
     Ht_w = np.zeros((3, 3))
     Ht_wphi = np.zeros((3, n))
@@ -82,8 +82,8 @@ def _momentum(mdl: dict, f: dict) -> dict:
 
 
 def momentum(model, quat, phi) -> dict:
-    """H_b (6,6), H_bphi (6,n) per MATH.md eq. (1) (SpaceDyn calc_hh, angular
-    momentum about the base centroid) and Ht_w (3,3), Ht_wphi (3,n) per MATH.md
+    """H_b (6,6), H_bphi (6,n) per symbolic/MATH.md eq. (1) (SpaceDyn calc_hh, angular
+    momentum about the base centroid) and Ht_w (3,3), Ht_wphi (3,n) per symbolic/MATH.md
     eq. (2) (about the system centroid; paper eq. (2))."""
     mdl = as_model(model)
     f = _frames(mdl, as_quat(quat), as_phi(phi, mdl["n"]))

@@ -28,7 +28,7 @@ from sc_teleop.harness.targets import cross
 from sc_teleop.harness.paths import SHIPPED_GENERATED, report_path
 
 REPORT_NAME = "embedded.md"
-#: issue 5's targets for sc_nullspace (Cortex-M4F, -O2)
+#: the embedded targets for sc_nullspace (Cortex-M4F, -O2): instructions per call, stack bytes
 TARGET_FUNCTION = "sc_nullspace"
 TARGET_OPT = "-O2"
 TARGET_INSNS = 6000
@@ -356,6 +356,6 @@ def register(subparsers) -> None:
     p.add_argument("--report", nargs="?", const="", default=None, metavar="FILE",
                    help=f"also write the tables as markdown (default file: ./out/reports/{REPORT_NAME})")
     p.add_argument("--require-targets", action="store_true",
-                   help=f"exit 1 unless {TARGET_FUNCTION} meets issue 5's targets at {TARGET_OPT}")
+                   help=f"exit 1 unless {TARGET_FUNCTION} meets its targets at {TARGET_OPT} ({TARGET_INSNS} instructions, {TARGET_STACK} stack bytes)")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
     p.set_defaults(func=run)

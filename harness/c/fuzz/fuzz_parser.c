@@ -1,4 +1,4 @@
-/* libFuzzer target for the sct_harness input parser (issue 7, item 3; optional, not in CI).
+/* libFuzzer target for the sct_harness input parser (optional, not in CI; `sc-teleop robustness --libfuzzer`).
  *
  * The harness's own main() is compiled in unchanged (renamed) and fed the fuzz input as its
  * stdin; the first byte picks the function (kinematics, 11 inputs, or sc_nullspace, 19) and
