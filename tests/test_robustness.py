@@ -1,20 +1,20 @@
-"""Issue 7, items 1-3 (harness/robustness.py): the SC laws' output is bounded for a unit
-command and pinv / nullspace are not; no law returns NaN or Inf for a finite input, exactly
-singular configurations included, in both precisions; the harness parser survives 1e5
-fuzzed lines under ASan + UBSan and rejects every malformed line by its number.
+"""The SC laws' output is bounded for a unit command and pinv / nullspace are not; no law
+returns NaN or Inf for a finite input, exactly singular configurations included, in both
+precisions; the harness parser survives 1e5 fuzzed lines under ASan + UBSan and rejects every
+malformed line by its number (harness/checks/robustness.py).
 
 The bounds. For a unit command (ell = 1, |S|_2 = 1) and eps = 0.01, `sc-teleop robustness
---report` (1e6 CasADi samples, 1e5 of them through the C in double and float, Nelder-Mead
-ascent from the worst samples and from root-found singular points; seed 0) found
+--report` (1e6 CasADi samples, 1e5 of them through the C in double and float, IPOPT ascent
+from the worst samples and from root-found singular points; seed 0) found
 
-    sup |phidot|_2:  sc_pinv 0.7838 rad/s, sc_nullspace 127.9 rad/s (double; float within 1e-4)
+    sup |phidot|_2:  sc_pinv 0.7838 rad/s, sc_nullspace 129.8 rad/s (double; float within 1e-4)
 
 (harness/reports/robustness.md; sc_nullspace's maximum lies on the clamp surface c^T c = eps).
-The CI run below (2e4 samples, a short ascent, the same seed) must stay under BOUND = 1.25 x
-those: a search only finds a lower estimate of the supremum, and a smaller search finds less
-(it finds 0.7634 and 77.97); 25 % headroom over the best value ever found keeps the test
-independent of which local maximum the ascent lands on, while a change of the laws or the
-model that raised the gain materially fails it. A regression of the clamp
+The CI run below (2e4 samples, 3 starts of at most 150 IPOPT iterations, the same seed) must
+stay under BOUND = 1.25 x those: a search only finds a lower estimate of the supremum, and a
+smaller search finds less (it finds 0.7838 and 121.8); 25 % headroom over the best value found keeps
+the test independent of which local maximum the ascent lands on, while a change of the laws
+or the model that raised the gain materially fails it. A regression of the clamp
 (sbar = 1/max(c^T c, eps)) would give unbounded values near c = 0, far above it.
 """
 
@@ -29,7 +29,7 @@ from sc_teleop.harness.build import ensure_built
 from sc_teleop.harness.checks import robustness as rb
 
 #: committed report values (double, 2-norm) and the asserted bounds (see the module docstring)
-REPORT_SUP = {"sc_pinv": 0.7838, "sc_nullspace": 127.9}
+REPORT_SUP = {"sc_pinv": 0.7838, "sc_nullspace": 129.8}
 MARGIN = 1.25
 BOUND = {law: MARGIN * v for law, v in REPORT_SUP.items()}
 #: pinv / nullspace at their singular points exceed the SC bound by this factor (or are SCT_E_SINGULAR)
@@ -49,7 +49,7 @@ def asan_exe():
 
 @pytest.fixture(scope="module")
 def bound(lib):
-    return rb.search_bound(samples=20_000, c_samples=2_000, seed=0, starts=3, nm_iters=150, lib=lib)
+    return rb.search_bound(samples=20_000, c_samples=2_000, seed=0, starts=3, max_iter=150, lib=lib)
 
 
 @pytest.mark.parametrize("precision", ["d", "f"])

@@ -1,16 +1,17 @@
-"""``sc-teleop robustness``: issue 7 items 1, 2 and 3 (bounded output, no NaN/Inf, parser fuzz).
+"""``sc-teleop robustness``: bounded SC output, no NaN/Inf, parser fuzz (items 1, 2 and 3 below).
 
 1. **Bounded output, searched adversarially.** phidot is linear in ``ell S``, so for a unit
    command (ell = 1, |S|_2 = 1) the supremum of |phidot|_2 over S is the largest singular
    value of the 7 x 6 map M(phi) = [phidot(e_1) .. phidot(e_6)], and the supremum of
    |phidot|_inf over S is the largest 2-norm of a row of M. Both are computed exactly from
    six law evaluations per configuration. They do not depend on the base attitude
-   (phidot = J^B^T adj(A^B) D^T S with D orthogonal, MATH.md section 3), so the search is
+   (phidot = J^B^T adj(A^B) D^T S with D orthogonal, symbolic/MATH.md section 3), so the search is
    over phi only (q = identity). Screening: ``--samples`` (default 1e6) uniform phi in
    [-pi, pi]^7 through CasADi (``Function.map``, double), a ``--c-samples`` subset (default
    1e5) through the generated C (ctypes, libsct_shared.so) in double and float; then
-   Nelder-Mead ascent from the worst samples and from root-found points of det(A) = 0 and
-   c = 0, evaluated in C. sc_nullspace uses the paper's eps = 0.01.
+   IPOPT ascent (``IpoptAscent``: CasADi nlpsol, exact derivatives of the law) from the
+   worst samples and from root-found points of det(A) = 0 and c = 0, each optimum
+   evaluated in the C. sc_nullspace uses the paper's eps = 0.01.
    pinv and nullspace are evaluated at root-found singular points and on a ray approaching
    one: their gain grows without bound (like 1/distance, resp. 1/|c|) or the C returns
    SCT_E_SINGULAR.
@@ -26,7 +27,7 @@
    ``run_fuzz`` feeds them to the ASan + UBSan harness in a few processes and checks that
    every rejected line is reported with its own line number, every accepted line gives
    exactly one output line, no sanitizer report, exit status 0 or 2. NUL bytes are fuzzed
-   separately (``nul_byte_check``): the harness misreports them (see the report).
+   separately (``nul_byte_check``): a line with a NUL byte must be rejected alone.
 
 ``--report`` writes ./out/reports/robustness.md (or the file named).
 """
@@ -185,42 +186,82 @@ def screen_c(lib: CLib, phis: np.ndarray, precs=("d", "f"), laws=SC_LAWS) -> dic
     return out
 
 
-def nelder_mead_max(f, x0: np.ndarray, step: float = 0.05, iters: int = 400, tol: float = 1e-12):
-    """Maximize f by Nelder-Mead (standard coefficients) from x0; returns (x, f(x), evaluations)."""
-    n = len(x0)
-    pts = [np.array(x0, float)] + [np.array(x0, float) + step * np.eye(n)[k] for k in range(n)]
-    vals = [-f(p) for p in pts]
-    nev = n + 1
-    for _ in range(iters):
-        order = np.argsort(vals)
-        pts = [pts[k] for k in order]
-        vals = [vals[k] for k in order]
-        if abs(vals[-1] - vals[0]) <= tol * max(1.0, abs(vals[0])):
-            break
-        c = np.mean(pts[:-1], axis=0)
-        xr = c + (c - pts[-1])
-        fr = -f(xr)
-        nev += 1
-        if fr < vals[0]:
-            xe = c + 2.0 * (c - pts[-1])
-            fe = -f(xe)
-            nev += 1
-            pts[-1], vals[-1] = (xe, fe) if fe < fr else (xr, fr)
-        elif fr < vals[-2]:
-            pts[-1], vals[-1] = xr, fr
+class IpoptAscent:
+    """Local maximization of the gain of an SC law by IPOPT (CasADi ``nlpsol``).
+
+    Why IPOPT through CasADi rather than scipy.optimize: the laws are CasADi functions, so
+    the ascent gets exact first derivatives of the very expression graph the C is emitted
+    from, IPOPT ships in the casadi wheel (no new dependency), and it takes the clamp
+    surface as a constraint, which a derivative-free simplex cannot.
+
+    Formulation. For a selector w in {0, 1}^7 (w = 1: the 2-norm; w = e_i: row i, whose
+    largest value over the rows is the inf-norm gain) and u in R^6,
+
+        maximize  g(phi, u) = sum_k w_k phidot_k(phi, u)^2 / (u^T u)   over (phi, u),
+
+    phidot(phi, u) = law(q = identity, phi, S = u, ell = 1, eps). phidot is linear in S, so
+    max over u of g is the squared largest singular value of the 7 x 6 map M(phi) (w = 1),
+    resp. the squared 2-norm of row i of M (w = e_i): exactly the gains of ``gains``, and
+    g is smooth in (phi, u), where sigma_max(M(phi)) is not (singular values cross).
+
+    sc_nullspace's sbar = 1/max(c^T c, eps) has a kink on the surface c^T c = eps, and its
+    maximum lies on it (the gain grows with c^T c below eps and falls above). Each start
+    is therefore solved twice, once in each smooth piece: c^T c >= eps and c^T c <= eps
+    as a constraint (c^T c as the law computes it, ``Builder.cTc_law``). On its own piece
+    the law is smooth, and a maximum on the surface is a KKT point of both problems with
+    the constraint active. The objective is taken as log(u^T u) - log(sum_k w_k phidot_k^2)
+    + (u^T u - 1)^2 (minimized): the logarithm makes it scale-free (gains span 1e-18 to
+    1e2), the last term fixes the scale of u without moving the maximum. IPOPT uses the
+    exact Hessian (CasADi's AD; sc_pinv converges in about 10 iterations, sc_nullspace in
+    about 100; L-BFGS needed over 1000 on the clamp surface). Several local maxima exist,
+    hence the many starts. The phi found is evaluated in the generated C by the caller: what
+    is reported is the C at the optimum, whatever IPOPT's exit status."""
+
+    def __init__(self, builder, law: str, max_iter: int = 300):
+        import casadi as ca
+
+        self.law = law
+        n = builder.model.n
+        f = builder.law(law)
+        s = builder.sym
+        cTc = ca.Function("cTc", [s.quat, s.phi], [builder.cTc_law]) if law == "sc_nullspace" else None
+        phi, u, w = ca.SX.sym("phi", n), ca.SX.sym("u", 6), ca.SX.sym("w", n)
+        pd = f(ca.DM(IDENT), phi, u, 1.0, PARAM[law])[0]
+        uu = ca.dot(u, u)
+        obj = ca.log(uu) - ca.log(ca.dot(w, pd * pd)) + (uu - 1.0) ** 2
+        nlp = {"x": ca.vertcat(phi, u), "p": w, "f": obj}
+        if cTc is not None:
+            nlp["g"] = cTc(ca.DM(IDENT), phi)
+        opts = {"ipopt.max_iter": max_iter, "ipopt.tol": 1e-8, "ipopt.print_level": 0,
+                "ipopt.sb": "yes", "print_time": False,
+                "ipopt.hessian_approximation": "exact"}
+        self.solver = ca.nlpsol(f"ascent_{law}", "ipopt", nlp, opts)
+        self.n = n
+        self.pieces = ([(PARAM[law], np.inf), (-np.inf, PARAM[law])] if cTc is not None
+                       else [(-np.inf, np.inf)])
+        self.M = casadi_gain_function(builder, law)
+
+    def maximize(self, phi0: np.ndarray, which: int) -> list[np.ndarray]:
+        """The phi of the local maxima found from phi0, one per smooth piece
+        (which = 0: 2-norm objective; 1: inf-norm, the row largest at phi0)."""
+        M0 = np.array(self.M(phi0))
+        if which == 0:
+            w = np.ones(self.n)
+            u0 = np.linalg.svd(M0)[2][0]
         else:
-            xc = c + 0.5 * (pts[-1] - c)
-            fc = -f(xc)
-            nev += 1
-            if fc < vals[-1]:
-                pts[-1], vals[-1] = xc, fc
-            else:
-                for k in range(1, n + 1):
-                    pts[k] = pts[0] + 0.5 * (pts[k] - pts[0])
-                    vals[k] = -f(pts[k])
-                    nev += 1
-    k = int(np.argmin(vals))
-    return pts[k], -vals[k], nev
+            i = int(np.argmax(np.linalg.norm(M0, axis=1)))
+            w = np.eye(self.n)[i]
+            u0 = M0[i] / max(np.linalg.norm(M0[i]), 1e-300)
+        out = []
+        for lbg, ubg in self.pieces:
+            kw = {"x0": np.concatenate([phi0, u0]), "p": w}
+            if len(self.pieces) > 1:
+                kw.update(lbg=lbg, ubg=ubg)
+            sol = self.solver(**kw)
+            x = np.array(sol["x"]).ravel()[: self.n]
+            if np.all(np.isfinite(x)):
+                out.append(x)
+        return out
 
 
 @dataclass
@@ -228,6 +269,8 @@ class BoundResult:
     samples: int
     c_samples: int
     seed: int
+    starts: int = 0
+    max_iter: int = 0
     #: (prec, law) -> dict(g2, ginf, phi2, phiinf, source) of the worst point found
     best: dict = field(default_factory=dict)
     #: law -> (max g2, max ginf) of the CasADi screening
@@ -263,7 +306,7 @@ def singular_points(builder, rng, k_kin: int = 6, k_alg: int = 4):
 
 
 def search_bound(samples: int = 1_000_000, c_samples: int = 100_000, seed: int = 0, starts: int = 6,
-                 nm_iters: int = 400, lib: CLib | None = None, progress=None) -> BoundResult:
+                 max_iter: int = 300, lib: CLib | None = None, progress=None) -> BoundResult:
     from sc_teleop.harness.configs import random_phi
     from sc_teleop.symbolic.functions import Builder
 
@@ -272,7 +315,7 @@ def search_bound(samples: int = 1_000_000, c_samples: int = 100_000, seed: int =
     builder = Builder(lib.model)
     n = lib.n
     rng = np.random.default_rng(seed)
-    res = BoundResult(samples, min(c_samples, samples), seed)
+    res = BoundResult(samples, min(c_samples, samples), seed, starts, max_iter)
     phis = random_phi(rng, samples, n)
     cand = {}       # (prec, law) -> list of (g2, ginf, phi, source)
 
@@ -310,20 +353,20 @@ def search_bound(samples: int = 1_000_000, c_samples: int = 100_000, seed: int =
         res.singular_points.append((kind, p, ratio, ctc))
 
     if progress:
-        progress("Nelder-Mead ascent (C double objective)")
+        progress("IPOPT ascent (CasADi law, exact gradients; the C evaluated at each optimum)")
     for law in SC_LAWS:
+        ascent = IpoptAscent(builder, law, max_iter=max_iter)
         starts_phi = [c[2] for c in sorted(cand["d", law], key=lambda c: -c[0])[:starts]]
         starts_phi += [p for _, p, _, _ in res.singular_points]
         for which in (0, 1):   # 2-norm, inf-norm objective
             for x0 in starts_phi[: (starts if which == 0 else 2)] + (starts_phi[starts:] if which == 0 else []):
-                obj = lambda x, law=law, which=which: gains(lib.gain_matrix("d", law, x)[0])[which]  # noqa: E731
-                x, _, _ = nelder_mead_max(obj, x0, iters=nm_iters)
-                for prec in ("d", "f"):
-                    M, st = lib.gain_matrix(prec, law, x)
-                    if st != 0:
-                        raise AssertionError(f"{law} ({prec}) status {st} at a refined point")
-                    a2, ai = gains(M)
-                    cand[prec, law].append((a2, ai, x, "Nelder-Mead ascent"))
+                for x in ascent.maximize(np.asarray(x0, float), which):
+                    for prec in ("d", "f"):
+                        M, st = lib.gain_matrix(prec, law, x)
+                        if st != 0:
+                            raise AssertionError(f"{law} ({prec}) status {st} at a refined point")
+                        a2, ai = gains(M)
+                        cand[prec, law].append((a2, ai, x, "IPOPT ascent"))
     for key, lst in cand.items():
         b2 = max(lst, key=lambda c: c[0])
         bi = max(lst, key=lambda c: c[1])
@@ -746,9 +789,9 @@ def run_fuzz(exe: Path, n_lines: int = 100_000, seed: int = 0, processes: int = 
 def nul_byte_check(exe: Path) -> dict:
     """Lines with a NUL byte: the harness must not crash and must reject that line alone.
 
-    Found by this fuzzing (issue 7, item 3) and fixed: the harness computed the line length
-    with strlen() after fgets(), so a NUL byte truncated it, the line was reported as overlong
-    and the next line was swallowed. It now reads each line with getchar()."""
+    The harness reads each line with getchar(), so a NUL byte is data: a line length taken
+    with strlen() after fgets() would stop at the NUL, report the line as overlong and
+    swallow the next one."""
     good = b" ".join([b"1"] + [b"0"] * 10)
     data = good + b"\n" + b"1 0 0\x000 0 0 0 0 0 0 0\n" + good + b"\n" + good + b"\n"
     r = subprocess.run([str(exe), "kinematics"], input=data, capture_output=True, timeout=60)
@@ -788,10 +831,11 @@ def write_report(path: Path, res: BoundResult, checks: list[Check], quat_probs, 
                  seconds: float, libfuzzer: str = "not run") -> None:
     n_fail = sum(not c.ok for c in checks)
     lines = [
-        "# Robustness (issue 7, items 1-3; written by `sc-teleop robustness --report`)", "",
+        "# Robustness (written by `sc-teleop robustness --report`)", "",
         f"Model `{CLibModelName.name}`; {res.samples} random configurations screened in CasADi (double), "
-        f"{res.c_samples} of them through the generated C in double and float, then Nelder-Mead ascent (C double "
-        f"objective) from the worst samples and from {len(res.singular_points)} root-found singular points; seed "
+        f"{res.c_samples} of them through the generated C in double and float, then IPOPT ascent (CasADi nlpsol, "
+        f"exact derivatives of the law, the C evaluated at each optimum) from the {res.starts} worst samples and from "
+        f"{len(res.singular_points)} root-found singular points, at most {res.max_iter} iterations each; seed "
         f"{res.seed}; {seconds:.0f} s in all.", "",
         "## 1. Bound of the SC laws for a unit command", "",
         "ell = 1, abs(S)_2 = 1, eps = 0.01 (sc_nullspace). sup abs(phidot)_2 over S is the largest singular value "
@@ -801,9 +845,9 @@ def write_report(path: Path, res: BoundResult, checks: list[Check], quat_probs, 
         "These are lower estimates of the suprema (the largest values a search found, each evaluated in C). "
         "sc_pinv's is stable under more search effort. sc_nullspace's maximum lies on the clamp surface "
         "c^T c = eps, where sbar = 1/max(c^T c, eps) is largest while the correction n c^T Ht_wphi x is not yet "
-        "small; it is a thin set that random sampling rarely hits, so the value grows with the ascent effort "
-        "(1e6 samples alone: the screening maximum below; 6 starts: 97.4; 16 starts of 600 iterations: the table). "
-        "tests/test_robustness.py asserts a CI search against 1.25 x the table's double 2-norm values.", "",
+        "small; it is a thin set that random sampling rarely hits (the screening maximum below against the "
+        "table), and the ascent treats it as a constraint, solving each start once on each side of it. Several "
+        "local maxima exist, so the value depends on the starts. tests/test_robustness.py asserts a CI search against 1.25 x the table's double 2-norm values.", "",
         f"CasADi screening maxima (double): sc_pinv {res.screen['sc_pinv'][0]:.6g} (2-norm), "
         f"{res.screen['sc_pinv'][1]:.6g} (inf-norm); sc_nullspace {res.screen['sc_nullspace'][0]:.6g}, "
         f"{res.screen['sc_nullspace'][1]:.6g}.", "",
@@ -834,16 +878,12 @@ def write_report(path: Path, res: BoundResult, checks: list[Check], quat_probs, 
         f"{fz.processes} processes ({', '.join(fz.functions)}), {fz.seconds:.1f} s; exit statuses {fz.exit_codes}.",
         "", ("Every malformed line was reported with its own line number, every valid line gave exactly one output "
              "line, no sanitizer report." if not fz.problems else "PROBLEMS:\n\n" + "\n".join(f"- {p}" for p in fz.problems)),
-        "", "**NUL bytes** (a bug found by this fuzzing, fixed: the harness now reads lines with getchar, "
-        "so a NUL is data): a line containing a NUL byte "
+        "", "**NUL bytes** (the harness reads lines with getchar, so a NUL is data): a line containing a NUL byte "
         + ("is rejected alone, with its own line number (good, NUL line, good, good -> 3 output lines)."
            if nul["correct"] else
-           "is misreported as \"longer than 65536 characters\" and the *following* line is swallowed "
-           f"(input: good, NUL line, good, good -> {nul['stdout_lines']} output lines instead of 3; stderr "
-           f"`{nul['stderr'].strip()}`). Cause: `len = strlen(line)` after `fgets` stops at the NUL, so the "
-           "line looks unterminated, the overlong branch's skip loop then reads through the next newline; the "
-           "NUL check `memchr(line, '\\0', len) != NULL && strlen(line) != len` can never be true. No crash or "
-           "sanitizer report. NUL bytes are therefore kept out of the corpus above."), "",
+           f"is NOT handled correctly (input: good, NUL line, good, good -> {nul['stdout_lines']} output lines "
+           f"instead of 3; exit {nul['returncode']}; stderr `{nul['stderr'].strip()}`; sanitizer report: "
+           f"{nul['sanitizer']})."), "",
         f"libFuzzer: {libfuzzer}.", "",
     ]
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -871,7 +911,7 @@ def cmd_robustness(args) -> int:
         print(f"sc-teleop: error: {e}", file=sys.stderr)
         return 2
     CLibModelName.name = lib.model.name
-    res = search_bound(args.samples, args.c_samples, args.seed, starts=args.starts, nm_iters=args.nm_iters,
+    res = search_bound(args.samples, args.c_samples, args.seed, starts=args.starts, max_iter=args.max_iter,
                        lib=lib, progress=progress)
     print(bound_table(res))
     print()
@@ -910,8 +950,10 @@ def register(subparsers) -> None:
     p.add_argument("--samples", type=int, default=1_000_000, help="random configurations screened (default 1e6)")
     p.add_argument("--c-samples", type=int, default=100_000,
                    help="of those, evaluated through the C in both precisions (default 1e5)")
-    p.add_argument("--starts", type=int, default=16, help="Nelder-Mead starts from the worst samples (default 16)")
-    p.add_argument("--nm-iters", type=int, default=600, help="Nelder-Mead iterations per start (default 600)")
+    p.add_argument("--starts", type=int, default=16,
+                   help="IPOPT ascents from the worst samples, besides the singular points (default 16)")
+    p.add_argument("--max-iter", type=int, default=300,
+                   help="IPOPT iterations per ascent and smooth piece (default 300)")
     p.add_argument("--libfuzzer", type=float, default=0.0, metavar="SECONDS",
                    help="also build and run the libFuzzer target (harness/c/fuzz/, needs clang) for SECONDS")
     p.add_argument("--fuzz-lines", type=int, default=100_000, help="fuzz lines (default 1e5)")

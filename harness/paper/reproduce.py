@@ -137,7 +137,7 @@ def write_report(path: Path, model, backend: str, dt: float, t_max: float, runs:
         "",
         "## Claims",
         "",
-        "Definitions: `harness/claims.py`; a claim that fails is kept as harness/paper/CLAIMS.md states it "
+        "Definitions: `harness/paper/claims.py`; a claim that fails is kept as harness/paper/CLAIMS.md states it "
         "and its test is an expected failure (`tests/test_paper_claims.py`).",
         "",
         *claims_markdown(claims),
