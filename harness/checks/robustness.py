@@ -212,9 +212,8 @@ class IpoptAscent:
     the constraint active. The objective is taken as log(u^T u) - log(sum_k w_k phidot_k^2)
     + (u^T u - 1)^2 (minimized): the logarithm makes it scale-free (gains span 1e-18 to
     1e2), the last term fixes the scale of u without moving the maximum. IPOPT uses the
-    exact Hessian (CasADi's AD; sc_pinv converges in about 10 iterations, sc_nullspace in
-    about 100; L-BFGS needed over 1000 on the clamp surface). Several local maxima exist,
-    hence the many starts. The phi found is evaluated in the generated C by the caller: what
+    exact Hessian (CasADi's AD), with which the ascent on the clamp surface converges where
+    L-BFGS stalls. Several local maxima exist, hence the many starts. The phi found is evaluated in the generated C by the caller: what
     is reported is the C at the optimum, whatever IPOPT's exit status."""
 
     def __init__(self, builder, law: str, max_iter: int = 300):
