@@ -25,7 +25,7 @@ import shutil
 from importlib import resources
 from pathlib import Path
 
-PACKAGE = Path(str(resources.files("sc_teleop")))
+PACKAGE = Path(str(resources.files("sc_teleop"))).resolve()
 SHIPPED_GENERATED = PACKAGE / "generated"
 C_SOURCES = PACKAGE / "harness" / "c"
 BENCH_SOURCES = PACKAGE / "harness" / "bench"

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 #: the shipped model files (package data) and the default one, the paper's arm
-MODELS = Path(str(resources.files("sc_teleop"))) / "models"
+MODELS = Path(str(resources.files("sc_teleop"))).resolve() / "models"
 DEFAULT_MODEL = MODELS / "rrc7.toml"
 
 #: Minimum joint count: a 6-D end-effector task needs at least 6 joints.
