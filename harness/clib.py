@@ -1,0 +1,345 @@
+"""The Python API over the generated C: the one ctypes binding of ``libsct_shared``.
+
+::
+
+    import sc_teleop
+    lib = sc_teleop.load_library()                  # the shipped generated/, double
+    r = lib.sc_nullspace(quat, phi, S, ell, param)  # {"phidot": (7,), "w0": (3,), "status": 0}
+    r = lib.sc_nullspace(quat=Q, phi=PHI, S=S, ell=3.0, param=0.01)   # Q (N, 4), PHI (N, 7)
+
+``load_library`` builds the generated C of a folder (default: the shipped ``generated/``)
+together with the harness (harness.build, CMake) into the build cache, or reuses the cached
+build of the same sources, and loads ``libsct_shared.so``. The cache folder is
+``$SC_TELEOP_CACHE`` if set, else ``$XDG_CACHE_HOME/sc-teleop`` or ``~/.cache/sc-teleop``
+(harness.paths.cache_root); a build is keyed by the hash of the generated folder and the
+harness's C, so it is reused until either changes.
+
+A ``Library`` has one method per function of the header (``kinematics``, ``momentum``,
+``gjacobian``, ``closed_forms``, the laws ``pinv``, ``nullspace``, ``sc_pinv``,
+``sc_nullspace``, ``dls``), named as in the header without the ``sct_d_``/``sct_f_``
+prefix, taking the header's inputs by position or by name. The names, sizes and shapes
+come from the library's own function table ``sct_functions`` (emitted from the
+Builder functions of symbolic/functions.py), listed by ``Library.functions``.
+
+Inputs, for an input of size s (``lib.functions`` gives s):
+
+* one evaluation: shape (s,) (lists are fine); a scalar input (s = 1) also as a number;
+* a batch of N: shape (N, s); a scalar input as (N,) or (N, 1). Inputs of one call may mix
+  batched and single ones: a single input is used for every row (broadcast); all batched
+  inputs must have the same N. The N evaluations are looped in C (one foreign call).
+
+Outputs: a dict of output name -> numpy array, shape (rows,) for a vector, (rows, cols) for
+a matrix (row-major, as the C), () for a 1x1, each with a leading N for a batch, plus
+``"status"``: the C's status code (an int, or an int array of N). A nonzero status
+(``lib.status_string(code)``, e.g. SCT_E_NONFINITE for a NaN input) comes with all-zero
+outputs, as the C API documents; it is not a Python error. A wrong shape, an unknown or
+missing input name or a non-numeric input is a ``ValueError`` naming the input and the
+expected shape. ``precision="float"`` evaluates the ``sct_f_*`` functions on inputs
+rounded to float32 and returns float32 arrays.
+
+For loops that call one function many times with one row at a time (the simulator's RK4),
+``Library.evaluator(name)`` gives preallocated input and output buffers and a call with
+no conversion (``Evaluator``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import inspect
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Union
+
+import numpy as np
+
+from sc_teleop.harness.build import BuildError, ensure_built, generated_dir, shared_library_path
+from sc_teleop.symbolic.model import Model, load_model
+
+#: the precisions of the generated C, and the numpy type of each
+PRECISIONS = {"double": np.float64, "float": np.float32}
+_CTYPE = {"double": ctypes.c_double, "float": ctypes.c_float}
+_PREFIX = {"double": "d", "float": "f"}
+
+#: what an evaluation returns: output name -> array, and "status"
+Result = dict[str, Union[np.ndarray, int]]
+
+
+class _CFunctionInfo(ctypes.Structure):
+    """sct_function_info of sc_teleop.h."""
+
+    _fields_ = [
+        ("name", ctypes.c_char_p),
+        ("n_in", ctypes.c_int),
+        ("in_names", ctypes.POINTER(ctypes.c_char_p)),
+        ("in_sizes", ctypes.POINTER(ctypes.c_int)),
+        ("n_out", ctypes.c_int),
+        ("out_names", ctypes.POINTER(ctypes.c_char_p)),
+        ("out_rows", ctypes.POINTER(ctypes.c_int)),
+        ("out_cols", ctypes.POINTER(ctypes.c_int)),
+        ("in_total", ctypes.c_int),
+        ("out_total", ctypes.c_int),
+    ]
+
+
+@dataclass(frozen=True)
+class FunctionInfo:
+    """One function of the library's table: its index for ``sct_<p>_call``, its inputs
+    (name, size) and outputs (name, rows, cols) in declared order (the fields of
+    codegen.emit.FunctionSpec)."""
+
+    name: str
+    index: int
+    inputs: tuple[tuple[str, int], ...]
+    outputs: tuple[tuple[str, int, int], ...]
+
+    @property
+    def in_total(self) -> int:
+        return sum(s for _, s in self.inputs)
+
+    @property
+    def out_total(self) -> int:
+        return sum(r * c for _, r, c in self.outputs)
+
+    def output_shape(self, name: str) -> tuple[int, ...]:
+        """The shape of one evaluation's output ``name``: (), (rows,) or (rows, cols)."""
+        for n, r, c in self.outputs:
+            if n == name:
+                return _shape(r, c)
+        raise ValueError(f"{self.name}: no output {name!r} (outputs: {', '.join(n for n, _, _ in self.outputs)})")
+
+
+def _shape(rows: int, cols: int) -> tuple[int, ...]:
+    if rows == 1 and cols == 1:
+        return ()
+    return (rows,) if cols == 1 else (rows, cols)
+
+
+def _expected(size: int) -> str:
+    return "a number or shape (N,)" if size == 1 else f"shape ({size},) or (N, {size})"
+
+
+class Evaluator:
+    """One function of the library with preallocated buffers, for hot loops.
+
+    ``inp`` holds the inputs concatenated in declared order (``inputs[name]`` are views into
+    it), ``out`` the outputs (``outputs[name]``: views shaped as ``FunctionInfo.output_shape``).
+    ``ev()`` evaluates ``out`` from ``inp`` through ``sct_<p>_call`` and returns the status."""
+
+    def __init__(self, lib: Library, info: FunctionInfo):
+        dt = PRECISIONS[lib.precision]
+        self.info = info
+        self.inp = np.zeros(info.in_total, dt)
+        self.out = np.zeros(info.out_total, dt)
+        self.inputs: dict[str, np.ndarray] = {}
+        self.outputs: dict[str, np.ndarray] = {}
+        off = 0
+        for name, s in info.inputs:
+            self.inputs[name] = self.inp[off:off + s]
+            off += s
+        off = 0
+        for name, r, c in info.outputs:
+            self.outputs[name] = self.out[off:off + r * c].reshape(_shape(r, c))
+            off += r * c
+        self._call = lib._call
+        self._args = (info.index, self.inp.ctypes.data, self.out.ctypes.data)
+
+    def __call__(self) -> int:
+        return self._call(*self._args)
+
+
+class Function:
+    """A function of the library, called with its inputs by position or by name (see the
+    module docstring for shapes); returns the outputs and ``"status"``."""
+
+    def __init__(self, lib: Library, info: FunctionInfo):
+        self._lib = lib
+        self.info = info
+        self.__name__ = info.name
+        self.__signature__ = inspect.Signature(
+            [inspect.Parameter(n, inspect.Parameter.POSITIONAL_OR_KEYWORD) for n, _ in info.inputs])
+        ins = ", ".join(f"{n}[{s}]" for n, s in info.inputs)
+        outs = ", ".join(f"{n}[{r}x{c}]" if c > 1 else f"{n}[{r}]" for n, r, c in info.outputs)
+        self.__doc__ = (f"sct_{_PREFIX[lib.precision]}_{info.name}({ins}) -> {outs}, status "
+                        "(see sc_teleop.h for the meaning of each).")
+
+    def __call__(self, *args, **kwargs) -> Result:
+        return self._lib.call(self.info.name, *args, **kwargs)
+
+    def __repr__(self) -> str:
+        return f"<sc_teleop function {self.info.name}{self.__signature__}>"
+
+
+class Library:
+    """The generated library of one model in one precision, loaded from ``libsct_shared.so``.
+
+    ``functions``: the FunctionInfo of every function, read from the library's table;
+    ``model_sha256``, ``model_name``, ``n`` (joints), ``precision``, ``path``; one method per
+    function (``lib.sc_nullspace(...)``, a ``Function``); ``call(name, ...)`` the same by name;
+    ``evaluator(name)`` preallocated buffers for hot loops; ``status_string(code)``."""
+
+    def __init__(self, path: str | Path, precision: str = "double"):
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision {precision!r}: expected one of {', '.join(PRECISIONS)}")
+        self.path = Path(path)
+        self.precision = precision
+        self._dtype = PRECISIONS[precision]
+        try:
+            self._dll = dll = ctypes.CDLL(str(self.path))
+        except OSError as e:
+            raise BuildError(f"{self.path}: cannot load ({e})") from None
+        dll.sct_shared_model_sha256.restype = ctypes.c_char_p
+        dll.sct_status_string.restype = ctypes.c_char_p
+        dll.sct_status_string.argtypes = [ctypes.c_int]
+        dll.sct_shared_model_name.restype = ctypes.c_char_p
+        self.model_sha256: str = dll.sct_shared_model_sha256().decode()
+        self.model_name: str = dll.sct_shared_model_name().decode()
+        self.n: int = dll.sct_shared_n_joints()
+        p = _PREFIX[precision]
+        call = getattr(dll, f"sct_{p}_call")
+        call.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
+        call.restype = ctypes.c_int
+        self._call = call
+        batch = getattr(dll, f"sct_shared_batch_{p}")
+        batch.argtypes = [ctypes.c_int, ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+        batch.restype = ctypes.c_int
+        self._batch = batch
+        table = (_CFunctionInfo * dll.sct_shared_n_functions()).in_dll(dll, "sct_functions")
+        self.functions: list[FunctionInfo] = []
+        for index, t in enumerate(table):
+            info = FunctionInfo(
+                name=t.name.decode(), index=index,
+                inputs=tuple((t.in_names[i].decode(), t.in_sizes[i]) for i in range(t.n_in)),
+                outputs=tuple((t.out_names[i].decode(), t.out_rows[i], t.out_cols[i]) for i in range(t.n_out)))
+            if (info.in_total, info.out_total) != (t.in_total, t.out_total):
+                raise BuildError(f"{self.path}: the table's totals of {info.name} do not match its sizes")
+            self.functions.append(info)
+        self._info = {f.name: f for f in self.functions}
+        reserved = set(dir(type(self))) | set(vars(self))
+        for info in self.functions:
+            if info.name in reserved:
+                raise BuildError(f"{self.path}: function name {info.name!r} clashes with a Library attribute")
+            setattr(self, info.name, Function(self, info))
+
+    def __repr__(self) -> str:
+        return (f"<sc_teleop Library {self.precision}, n = {self.n}, model sha256 {self.model_sha256[:16]}, "
+                f"{len(self.functions)} functions: {', '.join(self._info)}>")
+
+    def info(self, name: str) -> FunctionInfo:
+        """The FunctionInfo of ``name``."""
+        try:
+            return self._info[name]
+        except KeyError:
+            raise ValueError(f"no function {name!r} (functions: {', '.join(self._info)})") from None
+
+    def status_string(self, code: int) -> str:
+        """The C's description of a status code (sct_status_string)."""
+        return self._dll.sct_status_string(int(code)).decode()
+
+    def evaluator(self, name: str) -> Evaluator:
+        """Preallocated buffers and a conversion-free call of ``name`` (see Evaluator)."""
+        return Evaluator(self, self.info(name))
+
+    def call_rows(self, name: str, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """N evaluations of ``name`` from ``rows`` (N, in_total), the inputs concatenated in
+        declared order: (outputs concatenated (N, out_total), status (N,))."""
+        info = self.info(name)
+        with np.errstate(over="ignore", invalid="ignore"):
+            rows = np.ascontiguousarray(rows, dtype=self._dtype)
+        if rows.ndim != 2 or rows.shape[1] != info.in_total:
+            raise ValueError(f"{name}: rows have shape {rows.shape}, expected (N, {info.in_total})")
+        return self._run(info, rows)
+
+    def _run(self, info: FunctionInfo, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = rows.shape[0]
+        out = np.empty((n, info.out_total), self._dtype)
+        status = np.empty(n, np.intc)
+        if n:
+            self._batch(info.index, n, rows.ctypes.data, out.ctypes.data, status.ctypes.data)
+        return out, status
+
+    def call(self, name: str, *args, **kwargs) -> Result:
+        """Evaluate ``name`` on its inputs (by position or by name); see the module docstring."""
+        info = self.info(name)
+        names = [n for n, _ in info.inputs]
+        if len(args) > len(names):
+            raise ValueError(f"{name}: {len(args)} inputs given, it takes {len(names)} ({', '.join(names)})")
+        given = dict(zip(names, args))
+        for k, v in kwargs.items():
+            if k not in names:
+                raise ValueError(f"{name}: unknown input {k!r} (inputs: {', '.join(names)})")
+            if k in given:
+                raise ValueError(f"{name}: input {k!r} given twice")
+            given[k] = v
+        arrays, batch = [], None
+        for (iname, size) in info.inputs:
+            if iname not in given:
+                raise ValueError(f"{name}: missing input {iname!r} ({_expected(size)})")
+            a, rows = self._convert(name, iname, size, given[iname])
+            if rows is not None:
+                if batch is not None and rows != batch[0]:
+                    raise ValueError(f"{name}: input {iname!r} has N = {rows}, input {batch[1]!r} N = {batch[0]} "
+                                     f"(batched inputs need the same N)")
+                batch = batch or (rows, iname)
+            arrays.append(a)
+        n = batch[0] if batch is not None else 1
+        buf = np.empty((n, info.in_total), self._dtype)
+        off = 0
+        for a, (_, size) in zip(arrays, info.inputs):
+            buf[:, off:off + size] = a
+            off += size
+        out, status = self._run(info, buf)
+        res: Result = {}
+        off = 0
+        for oname, r, c in info.outputs:
+            block = out[:, off:off + r * c]
+            off += r * c
+            res[oname] = block.reshape((n,) + _shape(r, c)) if batch is not None else block[0].reshape(_shape(r, c))
+        res["status"] = status.astype(int) if batch is not None else int(status[0])
+        return res
+
+    def _convert(self, fn: str, name: str, size: int, value) -> tuple[np.ndarray, int | None]:
+        """(value as (rows, size) or (1, size) of the library's type, N or None for one)."""
+        try:
+            a = np.asarray(value)
+        except (TypeError, ValueError):
+            a = None
+        if a is None or a.dtype.kind not in "iuf":
+            what = "ragged or not an array" if a is None else f"dtype {a.dtype}"
+            raise ValueError(f"{fn}: input {name!r} must be numbers, {_expected(size)} ({what})")
+        with np.errstate(over="ignore", invalid="ignore"):   # a double beyond float's range is inf
+            a = a.astype(self._dtype, copy=False)
+        if size == 1 and a.shape in ((), (1,)):
+            return a.reshape(1, 1), None
+        if size == 1 and (a.ndim == 1 or (a.ndim == 2 and a.shape[1] == 1)):
+            return a.reshape(-1, 1), a.shape[0]
+        if size > 1 and a.shape == (size,):
+            return a.reshape(1, size), None
+        if size > 1 and a.ndim == 2 and a.shape[1] == size:
+            return a, a.shape[0]
+        raise ValueError(f"{fn}: input {name!r} has shape {a.shape}, expected {_expected(size)}")
+
+
+def load_library(generated: str | Path | None = None, precision: str = "double", *,
+                 model: Model | str | Path | None = None) -> Library:
+    """The generated C of ``generated`` (default: the shipped ``generated/``) in
+    ``precision`` ("double": sct_d_*, "float": sct_f_*), built with the harness into the
+    build cache if no build of these sources is cached, and loaded.
+
+    The cache is ``$SC_TELEOP_CACHE`` if that variable is set, else
+    ``$XDG_CACHE_HOME/sc-teleop`` (``~/.cache/sc-teleop``); builds are keyed by the hash of
+    the generated folder and harness/c, so a second call reuses the first build.
+
+    ``model`` (a Model or a model file): refuse the library unless it was generated from
+    that model file (its sha256), with a one-line BuildError naming both."""
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision {precision!r}: expected one of {', '.join(PRECISIONS)}")
+    gen = generated_dir(generated)
+    ensure_built(False, gen)
+    lib = Library(shared_library_path(gen), precision)
+    if model is not None:
+        m = model if isinstance(model, Model) else load_model(model)
+        if lib.model_sha256 != m.sha256:
+            raise BuildError(f"{lib.path} (from {gen}) was generated from model sha256 {lib.model_sha256[:16]}, "
+                             f"not from {m.path} ('{m.name}', sha256 {m.sha256[:16]}): run `sc-teleop generate "
+                             f"--model {m.path} --out DIR` and load_library(DIR)")
+    return lib
