@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sc_teleop.harness.build import build, shared_library_path
+from sc_teleop.harness.build import build
+from sc_teleop.harness.clib import load_library
 from sc_teleop.codegen.emit import emit, tree_digest
 from sc_teleop.harness.compare import compare, make_samples
 from sc_teleop.harness.paper.runs import render, run_model
@@ -66,8 +67,7 @@ def test_compare(pipeline, precision):
 
 def test_reproduce_style_runs(pipeline):
     model, gen, _ = pipeline
-    lib = shared_library_path(gen)
-    res = run_model(model, lib_path=lib)
+    res = run_model(model, lib=load_library(gen, model=model))
     assert sorted(res.runs) == sorted(["pinv", "sc_pinv"] + (["sc_nullspace"] if model.n == 7 else []))
     assert sorted(res.c_runs) == sorted(res.runs)
     failed = [c.line() for c in res.checks if not c.ok]
@@ -91,8 +91,8 @@ def _assert_report_current(res, stem: str) -> None:
 def test_reproduce_style_runs_default_model():
     """The same experiment for models/rrc7.toml with generated/ in the loop."""
     model = load_model()
-    lib = build().parent / "libsct_shared.so"
-    res = run_model(model, lib_path=lib)
+    build()
+    res = run_model(model, lib=load_library(model=model))
     failed = [c.line() for c in res.checks if not c.ok]
     assert not failed, failed
     _assert_report_current(res, "rrc7")

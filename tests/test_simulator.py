@@ -11,8 +11,10 @@ import pytest
 from sc_teleop.harness.paper import claims as cl
 from sc_teleop.harness import reference as ref
 from sc_teleop.harness.paper.reproduce import cached_runs
-from sc_teleop.harness.paper.simulate import (DEFAULT_DT, PHI1, S_PAPER, STALL_RATIO, RunSpec, SimulationError,
-                              load_shared, make_backend, quat_mul, quat_rate, rotation_vector, simulate)
+from sc_teleop.harness.build import BuildError
+from sc_teleop.harness.clib import load_library
+from sc_teleop.harness.paper.simulate import (DEFAULT_DT, PHI1, S_PAPER, STALL_RATIO, CBackend, RunSpec,
+                              SimulationError, make_backend, quat_mul, quat_rate, rotation_vector, simulate)
 from sc_teleop.symbolic.functions import Builder
 
 from conftest import unit_screws
@@ -121,9 +123,11 @@ def test_c_in_the_loop_and_casadi_give_the_same_trajectory_to_1e_9(both_backends
 
 def test_shared_library_is_refused_for_another_model(model):
     other = dataclasses.replace(model, sha256="0" * 64)
+    with pytest.raises(BuildError, match="sha256"):
+        load_library(model=other)
     with pytest.raises(SimulationError, match="sha256"):
-        load_shared(other)
-    assert load_shared(model).sct_shared_n_joints() == 7
+        CBackend(other, "sc_pinv", lib=load_library())
+    assert load_library(model=model).n == 7
 
 
 def test_unit_variant_is_not_offered_by_the_c_backend(model):

@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.paths import report_path
 
 LAWS = ("sc_pinv", "sc_nullspace")
@@ -155,35 +156,21 @@ def make_samples(per_bin: int, seed: int, det_bins=DET_BINS, ctc_bins=CTC_BINS, 
 
 
 class CLaws:
-    """sct_d_<law> and sct_f_<law> of libsct_shared.so (harness.build.shared_library_path) through ctypes."""
+    """The laws' phidot of the generated C in double ("d") and float ("f") through the
+    Python API (harness.clib); one sample or a batch (leading N)."""
 
     def __init__(self):
-        from sc_teleop.harness.build import ensure_built
-        from sc_teleop.harness.paper.simulate import load_shared
         from sc_teleop.symbolic import load_model
 
-        ensure_built()
-        self.lib = load_shared(load_model())
-        self.fn = {}
-        for prec, ct in (("d", ctypes.c_double), ("f", ctypes.c_float)):
-            P = ctypes.POINTER(ct)
-            for law in LAWS:
-                f = getattr(self.lib, f"sct_{prec}_{law}")
-                f.argtypes = [P, P, P, ct, ct, P, P]
-                f.restype = ctypes.c_int
-                self.fn[prec, law] = f
+        model = load_model()
+        self.libs = {"d": load_library(precision="double", model=model),
+                     "f": load_library(precision="float", model=model)}
 
     def __call__(self, prec: str, law: str, quat, phi, S, ell=ELL, eps=EPS) -> np.ndarray:
-        dt = np.float64 if prec == "d" else np.float32
-        ct = ctypes.c_double if prec == "d" else ctypes.c_float
-        P = ctypes.POINTER(ct)
-        q, p, s = (np.ascontiguousarray(v, dtype=dt) for v in (quat, phi, S))
-        pd, w0 = np.zeros(len(p), dt), np.zeros(3, dt)
-        st = self.fn[prec, law](q.ctypes.data_as(P), p.ctypes.data_as(P), s.ctypes.data_as(P), ell, eps,
-                                pd.ctypes.data_as(P), w0.ctypes.data_as(P))
-        if st != 0:
-            raise RuntimeError(f"sct_{prec}_{law}: status {st}")
-        return pd.astype(np.float64)
+        r = self.libs[prec].call(law, quat, phi, S, ell, eps)
+        if np.any(r["status"] != 0):
+            raise RuntimeError(f"sct_{prec}_{law}: status {np.max(r['status'])}")
+        return r["phidot"].astype(np.float64)
 
 
 def direction_deg(f: np.ndarray, d: np.ndarray) -> float:
@@ -264,14 +251,11 @@ def run(per_bin: int = 200, seed: int = 0, progress=None, det_bins=DET_BINS, ctc
     samples, typical = make_samples(per_bin, seed, det_bins, ctc_bins, progress)
     c = CLaws()
     res = Result(per_bin, seed, typical, samples, list(det_bins), list(ctc_bins))
+    quat, phi, S = (np.array([getattr(s, k) for s in samples]) for k in ("quat", "phi", "S"))
     for law in LAWS:
-        dirs, mags = [], []
-        for s in samples:
-            d = c("d", law, s.quat, s.phi, s.S)
-            f = c("f", law, s.quat, s.phi, s.S)
-            dirs.append(direction_deg(f, d))
-            mags.append(magnitude_rel(f, d))
-        res.errors[law] = (np.array(dirs), np.array(mags))
+        d, f = c("d", law, quat, phi, S), c("f", law, quat, phi, S)
+        res.errors[law] = (np.array([direction_deg(a, b) for a, b in zip(f, d)]),
+                           np.array([magnitude_rel(a, b) for a, b in zip(f, d)]))
     return res
 
 
@@ -367,10 +351,6 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
     gj = b.gjacobian()
     R0f = ca.Function("R0", [b.sym.quat], [b.R0])
     c = CLaws()
-    P = ctypes.POINTER(ctypes.c_float)
-    fgj = c.lib.sct_f_gjacobian
-    fgj.argtypes = [P, P, P]
-    fgj.restype = ctypes.c_int
     rng = np.random.default_rng(seed + 1)
     import tempfile
     tmpdir = tempfile.TemporaryDirectory()
@@ -401,9 +381,7 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
         Sb = np.r_[R0.T @ s.S[:3], R0.T @ s.S[3:]]
         Jd = np.array(gj([1, 0, 0, 0], s.phi))
         xd = c("d", "sc_pinv", s.quat, s.phi, s.S)
-        q1, p1, J1 = np.array([1, 0, 0, 0], np.float32), np.array(s.phi, np.float32), np.zeros(42, np.float32)
-        fgj(q1.ctypes.data_as(P), p1.ctypes.data_as(P), J1.ctypes.data_as(P))
-        Jc = J1.reshape(6, 7).astype(np.float64)
+        Jc = c.libs["f"].gjacobian([1, 0, 0, 0], s.phi)["J"].astype(np.float64)
         Jr = Jd.astype(np.float32).astype(np.float64)
         cols["C"].append(direction_deg(c("f", "sc_pinv", s.quat, s.phi, s.S), xd))
         cols["Jc_exact"].append(direction_deg(x_of(Jc, Sb, float), xd))

@@ -8,7 +8,7 @@
    (phidot = J^B^T adj(A^B) D^T S with D orthogonal, MATH.md section 3), so the search is
    over phi only (q = identity). Screening: ``--samples`` (default 1e6) uniform phi in
    [-pi, pi]^7 through CasADi (``Function.map``, double), a ``--c-samples`` subset (default
-   1e5) through the generated C (ctypes, libsct_shared.so) in double and float; then
+   1e5) through the generated C (harness.clib, batched) in double and float; then
    Nelder-Mead ascent from the worst samples and from root-found points of det(A) = 0 and
    c = 0, evaluated in C. sc_nullspace uses the paper's eps = 0.01.
    pinv and nullspace are evaluated at root-found singular points and on a ray approaching
@@ -33,7 +33,6 @@
 
 from __future__ import annotations
 
-import ctypes
 import math
 import os
 import re
@@ -46,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.paths import C_SOURCES, cache_root, report_path
 
 REPORT_NAME = "robustness.md"
@@ -63,70 +63,41 @@ def _progress(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
-# ============================================================================ the C through ctypes
+# ============================================================================ the C through the Python API
 
 class CLib:
-    """The five laws and closed_forms of libsct_shared.so in double and float."""
+    """The five laws and closed_forms of the generated C in double ("d") and float ("f"),
+    through the Python API (harness.clib)."""
 
-    def __init__(self, model=None, path=None):
-        from sc_teleop.harness.paper.simulate import load_shared
+    def __init__(self, model=None, generated=None):
         from sc_teleop.symbolic import load_model
 
         self.model = model if model is not None else load_model()
-        self.lib = load_shared(self.model, path)
+        self.libs = {p: load_library(generated, prec, model=self.model) for p, prec in (("d", "double"), ("f", "float"))}
         self.n = self.model.n
-        self.fn = {}
-        for prec, ct in (("d", ctypes.c_double), ("f", ctypes.c_float)):
-            P = ctypes.POINTER(ct)
-            for law in LAWS:
-                f = getattr(self.lib, f"sct_{prec}_{law}")
-                f.argtypes = [P, P, P, ct, ct, P, P]
-                f.restype = ctypes.c_int
-                self.fn[prec, law] = f
-            f = getattr(self.lib, f"sct_{prec}_closed_forms")
-            f.argtypes = [P] * 7
-            f.restype = ctypes.c_int
-            self.fn[prec, "closed_forms"] = f
-        self.buf = {}
-        for prec, dt, ct in (("d", np.float64, ctypes.c_double), ("f", np.float32, ctypes.c_float)):
-            P = ctypes.POINTER(ct)
-            b = {k: np.zeros(s, dt) for k, s in (("q", 4), ("phi", self.n), ("S", 6), ("pd", self.n),
-                                                  ("w0", 3), ("det", 1), ("adj", 36), ("ncof", self.n),
-                                                  ("c", 3), ("cTc", 1))}
-            self.buf[prec] = (b, {k: v.ctypes.data_as(P) for k, v in b.items()})
 
     def law(self, prec: str, law: str, q, phi, S, ell, param):
         """(status, phidot, w0) of one call (prec 'd' or 'f')."""
-        b, p = self.buf[prec]
-        b["q"][:] = q
-        b["phi"][:] = phi
-        b["S"][:] = S
-        st = self.fn[prec, law](p["q"], p["phi"], p["S"], ell, param, p["pd"], p["w0"])
-        return st, b["pd"].astype(float), b["w0"].astype(float)
+        r = self.libs[prec].call(law, q, phi, S, ell, param)
+        return r["status"], r["phidot"].astype(float), r["w0"].astype(float)
+
+    def gain_matrices(self, prec: str, law: str, phis, param=None, q=IDENT):
+        """(M (N, 7, 6) with columns phidot(e_k), ell = 1; worst status (N,) of the six calls
+        of each), all 6 N calls as one batch."""
+        phis = np.asarray(phis, float)
+        param = PARAM[law] if param is None else param
+        r = self.libs[prec].call(law, q, np.repeat(phis, 6, axis=0), np.tile(np.eye(6), (len(phis), 1)), 1.0, param)
+        M = r["phidot"].astype(float).reshape(len(phis), 6, self.n).transpose(0, 2, 1)
+        return M, r["status"].reshape(len(phis), 6).max(axis=1)
 
     def gain_matrix(self, prec: str, law: str, phi, param=None, q=IDENT):
         """(M 7x6 with columns phidot(e_k), ell = 1; worst status of the six calls)."""
-        b, p = self.buf[prec]
-        b["q"][:] = q
-        b["phi"][:] = phi
-        f = self.fn[prec, law]
-        param = PARAM[law] if param is None else param
-        M = np.zeros((self.n, 6))
-        worst = 0
-        for k in range(6):
-            b["S"][:] = 0.0
-            b["S"][k] = 1.0
-            st = f(p["q"], p["phi"], p["S"], 1.0, param, p["pd"], p["w0"])
-            worst = max(worst, st)
-            M[:, k] = b["pd"]
-        return M, worst
+        M, worst = self.gain_matrices(prec, law, np.asarray(phi, float)[None], param, q)
+        return M[0], int(worst[0])
 
     def closed_forms(self, prec: str, phi, q=IDENT):
-        b, p = self.buf[prec]
-        b["q"][:] = q
-        b["phi"][:] = phi
-        st = self.fn[prec, "closed_forms"](p["q"], p["phi"], p["det"], p["adj"], p["ncof"], p["c"], p["cTc"])
-        return st, float(b["det"][0]), float(b["cTc"][0])
+        r = self.libs[prec].call("closed_forms", q, phi)
+        return r["status"], float(r["det_A"]), float(r["cTc"])
 
 
 def gains(M: np.ndarray) -> tuple[float, float]:
@@ -174,14 +145,9 @@ def screen_c(lib: CLib, phis: np.ndarray, precs=("d", "f"), laws=SC_LAWS) -> dic
     out = {}
     for prec in precs:
         for law in laws:
-            g2 = np.zeros(len(phis))
-            gi = np.zeros(len(phis))
-            st = np.zeros(len(phis), int)
-            for i, p in enumerate(phis):
-                M, s = lib.gain_matrix(prec, law, p)
-                g2[i], gi[i] = gains(M)
-                st[i] = s
-            out[prec, law] = (g2, gi, st)
+            M, st = lib.gain_matrices(prec, law, phis)
+            g2, gi = gains(M)
+            out[prec, law] = (g2, gi, st.astype(int))
     return out
 
 

@@ -17,8 +17,9 @@ from pathlib import Path
 
 from sc_teleop.harness.paper import claims as cl
 from sc_teleop.harness.paper import figures
-from sc_teleop.harness.paper.simulate import DEFAULT_DT, SimulationError, Trajectory, load_shared, make_backend, simulate
+from sc_teleop.harness.paper.simulate import DEFAULT_DT, SimulationError, Trajectory, make_backend, simulate
 
+from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.paths import out_dir
 
 OUT_SUB = "reproduce"
@@ -32,7 +33,7 @@ def _progress(msg: str) -> None:
 def simulate_all(model, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: float = cl.T_MAX,
                  progress=None) -> tuple[dict[str, Trajectory], dict[str, Trajectory]]:
     """(runs of the default reading, runs 3 and 4 of the unit null-vector reading)."""
-    lib = load_shared(model) if backend == "c" else None
+    lib = load_library(model=model) if backend == "c" else None
     out, unit = {}, {}
     for key, spec in cl.paper_runs(t_max).items():
         t0 = time.perf_counter()
@@ -193,17 +194,13 @@ def cmd_reproduce(args) -> int:
         print(f"sc-teleop: error: {model.path}: links: reproduce needs n = 7 joints (the paper's runs use the "
               f"nullspace laws); model has n = {model.n}", file=sys.stderr)
         return 2
+    from sc_teleop.harness.build import BuildError
+
     try:
         if args.backend == "c":
-            from sc_teleop.harness.build import BuildError, ensure_built
-
-            try:
-                ensure_built()
-            except BuildError as e:
-                print(f"sc-teleop: error: {e}", file=sys.stderr)
-                return 2
+            load_library(model=model)          # built here, so that a build error is one line
         reproduce(out_dir(OUT_SUB, args.out), args.backend, args.dt, args.t_max, args.model, not args.no_csv, args.quiet)
-    except SimulationError as e:
+    except (SimulationError, BuildError) as e:
         print(f"sc-teleop: error: {e}", file=sys.stderr)
         return 2
     return 0

@@ -42,8 +42,9 @@ from pathlib import Path
 import numpy as np
 
 from sc_teleop.harness.paper.simulate import (DEFAULT_DT, ELL_PAPER, EPS_PAPER, PHI1, STOP_STALLED, STOP_UNSTABLE, RunSpec,
-                              SimulationError, Trajectory, load_shared, make_backend, simulate)
+                              SimulationError, Trajectory, make_backend, simulate)
 
+from sc_teleop.harness.clib import Library, load_library
 from sc_teleop.harness.paths import out_dir
 START_SAMPLES = 400
 START_SEED = 0
@@ -130,7 +131,7 @@ def experiment(model, phi0=None) -> tuple[np.ndarray, tuple, float, float, float
     return phi0, S, ell, eps, det0
 
 
-def run_model(model, phi0=None, lib_path: Path | None = None, dt: float = DEFAULT_DT, t_max: float = T_MAX,
+def run_model(model, phi0=None, lib: Library | None = None, dt: float = DEFAULT_DT, t_max: float = T_MAX,
               progress=None) -> ModelRuns:
     phi0, S, ell, eps, det0 = experiment(model, phi0)
     res = ModelRuns(model.name, model.n, phi0, S, ell, eps, det0)
@@ -142,7 +143,6 @@ def run_model(model, phi0=None, lib_path: Path | None = None, dt: float = DEFAUL
                      step_scale={"pinv": PINV_STEP, "sc_nullspace": SC_NULLSPACE_STEP}.get(law, 1.0))
         for law in laws
     }
-    lib = load_shared(model, lib_path) if lib_path is not None else None
     for law, spec in specs.items():
         t0 = time.perf_counter()
         res.runs[law] = tr = simulate(model, spec, dt, "casadi")
@@ -240,12 +240,12 @@ def cmd_runs(args) -> int:
     model = load_model(args.model)
     lib = None
     if args.generated is not None:
-        from sc_teleop.harness.build import shared_library_path
+        from sc_teleop.harness.build import BuildError
 
-        lib = shared_library_path(args.generated)
-        if not lib.exists():
-            print(f"sc-teleop: runs: {lib} not found (run `sc-teleop build --generated {args.generated}`)",
-                  file=sys.stderr)
+        try:
+            lib = load_library(args.generated, model=model)
+        except BuildError as e:
+            print(f"sc-teleop: runs: {e}", file=sys.stderr)
             return 2
     phi0 = None if args.phi0 is None else np.array(args.phi0, float)
     t0 = time.perf_counter()

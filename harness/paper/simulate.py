@@ -22,8 +22,8 @@ inside the step where it happens by bisection on the step length, so the reporte
 Two back ends with one interface (``make_backend``): ``casadi`` (the named
 ``casadi.Function`` objects of ``symbolic.functions``, composed symbolically into one RK4
 step Function that ``mapaccum`` repeats ``CHUNK`` times per call), and ``c`` (the
-generated C, ``libsct_shared.so (harness.build.shared_library_path)``, called through ctypes at every RK4
-stage). Both integrate the same arithmetic; their trajectories agree to 1e-9.
+generated C through its Python API, harness.clib, one call per RK4 stage). Both
+integrate the same arithmetic; their trajectories agree to 1e-9.
 
 Null-vector reading (MATH.md section 5, open question): ``variant="cofactor"`` is the
 project's sc_nullspace (eq. 13 with the cofactor vector n). ``variant="unit"`` uses the
@@ -39,7 +39,6 @@ so it exists only here (CasADi back end), not in the generated C.
 from __future__ import annotations
 
 import csv
-import ctypes
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -47,6 +46,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from sc_teleop.harness.clib import Library, load_library
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.model import Model
 
@@ -204,98 +204,72 @@ class CasadiBackend:
         return np.array(self.step(x, 0.0, ca.DM(spec.S), spec.ell, spec.param)[1]).ravel()
 
 
-def load_shared(model: Model, path: Path | None = None) -> ctypes.CDLL:
-    """libsct_shared.so, checked to be generated from ``model`` (same file sha256 and n)."""
-    from sc_teleop.harness.build import shared_library_path
-
-    path = Path(path) if path is not None else shared_library_path()
-    if not path.exists():
-        raise SimulationError(f"{path} not found (run `sc-teleop build`)")
-    lib = ctypes.CDLL(str(path))
-    lib.sct_shared_model_sha256.restype = ctypes.c_char_p
-    sha = lib.sct_shared_model_sha256().decode()
-    if sha != model.sha256:
-        raise SimulationError(f"{path} was generated from model sha256 {sha[:16]}, not from "
-                              f"{model.path} ({model.sha256[:16]}): run `sc-teleop generate` and `sc-teleop build`")
-    if lib.sct_shared_n_joints() != model.n:
-        raise SimulationError(f"{path} has {lib.sct_shared_n_joints()} joints, the model {model.n}")
-    return lib
-
-
 class CBackend:
-    """The generated C in the loop: every law evaluation is a ctypes call into libsct_shared."""
+    """The generated C in the loop: every law evaluation is one call into libsct_shared
+    through the Python API (harness.clib), with preallocated buffers (``Library.evaluator``)."""
 
     name = "c"
 
-    def __init__(self, model: Model, law: str, variant: str = "cofactor", lib: ctypes.CDLL | None = None):
+    def __init__(self, model: Model, law: str, variant: str = "cofactor", lib: Library | None = None):
         if variant != "cofactor":
             raise SimulationError(f"variant {variant!r} is not in the generated C (CasADi back end only)")
-        lib = lib if lib is not None else load_shared(model)
-        n = self.n = model.n
-        P = ctypes.POINTER(ctypes.c_double)
-        d = ctypes.c_double
-        self._law = getattr(lib, f"sct_d_{law}")
-        self._law.argtypes = [P, P, P, d, d, P, P]
-        self._kin = lib.sct_d_kinematics
-        self._kin.argtypes = [P, P, P, P, P]
-        self._cf = lib.sct_d_closed_forms
-        self._cf.argtypes = [P, P, P, P, P, P, P] if n == 7 else [P, P, P, P]
-        self._gj = lib.sct_d_gjacobian
-        self._gj.argtypes = [P, P, P]
-        for fn in (self._law, self._kin, self._cf, self._gj):
-            fn.restype = ctypes.c_int
+        lib = lib if lib is not None else load_library(model=model)
+        if lib.precision != "double" or lib.model_sha256 != model.sha256:
+            raise SimulationError(f"{lib.path}: a {lib.precision} library of model sha256 {lib.model_sha256[:16]}, "
+                                  f"the simulator needs double of {model.path} ({model.sha256[:16]})")
+        self.n = model.n
         self.law = law
-        self._buf = {k: np.zeros(s) for k, s in (("q", 4), ("phi", n), ("S", 6), ("pd", n), ("w0", 3),
-                                                   ("p_e", 3), ("R_e", 9), ("r_0g", 3), ("det", 1), ("adj", 36),
-                                                   ("ncof", n), ("c", 3), ("cTc", 1), ("J", 6 * n))}
-        self._ptr = {k: v.ctypes.data_as(P) for k, v in self._buf.items()}
+        # inputs of every function start with [quat; phi] = the state x
+        self._law, self._kin, self._cf, self._gj = (lib.evaluator(f) for f in (law, "kinematics", "closed_forms",
+                                                                                 "gjacobian"))
+        self._pd, self._w0 = self._law.outputs["phidot"], self._law.outputs["w0"]
+        self._cTc = self._cf.outputs.get("cTc", np.zeros(()))   # the cofactor vector exists for n = 7 only
 
-    def _rates(self, x: np.ndarray, spec: RunSpec):
-        b, p = self._buf, self._ptr
-        b["q"][:] = x[:4]
-        b["phi"][:] = x[4:]
-        st = self._law(p["q"], p["phi"], p["S"], spec.ell, spec.param, p["pd"], p["w0"])
-        if st != 0:      # SCT_E_SINGULAR (a non-SC law at a singularity): not finite
+    def _set_command(self, spec: RunSpec) -> None:
+        ins = self._law.inputs
+        ins["S"][:] = spec.S
+        ins["ell"][0] = spec.ell
+        ins["param"][0] = spec.param
+
+    def _rates(self, x: np.ndarray):
+        ev = self._law
+        ev.inp[:4 + self.n] = x
+        if ev() != 0:      # SCT_E_SINGULAR (a non-SC law at a singularity): not finite
             return np.full(4 + self.n, np.nan), np.full(self.n, np.nan), np.full(3, np.nan)
-        pd, w0 = b["pd"].copy(), b["w0"].copy()
+        pd, w0 = self._pd.copy(), self._w0.copy()
         return np.array(quat_rate(w0, x[:4]) + list(pd)), pd, w0
 
-    def _step(self, x: np.ndarray, h: float, spec: RunSpec):
-        k1, pd1, w01 = self._rates(x, spec)
-        k2 = self._rates(x + (h / 2) * k1, spec)[0]
-        k3 = self._rates(x + (h / 2) * k2, spec)[0]
-        k4 = self._rates(x + h * k3, spec)[0]
+    def _step(self, x: np.ndarray, h: float):
+        k1, pd1, w01 = self._rates(x)
+        k2 = self._rates(x + (h / 2) * k1)[0]
+        k3 = self._rates(x + (h / 2) * k2)[0]
+        k4 = self._rates(x + h * k3)[0]
         xn = x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
         q = xn[:4]
         xn[:4] = q * (1.0 / math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]))
         return xn, pd1, w01
 
     def _diag(self, x: np.ndarray, pd: np.ndarray, w0: np.ndarray) -> np.ndarray:
-        b, p = self._buf, self._ptr
-        b["q"][:] = x[:4]
-        b["phi"][:] = x[4:]
-        self._kin(p["q"], p["phi"], p["p_e"], p["R_e"], p["r_0g"])
-        if self.n == 7:
-            self._cf(p["q"], p["phi"], p["det"], p["adj"], p["ncof"], p["c"], p["cTc"])
-        else:
-            self._cf(p["q"], p["phi"], p["det"], p["adj"])
-        self._gj(p["q"], p["phi"], p["J"])
-        J = b["J"].reshape(6, self.n)          # row-major
-        return np.concatenate([pd, w0, b["p_e"], b["r_0g"], b["det"], b["cTc"], J @ pd])
+        for ev in (self._kin, self._cf, self._gj):
+            ev.inp[:] = x
+            ev()
+        kin, cf = self._kin.outputs, self._cf.outputs
+        J = self._gj.outputs["J"]
+        return np.concatenate([pd, w0, kin["p_e"], kin["r_0g"], np.ravel(cf["det_A"]), np.ravel(self._cTc), J @ pd])
 
     def steps(self, x0: np.ndarray, h: float, k: int, spec: RunSpec):
-        self._buf["S"][:] = spec.S
+        self._set_command(spec)
         X, D = np.zeros((k, 4 + self.n)), np.zeros((k, len(diag_columns(self.n))))
         x = np.array(x0, float)
         for i in range(k):
-            xn, pd, w0 = self._step(x, h, spec)
+            xn, pd, w0 = self._step(x, h)
             D[i] = self._diag(x, pd, w0)
             X[i] = x = xn
         return X, D
 
     def diag(self, x: np.ndarray, spec: RunSpec) -> np.ndarray:
-        self._buf["S"][:] = spec.S
-        _, pd, w0 = self._rates(np.asarray(x, float), spec)
+        self._set_command(spec)
+        _, pd, w0 = self._rates(np.asarray(x, float))
         return self._diag(np.asarray(x, float), pd, w0)
 
 
