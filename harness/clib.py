@@ -52,6 +52,7 @@ from typing import Union
 
 import numpy as np
 
+from sc_teleop.codegen.api import STATUS as _STATUS
 from sc_teleop.harness.build import BuildError, ensure_built, generated_dir, shared_library_path
 from sc_teleop.symbolic.model import Model, load_model
 
@@ -59,6 +60,9 @@ from sc_teleop.symbolic.model import Model, load_model
 PRECISIONS = {"double": np.float64, "float": np.float32}
 _CTYPE = {"double": ctypes.c_double, "float": ctypes.c_float}
 _PREFIX = {"double": "d", "float": "f"}
+
+#: the C API's status codes by name (SCT_OK, SCT_E_NONFINITE, ...), as sc_teleop.h defines them
+STATUS: dict[str, int] = {name: value for name, value, _ in _STATUS}
 
 #: what an evaluation returns: output name -> array, and "status"
 Result = dict[str, Union[np.ndarray, int]]

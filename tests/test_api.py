@@ -1,0 +1,221 @@
+"""The Python API over the generated C (harness/clib.py): every function, one evaluation
+and a batch, equals the C harness (same C: bit for bit) and CasADi (double: 1e-12); the
+function table is codegen's; bad input is a one-line ValueError naming the input; a
+non-finite input is the C's status with zero outputs; the model check; the build cache."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sc_teleop
+from sc_teleop.codegen.emit import flat_functions
+from sc_teleop.harness import build as build_mod
+from sc_teleop.harness.build import BuildError, ensure_built
+from sc_teleop.harness.clib import STATUS, Library, load_library
+from sc_teleop.harness.paths import cache_root
+from sc_teleop.harness.compare import (TOL_C_CASADI, api_normalized, eval_casadi, make_samples, per_output_errors,
+                                       run_harness)
+from sc_teleop.symbolic import load_model
+
+ROOT = Path(__file__).resolve().parent.parent
+N = 40
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model()
+
+
+@pytest.fixture(scope="module")
+def libs(model):
+    return {p: load_library(precision=p, model=model) for p in ("double", "float")}
+
+
+@pytest.fixture(scope="module")
+def flat(model):
+    return flat_functions(model)
+
+
+@pytest.fixture(scope="module")
+def rows(model, flat):
+    """{function: (N, in_total) inputs}, every number a float32 (so that the harness's text
+    input reads the same numbers in both precisions)."""
+    smp = make_samples(model, N, 0, seed=3)
+    return {s.name: smp.rows(s).astype(np.float32).astype(np.float64) for s in flat[0]}
+
+
+def split(info, rows: np.ndarray) -> dict[str, np.ndarray]:
+    """The columns of rows (N, in_total) per input, as the API takes them."""
+    out, off = {}, 0
+    for name, s in info.inputs:
+        out[name] = rows[:, off] if s == 1 else rows[:, off:off + s]
+        off += s
+    return out
+
+
+def flatten(info, res, n: int | None) -> np.ndarray:
+    """The API's outputs as (N, out_total), row-major as the C."""
+    k = 1 if n is None else n
+    return np.hstack([np.reshape(res[name], (k, r * c)) for name, r, c in info.outputs])
+
+
+def test_functions_are_read_from_the_library_and_match_codegen(libs, flat, model):
+    specs = [(s.name, s.inputs, s.outputs) for s in flat[0]]
+    for lib in libs.values():
+        assert [(f.name, f.inputs, f.outputs) for f in lib.functions] == specs
+        assert [f.index for f in lib.functions] == list(range(len(specs)))
+        assert [(f.in_total, f.out_total) for f in lib.functions] == [(s.in_total, s.out_total) for s in flat[0]]
+        assert lib.n == model.n and lib.model_sha256 == model.sha256 and lib.model_name == model.name
+        for f in lib.functions:
+            assert callable(getattr(lib, f.name))
+    assert libs["double"].precision == "double" and libs["float"].precision == "float"
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_every_function_single_and_batch_equal_the_c_harness_bit_for_bit(libs, rows, precision):
+    lib = libs[precision]
+    exe = ensure_built()
+    dt = np.float64 if precision == "double" else np.float32
+    for info in lib.functions:
+        x = rows[info.name]
+        c_out, c_status = run_harness(exe, info.name, precision, x)
+        batch = getattr(lib, info.name)(**split(info, x))
+        assert batch["status"].shape == (N,) and np.array_equal(batch["status"], c_status), info.name
+        for name, r, c in info.outputs:
+            assert batch[name].shape == (N,) + info.output_shape(name) and batch[name].dtype == dt, (info.name, name)
+        got = flatten(info, batch, N)
+        assert np.array_equal(got, c_out.astype(dt)), info.name      # %.17g / %.9g round-trip
+        singles = []
+        for k in range(N):
+            one = getattr(lib, info.name)(*[v[k] for v in split(info, x).values()])
+            assert isinstance(one["status"], int) and one["status"] == c_status[k]
+            for name, _, _ in info.outputs:
+                assert one[name].shape == info.output_shape(name)
+            singles.append(flatten(info, one, None)[0])
+        assert np.array_equal(np.array(singles), got), f"{info.name}: batch differs from a loop of single calls"
+
+
+def test_every_function_equals_casadi_in_double(libs, rows, flat):
+    lib = libs["double"]
+    for spec in flat[0]:
+        x = rows[spec.name]
+        got = flatten(lib.info(spec.name), lib.call(spec.name, **split(lib.info(spec.name), x)), N)
+        xn = x.copy()
+        xn[:, :4] = api_normalized(xn[:, :4])
+        cas = eval_casadi(flat[1][spec.name], xn)
+        typical = {k: float(np.median(v[2])) for k, v in per_output_errors(cas, cas, spec, None).items()}
+        for name, (_, rel, _) in per_output_errors(got, cas, spec, typical).items():
+            assert rel.max() <= TOL_C_CASADI, (spec.name, name, rel.max())
+
+
+def test_inputs_by_name_broadcast_and_lists_give_the_same_numbers(libs, rows):
+    lib = libs["double"]
+    x = rows["sc_nullspace"]
+    cols = split(lib.info("sc_nullspace"), x)
+    q, S = cols["quat"][0], cols["S"][0]
+    by_row = np.array([lib.sc_nullspace(q, cols["phi"][k], S, 3.0, 0.01)["phidot"] for k in range(N)])
+    bcast = lib.sc_nullspace(phi=cols["phi"], quat=list(q), S=S, ell=3.0, param=[0.01])["phidot"]
+    column = lib.sc_nullspace(q, cols["phi"], S, np.full((N, 1), 3.0), np.full(N, 0.01))["phidot"]
+    assert np.array_equal(by_row, bcast) and np.array_equal(by_row, column)
+    one = lib.sc_nullspace(q.tolist(), cols["phi"][0].tolist(), S.tolist(), 3, 0.01)
+    assert np.array_equal(one["phidot"], by_row[0])
+    assert lib.closed_forms([1, 0, 0, 0], cols["phi"][0])["det_A"].shape == ()
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(phi=np.zeros(6)), r"sc_nullspace: input 'phi' has shape \(6,\), expected shape \(7,\) or \(N, 7\)"),
+    (dict(quat=np.zeros((2, 3, 4))), r"input 'quat' has shape \(2, 3, 4\), expected shape \(4,\) or \(N, 4\)"),
+    (dict(ell=np.ones((3, 2))), r"input 'ell' has shape \(3, 2\), expected a number or shape \(N,\)"),
+    (dict(S="abc"), r"input 'S' must be numbers, shape \(6,\) or \(N, 6\)"),
+    (dict(S=[1, 2, [3]]), r"input 'S' must be numbers"),
+    (dict(param=1j), r"input 'param' must be numbers"),
+    (dict(eps=0.01), r"unknown input 'eps' \(inputs: quat, phi, S, ell, param\)"),
+    (dict(phi=np.zeros((3, 7)), S=np.zeros((4, 6))), r"input 'S' has N = 4, input 'phi' N = 3"),
+])
+def test_bad_input_is_a_value_error_naming_the_input(libs, kwargs, match):
+    args = dict(quat=[1.0, 0, 0, 0], phi=np.zeros(7), S=np.eye(6)[0], ell=1.0, param=0.01)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=match) as e:
+        libs["double"].sc_nullspace(**args)
+    assert "\n" not in str(e.value)
+
+
+def test_missing_and_surplus_inputs_are_value_errors(libs):
+    lib = libs["double"]
+    with pytest.raises(ValueError, match=r"missing input 'param' \(a number or shape \(N,\)\)"):
+        lib.sc_nullspace([1, 0, 0, 0], np.zeros(7), np.eye(6)[0], 1.0)
+    with pytest.raises(ValueError, match="3 inputs given, it takes 2"):
+        lib.kinematics([1, 0, 0, 0], np.zeros(7), 1.0)
+    with pytest.raises(ValueError, match="input 'quat' given twice"):
+        lib.kinematics([1, 0, 0, 0], np.zeros(7), quat=[1, 0, 0, 0])
+    with pytest.raises(ValueError, match="no function 'sc_foo'"):
+        lib.call("sc_foo")
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_nonfinite_input_gives_the_status_and_zero_outputs(libs, rows, precision):
+    lib = libs[precision]
+    for info in lib.functions:
+        x = rows[info.name][:6].copy()
+        off = 0
+        for k, (name, s) in enumerate(info.inputs):
+            x[k % 6, off] = (np.nan, np.inf, -np.inf)[k % 3]
+            off += s
+        bad = {k % 6 for k in range(len(info.inputs))}
+        res = lib.call(info.name, **split(info, x))
+        out = flatten(info, res, 6)
+        for r in range(6):
+            if r in bad:
+                assert res["status"][r] == STATUS["SCT_E_NONFINITE"], (info.name, r)
+                assert np.all(out[r] == 0), info.name
+            else:
+                assert res["status"][r] == STATUS["SCT_OK"] and np.all(np.isfinite(out[r])), (info.name, r)
+        one = lib.call(info.name, **{k: v[0] for k, v in split(info, x).items()})
+        assert one["status"] == STATUS["SCT_E_NONFINITE"] and np.all(flatten(info, one, None) == 0)
+    assert lib.status_string(STATUS["SCT_E_NONFINITE"]) == "an input is NaN or infinite"
+
+
+def test_a_library_of_another_model_is_refused_naming_both(model):
+    other = dataclasses.replace(model, sha256="0" * 64)
+    with pytest.raises(BuildError, match=f"sha256 {model.sha256[:16]}, not from .*sha256 {'0' * 16}") as e:
+        load_library(model=other)
+    assert "\n" not in str(e.value)
+    with pytest.raises(BuildError, match="panda"):
+        load_library(model=ROOT / "models" / "panda.toml")
+    assert load_library(model=model.path).model_sha256 == model.sha256
+
+
+def test_second_load_reuses_the_cached_build(libs, monkeypatch):
+    path = libs["double"].path
+    before = path.stat().st_mtime_ns
+
+    def no_build(*a, **k):
+        raise AssertionError("load_library rebuilt a cached library")
+
+    monkeypatch.setattr(build_mod, "build", no_build)
+    again = load_library()
+    assert again.path == path and path.stat().st_mtime_ns == before
+    assert cache_root() in path.parents
+
+
+def test_evaluator_is_the_same_call_with_preallocated_buffers(libs, rows):
+    lib = libs["double"]
+    ev = lib.evaluator("sc_pinv")
+    x = rows["sc_pinv"]
+    ref = lib.sc_pinv(**split(lib.info("sc_pinv"), x))
+    for k in range(N):
+        ev.inp[:] = x[k]
+        assert ev() == ref["status"][k]
+        assert np.array_equal(ev.outputs["phidot"], ref["phidot"][k]) and np.array_equal(ev.outputs["w0"], ref["w0"][k])
+
+
+def test_package_root_exports_the_api(libs):
+    assert sc_teleop.load_library is load_library and sc_teleop.Library is Library
+    lib = sc_teleop.load_library()
+    assert isinstance(lib, sc_teleop.Library) and isinstance(lib.functions[0], sc_teleop.FunctionInfo)
+    with pytest.raises(ValueError, match="precision 'half'"):
+        sc_teleop.load_library(precision="half")
