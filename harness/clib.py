@@ -47,6 +47,7 @@ from __future__ import annotations
 import ctypes
 import inspect
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Union
 
@@ -96,11 +97,11 @@ class FunctionInfo:
     inputs: tuple[tuple[str, int], ...]
     outputs: tuple[tuple[str, int, int], ...]
 
-    @property
+    @cached_property
     def in_total(self) -> int:
         return sum(s for _, s in self.inputs)
 
-    @property
+    @cached_property
     def out_total(self) -> int:
         return sum(r * c for _, r, c in self.outputs)
 
@@ -310,8 +311,9 @@ class Library:
         if a is None or a.dtype.kind not in "iuf":
             what = "ragged or not an array" if a is None else f"dtype {a.dtype}"
             raise ValueError(f"{fn}: input {name!r} must be numbers, {_expected(size)} ({what})")
-        with np.errstate(over="ignore", invalid="ignore"):   # a double beyond float's range is inf
-            a = a.astype(self._dtype, copy=False)
+        if a.dtype != self._dtype:
+            with np.errstate(over="ignore", invalid="ignore"):   # a double beyond float's range is inf
+                a = a.astype(self._dtype)
         if size == 1 and a.shape in ((), (1,)):
             return a.reshape(1, 1), None
         if size == 1 and (a.ndim == 1 or (a.ndim == 2 and a.shape[1] == 1)):

@@ -22,6 +22,11 @@ Everything is measured from what ``generated/`` and ``symbolic/`` hold when it r
   wheel's precompiled instantiations crash with -march=native, see harness/bench/Makefile).
 * **Python**: per call of the numpy reference (harness/reference) and of the CasADi
   Function (symbolic/functions.py), a few hundred calls.
+* **Python API** (harness/clib.py over libsct_shared, the harness's CMake build of the same
+  generated sources): ns per evaluation of one batch call of every function on N_BATCH
+  inputs (the benchmark inputs cycled; looped in C), and for sc_nullspace also one
+  evaluation per call (``lib.sc_nullspace(...)``) and per ``Evaluator`` call; each against
+  the per-call C loop of sct_bench in the same run.
 * **SX instructions** per function (codegen.emit.instruction_counts).
 * **Regenerate + compile**: ``codegen.emit.emit`` into a temporary folder (in-process,
   model load and symbolic build included) plus ``make -j`` of all generated sources
@@ -66,6 +71,8 @@ REPEATS, REPEATS_QUICK = 21, 3
 MIN_MS, MIN_MS_QUICK = 20.0, 0.0
 PY_CALLS, PY_CALLS_QUICK = 300, 5       # per Python repeat
 PY_REPEATS = 5
+#: evaluations per batch call of the Python API (harness.clib)
+N_BATCH, N_BATCH_QUICK = 100_000, 10_000
 #: Pinocchio + Eigen phidot vs the generated C's, in units of phidot's typical size
 CHECK_TOL = 1e-9
 #: the generated C vs the numpy reference (README, "Accuracy")
@@ -265,6 +272,16 @@ def build(tag: str, flags: str, targets: list[str], jobs: int, gen: Path = GENER
     return bdir
 
 
+def _release_flags(build_dir: Path) -> str:
+    """The C flags of the harness's CMake Release build (libsct_shared), from its cache."""
+    try:
+        text = (build_dir / "CMakeCache.txt").read_text()
+    except OSError:
+        return "?"
+    m = re.search(r"^CMAKE_C_FLAGS_RELEASE:\w+=(.*)$", text, re.M)
+    return m.group(1).strip() if m else "?"
+
+
 def list_functions(exe: Path) -> list[tuple[str, int, int]]:
     r = _run([str(exe), "--list"], "sct_bench --list")
     return [(a, int(b), int(c)) for a, b, c in (ln.split() for ln in r.stdout.splitlines())]
@@ -322,6 +339,10 @@ class Results:
     pin: dict[str, dict[str, Timing]] = field(default_factory=dict)        # tag -> {pinocchio, sc_nullspace_direct}
     casadi: dict[str, Timing] = field(default_factory=dict)
     numpy: dict[str, Timing] = field(default_factory=dict)
+    api: dict[str, Timing] = field(default_factory=dict)                   # fn -> batch ns per evaluation
+    api_single: dict[str, Timing] = field(default_factory=dict)            # "call", "evaluator" (sc_nullspace)
+    api_batch: int = 0
+    api_flags: str = ""
     sx: dict[str, int] = field(default_factory=dict)
     checks: list[str] = field(default_factory=list)
     regen: dict[str, float] = field(default_factory=dict)
@@ -364,6 +385,38 @@ def time_python(fn, arg_rows: list[tuple], calls: int, repeats: int) -> Timing:
         if enabled:
             gc.enable()
     return Timing(samples, calls)
+
+
+def time_api_batch(fn, columns: dict[str, np.ndarray], n: int, repeats: int) -> Timing:
+    """ns per evaluation of one batch call ``fn(**columns)`` of n evaluations."""
+    fn(**{k: v[:8] for k, v in columns.items()})      # warm-up
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter_ns()
+        fn(**columns)
+        samples.append((time.perf_counter_ns() - t0) / n)
+    return Timing(samples, n)
+
+
+def time_api(lib, specs, inputs: dict[str, np.ndarray], n: int, repeats: int, calls: int) -> tuple[dict, dict]:
+    """The Python API's timings: ({fn: batch Timing}, {"call", "evaluator": sc_nullspace per call})."""
+    batch = {}
+    for spec in specs:
+        rows = np.resize(inputs[spec.name], (n, spec.in_total))       # the benchmark inputs, cycled
+        cols, off = {}, 0
+        for name, size in spec.inputs:
+            cols[name] = rows[:, off] if size == 1 else np.ascontiguousarray(rows[:, off:off + size])
+            off += size
+        batch[spec.name] = time_api_batch(getattr(lib, spec.name), cols, n, repeats)
+    single = {}
+    law = "sc_nullspace" if "sc_nullspace" in inputs else "sc_pinv"
+    spec = next(s for s in specs if s.name == law)
+    args = split_args(spec, inputs[law][: max(calls, 8)])
+    single["call"] = time_python(getattr(lib, law), args, calls, repeats)
+    ev = lib.evaluator(law)
+    ev.inp[:] = inputs[law][0]
+    single["evaluator"] = time_python(ev, [()], calls, repeats)
+    return batch, single
 
 
 def split_args(spec, rows: np.ndarray) -> list[tuple]:
@@ -507,6 +560,16 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print,
             rf = getattr(ref, spec.name)
             res.numpy[spec.name] = time_python(lambda *a, rf=rf: rf(sd, *a), args, calls, py_repeats)
 
+        # the Python API (harness.clib): batches looped in C, and single calls
+        from sc_teleop.harness.clib import load_library
+
+        lib = load_library(gen, model=model)
+        res.api_batch = N_BATCH_QUICK if quick else N_BATCH
+        res.api_flags = _release_flags(lib.path.parent)
+        progress(f"timing the Python API (harness.clib, {lib.path.name}): batches of {res.api_batch}")
+        res.api, res.api_single = time_api(lib, specs, inputs, res.api_batch, min(repeats, PY_REPEATS),
+                                           PY_CALLS_QUICK if quick else 20 * PY_CALLS)
+
     res.info["load"] += f" at the start, {_loadavg()} at the end of the timings"
     progress("SX instruction counts")
     res.sx = instruction_counts(model)
@@ -535,6 +598,24 @@ def _us(t: Timing) -> str:
     return f"{t.median / 1e3:.1f} [{t.lo / 1e3:.1f}-{t.hi / 1e3:.1f}]"
 
 
+def api_table(res: Results) -> list[str]:
+    """The Python API's sc_nullspace (or sc_pinv) paths against the per-call C loop."""
+    law = "sc_nullspace" if "sc_nullspace" in res.api else "sc_pinv"
+    per_call = {tag: res.c[tag][law] for tag, _, _ in FLAG_SETS}
+    lines = [f"{law} through the Python API (harness.clib; libsct_shared built {res.api_flags}) against the "
+             f"per-call C loop of sct_bench above (same run); (Nx) = ns per evaluation / C's:", "",
+             "| path | ns per evaluation | evaluations/s | " + " | ".join(f"/ {lbl} per call" for _, _, lbl in FLAG_SETS)
+             + " |", "|---|---:|---:|" + "---:|" * len(FLAG_SETS)]
+    paths = [(f"one batch call of N = {res.api_batch} (`lib.{law}(quat=Q, phi=PHI, ...)`, looped in C)", res.api[law]),
+             (f"one evaluation per call (`lib.{law}(quat, phi, S, ell, param)`)", res.api_single["call"]),
+             ("one evaluation per `Evaluator` call (preallocated buffers)", res.api_single["evaluator"])]
+    for label, t in paths:
+        lines.append(f"| {label} | {_ns(t)} | {1e9 / t.median:.3g} | "
+                     + " | ".join(f"{t.median / c.median:.2f}x" for c in per_call.values()) + " |")
+    lines.append("")
+    return lines
+
+
 def render(res: Results) -> str:
     ours_tag, ours_label = FLAG_SETS[0][0], FLAG_SETS[0][2]
     ours = res.c[ours_tag]
@@ -546,6 +627,8 @@ def render(res: Results) -> str:
     head = ["function", "SX instr", f"{ours_label} ns"]
     head += [f"{lbl} ns" for _, _, lbl in FLAG_SETS[1:]]
     head += ["CasADi call us", "numpy reference us"]
+    if res.api:
+        head += [f"Python API batch ns (N = {res.api_batch})"]
     lines.append("| " + " | ".join(head) + " |")
     lines.append("|" + "|".join(["---"] + ["---:"] * (len(head) - 1)) + "|")
     for name, t in ours.items():
@@ -555,8 +638,12 @@ def render(res: Results) -> str:
             row.append(f"{_ns(o)} ({o.median / t.median:.2f}x)")
         for py in (res.casadi, res.numpy):
             row.append(f"{_us(py[name])} ({py[name].median / t.median:.0f}x)")
+        if res.api:
+            row.append(f"{_ns(res.api[name])} ({res.api[name].median / t.median:.2f}x)")
         lines.append("| " + " | ".join(row) + " |")
     lines.append("")
+    if res.api:
+        lines += api_table(res)
     if not res.pin:
         rg = res.regen
         lines.append(f"regenerate + compile: {rg['total']:.1f} s (emit {rg['emit']:.1f} s in-process, "
@@ -646,6 +733,11 @@ def render_report(res: Results, table: str) -> str:
         "Timed in the same process as a direct `sct_d_sc_nullspace` loop, repeats interleaved.",
         "- CasADi: the `casadi.Function` of symbolic/functions.py called from Python with numpy arguments; "
         "numpy reference: harness/reference, per call.",
+        "- Python API: harness/clib.py over libsct_shared.so (the harness's CMake Release build of the same "
+        "generated sources); a batch is one call with N inputs per input name (the benchmark inputs cycled), "
+        "packed into one array and evaluated by a C loop over `sct_d_call` (sct_shared_batch_d); the time "
+        "includes the packing and the output arrays. Single calls: the same inputs, one evaluation per call, "
+        "through `lib.<fn>(...)` and through `Library.evaluator` (preallocated buffers, no conversion).",
         "- SX instructions: `codegen.emit.instruction_counts` (the flattened function that is emitted).",
         "- Regenerate + compile: `codegen.emit.emit` into a temporary folder (in-process: model load, "
         "symbolic build, code generation) plus `make -j` of all generated sources (double and float, -O2).",
