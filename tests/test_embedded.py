@@ -126,6 +126,21 @@ def test_qemu_arm_equals_x86_64(cross_isa):
     assert ("float", "arm float vs x86-64 double, away") in checks
 
 
+def test_armhf_build_is_keyed_by_every_harness_source():
+    """The armhf sct_harness is rebuilt when any C file it is made of changes: every local
+    #include of sct_harness.c (and theirs) is in the cache key, and each header's .c is compiled."""
+    c = cross.C_SOURCES
+    todo, seen = ["sct_harness.c"], set()
+    while todo:
+        f = todo.pop()
+        if f in seen:
+            continue
+        seen.add(f)
+        for inc in re.findall(r'^#include "([^"]+)"', (c / f).read_text(), re.M):
+            todo += [g for g in (inc, inc.replace(".h", ".c")) if (c / g).exists()]
+    assert seen <= set(cross.HARNESS_C), f"not in cross.HARNESS_C: {sorted(seen - set(cross.HARNESS_C))}"
+
+
 # --- the teleoperation loop ------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
@@ -162,6 +177,8 @@ def test_loop_times_1e5_steps(loop):
     ("1 0 0", "expected 7 or 8 numbers"),
     ("1 0 0 0 0 0 0.5 0", "steps must be a positive integer"),
     ("1 0 0 0 0 0 0.5 2.5", "steps must be a positive integer"),
+    ("1 0 0 0 0 0 0.5\x00 9", "contains a NUL byte"),
+    ("1 " * 3000, "longer than 4096 characters"),
 ])
 def test_loop_safe_stop_on_a_bad_command(loop, bad, why):
     r = run_loop(loop, [], f"# header\n1 0 0 0 0 0 0.5 3\n{bad}\n1 0 0 0 0 0 0.5 5\n")

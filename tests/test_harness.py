@@ -99,6 +99,7 @@ MALFORMED = {
     "comma-separated": ("1,0,0,0,0,0,0,0,0,0,0", "not a number"),
     "empty": ("", "got 0"),
     "overlong": ("1 " * 40000, "longer than"),
+    "nul-byte": ("1 0 0 0 0 0 0 0 0 0 0\x00 5", "contains a NUL byte"),
 }
 
 

@@ -14,10 +14,16 @@ endif()
 set(SCT_STRICT_WARNINGS ON CACHE BOOL "" FORCE)
 add_subdirectory(${SCT_GENERATED_DIR} generated)
 
+# The one reader of lines and numbers, shared by sct_harness and teleop_loop.
+add_library(sct_parse STATIC sct_parse.c)
+set_target_properties(sct_parse PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_compile_options(sct_parse PRIVATE -Wall -Wextra -Wpedantic -Werror)
+target_include_directories(sct_parse PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+
 add_executable(sct_harness sct_harness.c)
 set_target_properties(sct_harness PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 target_compile_options(sct_harness PRIVATE -Wall -Wextra -Wpedantic -Werror)
-target_link_libraries(sct_harness PRIVATE sc_teleop)
+target_link_libraries(sct_harness PRIVATE sc_teleop sct_parse)
 
 # The same library as one shared object, for ctypes (the simulator's C back end).
 add_library(sct_shared SHARED sct_shared.c)
@@ -29,4 +35,4 @@ target_link_libraries(sct_shared PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,sc_teleop
 add_executable(teleop_loop teleop_loop.c)
 set_target_properties(teleop_loop PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 target_compile_options(teleop_loop PRIVATE -Wall -Wextra -Wpedantic -Werror)
-target_link_libraries(teleop_loop PRIVATE sc_teleop)
+target_link_libraries(teleop_loop PRIVATE sc_teleop sct_parse)

@@ -12,13 +12,14 @@
  * longer than SCT_MAX_LINE) gives a message naming its line number on stderr and no
  * output line; the remaining lines are still evaluated and the exit status is 2.
  * "nan" and "inf" are numbers: they reach the API, which answers SCT_E_NONFINITE.
+ * Lines and numbers are read by sct_parse (shared with teleop_loop and the fuzz target).
  */
-#include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "sc_teleop.h"
+#include "sct_parse.h"
 
 #define SCT_MAX_LINE 65536
 #define SCT_MAX_VALUES 1024
@@ -57,51 +58,9 @@ static int find_function(const char *name)
     return -1;
 }
 
-static int is_space(char c)
-{
-    return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';
-}
-
-/* Parse up to max numbers; returns the count, or -1 with *bad at the offending token. */
-static int parse_numbers(char *line, double *values, int max, char **bad)
-{
-    int count = 0;
-    char *p = line;
-    for (;;) {
-        char *end;
-        double x;
-        while (*p != '\0' && is_space(*p)) {
-            ++p;
-        }
-        if (*p == '\0') {
-            return count;
-        }
-        errno = 0;
-        x = strtod(p, &end);
-        if (end == p || (*end != '\0' && !is_space(*end))) {
-            *bad = p;
-            return -1;
-        }
-        if (count < max) {
-            values[count] = x;
-        }
-        ++count;
-        p = end;
-    }
-}
-
-static void print_token_excerpt(const char *tok)
-{
-    int k;
-    for (k = 0; k < 24 && tok[k] != '\0' && !is_space(tok[k]); ++k) {
-        char c = tok[k];
-        fputc((c >= 32 && c < 127) ? c : '?', stderr);
-    }
-}
-
 int main(int argc, char **argv)
 {
-    static char line[SCT_MAX_LINE + 2];
+    static char line[SCT_MAX_LINE + 1];
     static double values[SCT_MAX_VALUES];
     static double out_d[SCT_MAX_VALUES];
     static float in_f[SCT_MAX_VALUES];
@@ -149,41 +108,27 @@ int main(int argc, char **argv)
     use_float = strcmp(precision, "float") == 0;
 
     for (;;) {
-        int c, has_nul = 0, overlong = 0, status, count, k;
-        size_t len = 0;
-        char *bad = NULL;
-        /* One line by getc: a NUL byte is data (rejected), not the end of the string. */
-        while ((c = getchar()) != EOF && c != '\n') {
-            if (c == '\0') {
-                has_nul = 1;
-            }
-            if (len < SCT_MAX_LINE) {
-                line[len] = (char)c;
-            } else {
-                overlong = 1;
-            }
-            ++len;
-        }
-        if (c == EOF && len == 0) {
+        int status, count, k;
+        const char *bad = NULL;
+        char excerpt[SCT_EXCERPT + 1];
+        int got = sct_read_line(stdin, line, SCT_MAX_LINE);
+        if (got == SCT_LINE_EOF) {
             break;
         }
         ++lineno;
-        line[len < SCT_MAX_LINE ? len : SCT_MAX_LINE] = '\0';
-        if (overlong) {
+        if (got == SCT_LINE_OVERLONG) {
             fprintf(stderr, "sct_harness: line %ld: longer than %d characters\n", lineno, SCT_MAX_LINE);
             ++errors;
             continue;
         }
-        if (has_nul) {
+        if (got == SCT_LINE_NUL) {
             fprintf(stderr, "sct_harness: line %ld: contains a NUL byte\n", lineno);
             ++errors;
             continue;
         }
-        count = parse_numbers(line, values, SCT_MAX_VALUES, &bad);
+        count = sct_parse_numbers(line, values, SCT_MAX_VALUES, &bad);
         if (count < 0) {
-            fprintf(stderr, "sct_harness: line %ld: not a number: '", lineno);
-            print_token_excerpt(bad);
-            fprintf(stderr, "'\n");
+            fprintf(stderr, "sct_harness: line %ld: not a number: '%s'\n", lineno, sct_token_excerpt(bad, excerpt));
             ++errors;
             continue;
         }

@@ -1,4 +1,4 @@
-/* teleop_loop: a fixed-rate teleoperation loop over the generated laws (issue 5).
+/* teleop_loop: a fixed-rate teleoperation loop over the generated laws.
  *
  *   teleop_loop [options] [COMMANDS|-]
  *
@@ -21,7 +21,8 @@
  * The state is kept in double; --precision float evaluates the law in float (sct_f_*).
  *
  * Safe stop: a malformed command (wrong count of numbers, a token that is not a number, a
- * non-finite value, a bad step count, an over-long line) or a law status other than SCT_OK
+ * non-finite value, a bad step count, an over-long line, a NUL byte; lines and numbers are
+ * read by sct_parse, like sct_harness's) or a law status other than SCT_OK
  * sets the joint rates to zero, writes a last state line with status "SAFE_STOP", names
  * the line on stderr, and exits with status 3. Usage errors exit with status 2.
  *
@@ -41,6 +42,7 @@
 #include <time.h>
 
 #include "sc_teleop.h"
+#include "sct_parse.h"
 
 #define MAX_LINE 4096
 #define N_LAW_IN (4 + SCT_N + 6 + 1 + 1)
@@ -69,11 +71,6 @@ static void usage(FILE *f)
             "                   [--repeat-last N] [--every K] [--out FILE] [--no-state] [--realtime]\n"
             "                   [COMMANDS|-]\n"
             "commands: one per line, \"S1 S2 S3 S4 S5 S6 l [steps]\"\n");
-}
-
-static int is_space(char c)
-{
-    return c == ' ' || c == '\t' || c == '\r' || c == '\n' || c == '\v' || c == '\f';
 }
 
 /* One evaluation of the law at (quat, phi): phidot and w0 in double. Returns the status. */
@@ -208,37 +205,15 @@ static void write_state(FILE *f, double t, const state_t *x, const double phidot
 }
 
 /* Parse "S1..S6 l [steps]". Returns 0, or -1 with a reason in msg. */
-static int parse_command(char *line, double S[6], double *ell, long *steps, char *msg, size_t msglen)
+static int parse_command(const char *line, double S[6], double *ell, long *steps, char *msg, size_t msglen)
 {
     double v[8];
-    int count = 0;
-    char *p = line;
-    for (;;) {
-        char *end;
-        double x;
-        while (*p != '\0' && is_space(*p)) {
-            ++p;
-        }
-        if (*p == '\0') {
-            break;
-        }
-        errno = 0;
-        x = strtod(p, &end);
-        if (end == p || (*end != '\0' && !is_space(*end))) {
-            int k;
-            char tok[25];
-            for (k = 0; k < 24 && p[k] != '\0' && !is_space(p[k]); ++k) {
-                tok[k] = (p[k] >= 32 && p[k] < 127) ? p[k] : '?';
-            }
-            tok[k] = '\0';
-            snprintf(msg, msglen, "not a number: '%s'", tok);
-            return -1;
-        }
-        if (count < 8) {
-            v[count] = x;
-        }
-        ++count;
-        p = end;
+    const char *bad = NULL;
+    char tok[SCT_EXCERPT + 1];
+    int count = sct_parse_numbers(line, v, 8, &bad);
+    if (count < 0) {
+        snprintf(msg, msglen, "not a number: '%s'", sct_token_excerpt(bad, tok));
+        return -1;
     }
     if (count != 7 && count != 8) {
         snprintf(msg, msglen, "expected 7 or 8 numbers (S1..S6 l [steps]), got %d", count);
@@ -274,27 +249,6 @@ static int parse_command(char *line, double S[6], double *ell, long *steps, char
         *steps = (long)v[7];
     }
     return 0;
-}
-
-static int parse_list(const char *text, double *out, int n)
-{
-    const char *p = text;
-    int k;
-    for (k = 0; k < n; ++k) {
-        char *end;
-        out[k] = strtod(p, &end);
-        if (end == p || !isfinite(out[k])) {
-            return -1;
-        }
-        p = end;
-        if (k < n - 1) {
-            if (*p != ',') {
-                return -1;
-            }
-            ++p;
-        }
-    }
-    return *p == '\0' ? 0 : -1;
 }
 
 static int cmp_long(const void *a, const void *b)
@@ -356,7 +310,7 @@ static void print_timing(timings_t *t, const char *law, const char *precision, i
 
 int main(int argc, char **argv)
 {
-    static char line[MAX_LINE + 2];
+    static char line[MAX_LINE + 1];
     const char *law_name = "sc_nullspace", *precision = "double", *in_path = NULL, *out_path = NULL;
     double dt = 0.01, param = 0.0, t = 0.0;
     int have_param = 0, rk4 = 1, write_states = 1, realtime = 0, a, k, rc = 0;
@@ -417,13 +371,13 @@ int main(int argc, char **argv)
                 return EXIT_USAGE;
             }
         } else if (strcmp(o, "--phi0") == 0) {
-            if (parse_list(argv[++a], x.phi, SCT_N) != 0) {
+            if (sct_parse_list(argv[++a], x.phi, SCT_N) != 0) {
                 fprintf(stderr, "teleop_loop: --phi0 needs %d comma-separated finite numbers\n", SCT_N);
                 return EXIT_USAGE;
             }
         } else if (strcmp(o, "--quat0") == 0) {
             double s;
-            if (parse_list(argv[++a], x.quat, 4) != 0) {
+            if (sct_parse_list(argv[++a], x.quat, 4) != 0) {
                 fprintf(stderr, "teleop_loop: --quat0 needs 4 comma-separated finite numbers\n");
                 return EXIT_USAGE;
             }
@@ -501,15 +455,19 @@ int main(int argc, char **argv)
     for (;;) {
         long steps = 0, s;
         char msg[160];
-        if (fgets(line, sizeof line, in) != NULL) {
-            size_t len = strlen(line);
-            char *p = line;
+        int got = sct_read_line(in, line, MAX_LINE);
+        if (got != SCT_LINE_EOF) {
+            const char *p = line;
             ++lineno;
-            if (len > 0 && line[len - 1] != '\n' && !feof(in)) {
+            if (got == SCT_LINE_OVERLONG) {
                 snprintf(msg, sizeof msg, "longer than %d characters", MAX_LINE);
                 goto safe_stop;
             }
-            while (*p != '\0' && is_space(*p)) {
+            if (got == SCT_LINE_NUL) {
+                snprintf(msg, sizeof msg, "contains a NUL byte");
+                goto safe_stop;
+            }
+            while (*p != '\0' && sct_is_space(*p)) {
                 ++p;
             }
             if (*p == '\0' || *p == '#') {

@@ -47,6 +47,9 @@ M4_COMMON = ["-std=c99", "-ffreestanding", "-ffunction-sections", "-fdata-sectio
 OPT_LEVELS = ("-O2", "-Os")
 APT_M4 = "gcc-arm-none-eabi libnewlib-arm-none-eabi"
 APT_LINUX = "gcc-arm-linux-gnueabihf qemu-user"
+#: what the armhf sct_harness is built from besides the generated library (the cache key
+#: hashes all of them)
+HARNESS_C = ("sct_harness.c", "sct_parse.c", "sct_parse.h")
 
 #: the only math the float library may call
 SINGLE_MATH = frozenset({"sinf", "cosf", "sqrtf", "fabsf", "fmaxf"})
@@ -498,7 +501,8 @@ def build_armhf_harness(generated: str | Path | None = None, progress=None) -> P
     srcs = sources(gen)
     flags = ["-O2", "-std=c99", "-static", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
     version = _run([gcc, "--version"]).splitlines()[0]
-    h = _digest(gen, srcs, flags + [version, (C_SOURCES / "sct_harness.c").read_text()])
+    harness_srcs = [C_SOURCES / f for f in HARNESS_C if f.endswith(".c")]
+    h = _digest(gen, srcs, flags + [version] + [(C_SOURCES / f).read_text() for f in HARNESS_C])
     odir = cache_root() / "armhf" / h
     exe = odir / "sct_harness"
     if exe.exists():
@@ -510,11 +514,11 @@ def build_armhf_harness(generated: str | Path | None = None, progress=None) -> P
 
     def cc(src: Path) -> Path:
         obj = odir / (src.stem + ".o")
-        _run([gcc, *flags[:2], *flags[3:], "-I", str(gen), "-c", str(src), "-o", str(obj)])
+        _run([gcc, *flags[:2], *flags[3:], "-I", str(gen), "-I", str(C_SOURCES), "-c", str(src), "-o", str(obj)])
         return obj
 
     with ThreadPoolExecutor(max_workers=jobs) as ex:
-        objs = list(ex.map(cc, [C_SOURCES / "sct_harness.c"] + [gen / s for s in srcs]))
+        objs = list(ex.map(cc, harness_srcs + [gen / s for s in srcs]))
     tmp = odir / "sct_harness.tmp"
     _run([gcc, "-static", *map(str, objs), "-lm", "-o", str(tmp)])
     tmp.replace(exe)

@@ -1,5 +1,5 @@
 #!/bin/sh
-# Build the libFuzzer target for the harness parser with ASan + UBSan and run it for
+# Build the libFuzzer target for sct_parse (the harness's line and number reader) with ASan + UBSan and run it for
 # SECONDS (default 60) from a seed corpus in $OUT/corpus/ (written if missing).
 # Needs clang with -fsanitize=fuzzer (Debian: apt-get install clang). Not part of CI.
 set -e
@@ -9,7 +9,8 @@ OUT=${OUT:-${SC_TELEOP_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/sc-teleop}/libfuzz
 SECONDS_=${1:-60}
 mkdir -p "$OUT/corpus"
 clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
-    -I "$GEN" "$ROOT/harness/c/fuzz/fuzz_parser.c" "$GEN"/sct_[df]_*.c "$GEN/sct_info.c" \
+    -I "$GEN" -I "$ROOT/harness/c" "$ROOT/harness/c/fuzz/fuzz_parser.c" "$ROOT/harness/c/sct_parse.c" \
+    "$GEN"/sct_[df]_*.c "$GEN/sct_info.c" \
     -lm -o "$OUT/fuzz_parser"
 printf '\0001 0 0 0 0 0 0 0 0 0 0\n' > "$OUT/corpus/kin"
 printf '\0021 0 0 0 0 -1.5 0 1.5 0 1.5 0 -0.7 0 -0.7 0 0 0 3 0.01\n' > "$OUT/corpus/scn"
