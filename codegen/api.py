@@ -8,9 +8,7 @@ import casadi as ca
 from sc_teleop.symbolic.model import Model
 
 from . import VERSION
-from .spec import FUNCTION_DOC, INPUT_DOC, OUTPUT_DOC
-
-QUAT_TOL = "1e-5"
+from .spec import FUNCTION_DOC, INPUT_DOC, OUTPUT_DOC, QUAT_TOL_C, STATUS
 
 
 #: lanes of one block of the double trig loop (sct_d_trig)
@@ -100,16 +98,6 @@ def _trig_c(model: Model, R: str) -> list[str]:
     out += ["        }", "    }", "}", ""]
     return out
 
-STATUS = [
-    ("SCT_OK", 0, "success"),
-    ("SCT_E_NONFINITE", 1, "an input is NaN or infinite"),
-    ("SCT_E_QUAT", 2, "quat is not a unit quaternion (| |q|^2 - 1 | > SCT_QUAT_TOL)"),
-    ("SCT_E_PARAM", 3, "param out of range (eps <= 0 for sc_nullspace, lambda == 0 for dls)"),
-    ("SCT_E_SINGULAR", 4, "the result is not finite (a non-SC law at a singularity)"),
-    ("SCT_E_INDEX", 5, "no function with that index (generic call)"),
-]
-
-
 def _c_args(spec, R: str) -> str:
     parts = []
     for name, size in spec.inputs:
@@ -166,7 +154,7 @@ def render_header(model: Model, specs, flat: dict[str, ca.Function]) -> str:
         f'#define SCT_MODEL_SHA256 "{model.sha256}"',
         f"#define SCT_N {n}              /* joint count */",
         f"#define SCT_N_FUNCTIONS {len(specs)}",
-        f"#define SCT_QUAT_TOL {QUAT_TOL}     /* accepted | |q|^2 - 1 |; quat is normalized before use */",
+        f"#define SCT_QUAT_TOL {QUAT_TOL_C}     /* accepted | |q|^2 - 1 |; quat is normalized before use */",
         "",
         "/* Status codes */",
     ]

@@ -3,6 +3,26 @@ harness and the docs (one name means one thing everywhere)."""
 
 from __future__ import annotations
 
+import enum
+
+#: accepted | |q|^2 - 1 | of the quaternion input (SCT_QUAT_TOL): within it quat is
+#: normalized, beyond it the call returns SCT_E_QUAT; the C text is this literal
+QUAT_TOL_C = "1e-5"
+QUAT_TOL = float(QUAT_TOL_C)
+
+#: the C API's status codes (C name, value, meaning): the header's #defines and
+#: sct_status_string(), and ``Status`` for the harness
+STATUS = (
+    ("SCT_OK", 0, "success"),
+    ("SCT_E_NONFINITE", 1, "an input is NaN or infinite"),
+    ("SCT_E_QUAT", 2, "quat is not a unit quaternion (| |q|^2 - 1 | > SCT_QUAT_TOL)"),
+    ("SCT_E_PARAM", 3, "param out of range (eps <= 0 for sc_nullspace, lambda == 0 for dls)"),
+    ("SCT_E_SINGULAR", 4, "the result is not finite (a non-SC law at a singularity)"),
+    ("SCT_E_INDEX", 5, "no function with that index (generic call)"),
+)
+#: the status codes by their C names: Status.SCT_E_SINGULAR == 4
+Status = enum.IntEnum("Status", [(name, value) for name, value, _ in STATUS])
+
 INPUT_DOC = {
     "quat": ("base attitude, unit quaternion [w, x, y, z], base -> inertial (normalized by the API; "
              "rejected if | |q|^2 - 1 | > SCT_QUAT_TOL)", "-"),

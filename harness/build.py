@@ -17,6 +17,11 @@ class BuildError(RuntimeError):
     pass
 
 
+class GeneratedMismatch(BuildError):
+    """A --generated folder that is not the one emitted from --model (or no generated
+    folder at all): a usage error, one line and exit 2 in every command (harness.cli.main)."""
+
+
 def generated_dir(generated: str | Path | None = None) -> Path:
     """The generated folder to build: ``generated`` or the shipped one."""
     return Path(generated).resolve() if generated is not None else SHIPPED_GENERATED
@@ -83,20 +88,22 @@ def header_model(generated: str | Path | None = None) -> tuple[str, str]:
     try:
         header = (gen / "sc_teleop.h").read_text()
     except OSError:
-        raise BuildError(f"{gen}: no sc_teleop.h (run `sc-teleop generate --out {gen}` first)") from None
+        raise GeneratedMismatch(f"{gen}: no sc_teleop.h (run `sc-teleop generate --out {gen}` first)") from None
     name = re.search(r'#define SCT_MODEL_NAME "([^"]*)"', header)
     sha = re.search(r'#define SCT_MODEL_SHA256 "([0-9a-f]+)"', header)
     if not (name and sha):
-        raise BuildError(f"{gen}/sc_teleop.h: no SCT_MODEL_NAME / SCT_MODEL_SHA256 (not written by sc-teleop generate)")
+        raise GeneratedMismatch(f"{gen}/sc_teleop.h: no SCT_MODEL_NAME / SCT_MODEL_SHA256 (not written by sc-teleop generate)")
     return name.group(1), sha.group(1)
 
 
 def check_generated(model, generated: str | Path | None = None) -> Path:
-    """The generated folder, checked to be emitted from ``model`` (the header's model hash)."""
+    """The generated folder, checked to be emitted from ``model`` (the header's model hash):
+    every command that takes --generated calls this before it reads anything else of the
+    folder, so a folder of another model (another n) is one line, never a traceback."""
     gen = generated_dir(generated)
     name, sha = header_model(gen)
     if sha != model.sha256:
-        raise BuildError(f"{gen} was generated from model '{name}' (sha256 {sha[:16]}), not from {model.path} "
+        raise GeneratedMismatch(f"{gen} was generated from model '{name}' (sha256 {sha[:16]}), not from {model.path} "
                          f"('{model.name}', sha256 {model.sha256[:16]}): run `sc-teleop generate --model "
                          f"{model.path} --out DIR` and pass --generated DIR")
     return gen

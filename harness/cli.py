@@ -96,9 +96,8 @@ def cmd_compare(args) -> int:
     if args.samples < 1:
         return _fail("--samples must be at least 1")
     model = load_model(args.model)
-    generated = args.generated
+    generated = check_generated(model, args.generated)
     try:
-        check_generated(model, generated)
         exe = ensure_built(sanitize=args.sanitize, generated=generated)
     except BuildError as e:
         return _fail(str(e))
@@ -199,12 +198,13 @@ def _plugins():
 
 
 def main(argv: list[str] | None = None) -> int:
+    from sc_teleop.harness.build import GeneratedMismatch
     from sc_teleop.symbolic.model import ModelError
 
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except ModelError as e:
+    except (ModelError, GeneratedMismatch) as e:
         return _fail(str(e))
     except BrokenPipeError:  # e.g. `sc-teleop info --json | head`
         sys.stderr.close()

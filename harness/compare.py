@@ -35,10 +35,15 @@ from sc_teleop.codegen.emit import FunctionSpec, flat_functions
 from sc_teleop.harness import reference as ref
 from sc_teleop.harness.configs import SingularSearch, random_phi, random_quat
 from sc_teleop.symbolic.functions import Builder
+from sc_teleop.symbolic.laws import LAW_PARAM, has_nullspace
 from sc_teleop.symbolic.model import Model
 
 TOL_C_CASADI = 1e-12
-TOL_C_REF = 1e-10
+#: anything (the C, CasADi) vs the numpy reference
+TOL_REF = 1e-10
+#: two correct double computations of a law that divides by det(A) (and c^T c) differ by
+#: up to this times cond^2 (ILL_CONDITIONED)
+TOL_COND2 = 1e-15
 FLOAT_TOL = 1e-4
 #: w0 = G phidot (G = -Ht_w^-1 Ht_wphi, eq. 2) carries phidot's rounding times |G|, which
 #: exceeds |w0| / |phidot| where the motion happens to cause little reaction
@@ -50,7 +55,6 @@ FLOAT_NEAR_TOL = 1e-3
 AWAY_DET = 1e-2
 AWAY_KAPPA_C = 20.0
 ILL_CONDITIONED = ("pinv", "nullspace")
-LAW_PARAM = {"sc_nullspace": 0.01, "dls": 0.05}
 
 
 @dataclass
@@ -62,7 +66,7 @@ class Samples:
     near: np.ndarray          # bool: from the near-singular set
     det_ratio: np.ndarray     # det(A) / typical
     kappa: np.ndarray         # cond(J)
-    cTc: np.ndarray           # c^T c (zeros for n != 7)
+    cTc: np.ndarray           # c^T c (zeros without the null-space vector)
     kappa_c: np.ndarray       # |n| |Ht_wphi|_2 / |c|: conditioning of the nullspace projector
 
     def cond(self, law: str) -> np.ndarray:
@@ -75,7 +79,7 @@ class Samples:
     def rows(self, spec: FunctionSpec) -> np.ndarray:
         cols = [self.quat, self.phi]
         if spec.is_law:
-            cols += [self.S, self.ell[:, None], np.full((len(self), 1), LAW_PARAM.get(spec.name, 0.0))]
+            cols += [self.S, self.ell[:, None], np.full((len(self), 1), LAW_PARAM[spec.name])]
         return np.hstack(cols)
 
 
@@ -97,7 +101,7 @@ def make_samples(model: Model, n_random: int, n_near: int, seed: int = 0) -> Sam
         sig = np.linalg.svd(np.array(gj([1, 0, 0, 0], p)), compute_uv=False)
         dets.append(np.prod(sig**2))
         kappas.append(sig[0] / sig[-1])
-        if model.n == 7:
+        if has_nullspace(model.n):
             out = cf([1, 0, 0, 0], p)
             Ht = np.array(mom([1, 0, 0, 0], p)[3])
             ctc = float(out[4])
@@ -132,7 +136,7 @@ def api_normalized(q: np.ndarray) -> np.ndarray:
 
 def away_mask(smp: Samples, n_joints: int) -> np.ndarray:
     """Random samples away from kinematic and algorithmic singularities (module docstring)."""
-    return (~smp.near) & (smp.det_ratio >= AWAY_DET) & ((smp.kappa_c <= AWAY_KAPPA_C) | (n_joints != 7))
+    return (~smp.near) & (smp.det_ratio >= AWAY_DET) & ((smp.kappa_c <= AWAY_KAPPA_C) | (not has_nullspace(n_joints)))
 
 
 def float_tol(output: str) -> float:
@@ -251,16 +255,16 @@ def compare(model: Model, exe: Path, n_samples: int, precision: str = "double", 
                 rep.rows.append(Row(spec.name, name, "C vs CasADi, all", da.max(), rel.max(), f"{TOL_C_CASADI:g}", rel.max() <= TOL_C_CASADI))
                 da, rel, _ = e_ref[name]
                 if spec.name in ILL_CONDITIONED:
-                    bound = np.maximum(TOL_C_REF, 1e-15 * smp.cond(spec.name) ** 2)
+                    bound = np.maximum(TOL_REF, TOL_COND2 * smp.cond(spec.name) ** 2)
                     for label, sel in (("random", rand), ("near-singular", near)):
                         if sel.any():
                             rep.rows.append(Row(spec.name, name, f"C vs reference, {label}", da[sel].max(), rel[sel].max(),
-                                                "max(1e-10,1e-15c^2)", bool(np.all(rel[sel] <= bound[sel]))))
+                                                f"max({TOL_REF:g},{TOL_COND2:g}c^2)", bool(np.all(rel[sel] <= bound[sel]))))
                     continue
-                rep.rows.append(Row(spec.name, name, "C vs reference, random", da[rand].max(), rel[rand].max(), f"{TOL_C_REF:g}", rel[rand].max() <= TOL_C_REF))
+                rep.rows.append(Row(spec.name, name, "C vs reference, random", da[rand].max(), rel[rand].max(), f"{TOL_REF:g}", rel[rand].max() <= TOL_REF))
                 if near.any():
                     rep.rows.append(Row(spec.name, name, "C vs reference, near-singular", da[near].max(), rel[near].max(),
-                                        f"{TOL_C_REF:g}", rel[near].max() <= TOL_C_REF))
+                                        f"{TOL_REF:g}", rel[near].max() <= TOL_REF))
         else:
             e = per_output_errors(c_out, cas, spec, typical_cas)
             finite = np.all(np.isfinite(c_out), axis=1)

@@ -14,6 +14,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace
+
 #: Gauss-Newton safeguards: singular values below RCOND * sigma_max are dropped from the
 #: least-squares step (a joint that barely moves J, such as a last joint whose link is
 #: nearly axisymmetric, would otherwise take steps of 1e7 rad), and a step is shortened
@@ -102,8 +104,8 @@ class AlgorithmicSearch:
     algorithmic singularities of the nullspace law (eq. 11) where J keeps full rank."""
 
     def __init__(self, builder):
-        if builder.model.n != 7:
-            raise ValueError("algorithmic singularities (c = Ht_wphi n) need n = 7")
+        if not has_nullspace(builder.model.n):
+            raise ValueError(f"algorithmic singularities (c = Ht_wphi n) need n = {NULLSPACE_JOINTS}")
         phi = builder.sym.phi
         c = builder.c_b
         self.f = ca.Function("c", [phi], [c, ca.jacobian(c, phi), builder.det_A, builder.cTc])

@@ -112,10 +112,10 @@ class Builder:
         # reduced block (closed_forms.householder_sc; a full Householder QR for n != 7):
         # two thirds of the operations of the minors of [S | J], divisors >= 1e-36.
         x_list, self.det_A_law, n_law = cf.householder_sc(
-            SX_OPS, rows, [self.S_b[i] for i in range(6)], with_null=(n == 7),
-            k_refl=LAW_REFLECTIONS if n == 7 else None)
+            SX_OPS, rows, [self.S_b[i] for i in range(6)], with_null=laws.has_nullspace(n),
+            k_refl=LAW_REFLECTIONS if laws.has_nullspace(n) else None)
         self.x_sc = ca.vertcat(*x_list)
-        if n == 7:
+        if laws.has_nullspace(n):
             self.n_law = ca.vertcat(*n_law)
             self.c_law = ca.mtimes(self.mom.Ht_wphi, self.n_law)
             self.cTc_law = ca.dot(self.c_law, self.c_law)
@@ -147,10 +147,10 @@ class Builder:
 
     # -- helpers ---------------------------------------------------------------------
 
-    def _require7(self, name: str) -> None:
-        if self.model.n != 7:
+    def _require_nullspace(self, name: str) -> None:
+        if not laws.has_nullspace(self.model.n):
             raise UnsupportedForModel(
-                f"{name} needs the cofactor null-space vector, defined for n = 7 joints; "
+                f"{name} needs the cofactor null-space vector, defined for n = {laws.NULLSPACE_JOINTS} joints; "
                 f"model {self.model.name!r} has n = {self.model.n}"
             )
 
@@ -200,7 +200,7 @@ class Builder:
         D = self.D
         adj = ca.mtimes(ca.mtimes(D, ca.mtimes(self.W_b, self.W_b.T)), D.T)
         outs, names = [self.det_A, adj], ["det_A", "adj_A"]
-        if self.model.n == 7:
+        if laws.has_nullspace(self.model.n):
             outs += [self.n_cof, ca.mtimes(self.R0, self.c_b), self.cTc]
             names += ["n_cof", "c", "cTc"]
         return _function("closed_forms", self._state_in, outs, self._state_names, names)
@@ -221,11 +221,11 @@ class Builder:
         elif name == "dls":
             phidot = laws.dls(J, ca.mtimes(J, J.T), self.S_b, s.ell, s.param)
         elif name == "nullspace":
-            self._require7(name)
+            self._require_nullspace(name)
             phidot, image = laws.nullspace(self.x_sc, self.det_A_law, self.n_law, self.c_law, self.cTc_law,
                                     self.mom.Ht_wphi, s.ell)
         elif name == "sc_nullspace":
-            self._require7(name)
+            self._require_nullspace(name)
             phidot, image = laws.sc_nullspace(self.x_sc, self.n_law, self.c_law, self.cTc_law, self.mom.Ht_wphi,
                                        s.ell, s.param)
         else:
@@ -250,7 +250,7 @@ class Builder:
             "closed_forms": self.closed_forms(),
         }
         for name in laws.LAW_NAMES:
-            if name in laws.NULLSPACE_LAWS and self.model.n != 7:
+            if name in laws.NULLSPACE_LAWS and not laws.has_nullspace(self.model.n):
                 continue
             out[name] = self.law(name)
         return out

@@ -23,7 +23,23 @@ from __future__ import annotations
 import casadi as ca
 
 LAW_NAMES = ("pinv", "nullspace", "sc_pinv", "sc_nullspace", "dls")
+#: the singularity-consistent laws (eqs. 13, 14): bounded everywhere, they divide by nothing
+#: that can vanish
+SC_LAWS = ("sc_pinv", "sc_nullspace")
+#: the laws built on the cofactor null-space vector n (eqs. 9, 11, 13)
 NULLSPACE_LAWS = ("nullspace", "sc_nullspace")
+#: the joint count for which n exists: J is 6 x n and n_k = (-1)^(k+1) det(J without column k)
+#: spans its null space only when that is one line, n = 6 + 1 (MATH.md section 4)
+NULLSPACE_JOINTS = 7
+#: the parameter each law is evaluated with unless a caller picks one: eps of sc_nullspace's
+#: clamp sbar = 1/max(c^T c, eps) (the paper's value), lambda of dls; the others take none
+LAW_PARAM = {"pinv": 0.0, "nullspace": 0.0, "sc_pinv": 0.0, "sc_nullspace": 0.01, "dls": 0.05}
+
+
+def has_nullspace(n: int) -> bool:
+    """Whether an arm of n joints has the cofactor null-space vector n, c = Ht_wphi n and
+    the NULLSPACE_LAWS."""
+    return n == NULLSPACE_JOINTS
 
 
 def ldl_solve_spd(A: ca.SX, b: ca.SX) -> ca.SX:

@@ -15,8 +15,6 @@ from sc_teleop.symbolic.functions import Builder
 REPORTS = Path(__file__).resolve().parents[1] / "harness" / "reports"
 
 STATE_FUNCTIONS = ("kinematics", "momentum", "gjacobian", "closed_forms")
-#: param per law: eps for sc_nullspace (the paper's 0.01), lambda for dls
-LAW_PARAM = {"pinv": 0.0, "nullspace": 0.0, "sc_pinv": 0.0, "sc_nullspace": 0.01, "dls": 0.05}
 
 
 @pytest.fixture(scope="session")

@@ -17,10 +17,11 @@ import numpy as np
 import pytest
 
 from sc_teleop.harness import reference as ref
-from conftest import LAW_PARAM, STATE_FUNCTIONS, evaluate, unit_screws
+from sc_teleop.harness.compare import ILL_CONDITIONED, TOL_COND2, TOL_REF
+from sc_teleop.harness.reference.closed_forms import has_cofactor_vector
+from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, has_nullspace
+from conftest import STATE_FUNCTIONS, evaluate, unit_screws
 
-TOL = 1e-10
-ILL_CONDITIONED = ("pinv", "nullspace")
 
 
 def _args(name, q, p, S):
@@ -59,8 +60,8 @@ def test_casadi_equals_reference_on_1000_random_configurations(random_errors):
     errs, _ = random_errors
     assert len(next(iter(errs.values()))) == 1000
     worst = {k: float(v.max()) for k, v in errs.items()}
-    bad = {k: v for k, v in worst.items() if not v <= TOL}
-    assert not bad, f"errors above {TOL}: {bad}"
+    bad = {k: v for k, v in worst.items() if not v <= TOL_REF}
+    assert not bad, f"errors above {TOL_REF}: {bad}"
 
 
 def test_near_singular_set_is_near_singular(near_singular_configs, search, typical_det):
@@ -77,8 +78,8 @@ def test_casadi_equals_reference_on_100_near_singular_configurations(
     _, typical = random_errors
     errs, _ = _errors(functions, spacedyn, q, near, seed=3, typical=typical)
     worst = {k: float(v.max()) for k, v in errs.items() if k[0] not in ILL_CONDITIONED}
-    bad = {k: v for k, v in worst.items() if not v <= TOL}
-    assert not bad, f"errors above {TOL}: {bad}"
+    bad = {k: v for k, v in worst.items() if not v <= TOL_REF}
+    assert not bad, f"errors above {TOL_REF}: {bad}"
 
 
 @pytest.mark.parametrize("law", ILL_CONDITIONED)
@@ -95,10 +96,20 @@ def test_non_sc_laws_near_singular_agree_within_conditioning(
         sigma = np.linalg.svd(J, compute_uv=False)
         kappa = sigma[0] / sigma[-1]
         forward = np.abs(ours - theirs).max() / np.abs(theirs).max()
-        assert forward <= 1e-15 * kappa**2, (forward, kappa)
+        assert forward <= TOL_COND2 * kappa**2, (forward, kappa)
         if law == "pinv":
             # achieved twist J phidot = ell S. A^{-1} = adj(A)/det(A) (eq. 12) is not
             # backward stable: adj(A) S is exact to eps |adj(A)| absolute, which the
             # division by det(A) amplifies to eps cond(J)^2 in the residual.
             backward = np.abs(J @ ours - 3.0 * s).max() / 3.0
-            assert backward <= 1e-15 * kappa**2, (backward, kappa)
+            assert backward <= TOL_COND2 * kappa**2, (backward, kappa)
+
+
+def test_reference_and_symbolic_agree_where_the_nullspace_laws_exist():
+    """The reference states the cofactor vector's joint count on its own (it never imports
+    symbolic); both say the same for every n."""
+    assert [has_cofactor_vector(n) for n in range(1, 16)] == [has_nullspace(n) for n in range(1, 16)]
+
+
+def test_every_law_has_a_default_param():
+    assert set(LAW_PARAM) == set(LAW_NAMES)

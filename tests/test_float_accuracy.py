@@ -10,6 +10,7 @@ import pytest
 
 from conftest import REPORTS
 from sc_teleop.harness.checks import float_accuracy as fa
+from sc_teleop.symbolic.laws import SC_LAWS
 
 #: a few bins of each group: the shallowest, the edges of the stated bounds, the deepest
 DET_SEL = (0, 5, 7, 11)          # [1, 1e-1), [1e-5, 1e-6), [1e-7, 1e-8), [1e-11, 1e-12]
@@ -53,7 +54,7 @@ def test_stated_precision_holds(small_run):
 
 
 def test_deep_bins_finite_and_median_bounded(small_run):
-    for law in fa.LAWS:
+    for law in SC_LAWS:
         d, m = small_run.errors[law]
         assert np.all(np.isfinite(d)) and np.all(np.isfinite(m))
         n, (med, _, _), _ = small_run.stats(law, "det", len(DET_SEL) - 1)

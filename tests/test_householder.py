@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from sc_teleop.symbolic import closed_forms as cf
+from sc_teleop.symbolic.laws import has_nullspace
 
 FLOAT_OPS = (math.sqrt, max, abs, lambda a, b: 1 if a >= b else 0)
 
@@ -49,7 +50,7 @@ def test_full_factorization_any_number_of_columns(nc):
     for _ in range(100):
         J = rng.standard_normal((6, nc))
         b = rng.standard_normal(6)
-        x, det_A, n = cf.householder_sc(FLOAT_OPS, J.tolist(), b.tolist(), nc == 7)
+        x, det_A, n = cf.householder_sc(FLOAT_OPS, J.tolist(), b.tolist(), has_nullspace(nc))
         xr, dr, _ = _reference(J, b)
         tol = 1e-13 * np.linalg.cond(J) ** 2
         assert np.linalg.norm(np.array(x) - xr) <= tol * np.linalg.norm(xr)

@@ -26,7 +26,9 @@ import numpy as np
 import pytest
 
 from sc_teleop.harness.build import ensure_built
+from sc_teleop.codegen.spec import Status
 from sc_teleop.harness.checks import robustness as rb
+from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, SC_LAWS
 
 #: committed report values (double, 2-norm) and the asserted bounds (see the module docstring)
 REPORT_SUP = {"sc_pinv": 0.7838, "sc_nullspace": 127.9}
@@ -53,7 +55,7 @@ def bound(lib):
 
 
 @pytest.mark.parametrize("precision", ["d", "f"])
-@pytest.mark.parametrize("law", rb.SC_LAWS)
+@pytest.mark.parametrize("law", SC_LAWS)
 def test_sc_law_bounded_for_unit_command(bound, law, precision):
     b = bound.best[precision, law]
     assert math.isfinite(b["g2"]) and math.isfinite(b["ginf"])
@@ -64,7 +66,7 @@ def test_sc_law_bounded_for_unit_command(bound, law, precision):
 def test_c_matches_casadi_on_the_worst_sample(bound, lib):
     """The screening (CasADi) and the C agree: the C double gain at the found maxima is the
     CasADi one (both evaluate the same expression graph)."""
-    for law in rb.SC_LAWS:
+    for law in SC_LAWS:
         d = bound.best["d", law]["g2"]
         f = bound.best["f", law]["g2"]
         assert abs(f - d) <= 1e-3 * d, (law, d, f)
@@ -76,10 +78,10 @@ def test_pinv_and_nullspace_exceed_any_bound_at_singular_points(bound):
     assert sum(k == "det(A) = 0" for k in kinds.values()) >= 3 and sum(k == "c = 0" for k in kinds.values()) >= 2
     for kind, j, prec, law, st, g in bound.blowup:
         if law == "pinv" and kind == "det(A) = 0" or law == "nullspace":
-            assert st == rb.ST_SINGULAR or g >= BLOWUP * BOUND["sc_nullspace" if law == "nullspace" else "sc_pinv"], \
+            assert st == Status.SCT_E_SINGULAR or g >= BLOWUP * BOUND["sc_nullspace" if law == "nullspace" else "sc_pinv"], \
                 (kind, j, prec, law, st, g)
-        if law in rb.SC_LAWS:
-            assert st == rb.ST_OK and g <= BOUND[law], (kind, j, prec, law, st, g)
+        if law in SC_LAWS:
+            assert st == Status.SCT_OK and g <= BOUND[law], (kind, j, prec, law, st, g)
 
 
 def test_pinv_and_nullspace_grow_without_bound_along_a_ray(bound):
@@ -109,13 +111,13 @@ def test_quaternion_rule_both_sides_of_threshold(lib, prec):
     S = np.array([-1.0, 0.0, -1.0, 0.0, 0.0, 0.0]) / math.sqrt(2.0)
     for case, q, expected in rb.quat_cases(prec):
         if prec == "f" and np.abs(q).max() > 3e38:
-            expected = rb.ST_NONFINITE
-        for law in rb.LAWS:
+            expected = Status.SCT_E_NONFINITE
+        for law in LAW_NAMES:
             with np.errstate(over="ignore"):
-                st, pd, w0 = lib.law(prec, law, q, phi1, S, 1.0, rb.PARAM[law])
+                st, pd, w0 = lib.law(prec, law, q, phi1, S, 1.0, LAW_PARAM[law])
             assert st == expected, (case, law, st)
             assert np.all(np.isfinite(pd)) and np.all(np.isfinite(w0))
-            if st != 0:
+            if st != Status.SCT_OK:
                 assert np.all(pd == 0) and np.all(w0 == 0)
     assert rb.quat_normalization_check(lib) == []
 

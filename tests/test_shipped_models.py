@@ -23,6 +23,7 @@ from sc_teleop.harness.compare import compare, make_samples
 from sc_teleop.harness.paper.runs import render, run_model
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.functions import Builder, UnsupportedForModel
+from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace
 
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = {"panda": ROOT / "models" / "panda.toml", "ur5": ROOT / "models" / "ur5.toml"}
@@ -53,7 +54,7 @@ def test_generated_functions_match_n(pipeline):
     for law in ("pinv", "sc_pinv", "dls"):
         assert (gen / f"sct_d_{law}.c").exists()
     for law in ("nullspace", "sc_nullspace"):
-        assert (gen / f"sct_d_{law}.c").exists() == (model.n == 7)
+        assert (gen / f"sct_d_{law}.c").exists() == has_nullspace(model.n)
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])
@@ -68,7 +69,7 @@ def test_reproduce_style_runs(pipeline):
     model, gen, _ = pipeline
     lib = shared_library_path(gen)
     res = run_model(model, lib_path=lib)
-    assert sorted(res.runs) == sorted(["pinv", "sc_pinv"] + (["sc_nullspace"] if model.n == 7 else []))
+    assert sorted(res.runs) == sorted(["pinv", "sc_pinv"] + (["sc_nullspace"] if has_nullspace(model.n) else []))
     assert sorted(res.c_runs) == sorted(res.runs)
     failed = [c.line() for c in res.checks if not c.ok]
     assert not failed, failed
@@ -104,7 +105,7 @@ def test_bench_smoke(pipeline):
     model, gen, _ = pipeline
     res = run_bench(1, True, progress=lambda m: None, model_file=MODELS[model.name], generated=gen)
     assert set(res.c["native"]) == set(Builder(model).functions())
-    assert bool(res.pin) == (model.n == 7)
+    assert bool(res.pin) == has_nullspace(model.n)
     assert "sc_" in render(res)
 
 
@@ -155,7 +156,7 @@ def test_nullspace_laws_refused_for_n6():
     model = load_model(MODELS["ur5"])
     b = Builder(model)
     for law in ("nullspace", "sc_nullspace"):
-        with pytest.raises(UnsupportedForModel, match=r"n = 7 joints; model 'ur5' has n = 6"):
+        with pytest.raises(UnsupportedForModel, match=rf"n = {NULLSPACE_JOINTS} joints; model 'ur5' has n = 6"):
             b.law(law)
     for law in ("pinv", "sc_pinv", "dls"):
         b.law(law)                                                # the others exist

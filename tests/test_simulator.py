@@ -123,7 +123,7 @@ def test_shared_library_is_refused_for_another_model(model):
     other = dataclasses.replace(model, sha256="0" * 64)
     with pytest.raises(SimulationError, match="sha256"):
         load_shared(other)
-    assert load_shared(model).sct_shared_n_joints() == 7
+    assert load_shared(model).sct_shared_n_joints() == model.n
 
 
 def test_unit_variant_is_not_offered_by_the_c_backend(model):

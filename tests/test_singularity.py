@@ -9,8 +9,8 @@ import pytest
 
 from conftest import evaluate, unit_screws
 from sc_teleop.harness.configs import AlgorithmicSearch, random_phi
+from sc_teleop.symbolic.laws import SC_LAWS
 
-SC_LAWS = ("sc_pinv", "sc_nullspace")
 
 
 @pytest.fixture(scope="module")

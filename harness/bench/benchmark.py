@@ -54,6 +54,9 @@ import numpy as np
 from sc_teleop.harness.paths import BENCH_SOURCES as BENCH_SRC
 from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
 from sc_teleop.harness.paths import cache_root, report_path
+from sc_teleop.harness.build import GeneratedMismatch, check_generated
+from sc_teleop.harness.compare import TOL_REF
+from sc_teleop.symbolic.laws import LAW_PARAM, NULLSPACE_JOINTS, has_nullspace
 
 #: Eigen's headers: Debian's libeigen3-dev, or the cmeel-eigen wheel (the test extra)
 EIGEN_DIRS = (Path("/usr/include/eigen3"),)
@@ -68,10 +71,6 @@ PY_CALLS, PY_CALLS_QUICK = 300, 5       # per Python repeat
 PY_REPEATS = 5
 #: Pinocchio + Eigen phidot vs the generated C's, in units of phidot's typical size
 CHECK_TOL = 1e-9
-#: the generated C vs the numpy reference (README, "Accuracy")
-REF_TOL = 1e-10
-#: param per law (eps for sc_nullspace, lambda for dls), as in harness/compare.py
-LAW_PARAM = {"sc_nullspace": 0.01, "dls": 0.05}
 #: issue 6 targets
 TARGET_SPEEDUP = 10.0
 TARGET_SX = 4000
@@ -214,7 +213,7 @@ def make_inputs(model, specs, n: int, seed: int) -> dict[str, np.ndarray]:
     for spec in specs:
         parts = []
         for name, size in spec.inputs:
-            parts.append(cols[name] if name != "param" else np.full((n, 1), LAW_PARAM.get(spec.name, 0.0)))
+            parts.append(cols[name] if name != "param" else np.full((n, 1), LAW_PARAM[spec.name]))
             assert parts[-1].shape[1] == size, (spec.name, name)
         out[spec.name] = np.ascontiguousarray(np.hstack(parts), dtype="<f8")
     return out
@@ -422,14 +421,13 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print,
     res.info["pin_prefix"] = str(pin_prefix)
 
     model = load_model(model_file)
-    header = (gen / "sc_teleop.h").read_text()
-    m = re.search(r'#define SCT_MODEL_SHA256 "([0-9a-f]+)"', header)
-    if not m or m.group(1) != model.sha256:
-        raise BenchError(f"{gen} was emitted from a different model file than {model.path}: "
-                         f"run `sc-teleop generate{'' if model_file is None else ' --model ... --out ' + str(gen)}`")
+    try:
+        check_generated(model, gen)
+    except GeneratedMismatch as e:
+        raise BenchError(str(e)) from None
     res.model_name = model.name
     res.info["model"] = f"{model.name} (n = {model.n}, {Path(model.path).name}, sha256 {model.sha256[:16]})"
-    with_pin = model.n == 7
+    with_pin = has_nullspace(model.n)
     tag_prefix = "" if model_file is None else f"{model.name}-"
     specs, _ = flat_functions(model)
     by_name = {s.name: s for s in specs}
@@ -475,10 +473,10 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print,
                 rf = getattr(ref, law)
                 ref_phidot = np.array([rf(sd, *a)["phidot"] for a in split_args(spec, inputs[law])])
                 err = typical_error(phidot, ref_phidot)
-                if not err <= REF_TOL:
-                    raise BenchError(f"generated C {law} vs numpy reference: error {err:.3g} > {REF_TOL:g}")
+                if not err <= TOL_REF:
+                    raise BenchError(f"generated C {law} vs numpy reference: error {err:.3g} > {TOL_REF:g}")
                 res.checks.append(f"{label}: generated C sct_d_{law} vs numpy reference, {n_inputs} "
-                                  f"inputs: max error {err:.2g} (tolerance {REF_TOL:g})")
+                                  f"inputs: max error {err:.2g} (tolerance {TOL_REF:g})")
             if "sct_pin_bench" in builds[tag][1]:
                 res.checks.append(check_pinocchio(builds[tag][0] / "sct_pin_bench", model_file,
                                                   work / f"{law}.bin", phidot, label, work))
@@ -517,7 +515,7 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print,
                          "the SX counts and regenerate time of symbolic/")
     if not with_pin:
         res.notes.append(f"model {model.name!r} has n = {model.n}: the Pinocchio + Eigen baseline is the "
-                         "sc_nullspace law, defined for n = 7 only, so it is not run; the nullspace laws "
+                         f"sc_nullspace law, defined for n = {NULLSPACE_JOINTS} only, so it is not run; the nullspace laws "
                          "are not generated for this model")
     return res
 
@@ -659,13 +657,12 @@ def render_report(res: Results, table: str) -> str:
 
 
 def cmd_bench(args) -> int:
+    from sc_teleop.symbolic import load_model
+
     if args.repeats is not None and args.repeats < 1:
         print("sc-teleop: error: --repeats must be at least 1", file=sys.stderr)
         return 2
-    if args.model is not None and args.generated is None:
-        print("sc-teleop: error: --model needs --generated DIR (the folder `generate --model ... --out DIR` wrote)",
-              file=sys.stderr)
-        return 2
+    check_generated(load_model(args.model), args.generated)
     t0 = time.perf_counter()
 
     def progress(msg):

@@ -32,10 +32,11 @@ from pathlib import Path
 
 import numpy as np
 
+from sc_teleop.codegen.spec import Status
 from sc_teleop.harness.paths import report_path
+from sc_teleop.symbolic.laws import LAW_PARAM, SC_LAWS
 
-LAWS = ("sc_pinv", "sc_nullspace")
-EPS = 0.01
+EPS = LAW_PARAM["sc_nullspace"]
 ELL = 1.0
 #: det(A)/typical decade bins: (hi, lo), the first is [1, 1e-1)
 DET_BINS = [(10.0 ** -k, 10.0 ** -(k + 1)) for k in range(12)]
@@ -50,8 +51,8 @@ REPORT_NAME = "float_accuracy.md"
 #: that group whose lower edge is >= the given one. Measured maxima (200 per bin, seeds
 #: 0, 1, 2) are 2-3x below the direction bounds and 2.5-7x below the magnitude bounds.
 GUARANTEES = (
-    ("det", 1e-6, LAWS, 0.1, 3e-3),
-    ("det", 1e-8, LAWS, 1.0, 2e-2),
+    ("det", 1e-6, SC_LAWS, 0.1, 3e-3),
+    ("det", 1e-8, SC_LAWS, 1.0, 2e-2),
     ("cTc", 1e-2, ("sc_pinv",), 0.01, 1e-4),
     ("cTc", 1e-8, ("sc_pinv",), 0.01, 1e-4),
     ("cTc", 1e-2, ("sc_nullspace",), 0.3, 3e-3),
@@ -167,7 +168,7 @@ class CLaws:
         self.fn = {}
         for prec, ct in (("d", ctypes.c_double), ("f", ctypes.c_float)):
             P = ctypes.POINTER(ct)
-            for law in LAWS:
+            for law in SC_LAWS:
                 f = getattr(self.lib, f"sct_{prec}_{law}")
                 f.argtypes = [P, P, P, ct, ct, P, P]
                 f.restype = ctypes.c_int
@@ -181,7 +182,7 @@ class CLaws:
         pd, w0 = np.zeros(len(p), dt), np.zeros(3, dt)
         st = self.fn[prec, law](q.ctypes.data_as(P), p.ctypes.data_as(P), s.ctypes.data_as(P), ell, eps,
                                 pd.ctypes.data_as(P), w0.ctypes.data_as(P))
-        if st != 0:
+        if st != Status.SCT_OK:
             raise RuntimeError(f"sct_{prec}_{law}: status {st}")
         return pd.astype(np.float64)
 
@@ -218,12 +219,12 @@ class Result:
         bins = self.det_bins if group == "det" else self.ctc_bins
         what = "det(A)/typical" if group == "det" else "c^T c [kg^2 m^4]"
         head = (f"| {what} | N | " + " | ".join(f"{law} dir med / p99 / max [deg] | {law} mag med / p99 / max"
-                                                for law in LAWS) + " |")
-        lines = [head, "|---|---:|" + "---:|" * (2 * len(LAWS))]
+                                                for law in SC_LAWS) + " |")
+        lines = [head, "|---|---:|" + "---:|" * (2 * len(SC_LAWS))]
         for b, (hi, lo) in enumerate(bins):
             cells = []
             n = 0
-            for law in LAWS:
+            for law in SC_LAWS:
                 n, dd, mm = self.stats(law, group, b)
                 cells.append(" / ".join(f"{v:.2g}" for v in dd))
                 cells.append(" / ".join(f"{v:.1e}" for v in mm))
@@ -264,7 +265,7 @@ def run(per_bin: int = 200, seed: int = 0, progress=None, det_bins=DET_BINS, ctc
     samples, typical = make_samples(per_bin, seed, det_bins, ctc_bins, progress)
     c = CLaws()
     res = Result(per_bin, seed, typical, samples, list(det_bins), list(ctc_bins))
-    for law in LAWS:
+    for law in SC_LAWS:
         dirs, mags = [], []
         for s in samples:
             d = c("d", law, s.quat, s.phi, s.S)
@@ -327,9 +328,10 @@ class _ProtoX:
         rows = [[J[i, k] for k in range(J.shape[1])] for i in range(6)]
         if output == "x":
             from sc_teleop.symbolic.functions import LAW_REFLECTIONS, SX_OPS
+            from sc_teleop.symbolic.laws import has_nullspace
 
             x = ca.vertcat(*cf.householder_sc(SX_OPS, rows, [Sb[i] for i in range(6)], False,
-                                              LAW_REFLECTIONS if len(rows[0]) == 7 else None)[0])
+                                              LAW_REFLECTIONS if has_nullspace(len(rows[0])) else None)[0])
         else:                                   # J itself, row-major
             x = ca.vertcat(*[r for row in rows for r in row])
         f = ca.Function(name, [builder.sym.phi, Sb], ca.cse([x]), ["phi", "Sb"], ["x"])

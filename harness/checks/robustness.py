@@ -46,16 +46,11 @@ from pathlib import Path
 
 import numpy as np
 
+from sc_teleop.codegen.spec import QUAT_TOL, Status
 from sc_teleop.harness.paths import C_SOURCES, cache_root, report_path
+from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, SC_LAWS
 
 REPORT_NAME = "robustness.md"
-LAWS = ("pinv", "nullspace", "sc_pinv", "sc_nullspace", "dls")
-SC_LAWS = ("sc_pinv", "sc_nullspace")
-EPS = 0.01          # sc_nullspace clamp (the paper's)
-LAMBDA = 0.05       # dls damping
-PARAM = {"pinv": 0.0, "nullspace": 0.0, "sc_pinv": 0.0, "sc_nullspace": EPS, "dls": LAMBDA}
-QUAT_TOL = 1e-5
-ST_OK, ST_NONFINITE, ST_QUAT, ST_PARAM, ST_SINGULAR = 0, 1, 2, 3, 4
 IDENT = (1.0, 0.0, 0.0, 0.0)
 
 
@@ -78,7 +73,7 @@ class CLib:
         self.fn = {}
         for prec, ct in (("d", ctypes.c_double), ("f", ctypes.c_float)):
             P = ctypes.POINTER(ct)
-            for law in LAWS:
+            for law in LAW_NAMES:
                 f = getattr(self.lib, f"sct_{prec}_{law}")
                 f.argtypes = [P, P, P, ct, ct, P, P]
                 f.restype = ctypes.c_int
@@ -110,7 +105,7 @@ class CLib:
         b["q"][:] = q
         b["phi"][:] = phi
         f = self.fn[prec, law]
-        param = PARAM[law] if param is None else param
+        param = LAW_PARAM[law] if param is None else param
         M = np.zeros((self.n, 6))
         worst = 0
         for k in range(6):
@@ -145,7 +140,7 @@ def casadi_gain_function(builder, law: str):
 
     f = builder.law(law)
     phi = ca.SX.sym("phi", builder.model.n)
-    cols = [f(ca.DM(IDENT), phi, ca.DM(np.eye(6)[k]), 1.0, PARAM[law])[0] for k in range(6)]
+    cols = [f(ca.DM(IDENT), phi, ca.DM(np.eye(6)[k]), 1.0, LAW_PARAM[law])[0] for k in range(6)]
     return ca.Function(f"M_{law}", [phi], [ca.horzcat(*cols)])
 
 
@@ -297,7 +292,7 @@ def search_bound(samples: int = 1_000_000, c_samples: int = 100_000, seed: int =
         progress(f"screening {len(sub)} configurations through the C (double and float)")
     sc = screen_c(lib, sub)
     for (prec, law), (g2, gi, st) in sc.items():
-        if np.any(st != 0):
+        if np.any(st != Status.SCT_OK):
             raise AssertionError(f"{law} ({prec}) status {st.max()} on a random configuration")
         for k in {int(np.argmax(g2)), int(np.argmax(gi))}:
             cand[prec, law].append((g2[k], gi[k], sub[k], "C screening, worst sample"))
@@ -320,7 +315,7 @@ def search_bound(samples: int = 1_000_000, c_samples: int = 100_000, seed: int =
                 x, _, _ = nelder_mead_max(obj, x0, iters=nm_iters)
                 for prec in ("d", "f"):
                     M, st = lib.gain_matrix(prec, law, x)
-                    if st != 0:
+                    if st != Status.SCT_OK:
                         raise AssertionError(f"{law} ({prec}) status {st} at a refined point")
                     a2, ai = gains(M)
                     cand[prec, law].append((a2, ai, x, "Nelder-Mead ascent"))
@@ -335,9 +330,9 @@ def search_bound(samples: int = 1_000_000, c_samples: int = 100_000, seed: int =
     # pinv / nullspace at the singular points, and the SC laws there
     for j, (kind, p, ratio, ctc) in enumerate(res.singular_points):
         for prec in ("d", "f"):
-            for law in LAWS[:4]:
+            for law in LAW_NAMES[:4]:
                 M, st = lib.gain_matrix(prec, law, p)
-                res.blowup.append((kind, j, prec, law, int(st), gains(M)[0] if st == 0 else math.inf))
+                res.blowup.append((kind, j, prec, law, int(st), gains(M)[0] if st == Status.SCT_OK else math.inf))
     # a ray towards the first kinematic and the first algorithmic singular point
     for target, rows in (("det(A) = 0", res.ray), ("c = 0", res.ray_alg)):
         p = next(pt for k, pt, _, _ in res.singular_points if k == target)
@@ -346,9 +341,9 @@ def search_bound(samples: int = 1_000_000, c_samples: int = 100_000, seed: int =
         for e in range(1, 9):
             t = 10.0 ** -e
             row = {}
-            for law in LAWS[:4]:
+            for law in LAW_NAMES[:4]:
                 M, st = lib.gain_matrix("d", law, p + t * u)
-                row[law] = gains(M)[0] if st == 0 else math.inf
+                row[law] = gains(M)[0] if st == Status.SCT_OK else math.inf
             rows.append((t, row))
     res.seconds = time.perf_counter() - t0
     return res
@@ -376,9 +371,9 @@ def blowup_table(res: BoundResult) -> str:
         by.setdefault((j, prec), {})[law] = (st, g)
     for (j, prec), d in by.items():
         kind, _, ratio, ctc = res.singular_points[j]
-        cell = lambda st, g: "SCT_E_SINGULAR" if st == ST_SINGULAR else f"{g:.3g}"  # noqa: E731
+        cell = lambda st, g: "SCT_E_SINGULAR" if st == Status.SCT_E_SINGULAR else f"{g:.3g}"  # noqa: E731
         lines.append(f"| {j} | {kind} | {ratio:.1e} | {ctc:.1e} | {'double' if prec == 'd' else 'float'} | "
-                     + " | ".join(cell(*d[law]) for law in LAWS[:4]) + " |")
+                     + " | ".join(cell(*d[law]) for law in LAW_NAMES[:4]) + " |")
     lines.append("")
     lines.append(f"(SC bounds found, double: sc_pinv {sc_bound['sc_pinv']:.4g}, sc_nullspace "
                  f"{sc_bound['sc_nullspace']:.4g}; gains are sup over unit S of abs(phidot)_2, ell = 1.)")
@@ -388,7 +383,7 @@ def blowup_table(res: BoundResult) -> str:
 def ray_table(rows, title) -> str:
     lines = [f"{title}", "", "| distance t | pinv | nullspace | sc_pinv | sc_nullspace |", "|---:|---:|---:|---:|---:|"]
     for t, r in rows:
-        lines.append(f"| {t:.0e} | " + " | ".join(f"{r[law]:.4g}" for law in LAWS[:4]) + " |")
+        lines.append(f"| {t:.0e} | " + " | ".join(f"{r[law]:.4g}" for law in LAW_NAMES[:4]) + " |")
     return "\n".join(lines)
 
 
@@ -452,7 +447,7 @@ class Check:
 
 
 def _expect_ok(law, ell_sane=True) -> set:
-    return {ST_OK} if law in SC_LAWS + ("dls",) and ell_sane else {ST_OK, ST_SINGULAR}
+    return {Status.SCT_OK} if law in SC_LAWS + ("dls",) and ell_sane else {Status.SCT_OK, Status.SCT_E_SINGULAR}
 
 
 def exact_singular_checks(lib: CLib, seed: int = 1, k_kin: int = 3, k_alg: int = 2) -> list[Check]:
@@ -475,22 +470,22 @@ def exact_singular_checks(lib: CLib, seed: int = 1, k_kin: int = 3, k_alg: int =
         if prec == "f":     # a finite double beyond float's range is inf once converted
             vals = np.abs(np.r_[np.ravel(q), np.ravel(phi), np.ravel(S), ell, param])
             if np.any(vals[np.isfinite(vals)] > np.finfo(np.float32).max):
-                allowed = {ST_NONFINITE}
+                allowed = {Status.SCT_E_NONFINITE}
         with np.errstate(over="ignore"):
             st, pd, w0 = lib.law(prec, law, q, phi, S, ell, param)
         finite = bool(np.all(np.isfinite(pd)) and np.all(np.isfinite(w0)))
-        zero = st == ST_OK or bool(np.all(pd == 0) and np.all(w0 == 0))
+        zero = st == Status.SCT_OK or bool(np.all(pd == 0) and np.all(w0 == 0))
         ok = finite and zero and st in allowed
         rows.append(Check(config, law, "double" if prec == "d" else "float", case, st, finite, zero, ok))
 
     for name, phi in configs:
         huge_phi = np.abs(phi).max() > 1e30 if len(phi) else False
         for prec in ("d", "f"):
-            for law in LAWS:
-                P = PARAM[law]
+            for law in LAW_NAMES:
+                P = LAW_PARAM[law]
                 sane = not huge_phi or prec == "d"        # 1e300 is inf in float: SCT_E_NONFINITE
                 if huge_phi and prec == "f":
-                    allowed = {ST_NONFINITE}
+                    allowed = {Status.SCT_E_NONFINITE}
                 else:
                     allowed = _expect_ok(law)
                 add(name, law, prec, "ell = 1", IDENT, phi, S0, 1.0, P, allowed)
@@ -499,51 +494,51 @@ def exact_singular_checks(lib: CLib, seed: int = 1, k_kin: int = 3, k_alg: int =
                 add(name, law, prec, "ell = 0", IDENT, phi, S0, 0.0, P, _expect_ok(law))
                 add(name, law, prec, "ell = 1e3, S = e_1..e_6 sum", IDENT, phi, np.ones(6), 1e3, P, _expect_ok(law))
                 big = 1e30 if prec == "f" else 1e300
-                add(name, law, prec, f"ell = {big:g}", IDENT, phi, S0, big, P, {ST_OK, ST_SINGULAR})
+                add(name, law, prec, f"ell = {big:g}", IDENT, phi, S0, big, P, {Status.SCT_OK, Status.SCT_E_SINGULAR})
                 add(name, law, prec, "ell = -1e-30", IDENT, phi, S0, -1e-30, P, _expect_ok(law))
         # parameters at their extremes
         for prec in ("d", "f"):
             for eps in (1e-300 if prec == "d" else 1e-38, 1e-45 if prec == "f" else 5e-324, 1e30):
-                add(name, "sc_nullspace", prec, f"eps = {eps:g}", IDENT, phi, S0, 1.0, eps, {ST_OK, ST_SINGULAR})
+                add(name, "sc_nullspace", prec, f"eps = {eps:g}", IDENT, phi, S0, 1.0, eps, {Status.SCT_OK, Status.SCT_E_SINGULAR})
             for lam in (1e-300 if prec == "d" else 1e-38, -0.05, 1e30):
-                add(name, "dls", prec, f"lambda = {lam:g}", IDENT, phi, S0, 1.0, lam, {ST_OK, ST_SINGULAR})
-            add(name, "sc_nullspace", prec, "eps = 0", IDENT, phi, S0, 1.0, 0.0, {ST_PARAM})
-            add(name, "sc_nullspace", prec, "eps = -0.0", IDENT, phi, S0, 1.0, -0.0, {ST_PARAM})
-            add(name, "dls", prec, "lambda = 0", IDENT, phi, S0, 1.0, 0.0, {ST_PARAM})
+                add(name, "dls", prec, f"lambda = {lam:g}", IDENT, phi, S0, 1.0, lam, {Status.SCT_OK, Status.SCT_E_SINGULAR})
+            add(name, "sc_nullspace", prec, "eps = 0", IDENT, phi, S0, 1.0, 0.0, {Status.SCT_E_PARAM})
+            add(name, "sc_nullspace", prec, "eps = -0.0", IDENT, phi, S0, 1.0, -0.0, {Status.SCT_E_PARAM})
+            add(name, "dls", prec, "lambda = 0", IDENT, phi, S0, 1.0, 0.0, {Status.SCT_E_PARAM})
     # quaternion rule and non-finite inputs, at phi1 of the paper and a c = 0 root
     phi1 = np.array([0.0, -math.pi / 2, 0.0, math.pi / 2, 0.0, math.pi / 2, 0.0])
     for name, phi in (("phi1", phi1), ("c = 0 root", pts[-1][1])):
         for prec in ("d", "f"):
-            for law in LAWS:
-                P = PARAM[law]
+            for law in LAW_NAMES:
+                P = LAW_PARAM[law]
                 for case, q, allowed in quat_cases(prec):
                     add(name, law, prec, case, q, phi, S0, 1.0, P,
-                        _expect_ok(law) if allowed == ST_OK else {allowed})
+                        _expect_ok(law) if allowed == Status.SCT_OK else {allowed})
                 for k, bad in enumerate((math.nan, math.inf, -math.inf)):
                     tag = ("nan", "inf", "-inf")[k]
-                    add(name, law, prec, f"{tag} in q", (1.0, bad, 0.0, 0.0), phi, S0, 1.0, P, {ST_NONFINITE})
-                    add(name, law, prec, f"{tag} in phi", IDENT, np.r_[phi[:-1], bad], S0, 1.0, P, {ST_NONFINITE})
-                    add(name, law, prec, f"{tag} in S", IDENT, phi, np.r_[bad, S0[1:]], 1.0, P, {ST_NONFINITE})
-                    add(name, law, prec, f"{tag} in ell", IDENT, phi, S0, bad, P, {ST_NONFINITE})
-                    add(name, law, prec, f"{tag} in param", IDENT, phi, S0, 1.0, bad, {ST_NONFINITE})
+                    add(name, law, prec, f"{tag} in q", (1.0, bad, 0.0, 0.0), phi, S0, 1.0, P, {Status.SCT_E_NONFINITE})
+                    add(name, law, prec, f"{tag} in phi", IDENT, np.r_[phi[:-1], bad], S0, 1.0, P, {Status.SCT_E_NONFINITE})
+                    add(name, law, prec, f"{tag} in S", IDENT, phi, np.r_[bad, S0[1:]], 1.0, P, {Status.SCT_E_NONFINITE})
+                    add(name, law, prec, f"{tag} in ell", IDENT, phi, S0, bad, P, {Status.SCT_E_NONFINITE})
+                    add(name, law, prec, f"{tag} in param", IDENT, phi, S0, 1.0, bad, {Status.SCT_E_NONFINITE})
     return rows
 
 
 def quat_cases(prec: str):
     """(case, q, expected status): both sides of | |q|^2 - 1 | = 1e-5, q = 0, and others."""
     # |q|^2 = s^2; s = sqrt(1 +- d)
-    inside, outside = 0.9e-5, 1.1e-5
+    inside, outside = 0.9 * QUAT_TOL, 1.1 * QUAT_TOL
     if prec == "f":       # keep clear of float rounding of |q|^2 (ulp(1) = 1.2e-7)
-        inside, outside = 0.95e-5, 1.05e-5
+        inside, outside = 0.95 * QUAT_TOL, 1.05 * QUAT_TOL
     cases = []
     for sgn in (+1, -1):
-        for d, st in ((inside, ST_OK), (outside, ST_QUAT)):
+        for d, st in ((inside, Status.SCT_OK), (outside, Status.SCT_E_QUAT)):
             s = math.sqrt(1.0 + sgn * d)
             q = np.array([0.5, -0.5, 0.5, 0.5]) * s
             cases.append((f"|q|^2 - 1 = {sgn * d:+.2e}", q, st))
-    cases += [("q = 0", np.zeros(4), ST_QUAT), ("q = 2 (w)", np.array([2.0, 0, 0, 0]), ST_QUAT),
-              ("q = 1e-200", np.full(4, 1e-200), ST_QUAT), ("q = 1e200", np.full(4, 1e200), ST_QUAT),
-              ("q = -1 (w)", np.array([-1.0, 0, 0, 0]), ST_OK)]
+    cases += [("q = 0", np.zeros(4), Status.SCT_E_QUAT), ("q = 2 (w)", np.array([2.0, 0, 0, 0]), Status.SCT_E_QUAT),
+              ("q = 1e-200", np.full(4, 1e-200), Status.SCT_E_QUAT), ("q = 1e200", np.full(4, 1e200), Status.SCT_E_QUAT),
+              ("q = -1 (w)", np.array([-1.0, 0, 0, 0]), Status.SCT_OK)]
     return cases
 
 
@@ -554,10 +549,10 @@ def quat_normalization_check(lib: CLib) -> list[str]:
     S0 = np.array([-1.0, 0.0, -1.0, 0.0, 0.0, 0.0]) / math.sqrt(2.0)
     qu = np.array([0.5, -0.5, 0.5, 0.5])
     for prec in ("d", "f"):
-        for law in LAWS:
-            _, a, wa = lib.law(prec, law, qu, phi1, S0, 1.0, PARAM[law])
+        for law in LAW_NAMES:
+            _, a, wa = lib.law(prec, law, qu, phi1, S0, 1.0, LAW_PARAM[law])
             s = math.sqrt(1.0 + 0.9e-5)
-            _, b, wb = lib.law(prec, law, qu * s, phi1, S0, 1.0, PARAM[law])
+            _, b, wb = lib.law(prec, law, qu * s, phi1, S0, 1.0, LAW_PARAM[law])
             tol = 1e-12 if prec == "d" else 1e-5
             scale = max(np.abs(a).max(), np.abs(wa).max(), 1e-30)
             if max(np.abs(a - b).max(), np.abs(wa - wb).max()) > tol * scale:

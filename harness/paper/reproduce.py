@@ -20,6 +20,7 @@ from sc_teleop.harness.paper import figures
 from sc_teleop.harness.paper.simulate import DEFAULT_DT, SimulationError, Trajectory, load_shared, make_backend, simulate
 
 from sc_teleop.harness.paths import out_dir
+from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace
 
 OUT_SUB = "reproduce"
 REPORT = "reproduce.md"
@@ -189,8 +190,8 @@ def cmd_reproduce(args) -> int:
     from sc_teleop.symbolic import load_model
 
     model = load_model(args.model)      # a ModelError becomes one line, exit 2, in codegen.cli
-    if model.n != 7:
-        print(f"sc-teleop: error: {model.path}: links: reproduce needs n = 7 joints (the paper's runs use the "
+    if not has_nullspace(model.n):
+        print(f"sc-teleop: error: {model.path}: links: reproduce needs n = {NULLSPACE_JOINTS} joints (the paper's runs use the "
               f"nullspace laws); model has n = {model.n}", file=sys.stderr)
         return 2
     try:

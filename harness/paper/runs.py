@@ -45,6 +45,7 @@ from sc_teleop.harness.paper.simulate import (DEFAULT_DT, ELL_PAPER, EPS_PAPER, 
                               SimulationError, Trajectory, load_shared, make_backend, simulate)
 
 from sc_teleop.harness.paths import out_dir
+from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace
 START_SAMPLES = 400
 START_SEED = 0
 T_MAX = 500.0
@@ -94,13 +95,14 @@ class ModelRuns:
 
 
 def _closed_forms_at(builder):
-    """phi -> (det(A), c^T c) (c^T c nan for n != 7), one CasADi Function for all calls."""
+    """phi -> (det(A), c^T c) (c^T c nan without the null-space vector), one CasADi Function
+    for all calls."""
     f = builder.closed_forms()
-    n7 = builder.model.n == 7
+    with_null = has_nullspace(builder.model.n)
 
     def at(phi) -> tuple[float, float]:
         out = f([1, 0, 0, 0], phi)
-        return float(out[0]), (float(out[4]) if n7 else float("nan"))
+        return float(out[0]), (float(out[4]) if with_null else float("nan"))
     return at
 
 
@@ -126,7 +128,7 @@ def experiment(model, phi0=None) -> tuple[np.ndarray, tuple, float, float, float
     S = tuple(float(v) for v in u) + (0.0, 0.0, 0.0)
     det_p, cTc_p = _closed_forms_at(Builder(load_model()))(np.array(PHI1))
     ell = ELL_PAPER * det_p / det0
-    eps = EPS_PAPER * cTc0 / cTc_p if model.n == 7 else 0.0
+    eps = EPS_PAPER * cTc0 / cTc_p if has_nullspace(model.n) else 0.0
     return phi0, S, ell, eps, det0
 
 
@@ -134,7 +136,7 @@ def run_model(model, phi0=None, lib_path: Path | None = None, dt: float = DEFAUL
               progress=None) -> ModelRuns:
     phi0, S, ell, eps, det0 = experiment(model, phi0)
     res = ModelRuns(model.name, model.n, phi0, S, ell, eps, det0)
-    laws = ["pinv", "sc_pinv"] + (["sc_nullspace"] if model.n == 7 else [])
+    laws = ["pinv", "sc_pinv"] + (["sc_nullspace"] if has_nullspace(model.n) else [])
     specs = {
         law: RunSpec(law, law, tuple(phi0), t_max, S=S, ell=ell * det0 if law == "pinv" else ell,
                      param=eps if law == "sc_nullspace" else 0.0,
@@ -197,7 +199,7 @@ def render(res: ModelRuns, command: str) -> str:
              f"- phi0 = [{', '.join(f'{v:.4f}' for v in res.phi0)}] rad (largest det(A) of {START_SAMPLES} "
              f"random configurations, seed {START_SEED}), det(A(phi0)) = {res.det0:.4g}",
              f"- S = [{', '.join(f'{v:.4f}' for v in res.S)}] (joint 1 -> end effector), l = {res.ell:.4g}, "
-             f"eps = {res.eps:.4g}" + ("" if res.n == 7 else " (no sc_nullspace: n != 7)"), "",
+             f"eps = {res.eps:.4g}" + ("" if has_nullspace(res.n) else f" (no sc_nullspace: n != {NULLSPACE_JOINTS})"), "",
              "| law | stop | t [s] | travel [m] | peak joint speed [rad/s] | det(A) stop / initial | "
              "base rotation [deg] |",
              "|---|---|---:|---:|---:|---:|---:|"]
@@ -240,9 +242,9 @@ def cmd_runs(args) -> int:
     model = load_model(args.model)
     lib = None
     if args.generated is not None:
-        from sc_teleop.harness.build import shared_library_path
+        from sc_teleop.harness.build import check_generated, shared_library_path
 
-        lib = shared_library_path(args.generated)
+        lib = shared_library_path(check_generated(model, args.generated))
         if not lib.exists():
             print(f"sc-teleop: runs: {lib} not found (run `sc-teleop build --generated {args.generated}`)",
                   file=sys.stderr)

@@ -47,13 +47,15 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from sc_teleop.codegen.spec import Status
 from sc_teleop.symbolic.functions import Builder
+from sc_teleop.symbolic.laws import LAW_PARAM, has_nullspace
 from sc_teleop.symbolic.model import Model
 
 #: the paper's command (SIMULATION STUDY): S = [-1/sqrt2, 0, -1/sqrt2, 0, 0, 0], l = 3, eps = 0.01
 S_PAPER = (-1.0 / math.sqrt(2.0), 0.0, -1.0 / math.sqrt(2.0), 0.0, 0.0, 0.0)
 ELL_PAPER = 3.0
-EPS_PAPER = 0.01
+EPS_PAPER = LAW_PARAM["sc_nullspace"]
 PHI1 = (0.0, -math.pi / 2, 0.0, math.pi / 2, 0.0, math.pi / 2, 0.0)
 PHI2 = (1.3328, -2.0443, -0.7994, 1.4801, -1.3123, 1.029, -0.7661)
 
@@ -67,7 +69,7 @@ VARIANTS = ("cofactor", "unit")
 
 def diag_layout(n: int) -> tuple:
     """Diagnostics evaluated at every saved state of an n-joint model, in column order
-    (c^T c is 0 for n != 7: the cofactor vector exists for n = 7 only)."""
+    (c^T c is 0 where the cofactor vector does not exist: symbolic.laws.has_nullspace)."""
     return (("phidot", n), ("w0", 3), ("p_e", 3), ("r_0g", 3), ("det_A", 1), ("cTc", 1), ("v_e", 6))
 
 
@@ -185,7 +187,7 @@ class CasadiBackend:
         # diagnostics of the state x (start of the step), in diag_layout(n) order
         p_e, _, r_0g = fns["kinematics"](q1n, x[4:])
         cf = fns["closed_forms"](q1n, x[4:])
-        det_A, cTc = (cf[0], cf[4]) if n == 7 else (cf[0], ca.SX(0.0))
+        det_A, cTc = (cf[0], cf[4]) if has_nullspace(n) else (cf[0], ca.SX(0.0))
         J = fns["gjacobian"](q1n, x[4:])
         diag = ca.vertcat(pd1, w01, p_e, r_0g, det_A, cTc, ca.mtimes(J, pd1))
         opts = {"cse": True}
@@ -239,7 +241,7 @@ class CBackend:
         self._kin = lib.sct_d_kinematics
         self._kin.argtypes = [P, P, P, P, P]
         self._cf = lib.sct_d_closed_forms
-        self._cf.argtypes = [P, P, P, P, P, P, P] if n == 7 else [P, P, P, P]
+        self._cf.argtypes = [P, P, P, P, P, P, P] if has_nullspace(n) else [P, P, P, P]
         self._gj = lib.sct_d_gjacobian
         self._gj.argtypes = [P, P, P]
         for fn in (self._law, self._kin, self._cf, self._gj):
@@ -255,7 +257,7 @@ class CBackend:
         b["q"][:] = x[:4]
         b["phi"][:] = x[4:]
         st = self._law(p["q"], p["phi"], p["S"], spec.ell, spec.param, p["pd"], p["w0"])
-        if st != 0:      # SCT_E_SINGULAR (a non-SC law at a singularity): not finite
+        if st != Status.SCT_OK:      # SCT_E_SINGULAR (a non-SC law at a singularity): not finite
             return np.full(4 + self.n, np.nan), np.full(self.n, np.nan), np.full(3, np.nan)
         pd, w0 = b["pd"].copy(), b["w0"].copy()
         return np.array(quat_rate(w0, x[:4]) + list(pd)), pd, w0
@@ -275,7 +277,7 @@ class CBackend:
         b["q"][:] = x[:4]
         b["phi"][:] = x[4:]
         self._kin(p["q"], p["phi"], p["p_e"], p["R_e"], p["r_0g"])
-        if self.n == 7:
+        if has_nullspace(self.n):
             self._cf(p["q"], p["phi"], p["det"], p["adj"], p["ncof"], p["c"], p["cTc"])
         else:
             self._cf(p["q"], p["phi"], p["det"], p["adj"])

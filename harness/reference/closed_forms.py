@@ -31,6 +31,11 @@ def adjugate(A: np.ndarray) -> np.ndarray:
     return sign * (Vt.T * s_other) @ U.T
 
 
+def has_cofactor_vector(n_joints: int) -> bool:
+    """Whether the 6 x n_joints J has a cofactor null vector: a (k, k+1) matrix, k = 6 task rows."""
+    return n_joints == 6 + 1
+
+
 def cofactor_null_vector(J: np.ndarray) -> np.ndarray:
     """n_k = (-1)^(k+1) det(J with column k removed), k = 1..n, for a (n-1) x n J.
 
@@ -52,7 +57,7 @@ def _closed_forms(mdl: dict, f: dict) -> dict:
     # condition number is squared), so near singularities it stays accurate to eps*cond(J).
     sigma = np.linalg.svd(J, compute_uv=False)
     out = {"det_A": np.array(np.prod(sigma**2)), "adj_A": adjugate(A)}
-    if mdl["n"] == 7:
+    if has_cofactor_vector(mdl["n"]):
         n_cof = cofactor_null_vector(J)
         c = mom["Ht_wphi"] @ n_cof
         out.update({"n_cof": n_cof, "c": c, "cTc": np.array(c @ c)})

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._model import as_model, as_phi, as_quat, as_scalar, as_vector
-from .closed_forms import _closed_forms
+from .closed_forms import _closed_forms, has_cofactor_vector
 from .jacobian import _gjacobian
 from .kinematics import _frames
 from .momentum import _momentum
@@ -24,10 +24,10 @@ def _setup(model, quat, phi, S, ell):
     return mdl, f, as_vector(S, "S", 6), as_scalar(ell, "ell")
 
 
-def _require_seven(mdl: dict, law: str) -> None:
-    # The projection uses the cofactor null vector, defined for a 6 x 7 J only.
-    if mdl["n"] != 7:
-        raise ValueError(f"{law} requires n = 7 joints, model has n = {mdl['n']}")
+def _require_cofactor_vector(mdl: dict, law: str) -> None:
+    # The projection uses the cofactor null vector, defined for a 6 x (6 + 1) J only.
+    if not has_cofactor_vector(mdl["n"]):
+        raise ValueError(f"{law} requires n = {6 + 1} joints, model has n = {mdl['n']}")
 
 
 def _result(mom: dict, phidot: np.ndarray) -> dict:
@@ -60,7 +60,7 @@ def pinv(model, quat, phi, S, ell, param=None) -> dict:
 def nullspace(model, quat, phi, S, ell, param=None) -> dict:
     """phidot = (E - n c^T Ht_wphi / (c^T c)) J^T A^{-1} (ell S): paper eqs. (9), (11)."""
     mdl, f, S, ell = _setup(model, quat, phi, S, ell)
-    _require_seven(mdl, "nullspace")
+    _require_cofactor_vector(mdl, "nullspace")
     cf, J, mom = _closed_forms(mdl, f)
     n_cof, c = cf["n_cof"], cf["c"]
     phidot_p = _pinv_apply(J, ell * S)
@@ -83,7 +83,7 @@ def sc_nullspace(model, quat, phi, S, ell, param) -> dict:
     small value eps" as bounding sbar by 1/eps (MATH.md section 5).
     """
     mdl, f, S, ell = _setup(model, quat, phi, S, ell)
-    _require_seven(mdl, "sc_nullspace")
+    _require_cofactor_vector(mdl, "sc_nullspace")
     eps = as_scalar(param, "param")
     if eps <= 0:
         raise ValueError(f"param: sc_nullspace needs eps > 0, got {eps!r}")

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from sc_teleop.harness.targets import cross
-from sc_teleop.harness.paths import SHIPPED_GENERATED, report_path
+from sc_teleop.harness.paths import report_path
 
 REPORT_NAME = "embedded.md"
 #: issue 5's targets for sc_nullspace (Cortex-M4F, -O2)
@@ -171,12 +171,16 @@ def _run_rows(cmd: list[str], name: str, precision: str, rows: np.ndarray,
 
 
 def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: int = 50, seed: int = 0,
-              progress=None) -> tuple[list[CrossRow], dict]:
-    """The armhf harness under qemu-arm vs the x86-64 harness on the same rows."""
+              progress=None, model=None) -> tuple[list[CrossRow], dict]:
+    """The armhf harness under qemu-arm vs the x86-64 harness on the same rows, sampled for
+    ``model`` (default: the default model), which ``generated`` must be emitted from."""
     from sc_teleop.harness import compare as hc
     from sc_teleop.symbolic import load_model
 
-    from sc_teleop.harness.build import ensure_built
+    from sc_teleop.harness.build import check_generated, ensure_built
+
+    model = load_model() if model is None else model
+    check_generated(model, generated)
 
     x86 = [str(ensure_built(generated=generated))]
     arm_exe = cross.build_armhf_harness(generated, progress=progress)
@@ -186,9 +190,9 @@ def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: 
         raise cross.CrossError("the armhf and x86-64 harnesses list different functions")
     if progress:
         progress(f"sampling {n_random} random + {n_near} near-singular configurations")
-    smp = hc.make_samples(load_model(), n_random, n_near, seed)
+    smp = hc.make_samples(model, n_random, n_near, seed)
     rand, near = ~smp.near, smp.near
-    away = hc.away_mask(smp, 7)
+    away = hc.away_mask(smp, model.n)
     rows_out: list[CrossRow] = []
     t0 = time.perf_counter()
     for i, spec in enumerate(specs):
@@ -220,9 +224,9 @@ def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: 
             if spec.name in hc.ILL_CONDITIONED:
                 # they divide by det(A) (nullspace also by c^T c): libm's 1-ulp differences in
                 # sin/cos grow by cond(J)^2, as between any two correct double computations
-                bound = np.maximum(TOL_CROSS_DOUBLE, 1e-15 * smp.kappa ** 2)
+                bound = np.maximum(TOL_CROSS_DOUBLE, hc.TOL_COND2 * smp.kappa ** 2)
                 rows_out.append(CrossRow(spec.name, name, "double", "arm vs x86-64, all", float(rel.max()),
-                                         "max(1e-12, 1e-15*cond(J)^2)", bool(np.all(rel <= bound)), same(ad, xd)))
+                                         f"max({TOL_CROSS_DOUBLE:g}, {hc.TOL_COND2:g}*cond(J)^2)", bool(np.all(rel <= bound)), same(ad, xd)))
             else:
                 rows_out.append(CrossRow(spec.name, name, "double", "arm vs x86-64, all", float(rel.max()),
                                          f"{TOL_CROSS_DOUBLE:g}", bool(rel.max() <= TOL_CROSS_DOUBLE), same(ad, xd)))
@@ -291,10 +295,12 @@ def cross_table(rows: list[CrossRow], meta: dict) -> str:
 # --- the command ------------------------------------------------------------------------------------
 
 def run(args) -> int:
-    from sc_teleop.harness.build import BuildError
+    from sc_teleop.harness.build import BuildError, check_generated
+    from sc_teleop.symbolic import load_model
 
     progress = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
-    gen = Path(args.generated).resolve() if args.generated else SHIPPED_GENERATED
+    model = load_model(args.model)
+    gen = check_generated(model, args.generated)
     opts = list(cross.OPT_LEVELS) if args.opt == "both" else [f"-{args.opt}"]
     if args.samples < 1:
         print("sc-teleop: error: --samples must be at least 1", file=sys.stderr)
@@ -316,7 +322,7 @@ def run(args) -> int:
     else:
         try:
             rows, meta = cross_isa(gen if args.generated else None, args.samples, max(20, args.samples // 10),
-                                   args.seed, progress)
+                                   args.seed, progress, model=model)
         except (cross.CrossError, BuildError) as e:
             print(f"sc-teleop: error: {e}", file=sys.stderr)
             return 2
@@ -346,8 +352,9 @@ def register(subparsers) -> None:
                               "flash, stack and libm calls (fails on any double-precision helper or malloc/stdio); "
                               "then run the harness built for arm-linux-gnueabihf under qemu-arm against the "
                               "x86-64 build.")
-    p.add_argument("--generated", default=None, help="generated folder (default: generated/); the qemu "
-                                                       "comparison samples the default model")
+    p.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml); the qemu "
+                                                   "comparison samples it")
+    p.add_argument("--generated", default=None, help="folder generated for --model (default: the shipped generated/)")
     p.add_argument("--opt", choices=["O2", "Os", "both"], default="both", help="optimization levels (default both)")
     p.add_argument("--samples", type=int, default=500, help="random configurations for the qemu comparison "
                                                               "(plus 10%% near-singular; default 500)")
