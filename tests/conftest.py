@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import os
+import shutil
+from importlib.util import find_spec
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from sc_teleop.harness.bench.benchmark import EIGEN_INSTALL, BenchError, eigen_include
 from sc_teleop.harness.configs import SingularSearch, random_phi, random_quat
+from sc_teleop.harness.targets import cross
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.functions import Builder
 
@@ -15,6 +20,55 @@ from sc_teleop.symbolic.functions import Builder
 REPORTS = Path(__file__).resolve().parents[1] / "harness" / "reports"
 
 STATE_FUNCTIONS = ("kinematics", "momentum", "gjacobian", "closed_forms")
+
+
+# --- tools beyond Python, gcc and cmake ------------------------------------------------------
+
+#: with SC_TELEOP_REQUIRE_ALL=1 (set by .ci/run, which installs every tool) a test whose tool
+#: is missing fails instead of skipping: CI never skips silently
+REQUIRE_ALL = "SC_TELEOP_REQUIRE_ALL"
+
+
+def _have_eigen() -> bool:
+    try:
+        eigen_include()
+        return True
+    except BenchError:
+        return False
+
+
+#: tool -> (is it installed, the one-line install command)
+TOOLS = {
+    "arm-none-eabi": (cross.have_m4, f"apt-get install {cross.APT_M4}"),
+    "qemu-arm": (cross.have_linux_qemu, f"apt-get install {cross.APT_LINUX}"),
+    "g++": (lambda: shutil.which(os.environ.get("CXX", "c++")) is not None, "apt-get install g++"),
+    "eigen": (_have_eigen, EIGEN_INSTALL),
+    "pinocchio": (lambda: find_spec("pinocchio") is not None, "pip install pin"),
+    "sc-teleop": (lambda: shutil.which("sc-teleop") is not None, "pip install -e ."),
+}
+
+
+def require(*tools: str) -> None:
+    """Skip the calling test (or module) unless every tool is installed; the reason is the
+    install command. Under SC_TELEOP_REQUIRE_ALL=1 a missing tool fails the test instead."""
+    missing = [t for t in tools if not TOOLS[t][0]()]
+    if not missing:
+        return
+    reason = "; ".join(f"needs {t}: {TOOLS[t][1]}" for t in missing)
+    if os.environ.get(REQUIRE_ALL) == "1":
+        pytest.fail(f"{reason} ({REQUIRE_ALL}=1: a missing tool is a failure)", pytrace=False)
+    pytest.skip(reason, allow_module_level=True)
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "requires(*tools): skip unless the tools (conftest.TOOLS) are installed; "
+                                       f"fail instead under {REQUIRE_ALL}=1")
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    for mark in item.iter_markers("requires"):
+        require(*mark.args)
 
 
 @pytest.fixture(scope="session")

@@ -9,11 +9,10 @@ import re
 
 import pytest
 
-pytest.importorskip("pinocchio")
-
-from sc_teleop.harness.cli import main  # noqa: E402
+from sc_teleop.harness.cli import main
 
 
+@pytest.mark.requires("pinocchio", "eigen", "g++")
 def test_bench_quick_runs_and_writes_the_report(tmp_path, capsys):
     out = tmp_path / "bench.md"
     assert main(["bench", "--quick", "--repeats", "2", "--out", str(out)]) == 0

@@ -21,10 +21,8 @@ from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
 ROOT = Path(__file__).resolve().parents[1]
 from sc_teleop.harness.cli import main as cli_main
 
-needs_m4 = pytest.mark.skipif(not cross.have_m4(), reason="arm-none-eabi-gcc/binutils not installed "
-                              f"(apt-get install {cross.APT_M4}; CI installs them)")
-needs_qemu = pytest.mark.skipif(not cross.have_linux_qemu(), reason="arm-linux-gnueabihf-gcc or qemu-arm not "
-                                f"installed (apt-get install {cross.APT_LINUX}; CI installs them)")
+needs_m4 = pytest.mark.requires("arm-none-eabi")
+needs_qemu = pytest.mark.requires("qemu-arm")
 
 
 # --- Cortex-M4F ------------------------------------------------------------------------------------

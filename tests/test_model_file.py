@@ -15,7 +15,6 @@ import hashlib
 import json
 import math
 import re
-import shutil
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -237,7 +236,7 @@ def test_cli_info_json_explicit_model_equals_default():
     assert json.loads(a.stdout) == json.loads(b.stdout)
 
 
-@pytest.mark.skipif(shutil.which("sc-teleop") is None, reason="console script not on PATH")
+@pytest.mark.requires("sc-teleop")
 def test_console_script_info_json():
     r = subprocess.run(["sc-teleop", "info", "--json"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr

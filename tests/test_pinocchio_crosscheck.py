@@ -55,7 +55,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pin = pytest.importorskip("pinocchio")
+from conftest import require
+
+require("pinocchio")
+import pinocchio as pin  # noqa: E402
 
 from sc_teleop.symbolic import load_model  # noqa: E402
 from sc_teleop.symbolic.functions import Builder  # noqa: E402

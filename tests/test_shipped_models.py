@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import require
 from sc_teleop.harness.build import build, shared_library_path
 from sc_teleop.codegen.emit import emit, tree_digest
 from sc_teleop.harness.compare import compare, make_samples
@@ -103,6 +104,7 @@ def test_bench_smoke(pipeline):
     from sc_teleop.harness.bench.benchmark import render, run_bench
 
     model, gen, _ = pipeline
+    require("pinocchio", "eigen", *(["g++"] if has_nullspace(model.n) else []))
     res = run_bench(1, True, progress=lambda m: None, model_file=MODELS[model.name], generated=gen)
     assert set(res.c["native"]) == set(Builder(model).functions())
     assert bool(res.pin) == has_nullspace(model.n)

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import require
 from sc_teleop.symbolic import ModelError, load_model
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.urdf import (
@@ -120,7 +121,8 @@ def pinocchio_crosscheck(model, urdf: Path, joints, frozen, tip, base_mass, base
                          count=N_CONFIGS, seed=SEED) -> dict:
     """Worst relative error per quantity of ``model`` (ours) against Pinocchio's parse of
     ``urdf`` (module docstring)."""
-    pin = pytest.importorskip("pinocchio")
+    require("pinocchio")
+    import pinocchio as pin
     pm = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
     if frozen:
         pm = pin.buildReducedModel(pm, [pm.getJointId(j) for j in frozen], pin.neutral(pm))
