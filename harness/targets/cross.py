@@ -46,7 +46,7 @@ M4_COMMON = ["-std=c99", "-ffreestanding", "-ffunction-sections", "-fdata-sectio
              "-Wall", "-Wextra", "-Wpedantic", "-Werror", "-Wdouble-promotion", "-Wfloat-conversion"]
 OPT_LEVELS = ("-O2", "-Os")
 APT_M4 = "gcc-arm-none-eabi libnewlib-arm-none-eabi"
-APT_LINUX = "gcc-arm-linux-gnueabihf qemu-user"
+APT_LINUX = "gcc-arm-linux-gnueabihf libc6-dev-armhf-cross qemu-user"
 #: what the armhf sct_harness is built from besides the generated library (the cache key
 #: hashes all of them)
 HARNESS_C = ("sct_harness.c", "sct_parse.c", "sct_parse.h")
