@@ -53,7 +53,7 @@ from typing import Union
 
 import numpy as np
 
-from sc_teleop.codegen.api import STATUS as _STATUS
+from sc_teleop.codegen.spec import STATUS as _STATUS
 from sc_teleop.harness.build import BuildError, ensure_built, generated_dir, shared_library_path
 from sc_teleop.symbolic.model import Model, load_model
 

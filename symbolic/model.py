@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import re
 import tomllib
 from dataclasses import dataclass
@@ -41,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fields import DEFAULT_MODEL, FIELDS, MIN_JOINTS, MODELS, ModelError, Reader, frozen
+from .fields import DEFAULT_MODEL, FIELDS, MIN_JOINTS, ModelError, Reader
 from .urdf import import_urdf
 
 

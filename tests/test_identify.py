@@ -10,7 +10,7 @@ import pytest
 from sc_teleop.harness.paper import identify as idf
 from sc_teleop.harness.paper.simulate import PHI1, PHI2, wrap
 from sc_teleop.symbolic import load_model
-from sc_teleop.symbolic.model import MODELS
+from sc_teleop.symbolic.fields import MODELS
 from sc_teleop.symbolic.kinematics import rpy
 
 _B = MODELS / "rrc7_reading_b.toml"
