@@ -10,7 +10,7 @@ Python API (``harness/clib.py``): ``sc_teleop.load_library().sc_nullspace(quat, 
 """
 
 from sc_teleop.codegen import VERSION as __version__
-from sc_teleop.symbolic.model import Model, ModelError, load_model
 from sc_teleop.harness.clib import FunctionInfo, Library, load_library  # noqa: E402  (after the version)
+from sc_teleop.symbolic.model import Model, ModelError, load_model
 
 __all__ = ["FunctionInfo", "Library", "Model", "ModelError", "__version__", "load_library", "load_model"]

@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import casadi as ca
 
+from sc_teleop.symbolic import trig
 from sc_teleop.symbolic.model import Model
 
 from . import VERSION
 from .spec import FUNCTION_DOC, INPUT_DOC, OUTPUT_DOC, QUAT_TOL_C, STATUS
-
 
 #: lanes of one block of the double trig loop (sct_d_trig)
 TRIG_BLOCK = 4
@@ -60,7 +60,6 @@ def _finite_expr(arrays: list[tuple[str, int, bool]], lit: str) -> str:
 
 def _trig_c(model: Model, R: str) -> list[str]:
     """sct_d_trig: cos and sin of the joint angles by symbolic/trig.py's steps."""
-    from sc_teleop.symbolic import trig
 
     fast = trig.fast_steps()
     blocks = trig_blocks(model.n)
@@ -329,11 +328,11 @@ def render_api_c(model: Model, specs, p: str, precision: str) -> str:
     out.append("    switch (index) {")
     for i, spec in enumerate(specs):
         args, off = [], 0
-        for name, size in spec.inputs:
+        for _name, size in spec.inputs:
             args.append(f"in[{off}]" if size == 1 else f"in + {off}")
             off += size
         off = 0
-        for name, r, c in spec.outputs:
+        for _name, r, c in spec.outputs:
             args.append(f"out + {off}")
             off += r * c
         out.append(f"    case {i}:")

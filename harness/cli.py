@@ -7,11 +7,19 @@ status 2; no traceback.
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
+import time
 
 import numpy as np
 
+from sc_teleop.codegen.emit import emit, instruction_counts, tree_digest
+from sc_teleop.harness.build import BuildError, GeneratedMismatch, build, check_generated, ensure_built
+from sc_teleop.harness.compare import main_compare
 from sc_teleop.harness.paths import SHIPPED_GENERATED, out_dir
+from sc_teleop.symbolic import build_functions, load_model  # noqa: F401  (load errors surface here)
+from sc_teleop.symbolic.functions import Builder
+from sc_teleop.symbolic.model import ModelError
 
 EXIT_USAGE = 2
 
@@ -22,9 +30,6 @@ def _fail(msg: str) -> int:
 
 
 def cmd_info(args) -> int:
-    from sc_teleop.symbolic import build_functions, load_model  # noqa: F401  (load errors surface here)
-    from sc_teleop.symbolic.functions import Builder
-
     model = load_model(args.model)
     if args.json:
         print(model.to_json())
@@ -43,7 +48,7 @@ def cmd_info(args) -> int:
     for i, link in enumerate(model.links, start=1):
         nxt = (link.cc_next if link.cc_next is not None else model.ce) - link.cc_own
         print(f"{i:>4} {link.mass:>8g}  {fmt(link.cc_own):>29}  {fmt(nxt):>29}  {fmt(link.Qi)}")
-    print(f"            (last row: joint n -> end-effector point, ce - cc(:,n,n))")
+    print("            (last row: joint n -> end-effector point, ce - cc(:,n,n))")
     print(f"total mass  M = {model.total_mass:g} kg")
     print(f"at phi = 0  system centroid r_0g = {fmt(r_0g)} m, end effector p_e = {fmt(p_e)} m (base frame)")
     if model.reconstructed:
@@ -56,11 +61,6 @@ def _progress(msg: str) -> None:
 
 
 def cmd_generate(args) -> int:
-    import time
-
-    from sc_teleop.codegen.emit import emit, instruction_counts
-    from sc_teleop.symbolic import load_model
-
     t0 = time.perf_counter()
     model = load_model(args.model)
     out = out_dir("generated", args.out)
@@ -74,10 +74,6 @@ def cmd_generate(args) -> int:
 
 
 def cmd_build(args) -> int:
-    import time
-
-    from sc_teleop.harness.build import BuildError, build
-
     t0 = time.perf_counter()
     try:
         exe = build(sanitize=args.sanitize, generated=args.generated, quiet=not args.verbose)
@@ -88,11 +84,6 @@ def cmd_build(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from sc_teleop.harness.compare import main_compare
-    from sc_teleop.symbolic import load_model
-
-    from sc_teleop.harness.build import BuildError, check_generated, ensure_built
-
     if args.samples < 1:
         return _fail("--samples must be at least 1")
     model = load_model(args.model)
@@ -109,7 +100,6 @@ def cmd_compare(args) -> int:
 def cmd_all(args) -> int:
     """The main job: regenerate into ./out/generated (and say whether it equals the shipped
     generated/), build, compare both precisions, then the plugins' steps (reproduce)."""
-    from sc_teleop.codegen.emit import tree_digest
 
     ns = argparse.Namespace
     gen = str(out_dir("generated"))
@@ -185,8 +175,6 @@ PLUGINS = ("sc_teleop.harness.paper.reproduce", "sc_teleop.harness.paper.runs", 
 
 
 def _plugins():
-    import importlib
-
     mods = []
     for name in PLUGINS:
         try:
@@ -198,9 +186,6 @@ def _plugins():
 
 
 def main(argv: list[str] | None = None) -> int:
-    from sc_teleop.harness.build import GeneratedMismatch
-    from sc_teleop.symbolic.model import ModelError
-
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)

@@ -49,12 +49,11 @@ import inspect
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Union
 
 import numpy as np
 
 from sc_teleop.codegen.spec import STATUS as _STATUS
-from sc_teleop.harness.build import BuildError, ensure_built, generated_dir, shared_library_path
+from sc_teleop.harness.build import BuildError, check_generated, ensure_built, generated_dir, shared_library_path
 from sc_teleop.symbolic.model import Model, load_model
 
 #: the precisions of the generated C, and the numpy type of each
@@ -66,7 +65,7 @@ _PREFIX = {"double": "d", "float": "f"}
 STATUS: dict[str, int] = {name: value for name, value, _ in _STATUS}
 
 #: what an evaluation returns: output name -> array, and "status"
-Result = dict[str, Union[np.ndarray, int]]
+Result = dict[str, np.ndarray | int]
 
 
 class _CFunctionInfo(ctypes.Structure):
@@ -268,7 +267,7 @@ class Library:
         names = [n for n, _ in info.inputs]
         if len(args) > len(names):
             raise ValueError(f"{name}: {len(args)} inputs given, it takes {len(names)} ({', '.join(names)})")
-        given = dict(zip(names, args))
+        given = dict(zip(names, args, strict=True))
         for k, v in kwargs.items():
             if k not in names:
                 raise ValueError(f"{name}: unknown input {k!r} (inputs: {', '.join(names)})")
@@ -289,7 +288,7 @@ class Library:
         n = batch[0] if batch is not None else 1
         buf = np.empty((n, info.in_total), self._dtype)
         off = 0
-        for a, (_, size) in zip(arrays, info.inputs):
+        for a, (_, size) in zip(arrays, info.inputs, strict=True):
             buf[:, off:off + size] = a
             off += size
         out, status = self._run(info, buf)
@@ -335,15 +334,18 @@ def load_library(generated: str | Path | None = None, precision: str = "double",
     ``$XDG_CACHE_HOME/sc-teleop`` (``~/.cache/sc-teleop``); builds are keyed by the hash of
     the generated folder and harness/c, so a second call reuses the first build.
 
-    ``model`` (a Model or a model file): refuse the library unless it was generated from
-    that model file (its sha256), with a one-line BuildError naming both."""
+    ``model`` (a Model or a model file): refuse the folder, before building it, unless it
+    was generated from that model file (the header's sha256; harness.build.check_generated),
+    and the loaded library unless it carries the same hash; a one-line BuildError names both."""
     if precision not in PRECISIONS:
         raise ValueError(f"precision {precision!r}: expected one of {', '.join(PRECISIONS)}")
     gen = generated_dir(generated)
+    m = None if model is None else model if isinstance(model, Model) else load_model(model)
+    if m is not None:
+        check_generated(m, gen)
     ensure_built(False, gen)
     lib = Library(shared_library_path(gen), precision)
-    if model is not None:
-        m = model if isinstance(model, Model) else load_model(model)
+    if m is not None:
         if lib.model_sha256 != m.sha256:
             raise BuildError(f"{lib.path} (from {gen}) was generated from model sha256 {lib.model_sha256[:16]}, "
                              f"not from {m.path} ('{m.name}', sha256 {m.sha256[:16]}): run `sc-teleop generate "

@@ -219,7 +219,8 @@ class Report:
         head = f"{'function':<13} {'output':<8} {'check':<30} {'max abs err':>12} {'max rel err':>12} {'tolerance':>16}  result"
         lines = [f"compare: precision {self.precision}, {self.n_random} random + {self.n_near} near-singular configurations", head, "-" * len(head)]
         for r in self.rows:
-            lines.append(f"{r.function:<13} {r.output:<8} {r.check:<30} {r.abs_err:>12.3e} {r.rel_err:>12.3e} {r.tol:>16}  {'pass' if r.ok else 'FAIL'}")
+            lines.append(f"{r.function:<13} {r.output:<8} {r.check:<30} {r.abs_err:>12.3e} {r.rel_err:>12.3e} {r.tol:>16}  "
+                         f"{'pass' if r.ok else 'FAIL'}")
         bad = sum(not r.ok for r in self.rows)
         lines.append(f"{len(self.rows) - bad} passed, {bad} failed")
         return "\n".join(lines)
@@ -261,7 +262,8 @@ def compare(model: Model, exe: Path, n_samples: int, precision: str = "double", 
                             rep.rows.append(Row(spec.name, name, f"C vs reference, {label}", da[sel].max(), rel[sel].max(),
                                                 f"max({TOL_REF:g},{TOL_COND2:g}c^2)", bool(np.all(rel[sel] <= bound[sel]))))
                     continue
-                rep.rows.append(Row(spec.name, name, "C vs reference, random", da[rand].max(), rel[rand].max(), f"{TOL_REF:g}", rel[rand].max() <= TOL_REF))
+                rep.rows.append(Row(spec.name, name, "C vs reference, random", da[rand].max(), rel[rand].max(),
+                                    f"{TOL_REF:g}", rel[rand].max() <= TOL_REF))
                 if near.any():
                     rep.rows.append(Row(spec.name, name, "C vs reference, near-singular", da[near].max(), rel[near].max(),
                                         f"{TOL_REF:g}", rel[near].max() <= TOL_REF))

@@ -11,6 +11,7 @@ from sc_teleop.symbolic.fields import ModelError, Reader
 from sc_teleop.symbolic.model import load_model
 from sc_teleop.symbolic.urdf import import_urdf, to_toml
 
+
 def _cli_numbers(values, option: str) -> list[float]:
     out = []
     for v in values:

@@ -25,7 +25,6 @@ from __future__ import annotations
 from itertools import combinations
 
 
-
 def _sgn(k: int) -> int:
     return -1 if k % 2 else 1
 
@@ -247,8 +246,8 @@ def householder_steps(ops, M: list[list], k_max: int) -> tuple:
         R[k][k] = -sig * nrm
         for j in range(k + 1, m):
             col = cols[j][k:]
-            w = beta * tree_sum([vi * ci for vi, ci in zip(v, col)])
-            new = [ci - w * vi for ci, vi in zip(col, v)]
+            w = beta * tree_sum([vi * ci for vi, ci in zip(v, col, strict=True)])
+            new = [ci - w * vi for ci, vi in zip(col, v, strict=True)]
             cols[j] = cols[j][:k] + new
             R[k][j] = new[0]
         refl.append((k, v, beta))

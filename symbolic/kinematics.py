@@ -14,6 +14,7 @@ import casadi as ca
 import numpy as np
 
 from .model import Model
+from .trig import sincos_sx
 
 _SNAP = 4.0 * np.finfo(float).eps
 
@@ -83,7 +84,6 @@ def joint_trig(phi: ca.SX, trig: str) -> tuple[list, list]:
     if trig == "libm":
         return [ca.cos(phi[i]) for i in range(n)], [ca.sin(phi[i]) for i in range(n)]
     if trig == "sx":
-        from .trig import sincos_sx
         sc = [sincos_sx(phi[i]) for i in range(n)]
         return [c for _, c in sc], [s for s, _ in sc]
     raise ValueError(f"trig must be 'sx' or 'libm', got {trig!r}")

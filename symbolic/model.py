@@ -43,7 +43,6 @@ import numpy as np
 from .fields import DEFAULT_MODEL, FIELDS, MIN_JOINTS, ModelError, Reader
 from .urdf import import_urdf
 
-
 _REQUIRED_SECTIONS = ("model", "base", "links", "end_effector")
 
 

@@ -32,7 +32,7 @@ class Momentum:
     Ht_wphi: ca.SX   # eq. (2), likewise
     Ht_w_b: ca.SX = None     # the same Ht_w as H_w + M S(r_0g)^2 (from the base-centroid sums)
     Ht_wphi_b: ca.SX = None  # the same Ht_wphi as H_wphi - S(r_0g) H_vphi
-    terms: "CentroidTerms" = None   # tip-relative sums of Ht_w, Ht_wphi, reused by the Jacobian
+    terms: CentroidTerms = None   # tip-relative sums of Ht_w, Ht_wphi, reused by the Jacobian
 
     @property
     def H_b(self) -> ca.SX:

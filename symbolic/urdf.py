@@ -501,7 +501,7 @@ def import_urdf(
         Rj, pj = Rp @ j.R, pp + Rp @ j.p
         return _snap_entries(A[i - 1].T @ Rj @ A[i]), A[i - 1].T @ pj + 0.0
 
-    Qi, d = zip(*(joint_frame(i) for i in range(1, n + 1)))
+    Qi, d = zip(*(joint_frame(i) for i in range(1, n + 1)), strict=True)
     for i in range(n):
         links[i]["Qi"] = matrix_to_spacedyn_rpy(Qi[i])
         if i + 1 < n:
@@ -587,7 +587,7 @@ def to_toml(imp: Imported, command: str) -> str:
     L.append("# Do not edit by hand: re-run the command under [provenance] (models/urdf/README.md).")
     L.append("#")
     L.append(f"# URDF robot {imp.robot!r}, sha256 {imp.urdf_sha256}.")
-    L.append(f"# Chain: {imp.root} -> " + " -> ".join(f"({j}) {b[0]}" for j, b in zip(imp.joint_names, imp.body_links))
+    L.append(f"# Chain: {imp.root} -> " + " -> ".join(f"({j}) {b[0]}" for j, b in zip(imp.joint_names, imp.body_links, strict=True))
              + f"; end-effector point: origin of link {imp.tip}.")
     if imp.frozen:
         L.append(f"# Frozen at position 0 (folded like fixed joints): {', '.join(imp.frozen)}.")

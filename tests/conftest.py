@@ -123,5 +123,5 @@ def unit_screws(rng, k):
 
 def evaluate(f, args) -> dict:
     """Call a casadi.Function with positional args; outputs as numpy arrays by name."""
-    out = f.call(dict(zip(f.name_in(), args)))
+    out = f.call(dict(zip(f.name_in(), args, strict=True)))
     return {k: np.array(v) for k, v in out.items()}

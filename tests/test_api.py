@@ -16,9 +16,15 @@ from sc_teleop.codegen.emit import flat_functions
 from sc_teleop.harness import build as build_mod
 from sc_teleop.harness.build import BuildError, ensure_built
 from sc_teleop.harness.clib import STATUS, Library, load_library
+from sc_teleop.harness.compare import (
+    TOL_C_CASADI,
+    api_normalized,
+    eval_casadi,
+    make_samples,
+    per_output_errors,
+    run_harness,
+)
 from sc_teleop.harness.paths import cache_root
-from sc_teleop.harness.compare import (TOL_C_CASADI, api_normalized, eval_casadi, make_samples, per_output_errors,
-                                       run_harness)
 from sc_teleop.symbolic import load_model
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -85,7 +91,7 @@ def test_every_function_single_and_batch_equal_the_c_harness_bit_for_bit(libs, r
         c_out, c_status = run_harness(exe, info.name, precision, x)
         batch = getattr(lib, info.name)(**split(info, x))
         assert batch["status"].shape == (N,) and np.array_equal(batch["status"], c_status), info.name
-        for name, r, c in info.outputs:
+        for name, _r, _c in info.outputs:
             assert batch[name].shape == (N,) + info.output_shape(name) and batch[name].dtype == dt, (info.name, name)
         got = flatten(info, batch, N)
         assert np.array_equal(got, c_out.astype(dt)), info.name      # %.17g / %.9g round-trip
@@ -162,7 +168,7 @@ def test_nonfinite_input_gives_the_status_and_zero_outputs(libs, rows, precision
     for info in lib.functions:
         x = rows[info.name][:6].copy()
         off = 0
-        for k, (name, s) in enumerate(info.inputs):
+        for k, (_name, s) in enumerate(info.inputs):
             x[k % 6, off] = (np.nan, np.inf, -np.inf)[k % 3]
             off += s
         bad = {k % 6 for k in range(len(info.inputs))}

@@ -34,6 +34,7 @@ from sympy.polys.matrices import DomainMatrix
 from sc_teleop.symbolic.closed_forms import (
     adj_gram,
     cofactor_vector,
+    cramer_null_and_sc,
     deleted_row_minors,
     det_gram,
     maximal_minors,
@@ -135,8 +136,8 @@ COFACTOR_CASES = [
 
 
 def _first_nonzero(G: Generic, lhs, rhs):
-    for i, (rl, rr) in enumerate(zip(lhs, rhs)):
-        for j, (a, b) in enumerate(zip(rl, rr)):
+    for i, (rl, rr) in enumerate(zip(lhs, rhs, strict=True)):
+        for j, (a, b) in enumerate(zip(rl, rr, strict=True)):
             if not G.is_zero(a - b):
                 return (i, j)
     return None
@@ -175,7 +176,7 @@ def test_adj_gram_equals_sympy_adjugate(size):
 def test_adj_gram_is_symmetric(size):
     G = generic(*size)
     adj = adj_gram(G.L)
-    assert _first_nonzero(G, adj, [list(r) for r in zip(*adj)]) is None
+    assert _first_nonzero(G, adj, [list(r) for r in zip(*adj, strict=True)]) is None
 
 
 @pytest.mark.parametrize("size", GRAM_CASES)
@@ -395,7 +396,6 @@ def test_cramer_route_equals_transposed_jacobian_times_adjugate_identically(m):
     """closed_forms.cramer_null_and_sc: x == J^T adj(J J^T) b and n == cofactor vector, as
     polynomial identities in the entries of a generic m x (m+1) J and a generic b
     (ZZ[J, b]; m = 4 is the 4 x 5 case)."""
-    from sc_teleop.symbolic.closed_forms import cramer_null_and_sc
 
     syms = [sp.Symbol(f"j_{i}_{k}") for i in range(m) for k in range(m + 1)]
     bsyms = [sp.Symbol(f"b_{i}") for i in range(m)]
@@ -407,14 +407,12 @@ def test_cramer_route_equals_transposed_jacobian_times_adjugate_identically(m):
     adj = adj_gram(J)
     expect = [sum((J[i][k] * sum((adj[i][j] * b[j] for j in range(m)), ring.zero) for i in range(m)), ring.zero)
               for k in range(m + 1)]
-    assert all(xi - ei == 0 for xi, ei in zip(x, expect))
-    assert all(ni - ci == 0 for ni, ci in zip(n, cofactor_vector(J)))
+    assert all(xi - ei == 0 for xi, ei in zip(x, expect, strict=True))
+    assert all(ni - ci == 0 for ni, ci in zip(n, cofactor_vector(J), strict=True))
 
 
 @pytest.mark.parametrize("seed", range(5))
 def test_cramer_route_numeric_6x7_full_and_rank_deficient(seed):
-    from sc_teleop.symbolic.closed_forms import cramer_null_and_sc
-
     rng = np.random.default_rng(seed)
     for rank in (6, 5):
         J = rng.standard_normal((6, rank)) @ rng.standard_normal((rank, 7))

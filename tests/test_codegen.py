@@ -15,9 +15,11 @@ import numpy as np
 import pytest
 
 from sc_teleop.codegen import VERSION
+from sc_teleop.codegen.api import INLINE_FINITE
+from sc_teleop.codegen.emit import emit, flat_functions, tree_digest
 from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
-from sc_teleop.codegen.emit import emit, tree_digest
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.functions import Builder
 
 STRICT = ["-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror"]
 FLOAT_STRICT = STRICT + ["-Wdouble-promotion", "-Wfloat-conversion"]
@@ -117,7 +119,6 @@ def test_plain_makefile_builds_float_library_for_firmware(tmp_path):
                         "-lm", "-o", str(exe)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     out = subprocess.run([str(exe)], capture_output=True, text=True).stdout.split()
-    from sc_teleop.symbolic.functions import Builder
 
     phi1 = [0.0, -1.5707964, 0.0, 1.5707964, 0.0, 1.5707964, 0.0]
     S = [-0.70710677, 0.0, -0.70710677, 0.0, 0.0, 0.0]
@@ -149,8 +150,6 @@ def test_wrappers_check_every_input_and_output_value(p):
     """Each checked wrapper's finiteness tests cover every input value (scalars by value)
     and every output element (1 x 1 outputs too: they are arrays; `det_A - det_A` of the
     pointer would compile and test nothing), inline or, for long arrays, by the loops."""
-    from sc_teleop.codegen.api import INLINE_FINITE
-    from sc_teleop.codegen.emit import flat_functions
 
     api = (GENERATED / f"sct_{p}_api.c").read_text()
     specs, _ = flat_functions(load_model())
@@ -160,7 +159,7 @@ def test_wrappers_check_every_input_and_output_value(p):
         tests = re.findall(r"if \(!\((.*)\)\) \{", body)
         assert len(tests) == 2, spec.name
         arrays = ([(n, s, s == 1) for n, s in spec.inputs], [(n, r * c, False) for n, r, c in spec.outputs])
-        for group, expr in zip(arrays, tests):
+        for group, expr in zip(arrays, tests, strict=True):
             for name, size, scalar in group:
                 if scalar:
                     assert f"({name} - {name})" in expr, (spec.name, name)

@@ -12,14 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sc_teleop.harness.targets import cross
-
-from sc_teleop.harness.targets import embedded
 from sc_teleop.harness.build import build
+from sc_teleop.harness.cli import main as cli_main
 from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
+from sc_teleop.harness.targets import cross, embedded
 
 ROOT = Path(__file__).resolve().parents[1]
-from sc_teleop.harness.cli import main as cli_main
 
 needs_m4 = pytest.mark.requires("arm-none-eabi")
 needs_qemu = pytest.mark.requires("qemu-arm")

@@ -15,13 +15,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import STATE_FUNCTIONS, evaluate, unit_screws
 
 from sc_teleop.harness import reference as ref
 from sc_teleop.harness.compare import ILL_CONDITIONED, TOL_COND2, TOL_REF
 from sc_teleop.harness.reference.closed_forms import has_cofactor_vector
 from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, has_nullspace
-from conftest import STATE_FUNCTIONS, evaluate, unit_screws
-
 
 
 def _args(name, q, p, S):
@@ -34,7 +33,7 @@ def _errors(functions, spacedyn, quats, phis, seed, typical=None):
     """errs[(function, output)] = array of per-configuration errors; also magnitudes."""
     S = unit_screws(np.random.default_rng(seed), len(phis))
     errs, mags = {}, {}
-    for k, (q, p) in enumerate(zip(quats, phis)):
+    for k, (q, p) in enumerate(zip(quats, phis, strict=True)):
         for name, f in functions.items():
             args = _args(name, q, p, S[k])
             ours = evaluate(f, args)
@@ -89,7 +88,7 @@ def test_non_sc_laws_near_singular_agree_within_conditioning(
     quats, near, _ = near_singular_configs
     S = unit_screws(np.random.default_rng(5), len(near))
     f = functions[law]
-    for q, p, s in zip(quats, near, S):
+    for q, p, s in zip(quats, near, S, strict=True):
         ours = evaluate(f, [q, p, s, 3.0, 0.0])["phidot"].ravel()
         theirs = getattr(ref, law)(spacedyn, q, p, s, 3.0, 0.0)["phidot"]
         J = ref.gjacobian(spacedyn, q, p)["J"]

@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import re
 
+import casadi as ca
 import numpy as np
 import pytest
-
 from conftest import REPORTS
+
 from sc_teleop.harness.checks import float_accuracy as fa
 from sc_teleop.symbolic.laws import SC_LAWS
 
@@ -28,7 +29,7 @@ def test_bins_cover_twelve_decades_of_det_and_the_ctc_range():
     assert len(fa.DET_BINS) == 12
     assert fa.DET_BINS[0] == (1.0, 0.1)
     assert fa.DET_BINS[-1][1] == pytest.approx(1e-12)
-    for (hi, lo), (hi2, _) in zip(fa.DET_BINS, fa.DET_BINS[1:]):
+    for (hi, lo), (hi2, _) in zip(fa.DET_BINS, fa.DET_BINS[1:], strict=True):
         assert lo == pytest.approx(hi2) and hi / lo == pytest.approx(10.0)
     assert np.isinf(fa.CTC_BINS[0][0]) and fa.CTC_BINS[0][1] == 1.0
     assert fa.CTC_BINS[-1] == (1e-6, 1e-8)
@@ -79,7 +80,6 @@ def test_committed_report_has_every_bin_and_holds():
 
 def test_alt_jacobian_is_J(builder):
     """The base-centroid form of J's linear rows (float_accuracy.alt_jacobian) is J."""
-    import casadi as ca
 
     f = ca.Function("d", [builder.sym.phi], [fa.alt_jacobian(builder) - builder.J_b, builder.J_b])
     rng = np.random.default_rng(3)

@@ -111,7 +111,7 @@ def test_malformed_line_is_reported_with_its_number(case, which, exe, asan_exe):
     bad, message = MALFORMED[case]
     r = run(binary, ["kinematics"], f"{good}\n{bad}\n{good}\n")
     assert r.returncode == 2
-    assert f"line 2: " in r.stderr and message in r.stderr, r.stderr
+    assert "line 2: " in r.stderr and message in r.stderr, r.stderr
     assert len(r.stdout.splitlines()) == 2                 # both good lines evaluated
     assert "runtime error" not in r.stderr and "AddressSanitizer" not in r.stderr
 

@@ -30,7 +30,7 @@ def test_qi1_grid_is_the_24_axis_aligned_rotations():
 def test_candidate_model_of_a_model_file_is_the_same_model():
     cand = idf.of_model(READING_B)
     m = idf.candidate_model(READING_B, cand)
-    for a, b in zip(m.links, READING_B.links):
+    for a, b in zip(m.links, READING_B.links, strict=True):
         assert np.allclose(rpy(a.Qi), rpy(b.Qi), atol=1e-15)
     assert np.array_equal(m.c0, READING_B.c0)
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import evaluate, unit_screws
 
 
@@ -15,7 +14,7 @@ def samples(functions, random_configs, near_singular_configs):
     quats = np.r_[q1[:200], q2]
     phis = np.r_[p1[:200], p2]
     out = []
-    for q, p in zip(quats, phis):
+    for q, p in zip(quats, phis, strict=True):
         cf = evaluate(functions["closed_forms"], [q, p])
         J = evaluate(functions["gjacobian"], [q, p])["J"]
         out.append((q, p, J, cf))
@@ -57,7 +56,7 @@ def test_adj_A_is_symmetric_positive_semidefinite(samples):
 
 def test_sc_pinv_achieved_twist_is_det_A_times_command(functions, samples):
     S = unit_screws(np.random.default_rng(21), len(samples))
-    for (q, p, J, cf), s in zip(samples, S):
+    for (q, p, J, cf), s in zip(samples, S, strict=True):
         phidot = evaluate(functions["sc_pinv"], [q, p, s, 3.0, 0.0])["phidot"].ravel()
         twist = J @ phidot
         expect = 3.0 * cf["det_A"].item() * s
@@ -68,7 +67,7 @@ def test_sc_pinv_achieved_twist_is_det_A_times_command(functions, samples):
 def test_sc_nullspace_tracks_same_twist_as_sc_pinv(functions, samples):
     """J n = 0: the null-space term never moves the end effector (eq. 13)."""
     S = unit_screws(np.random.default_rng(22), len(samples))
-    for (q, p, J, cf), s in zip(samples, S):
+    for (q, p, J, _cf), s in zip(samples, S, strict=True):
         a = evaluate(functions["sc_pinv"], [q, p, s, 3.0, 0.0])["phidot"].ravel()
         b = evaluate(functions["sc_nullspace"], [q, p, s, 3.0, 0.01])["phidot"].ravel()
         assert np.abs(J @ (b - a)).max() <= 1e-13 * np.abs(J).max() * np.abs(b - a).max() + 1e-14 * hadamard(J) ** 2
@@ -76,7 +75,7 @@ def test_sc_nullspace_tracks_same_twist_as_sc_pinv(functions, samples):
 
 def test_sc_laws_are_det_A_times_regular_laws(functions, samples):
     S = unit_screws(np.random.default_rng(23), 200)
-    for (q, p, _, cf), s in zip(samples[:200], S):
+    for (q, p, _, cf), s in zip(samples[:200], S, strict=True):
         det = cf["det_A"].item()
         a = evaluate(functions["pinv"], [q, p, s, 3.0, 0.0])["phidot"].ravel()
         b = evaluate(functions["sc_pinv"], [q, p, s, 3.0, 0.0])["phidot"].ravel()

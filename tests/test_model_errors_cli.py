@@ -16,8 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-
-from test_model_file import TEXT, edit, five_joints
+from test_model_file import TEXT, edit, five_joints, six_joints
 
 REPO = Path(__file__).resolve().parents[1]
 MISSING = object()
@@ -93,8 +92,6 @@ def test_model_error_is_one_line_exit_2(results, case, cmd):
 
 
 def test_reproduce_rejects_a_valid_six_joint_model_with_one_line(tmp_path):
-    from test_model_file import six_joints
-
     path = tmp_path / "six.toml"
     path.write_text(six_joints(TEXT), encoding="utf-8")
     r = subprocess.run([sys.executable, "-m", "sc_teleop.harness.cli", "reproduce", "--model", str(path), "--out",

@@ -118,7 +118,7 @@ def test_shipped_and_reading_b_models_differ_only_in_reconstructed_fields(shippe
     b = load_model(READING_B)
     assert set(shipped.reconstructed) == RECONSTRUCTED
     assert shipped.m0 == b.m0 and np.array_equal(shipped.I0, b.I0)
-    for la, lb in zip(shipped.links, b.links):
+    for la, lb in zip(shipped.links, b.links, strict=True):
         assert la.mass == lb.mass and np.array_equal(la.inertia, lb.inertia)
         assert np.array_equal(la.cc_own, lb.cc_own)
         assert (la.cc_next is None and lb.cc_next is None) or np.array_equal(la.cc_next, lb.cc_next)

@@ -6,7 +6,6 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
-
 from conftest import evaluate, unit_screws
 
 
@@ -46,7 +45,7 @@ def test_zero_momentum_summed_body_by_body(functions, model, body_velocity_fn, r
     masses = [model.m0] + [link.mass for link in model.links]
     inertias = [model.I0] + [link.inertia for link in model.links]
     worst = 0.0
-    for q, p in zip(quats[:100], phis[:100]):
+    for q, p in zip(quats[:100], phis[:100], strict=True):
         phidot = rng.standard_normal(model.n)
         mom = evaluate(functions["momentum"], [q, p])
         vw = -np.linalg.solve(mom["H_b"], mom["H_bphi"] @ phidot)     # eq. (1) with [P; L] = 0
@@ -70,7 +69,7 @@ def test_zero_momentum_summed_body_by_body(functions, model, body_velocity_fn, r
 def test_law_w0_satisfies_zero_angular_momentum(functions, random_configs):
     quats, phis = random_configs
     S = unit_screws(np.random.default_rng(12), 50)
-    for q, p, s in zip(quats[:50], phis[:50], S):
+    for q, p, s in zip(quats[:50], phis[:50], S, strict=True):
         mom = evaluate(functions["momentum"], [q, p])
         for law in ("pinv", "sc_pinv", "sc_nullspace", "dls"):
             out = evaluate(functions[law], [q, p, s, 3.0, 0.05])
@@ -107,7 +106,7 @@ def test_generalized_jacobian_predicts_end_effector_motion(functions, random_con
     S = unit_screws(np.random.default_rng(13), 10)
     kin, gj = functions["kinematics"], functions["gjacobian"]
     h = 1e-4
-    for q, p, s in zip(quats[:10], phis[:10], S):
+    for q, p, s in zip(quats[:10], phis[:10], S, strict=True):
         xs = _rk4_zero_momentum(functions, q, p, s, h, 40)
         pos, rot = [], []
         for x in xs:

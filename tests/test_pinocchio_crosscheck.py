@@ -50,11 +50,11 @@ fixed seed).
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import require
 
 require("pinocchio")
@@ -140,7 +140,7 @@ def _random_configs(n: int, count: int = N_CONFIGS, seed: int = SEED):
     quats = rng.normal(size=(count, 4))
     quats /= np.linalg.norm(quats, axis=1, keepdims=True)   # uniform on S^3
     phis = rng.uniform(-np.pi, np.pi, size=(count, n))
-    return list(zip(quats, phis))
+    return list(zip(quats, phis, strict=True))
 
 
 def _pin_q(quat_wxyz: np.ndarray, phi: np.ndarray) -> np.ndarray:
@@ -303,7 +303,6 @@ def _randomized_model(model, seed: int = SEED + 1):
     """``model`` with every geometric and inertial parameter replaced by a generic random
     value (full inertias, arbitrary Qi, c0, cc, ce, Qe): exercises code paths rrc7's
     diagonal inertias, multiples of pi/2 and Qe = 0 leave untested."""
-    import dataclasses
 
     rng = np.random.default_rng(seed)
 

@@ -25,9 +25,10 @@ import math
 import numpy as np
 import pytest
 
-from sc_teleop.harness.build import ensure_built
 from sc_teleop.codegen.spec import Status
+from sc_teleop.harness.build import ensure_built
 from sc_teleop.harness.checks import robustness as rb
+from sc_teleop.harness.cli import build_parser
 from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, SC_LAWS
 
 #: committed report values (double, 2-norm) and the asserted bounds (see the module docstring)
@@ -87,7 +88,7 @@ def test_pinv_and_nullspace_exceed_any_bound_at_singular_points(bound):
 def test_pinv_and_nullspace_grow_without_bound_along_a_ray(bound):
     for rows, law in ((bound.ray, "pinv"), (bound.ray_alg, "nullspace")):
         g = [r[law] for _, r in rows]
-        assert all(b >= 5 * a for a, b in zip(g, g[1:])), (law, g)        # ~10x per decade: 1/t
+        assert all(b >= 5 * a for a, b in zip(g, g[1:], strict=True)), (law, g)        # ~10x per decade: 1/t
         assert g[-1] >= 1e6 * BOUND["sc_pinv"]
         for _, r in rows:
             assert r["sc_pinv"] <= BOUND["sc_pinv"] and r["sc_nullspace"] <= BOUND["sc_nullspace"]
@@ -141,7 +142,5 @@ def test_nul_byte_line_is_rejected_alone_with_its_number(asan_exe):
 
 
 def test_robustness_subcommand_is_registered():
-    from sc_teleop.harness.cli import build_parser
-
     args = build_parser().parse_args(["robustness", "--samples", "2000", "--seed", "3"])
     assert args.func is rb.cmd_robustness and args.samples == 2000 and args.seed == 3

@@ -73,8 +73,9 @@ def test_every_statement_kept_once_and_assigned_once():
     f = _function()
     body = _body(postprocess(generate_raw(f, "g", "double"), "double"))
     out = schedule_body(body)
-    ops = lambda lines: sorted(re.sub(r"\b[at]\d+\b", "v", ln.strip().split("=", 1)[1])
-                               for ln in lines if "=" in ln and not ln.strip().startswith("casadi_real"))
+    def ops(lines):
+        return sorted(re.sub(r"\b[at]\d+\b", "v", ln.strip().split("=", 1)[1])
+                                   for ln in lines if "=" in ln and not ln.strip().startswith("casadi_real"))
     assert ops(out) == ops(body)
     assigned = [ln.strip().split("=", 1)[0] for ln in out if re.match(r"\s+t\d+=", ln)]
     assert len(assigned) == len(set(assigned))

@@ -16,12 +16,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import require
 
+from sc_teleop.codegen.emit import emit, tree_digest
+from sc_teleop.harness.bench import benchmark
 from sc_teleop.harness.build import build
 from sc_teleop.harness.clib import load_library
-from conftest import require
-from sc_teleop.codegen.emit import emit, tree_digest
 from sc_teleop.harness.compare import compare, make_samples
+from sc_teleop.harness.configs import SingularSearch
 from sc_teleop.harness.paper.runs import render, run_model
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.functions import Builder, UnsupportedForModel
@@ -101,14 +103,12 @@ def test_reproduce_style_runs_default_model():
 
 
 def test_bench_smoke(pipeline):
-    from sc_teleop.harness.bench.benchmark import render, run_bench
-
     model, gen, _ = pipeline
     require("pinocchio", "eigen", *(["g++"] if has_nullspace(model.n) else []))
-    res = run_bench(1, True, progress=lambda m: None, model_file=MODELS[model.name], generated=gen)
+    res = benchmark.run_bench(1, True, progress=lambda m: None, model_file=MODELS[model.name], generated=gen)
     assert set(res.c["native"]) == set(Builder(model).functions())
     assert bool(res.pin) == has_nullspace(model.n)
-    assert "sc_" in render(res)
+    assert "sc_" in benchmark.render(res)
 
 
 def test_square_jacobian_sc_pinv_is_det_adj():
@@ -134,7 +134,6 @@ def test_square_jacobian_sc_pinv_is_det_adj():
 def test_square_jacobian_sc_pinv_at_a_singularity_is_finite():
     """At rank J = 5 (found by harness/configs.SingularSearch) sc_pinv = l det(J) adj(J) S
     is finite and as small as det(J) (adj(J) has rank 1 there, det(J) = 0)."""
-    from sc_teleop.harness.configs import SingularSearch
 
     model = load_model(MODELS["ur5"])
     b = Builder(model)

@@ -7,17 +7,29 @@ import math
 
 import numpy as np
 import pytest
+from conftest import unit_screws
 
-from sc_teleop.harness.paper import claims as cl
 from sc_teleop.harness import reference as ref
-from sc_teleop.harness.paper.reproduce import cached_runs
 from sc_teleop.harness.build import BuildError
 from sc_teleop.harness.clib import load_library
-from sc_teleop.harness.paper.simulate import (DEFAULT_DT, PHI1, S_PAPER, STALL_RATIO, CBackend, RunSpec,
-                              SimulationError, make_backend, quat_mul, quat_rate, rotation_vector, simulate)
+from sc_teleop.harness.paper import claims as cl
+from sc_teleop.harness.paper.reproduce import cached_runs
+from sc_teleop.harness.paper.simulate import (
+    DEFAULT_DT,
+    PHI1,
+    S_PAPER,
+    STALL_RATIO,
+    CBackend,
+    RunSpec,
+    SimulationError,
+    make_backend,
+    quat_mul,
+    quat_rate,
+    rotation_vector,
+    simulate,
+    unit_variant_law,
+)
 from sc_teleop.symbolic.functions import Builder
-
-from conftest import unit_screws
 
 
 def _rk4_quat(w, q, h, k):
@@ -59,12 +71,11 @@ def test_rotation_vector_is_the_axis_angle_of_the_quaternion():
 def test_unit_null_vector_law_matches_its_definition(model, functions):
     """phidot = x - u sbar_u c_u^T Ht_wphi x with u = n/|n| (eq. 13, unit reading), computed
     here literally with numpy from the reference, against the simulator's division-free form."""
-    from sc_teleop.harness.paper.simulate import unit_variant_law
 
     law = unit_variant_law(Builder(model), functions)
     sd = model.to_spacedyn()
     rng = np.random.default_rng(11)
-    for S, eps in zip(unit_screws(rng, 30), np.r_[[0.01] * 15, [10.0] * 15]):
+    for S, eps in zip(unit_screws(rng, 30), np.r_[[0.01] * 15, [10.0] * 15], strict=True):
         q = rng.standard_normal(4)
         q /= np.linalg.norm(q)
         phi = rng.uniform(-np.pi, np.pi, 7)

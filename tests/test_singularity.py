@@ -4,13 +4,15 @@ det(A) = 0, resp. c^T c = 0, and by a magnitude growing like 1/det(A) near it)."
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
-
 from conftest import evaluate, unit_screws
-from sc_teleop.harness.configs import AlgorithmicSearch, random_phi
-from sc_teleop.symbolic.laws import SC_LAWS
 
+from sc_teleop.harness.configs import AlgorithmicSearch, random_phi
+from sc_teleop.symbolic import closed_forms as cf
+from sc_teleop.symbolic import laws
+from sc_teleop.symbolic.laws import SC_LAWS
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +24,7 @@ def random_speed(functions, random_configs):
     out = {}
     for law in ("pinv", "nullspace", "sc_pinv", "sc_nullspace"):
         v = [np.abs(evaluate(functions[law], [q, p, s, 1.0, 0.01])["phidot"]).max()
-             for q, p, s in zip(quats, phis, S)]
+             for q, p, s in zip(quats, phis, S, strict=True)]
         out[law] = (max(v), float(np.median(v)))
     return out
 
@@ -59,7 +61,7 @@ def test_singular_points_are_singular(kinematic_singular, search, typical_det):
 def test_sc_law_output_bounded_at_kinematic_singularity(law, functions, kinematic_singular, random_speed):
     S = unit_screws(np.random.default_rng(32), len(kinematic_singular))
     q = [1.0, 0.0, 0.0, 0.0]
-    for p, s in zip(kinematic_singular, S):
+    for p, s in zip(kinematic_singular, S, strict=True):
         out = evaluate(functions[law], [q, p, s, 1.0, 0.01])
         assert np.all(np.isfinite(out["phidot"])) and np.all(np.isfinite(out["w0"]))
         # the SC laws slow down at the singularity: below the random-configuration maximum
@@ -72,7 +74,7 @@ def test_sc_law_output_bounded_at_kinematic_singularity(law, functions, kinemati
 def test_non_sc_law_fails_at_kinematic_singularity(law, functions, kinematic_singular, random_speed):
     S = unit_screws(np.random.default_rng(33), len(kinematic_singular))
     q = [1.0, 0.0, 0.0, 0.0]
-    for p, s in zip(kinematic_singular, S):
+    for p, s in zip(kinematic_singular, S, strict=True):
         phidot = evaluate(functions[law], [q, p, s, 1.0, 0.0])["phidot"]
         assert not np.all(np.isfinite(phidot)) or np.abs(phidot).max() >= 1e6 * random_speed[law][1]
     phidot = evaluate(functions[law], [q, STRETCHED, S[0], 1.0, 0.0])["phidot"]
@@ -82,7 +84,7 @@ def test_non_sc_law_fails_at_kinematic_singularity(law, functions, kinematic_sin
 def test_sc_nullspace_bounded_at_algorithmic_singularity(functions, algorithmic_singular, random_speed):
     S = unit_screws(np.random.default_rng(34), len(algorithmic_singular))
     q = [1.0, 0.0, 0.0, 0.0]
-    for p, s in zip(algorithmic_singular, S):
+    for p, s in zip(algorithmic_singular, S, strict=True):
         cf = evaluate(functions["closed_forms"], [q, p])
         assert cf["cTc"].item() <= 1e-26
         sc = evaluate(functions["sc_nullspace"], [q, p, s, 1.0, 0.01])["phidot"]
@@ -97,9 +99,6 @@ def test_non_sc_laws_non_finite_where_det_A_is_exactly_zero():
     every Laplace expansion along that row, hence n, det(A) = |n|^2 and x = J^T adj(A) S,
     exactly 0 in floating point (no float joint angle gives an exactly singular J, so the
     closed forms are evaluated on such a J directly)."""
-    import casadi as ca
-    from sc_teleop.symbolic import closed_forms as cf
-    from sc_teleop.symbolic import laws
 
     rng = np.random.default_rng(3)
     J = rng.standard_normal((6, 7))

@@ -15,7 +15,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from sc_teleop.codegen.api import _trig_c
+from sc_teleop.codegen.api import TRIG_BLOCK, _trig_c, trig_blocks
+from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
 from sc_teleop.symbolic import load_model, trig
 
 MODEL = load_model()
@@ -28,7 +29,7 @@ def c_trig(tmp_path_factory):
     user's -march=native build and of a generic one."""
     d = tmp_path_factory.mktemp("trig")
     src = d / "trig.c"
-    src.write_text("#include <math.h>\n#define SCT_N %d\ntypedef double sct_d_real;\n" % N + "\n".join(_trig_c(MODEL, "sct_d_real")))
+    src.write_text(f"#include <math.h>\n#define SCT_N {N}\ntypedef double sct_d_real;\n" + "\n".join(_trig_c(MODEL, "sct_d_real")))
     libs = {}
     for tag, flags in (("native", ["-march=native"]), ("generic", [])):
         so = d / f"trig_{tag}.so"
@@ -160,7 +161,7 @@ def test_python_model_of_the_steps_equals_casadi(sx_trig):
     it would, for example, turn (t + M) - M into t)."""
     x = samples()[::97]
     s, c = run_sx(sx_trig, x)
-    for xi, si, ci in zip(x, s, c):
+    for xi, si, ci in zip(x, s, c, strict=True):
         env = _steps_in_python(float(xi))
         assert (env["s"], env["c"]) == (si, ci)
 
@@ -179,8 +180,6 @@ def test_derivatives_are_those_of_sin_and_cos():
 
 @pytest.mark.parametrize("n", [6, 7, 8, 9, 12, 13])
 def test_blocks_cover_every_joint(n):
-    from sc_teleop.codegen.api import TRIG_BLOCK, trig_blocks
-
     b = trig_blocks(n)
     covered = {i for s in b for i in range(s, s + TRIG_BLOCK)}
     assert covered == set(range(n)) and b[0] == 0 and b[-1] + TRIG_BLOCK == n
@@ -188,6 +187,5 @@ def test_blocks_cover_every_joint(n):
 
 def test_generated_library_has_this_trig_loop():
     """generated/sct_d_api.c contains exactly the function this file tests."""
-    from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
 
     assert "\n".join(_trig_c(MODEL, "sct_d_real")) in (GENERATED / "sct_d_api.c").read_text()

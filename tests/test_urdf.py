@@ -34,8 +34,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from conftest import require
+
+from sc_teleop.harness import cli
 from sc_teleop.symbolic import ModelError, load_model
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.urdf import (
@@ -122,7 +123,7 @@ def pinocchio_crosscheck(model, urdf: Path, joints, frozen, tip, base_mass, base
     """Worst relative error per quantity of ``model`` (ours) against Pinocchio's parse of
     ``urdf`` (module docstring)."""
     require("pinocchio")
-    import pinocchio as pin
+    import pinocchio as pin  # noqa: PLC0415 (optional dependency)
     pm = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
     if frozen:
         pm = pin.buildReducedModel(pm, [pm.getJointId(j) for j in frozen], pin.neutral(pm))
@@ -148,7 +149,7 @@ def pinocchio_crosscheck(model, urdf: Path, joints, frozen, tip, base_mass, base
         q = pin.neutral(pm)
         q[:3] = R0 @ o
         q[3:7] = [x, y, z, w]
-        for jid, ph in zip(ids, phi):
+        for jid, ph in zip(ids, phi, strict=True):
             jm = pm.joints[jid]
             if jm.nq == 1:
                 q[jm.idx_q] = ph
@@ -448,7 +449,7 @@ def test_round_trip_toml_equals_direct_import(tmp_path):
     ref = dict(imp.doc())
     assert m_toml.m0 == ref["base"]["mass"] and m_toml.I0.tolist() == ref["base"]["inertia"]
     assert m_toml.c0.tolist() == ref["base"]["centroid_to_joint1"]
-    for lk, d in zip(m_toml.links, ref["links"]):
+    for lk, d in zip(m_toml.links, ref["links"], strict=True):
         assert lk.mass == d["mass"] and lk.inertia.tolist() == d["inertia"]
         assert lk.cc_own.tolist() == d["centroid_to_joint"] and lk.Qi.tolist() == d["joint_rpy"]
         assert (lk.cc_next is None) == ("centroid_to_next_joint" not in d)
@@ -720,7 +721,6 @@ def _readme_commands() -> list[list[str]]:
 def test_shipped_models_are_current(tmp_path, monkeypatch, which):
     """The command in models/urdf/README.md reproduces the file byte for byte (run in a copy of
     the folder layout, so the command line written into the file is the same)."""
-    from sc_teleop.harness import cli
 
     (cmd,) = [c for c in _readme_commands() if c[-1] == f"models/{which}"]
     (tmp_path / "models" / "urdf").mkdir(parents=True)

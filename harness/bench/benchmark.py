@@ -54,13 +54,20 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import casadi
 import numpy as np
 
+from sc_teleop.codegen.emit import emit, flat_functions, instruction_counts, tree_digest
+from sc_teleop.harness import reference as ref
+from sc_teleop.harness.build import GeneratedMismatch, check_generated
+from sc_teleop.harness.clib import load_library
+from sc_teleop.harness.compare import TOL_REF
+from sc_teleop.harness.configs import random_phi, random_quat
 from sc_teleop.harness.paths import BENCH_SOURCES as BENCH_SRC
 from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
 from sc_teleop.harness.paths import cache_root, report_path
-from sc_teleop.harness.build import GeneratedMismatch, check_generated
-from sc_teleop.harness.compare import TOL_REF
+from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import LAW_PARAM, NULLSPACE_JOINTS, has_nullspace
 
 #: Eigen's headers: Debian's libeigen3-dev, or the cmeel-eigen wheel (the test extra)
@@ -103,13 +110,13 @@ def pinocchio_prefix() -> Path:
     """The cmeel prefix of the `pin` wheel: include/pinocchio, lib/libpinocchio_default.so."""
     candidates = []
     try:
-        import cmeel  # noqa: F401
+        import cmeel  # noqa: F401, PLC0415
 
         candidates += [Path(p).parent / "cmeel.prefix" for p in cmeel.__path__]
     except ImportError:
         pass
     try:
-        import pinocchio
+        import pinocchio  # noqa: PLC0415 (optional dependency)
 
         candidates.append(Path(pinocchio.__file__).resolve().parents[4])
     except ImportError:
@@ -124,7 +131,7 @@ def eigen_include() -> Path:
     """The folder holding ``Eigen/Core``: the cmeel prefix of the pip wheels first, then Debian's."""
     candidates = []
     try:
-        import cmeel  # noqa: F401
+        import cmeel  # noqa: F401, PLC0415
 
         candidates += [Path(p).parent / "cmeel.prefix" / "include" / "eigen3" for p in cmeel.__path__]
     except ImportError:
@@ -184,16 +191,14 @@ def machine_info() -> dict[str, str]:
         except (OSError, IndexError):
             return "?"
 
-    import casadi
-
     try:
-        import pinocchio
+        import pinocchio  # noqa: PLC0415 (optional dependency)
 
         pin_version = pinocchio.__version__
     except ImportError:
         pin_version = "?"
     return {
-        "date": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "date": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
         "cpu": cpu_info(),
         "cc": first_line([os.environ.get("CC", "cc"), "--version"]),
         "cxx": first_line([os.environ.get("CXX", "c++"), "--version"]),
@@ -208,7 +213,6 @@ def machine_info() -> dict[str, str]:
 def make_inputs(model, specs, n: int, seed: int) -> dict[str, np.ndarray]:
     """Rows of every function's inputs concatenated in declared order (one shared set of
     configurations; laws get their param)."""
-    from sc_teleop.harness.configs import random_phi, random_quat
 
     rng = np.random.default_rng(seed)
     quat, phi = random_quat(rng, n), random_phi(rng, n, model.n)
@@ -430,10 +434,6 @@ def split_args(spec, rows: np.ndarray) -> list[tuple]:
 
 
 def regen_compile(jobs: int, model=None, gen_dir: Path = GENERATED) -> dict[str, float]:
-    from sc_teleop.symbolic import load_model
-
-    from sc_teleop.codegen.emit import emit, tree_digest
-
     model = load_model() if model is None else model
     with tempfile.TemporaryDirectory(prefix="sct-bench-regen-") as tmp:
         gen = Path(tmp) / "generated"
@@ -454,11 +454,6 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print,
     `sc-teleop generate --model ... --out DIR` wrote). The Pinocchio + Eigen baseline is
     the sc_nullspace law and runs for n = 7 models; for other n the generated sc_pinv is
     checked against the numpy reference instead."""
-    from sc_teleop.harness import reference as ref
-    from sc_teleop.symbolic import load_model
-    from sc_teleop.symbolic.functions import Builder
-
-    from sc_teleop.codegen.emit import flat_functions, instruction_counts
 
     gen = Path(generated).resolve() if generated is not None else GENERATED
     if not (gen / "Makefile").exists():
@@ -535,11 +530,11 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print,
                                                   work / f"{law}.bin", phidot, label, work))
 
         # the C timings
-        for tag, flags, label in FLAG_SETS:
+        for tag, _flags, label in FLAG_SETS:
             progress(f"timing the generated C ({label}): {len(specs)} functions x {repeats} repeats")
             r = _run([str(builds[tag][0] / "sct_bench"), str(work), str(repeats), str(min_ms)], "sct_bench")
             res.c[tag] = parse_timings(r.stdout)
-        for tag, flags, label in FLAG_SETS:
+        for tag, _flags, label in FLAG_SETS:
             if "sct_pin_bench" in builds[tag][1]:
                 progress(f"timing Pinocchio + Eigen ({label}) against sct_d_sc_nullspace")
                 r = _run([str(builds[tag][0] / "sct_pin_bench"), str(model_file), str(work / f"{law}.bin"),
@@ -559,7 +554,6 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print,
             res.numpy[spec.name] = time_python(lambda *a, rf=rf: rf(sd, *a), args, calls, py_repeats)
 
         # the Python API (harness.clib): batches looped in C, and single calls
-        from sc_teleop.harness.clib import load_library
 
         lib = load_library(gen, model=model)
         res.api_batch = N_BATCH_QUICK if quick else N_BATCH
@@ -749,8 +743,6 @@ def render_report(res: Results, table: str) -> str:
 
 
 def cmd_bench(args) -> int:
-    from sc_teleop.symbolic import load_model
-
     if args.repeats is not None and args.repeats < 1:
         print("sc-teleop: error: --repeats must be at least 1", file=sys.stderr)
         return 2

@@ -25,17 +25,28 @@ singularity, so an error relative to phidot's own size is the meaningful measure
 from __future__ import annotations
 
 import ctypes
+import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 
+from sc_teleop.codegen.emit import generate_raw, postprocess
 from sc_teleop.codegen.spec import Status
 from sc_teleop.harness.clib import load_library
+from sc_teleop.harness.compare import api_normalized
+from sc_teleop.harness.configs import AlgorithmicSearch, SingularSearch, random_phi, random_quat
 from sc_teleop.harness.paths import report_path
-from sc_teleop.symbolic.laws import LAW_PARAM, SC_LAWS
+from sc_teleop.symbolic import closed_forms as cf
+from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.functions import LAW_REFLECTIONS, SX_OPS, Builder
+from sc_teleop.symbolic.kinematics import point_jacobians, skew
+from sc_teleop.symbolic.laws import LAW_PARAM, SC_LAWS, has_nullspace
+from sc_teleop.symbolic.momentum import inv3_spd
 
 EPS = LAW_PARAM["sc_nullspace"]
 ELL = 1.0
@@ -100,10 +111,6 @@ def _bisect_out(fdet, ps: np.ndarray, u: np.ndarray, target: float, iters: int =
 
 def make_samples(per_bin: int, seed: int, det_bins=DET_BINS, ctc_bins=CTC_BINS, progress=None):
     """(samples, typical det(A)): per_bin samples in every det(A) and c^T c bin."""
-    from sc_teleop.harness.compare import api_normalized
-    from sc_teleop.harness.configs import AlgorithmicSearch, SingularSearch, random_phi, random_quat
-    from sc_teleop.symbolic import load_model
-    from sc_teleop.symbolic.functions import Builder
 
     rng = np.random.default_rng(seed)
     model = load_model()
@@ -161,8 +168,6 @@ class CLaws:
     Python API (harness.clib); one sample or a batch (leading N)."""
 
     def __init__(self):
-        from sc_teleop.symbolic import load_model
-
         model = load_model()
         self.libs = {"d": load_library(precision="double", model=model),
                      "f": load_library(precision="float", model=model)}
@@ -255,8 +260,8 @@ def run(per_bin: int = 200, seed: int = 0, progress=None, det_bins=DET_BINS, ctc
     quat, phi, S = (np.array([getattr(s, k) for s in samples]) for k in ("quat", "phi", "S"))
     for law in SC_LAWS:
         d, f = c("d", law, quat, phi, S), c("f", law, quat, phi, S)
-        res.errors[law] = (np.array([direction_deg(a, b) for a, b in zip(f, d)]),
-                           np.array([magnitude_rel(a, b) for a, b in zip(f, d)]))
+        res.errors[law] = (np.array([direction_deg(a, b) for a, b in zip(f, d, strict=True)]),
+                           np.array([magnitude_rel(a, b) for a, b in zip(f, d, strict=True)]))
     return res
 
 
@@ -283,10 +288,6 @@ def alt_jacobian(builder):
     symbolic/jacobian.py computes the linear rows relative to the end effector (this module
     measures the float direction error of both); the diagnostic compares the shipped J
     against this form. Identical in exact arithmetic."""
-    import casadi as ca
-
-    from sc_teleop.symbolic.kinematics import point_jacobians, skew
-    from sc_teleop.symbolic.momentum import inv3_spd
 
     ch, mom, n = builder.ch, builder.mom, builder.model.n
     J_Te, _ = point_jacobians(ch, n, ch.p_e)
@@ -300,18 +301,9 @@ class _ProtoX:
     codegen.emit exactly as generated/ is (float-clean) and compiled with gcc -std=c99."""
 
     def __init__(self, builder, J, name: str, tmp: Path, output: str = "x"):
-        import subprocess
-
-        import casadi as ca
-
-        from sc_teleop.codegen.emit import generate_raw, postprocess
-        from sc_teleop.symbolic import closed_forms as cf
-
         Sb = ca.SX.sym("Sb", 6)
         rows = [[J[i, k] for k in range(J.shape[1])] for i in range(6)]
         if output == "x":
-            from sc_teleop.symbolic.functions import LAW_REFLECTIONS, SX_OPS
-            from sc_teleop.symbolic.laws import has_nullspace
 
             x = ca.vertcat(*cf.householder_sc(SX_OPS, rows, [Sb[i] for i in range(6)], False,
                                               LAW_REFLECTIONS if has_nullspace(len(rows[0])) else None)[0])
@@ -340,11 +332,6 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
     (``closed_forms.householder_sc`` with the laws' reflections on np.float32 scalars, the
     operations in the order the generated code does them; CasADi's CSE changes no value)
     on J from several sources, against the double C. Returns (table lines, {column: {bin: (median, max)}})."""
-    import casadi as ca
-
-    from sc_teleop.symbolic import closed_forms as cf
-    from sc_teleop.symbolic import load_model
-    from sc_teleop.symbolic.functions import Builder
 
     samples, _ = make_samples(per_bin, seed, DET_BINS, [], progress)
     # CasADi's cos and sin, as the float library has them (the prototypes below are emitted in float)
@@ -353,7 +340,6 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
     R0f = ca.Function("R0", [b.sym.quat], [b.R0])
     c = CLaws()
     rng = np.random.default_rng(seed + 1)
-    import tempfile
     tmpdir = tempfile.TemporaryDirectory()
     Jalt = alt_jacobian(b)
     proto_C = _ProtoX(b, b.J_b, "shipped", Path(tmpdir.name))
@@ -361,8 +347,6 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
     fJalt = ca.Function("Jalt", [b.sym.phi], [Jalt])
     proto_Jalt = _ProtoX(b, Jalt, "altJ_J", Path(tmpdir.name), output="J")
     ulps_alt = ([], [])
-
-    from sc_teleop.symbolic.functions import LAW_REFLECTIONS
 
     def _ops(dt):
         return (lambda v: dt(np.sqrt(v)), lambda a, b_: dt(max(a, b_)), lambda v: dt(abs(v)),

@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import shutil
 import subprocess
 import sys
 import time
@@ -44,11 +45,18 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 
-from sc_teleop.harness.clib import load_library
 from sc_teleop.codegen.spec import QUAT_TOL, Status
+from sc_teleop.harness.build import BuildError, ensure_built
+from sc_teleop.harness.clib import load_library
+from sc_teleop.harness.configs import AlgorithmicSearch, SingularSearch, random_phi
+from sc_teleop.harness.paper.simulate import SimulationError
 from sc_teleop.harness.paths import C_SOURCES, cache_root, report_path
+from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.functions import Builder
+from sc_teleop.symbolic.kinematics import rot_x, rot_y
 from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, SC_LAWS
 
 REPORT_NAME = "robustness.md"
@@ -66,8 +74,6 @@ class CLib:
     through the Python API (harness.clib)."""
 
     def __init__(self, model=None, generated=None):
-        from sc_teleop.symbolic import load_model
-
         self.model = model if model is not None else load_model()
         self.libs = {p: load_library(generated, prec, model=self.model) for p, prec in (("d", "double"), ("f", "float"))}
         self.n = self.model.n
@@ -108,7 +114,6 @@ def gains(M: np.ndarray) -> tuple[float, float]:
 
 def casadi_gain_function(builder, law: str):
     """phi -> M (7 x 6) of ``law`` at q = identity, ell = 1 (CasADi, double)."""
-    import casadi as ca
 
     f = builder.law(law)
     phi = ca.SX.sym("phi", builder.model.n)
@@ -178,8 +183,6 @@ class IpoptAscent:
     is reported is the C at the optimum, whatever IPOPT's exit status."""
 
     def __init__(self, builder, law: str, max_iter: int = 300):
-        import casadi as ca
-
         self.law = law
         n = builder.model.n
         f = builder.law(law)
@@ -246,7 +249,6 @@ class BoundResult:
 
 def singular_points(builder, rng, k_kin: int = 6, k_alg: int = 4):
     """Root-found points of det(A) = 0 and of c = 0 (J regular there)."""
-    from sc_teleop.harness.configs import AlgorithmicSearch, SingularSearch, random_phi
 
     ss = SingularSearch(builder)
     typical = ss.typical_det(rng, 200)
@@ -267,8 +269,6 @@ def singular_points(builder, rng, k_kin: int = 6, k_alg: int = 4):
 
 def search_bound(samples: int = 1_000_000, c_samples: int = 100_000, seed: int = 0, starts: int = 6,
                  max_iter: int = 300, lib: CLib | None = None, progress=None) -> BoundResult:
-    from sc_teleop.harness.configs import random_phi
-    from sc_teleop.symbolic.functions import Builder
 
     t0 = time.perf_counter()
     lib = lib if lib is not None else CLib()
@@ -336,7 +336,7 @@ def search_bound(samples: int = 1_000_000, c_samples: int = 100_000, seed: int =
                              ginf=float(bi[1]), phiinf=wrap(bi[2]), srcinf=bi[3])
 
     # pinv / nullspace at the singular points, and the SC laws there
-    for j, (kind, p, ratio, ctc) in enumerate(res.singular_points):
+    for j, (kind, p, _ratio, _ctc) in enumerate(res.singular_points):
         for prec in ("d", "f"):
             for law in LAW_NAMES[:4]:
                 M, st = lib.gain_matrix(prec, law, p)
@@ -375,7 +375,7 @@ def blowup_table(res: BoundResult) -> str:
     lines = ["| point | kind | det(A)/typical | c^T c | prec | pinv | nullspace | sc_pinv | sc_nullspace |",
              "|---|---|---:|---:|---|---:|---:|---:|---:|"]
     by = {}
-    for kind, j, prec, law, st, g in res.blowup:
+    for _kind, j, prec, law, st, g in res.blowup:
         by.setdefault((j, prec), {})[law] = (st, g)
     for (j, prec), d in by.items():
         kind, _, ratio, ctc = res.singular_points[j]
@@ -400,7 +400,6 @@ def ray_table(rows, title) -> str:
 def wrist_aligned(model) -> list[tuple[str, np.ndarray, float]]:
     """Configurations where two joint axes i, i+2 are parallel: z_i and z_{i+2} are related by
     frame i+1's rotation only, so scan phi_{i+1}. Returns (name, phi, |z_i x z_{i+2}|)."""
-    from sc_teleop.symbolic.kinematics import rot_x, rot_y
 
     def rz(t):
         c, s = math.cos(t), math.sin(t)
@@ -459,8 +458,6 @@ def _expect_ok(law, ell_sane=True) -> set:
 
 
 def exact_singular_checks(lib: CLib, seed: int = 1, k_kin: int = 3, k_alg: int = 2) -> list[Check]:
-    from sc_teleop.symbolic.functions import Builder
-
     rng = np.random.default_rng(seed)
     builder = Builder(lib.model)
     pts, _, _ = singular_points(builder, rng, k_kin, k_alg)
@@ -733,7 +730,7 @@ def run_fuzz(exe: Path, n_lines: int = 100_000, seed: int = 0, processes: int = 
     res = FuzzResult(processes=processes)
     with ThreadPoolExecutor(max_workers=processes) as pool:
         futs = [pool.submit(_fuzz_one, exe, *j) for j in jobs]
-        for j, f in zip(jobs, futs):
+        for j, f in zip(jobs, futs, strict=True):
             n, a, b, nb, rc, probs = f.result()
             res.lines += n
             res.accepted += a
@@ -764,7 +761,6 @@ def nul_byte_check(exe: Path) -> dict:
 def run_libfuzzer(seconds: float) -> str:
     """Build and run harness/c/fuzz/fuzz_parser.c (libFuzzer + ASan + UBSan) for ``seconds``;
     a one-line summary for the report."""
-    import shutil
 
     if shutil.which("clang") is None:
         return ("not run: clang is not installed (no -fsanitize=fuzzer); the Python-driven corpus under gcc's "
@@ -807,7 +803,8 @@ def write_report(path: Path, res: BoundResult, checks: list[Check], quat_probs, 
         "c^T c = eps, where sbar = 1/max(c^T c, eps) is largest while the correction n c^T Ht_wphi x is not yet "
         "small; it is a thin set that random sampling rarely hits (the screening maximum below against the "
         "table), and the ascent treats it as a constraint, solving each start once on each side of it. Several "
-        "local maxima exist, so the value depends on the starts. tests/test_robustness.py asserts a CI search against 1.25 x the table's double 2-norm values.", "",
+        "local maxima exist, so the value depends on the starts. tests/test_robustness.py asserts a CI search "
+        "against 1.25 x the table's double 2-norm values.", "",
         f"CasADi screening maxima (double): sc_pinv {res.screen['sc_pinv'][0]:.6g} (2-norm), "
         f"{res.screen['sc_pinv'][1]:.6g} (inf-norm); sc_nullspace {res.screen['sc_nullspace'][0]:.6g}, "
         f"{res.screen['sc_nullspace'][1]:.6g}.", "",
@@ -855,9 +852,6 @@ class CLibModelName:
 
 
 def cmd_robustness(args) -> int:
-    from sc_teleop.harness.build import BuildError, ensure_built
-    from sc_teleop.harness.paper.simulate import SimulationError
-
     if args.samples < 1000 or args.c_samples < 1:
         print("sc-teleop: error: --samples must be at least 1000 and --c-samples at least 1", file=sys.stderr)
         return 2

@@ -25,8 +25,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from sc_teleop.harness.paper.simulate import (EPS_PAPER, PHI1, PHI2, UNSTABLE_SPEED, RunSpec,
-                              Trajectory, wrap)
+from sc_teleop.harness.paper.simulate import EPS_PAPER, PHI1, PHI2, UNSTABLE_SPEED, RunSpec, Trajectory, wrap
 
 #: time limit of every run [s]: long enough that every SC run of the default model stalls
 T_MAX = 500.0

@@ -20,10 +20,10 @@ TRAVEL_SHOWN = 0.999
 
 
 def _plt():
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 (backend chosen first)
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 (backend chosen first)
 
     return plt
 

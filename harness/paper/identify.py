@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import multiprocessing as mp
 import os
 import sys
 import time
@@ -39,8 +40,11 @@ from pathlib import Path
 
 import numpy as np
 
+from sc_teleop.harness import reference as ref
 from sc_teleop.harness.paper.simulate import EPS_PAPER, PHI1, PHI2, S_PAPER, quat_rate, wrap
-from sc_teleop.symbolic.kinematics import rpy
+from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.functions import Builder
+from sc_teleop.symbolic.kinematics import rot_z, rpy
 
 HALF_PI = math.pi / 2
 #: Qi(:,1) in multiples of pi/2 that are the 24 distinct axis-aligned rotations
@@ -70,7 +74,7 @@ class Candidate:
 
     def qi(self) -> list[tuple[float, float, float]]:
         return [tuple(v * HALF_PI for v in self.q1)] + [(s * HALF_PI, 0.0, y * HALF_PI)
-                                                        for s, y in zip(self.signs, self.yaw())]
+                                                        for s, y in zip(self.signs, self.yaw(), strict=True)]
 
     def text(self) -> str:
         fmt = lambda k: {0: "0", 1: "pi/2", 2: "pi", -1: "-pi/2", -2: "-pi"}[k]  # noqa: E731
@@ -88,7 +92,6 @@ THETA_BASE_MAX = math.radians(10.0)
 def link_gap(signs, yaws=None) -> float:
     """Angle [rad] between link n's attitude at phi1 and at phi2 relative to frame 1's mount
     (independent of Qi1, c0, ce and the masses)."""
-    from sc_teleop.symbolic.kinematics import rot_z
 
     yaws = yaws or (0,) * len(signs)
     Ra, Rb = np.eye(3), np.eye(3)
@@ -110,7 +113,6 @@ def static_mismatch(base, cand: Candidate) -> tuple[float, float]:
     phi1, travel along the line), positions relative to the system centroid with the base
     attitude held at E (numpy reference kinematics). On a run-3 path the first is the base
     rotation times the lever arm (~1 deg x 2.5 m), and the travel is positive."""
-    from sc_teleop.harness import reference as ref
 
     sd = candidate_model(base, cand).to_spacedyn()
     k1, k2 = ref.kinematics(sd, [1, 0, 0, 0], PHI1), ref.kinematics(sd, [1, 0, 0, 0], PHI2)
@@ -121,7 +123,7 @@ def static_mismatch(base, cand: Candidate) -> tuple[float, float]:
 
 
 def candidate_model(base, cand: Candidate):
-    links = tuple(replace(link, Qi=np.array(q, float)) for link, q in zip(base.links, cand.qi()))
+    links = tuple(replace(link, Qi=np.array(q, float)) for link, q in zip(base.links, cand.qi(), strict=True))
     return replace(base, links=links, c0=np.array(cand.c0, float), sha256="candidate", path="(candidate)")
 
 
@@ -137,7 +139,6 @@ def run3_path(model, dt: float, horizon: float, law_fn=None):
     """Run 3 (sc_nullspace from phi1, l = 3, eps = 0.01) by RK4 as in harness.simulate:
     returns (t, phi rows, joint speed, max base rotation angle [rad])."""
     if law_fn is None:
-        from sc_teleop.symbolic.functions import Builder
 
         law_fn = Builder(model).law("sc_nullspace")
     S = np.array(S_PAPER)
@@ -193,7 +194,6 @@ def _pool_map(args: list, jobs: int, progress=None, label=""):
             if progress and (k + 1) % 50 == 0:
                 progress(f"  {label}{k + 1}/{len(args)}")
         return out
-    import multiprocessing as mp
 
     with mp.get_context("fork").Pool(jobs) as pool:
         for k, r in enumerate(pool.imap(_score_args, args, chunksize=4)):
@@ -299,7 +299,7 @@ def identify(base, qi1: str = "all", dt: float = 0.02, horizon: float = 5.0, top
     sens.append((f"dt = {final_dt / 2:g} s", (base, best, final_dt / 2, horizon)))
     sres = _pool_map([a for _, a in sens], jobs)
     return {"stage1": r1, "stage2": r2, "best": final, "reference": reference,
-            "sensitivity": [(lab, r) for (lab, _), r in zip(sens, sres)],
+            "sensitivity": [(lab, r) for (lab, _), r in zip(sens, sres, strict=True)],
             "elapsed": time.perf_counter() - t0, "dt": dt, "final_dt": final_dt, "horizon": horizon,
             "n_stage1": len(stage1), "n_stage2": len(stage2), "n_patterns": len(patterns),
             "n_pruned": len(patterns) - len(kept), "min_gap": min(p[2] for p in patterns),
@@ -348,14 +348,12 @@ def report(res: dict, base_name: str) -> str:
 
 
 def cmd_identify(args) -> int:
-    from sc_teleop.symbolic import load_model
-
     base = load_model(args.model)
     signs = None
     if args.signs:
         try:
             signs = [tuple(1 if ch == "+" else -1 for ch in pat) for pat in args.signs.split(",")]
-            if any(len(s) != base.n - 1 or not set(p) <= {"+", "-"} for s, p in zip(signs, args.signs.split(","))):
+            if any(len(s) != base.n - 1 or not set(p) <= {"+", "-"} for s, p in zip(signs, args.signs.split(","), strict=True)):
                 raise ValueError
         except ValueError:
             print(f"sc-teleop: error: --signs: expected patterns of {base.n - 1} '+'/'-', comma-separated",

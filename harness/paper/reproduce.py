@@ -15,12 +15,14 @@ import sys
 import time
 from pathlib import Path
 
+from sc_teleop.harness.build import BuildError
+from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.paper import claims as cl
 from sc_teleop.harness.paper import figures
 from sc_teleop.harness.paper.simulate import DEFAULT_DT, SimulationError, Trajectory, make_backend, simulate
-
-from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.paths import out_dir
+from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace
 
 OUT_SUB = "reproduce"
@@ -66,7 +68,6 @@ def cached_runs(model, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: f
 
 def measure_all(model, runs: dict, unit: dict) -> list[cl.Claim]:
     """C1-C8 for the cofactor reading, then C3, C4, C8 for the unit null-vector reading."""
-    from sc_teleop.symbolic.functions import Builder
 
     poses = Builder(model).body_poses()
     claims = cl.measure(runs, poses)
@@ -159,7 +160,6 @@ def write_report(path: Path, model, backend: str, dt: float, t_max: float, runs:
 
 def reproduce(out: Path, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: float = cl.T_MAX,
               model_path=None, csv: bool = True, quiet: bool = False) -> list[cl.Claim]:
-    from sc_teleop.symbolic import load_model
 
     progress = None if quiet else _progress
     t0 = time.perf_counter()
@@ -188,14 +188,12 @@ def cmd_reproduce(args) -> int:
     if not (args.dt > 0) or not (args.t_max > 0):
         print("sc-teleop: error: --dt and --t-max must be positive", file=sys.stderr)
         return 2
-    from sc_teleop.symbolic import load_model
 
     model = load_model(args.model)      # a ModelError becomes one line, exit 2, in codegen.cli
     if not has_nullspace(model.n):
         print(f"sc-teleop: error: {model.path}: links: reproduce needs n = {NULLSPACE_JOINTS} joints (the paper's runs use the "
               f"nullspace laws); model has n = {model.n}", file=sys.stderr)
         return 2
-    from sc_teleop.harness.build import BuildError
 
     try:
         if args.backend == "c":

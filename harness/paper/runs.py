@@ -41,12 +41,25 @@ from pathlib import Path
 
 import numpy as np
 
-from sc_teleop.harness.paper.simulate import (DEFAULT_DT, ELL_PAPER, EPS_PAPER, PHI1, STOP_STALLED, STOP_UNSTABLE, RunSpec,
-                              SimulationError, make_backend, simulate)
-
+from sc_teleop.harness.build import BuildError, check_generated
 from sc_teleop.harness.clib import Library, load_library
+from sc_teleop.harness.paper.simulate import (
+    DEFAULT_DT,
+    ELL_PAPER,
+    EPS_PAPER,
+    PHI1,
+    STOP_STALLED,
+    STOP_UNSTABLE,
+    RunSpec,
+    SimulationError,
+    make_backend,
+    simulate,
+)
 from sc_teleop.harness.paths import out_dir
+from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace
+
 START_SAMPLES = 400
 START_SEED = 0
 T_MAX = 500.0
@@ -109,8 +122,6 @@ def _closed_forms_at(builder):
 
 def experiment(model, phi0=None) -> tuple[np.ndarray, tuple, float, float, float]:
     """(phi0, S, l, eps, det(A(phi0))) for ``model`` (module docstring)."""
-    from sc_teleop.symbolic import load_model
-    from sc_teleop.symbolic.functions import Builder
 
     b = Builder(model)
     cf_at = _closed_forms_at(b)
@@ -213,10 +224,10 @@ def render(res: ModelRuns, command: str) -> str:
 
 
 def figure(res: ModelRuns, path: Path) -> None:
-    import matplotlib
+    import matplotlib  # noqa: PLC0415 (backend chosen first)
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # noqa: PLC0415 (backend chosen first)
 
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
     for law, tr in res.runs.items():
@@ -237,13 +248,10 @@ def figure(res: ModelRuns, path: Path) -> None:
 
 
 def cmd_runs(args) -> int:
-    from sc_teleop.symbolic import load_model
-
     model = load_model(args.model)
     lib = None
     if args.generated is not None:
-        from sc_teleop.harness.build import BuildError
-
+        check_generated(model, args.generated)      # before building: a mismatch is one line, exit 2
         try:
             lib = load_library(args.generated, model=model)
         except BuildError as e:

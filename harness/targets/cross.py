@@ -388,7 +388,7 @@ def build_m4(generated: str | Path | None = None, opts=OPT_LEVELS, jobs: int | N
         if progress:
             progress(f"cortex-m4 {opt}: compiling {len(srcs)} float sources in {odir}")
         with ThreadPoolExecutor(max_workers=jobs) as ex:
-            objs = dict(zip(srcs, ex.map(compile_one, srcs)))
+            objs = dict(zip(srcs, ex.map(compile_one, srcs), strict=True))
         api_obj = objs["sct_f_api.c"]
         su = {}
         for src in srcs:

@@ -16,6 +16,7 @@ Every number is computed from whatever ``generated/`` holds.
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import time
@@ -24,8 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
-from sc_teleop.harness.targets import cross
+from sc_teleop.codegen.emit import FunctionSpec
+from sc_teleop.harness import compare as hc
+from sc_teleop.harness.build import BuildError, check_generated, ensure_built
 from sc_teleop.harness.paths import report_path
+from sc_teleop.harness.targets import cross
+from sc_teleop.symbolic import load_model
 
 REPORT_NAME = "embedded.md"
 #: the embedded targets for sc_nullspace (Cortex-M4F, -O2): instructions per call, stack bytes
@@ -137,7 +142,6 @@ class CrossRow:
 
 def specs_from_harness(exe_cmd: list[str]):
     """FunctionSpecs from ``sct_harness --list`` (what the built code says about itself)."""
-    from sc_teleop.codegen.emit import FunctionSpec
 
     text = subprocess.run([*exe_cmd, "--list"], capture_output=True, text=True, check=True).stdout
     specs = []
@@ -156,7 +160,6 @@ def specs_from_harness(exe_cmd: list[str]):
 
 def _run_rows(cmd: list[str], name: str, precision: str, rows: np.ndarray,
               env: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
-    import os
 
     text = "\n".join(" ".join(repr(float(x)) for x in r) for r in rows) + "\n"
     r = subprocess.run([*cmd, "--precision", precision, name], input=text, capture_output=True, text=True,
@@ -174,10 +177,6 @@ def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: 
               progress=None, model=None) -> tuple[list[CrossRow], dict]:
     """The armhf harness under qemu-arm vs the x86-64 harness on the same rows, sampled for
     ``model`` (default: the default model), which ``generated`` must be emitted from."""
-    from sc_teleop.harness import compare as hc
-    from sc_teleop.symbolic import load_model
-
-    from sc_teleop.harness.build import check_generated, ensure_built
 
     model = load_model() if model is None else model
     check_generated(model, generated)
@@ -295,9 +294,6 @@ def cross_table(rows: list[CrossRow], meta: dict) -> str:
 # --- the command ------------------------------------------------------------------------------------
 
 def run(args) -> int:
-    from sc_teleop.harness.build import BuildError, check_generated
-    from sc_teleop.symbolic import load_model
-
     progress = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
     model = load_model(args.model)
     gen = check_generated(model, args.generated)
@@ -363,6 +359,7 @@ def register(subparsers) -> None:
     p.add_argument("--report", nargs="?", const="", default=None, metavar="FILE",
                    help=f"also write the tables as markdown (default file: ./out/reports/{REPORT_NAME})")
     p.add_argument("--require-targets", action="store_true",
-                   help=f"exit 1 unless {TARGET_FUNCTION} meets its targets at {TARGET_OPT} ({TARGET_INSNS} instructions, {TARGET_STACK} stack bytes)")
+                   help=f"exit 1 unless {TARGET_FUNCTION} meets its targets at {TARGET_OPT} "
+                        f"({TARGET_INSNS} instructions, {TARGET_STACK} stack bytes)")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
     p.set_defaults(func=run)
