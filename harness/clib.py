@@ -267,7 +267,7 @@ class Library:
         names = [n for n, _ in info.inputs]
         if len(args) > len(names):
             raise ValueError(f"{name}: {len(args)} inputs given, it takes {len(names)} ({', '.join(names)})")
-        given = dict(zip(names, args, strict=True))
+        given = dict(zip(names, args, strict=False))     # the rest come by keyword
         for k, v in kwargs.items():
             if k not in names:
                 raise ValueError(f"{name}: unknown input {k!r} (inputs: {', '.join(names)})")

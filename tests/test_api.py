@@ -187,7 +187,7 @@ def test_nonfinite_input_gives_the_status_and_zero_outputs(libs, rows, precision
 
 def test_a_library_of_another_model_is_refused_naming_both(model):
     other = dataclasses.replace(model, sha256="0" * 64)
-    with pytest.raises(BuildError, match=f"sha256 {model.sha256[:16]}, not from .*sha256 {'0' * 16}") as e:
+    with pytest.raises(BuildError, match=rf"sha256 {model.sha256[:16]}\)?, not from .*sha256 {'0' * 16}") as e:
         load_library(model=other)
     assert "\n" not in str(e.value)
     with pytest.raises(BuildError, match="panda"):

@@ -4,6 +4,7 @@ the precision the README states, on a small fixed-seed run, and the committed ta
 from __future__ import annotations
 
 import re
+from itertools import pairwise
 
 import casadi as ca
 import numpy as np
@@ -29,7 +30,7 @@ def test_bins_cover_twelve_decades_of_det_and_the_ctc_range():
     assert len(fa.DET_BINS) == 12
     assert fa.DET_BINS[0] == (1.0, 0.1)
     assert fa.DET_BINS[-1][1] == pytest.approx(1e-12)
-    for (hi, lo), (hi2, _) in zip(fa.DET_BINS, fa.DET_BINS[1:], strict=True):
+    for (hi, lo), (hi2, _) in pairwise(fa.DET_BINS):
         assert lo == pytest.approx(hi2) and hi / lo == pytest.approx(10.0)
     assert np.isinf(fa.CTC_BINS[0][0]) and fa.CTC_BINS[0][1] == 1.0
     assert fa.CTC_BINS[-1] == (1e-6, 1e-8)

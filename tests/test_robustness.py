@@ -21,6 +21,7 @@ or the model that raised the gain materially fails it. A regression of the clamp
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -88,7 +89,7 @@ def test_pinv_and_nullspace_exceed_any_bound_at_singular_points(bound):
 def test_pinv_and_nullspace_grow_without_bound_along_a_ray(bound):
     for rows, law in ((bound.ray, "pinv"), (bound.ray_alg, "nullspace")):
         g = [r[law] for _, r in rows]
-        assert all(b >= 5 * a for a, b in zip(g, g[1:], strict=True)), (law, g)        # ~10x per decade: 1/t
+        assert all(b >= 5 * a for a, b in pairwise(g)), (law, g)        # ~10x per decade: 1/t
         assert g[-1] >= 1e6 * BOUND["sc_pinv"]
         for _, r in rows:
             assert r["sc_pinv"] <= BOUND["sc_pinv"] and r["sc_nullspace"] <= BOUND["sc_nullspace"]
