@@ -45,6 +45,7 @@ TOOLS = {
     "eigen": (_have_eigen, EIGEN_INSTALL),
     "pinocchio": (lambda: find_spec("pinocchio") is not None, "pip install pin"),
     "sc-teleop": (lambda: shutil.which("sc-teleop") is not None, "pip install -e ."),
+    "ruff": (lambda: find_spec("ruff") is not None, "pip install ruff"),
 }
 
 
