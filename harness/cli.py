@@ -79,7 +79,7 @@ def cmd_build(args) -> int:
         exe = build(sanitize=args.sanitize, generated=args.generated, quiet=not args.verbose)
     except BuildError as e:
         return _fail(str(e))
-    print(f"built {exe} ({time.perf_counter() - t0:.1f} s)")
+    print(f"built {exe.parent}: {exe.name}, libsct_shared.so, teleop_loop ({time.perf_counter() - t0:.1f} s)")
     return 0
 
 
