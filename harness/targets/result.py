@@ -1,0 +1,38 @@
+"""One row of the target matrix (``sc-teleop targets``): the generated C built for one
+target and precision, run on the compare's input sets, and compared with the x86-64 build."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class TargetResult:
+    """What one target measured.
+
+    ``identical`` of ``total`` output values (samples x outputs, every function) equal the
+    x86-64 build's bit for bit; ``max_rel_err`` is the worst difference of the others in
+    units of the output's typical size (harness.compare's measure), 0 when all are equal.
+    ``insns_per_call`` (function -> executed instructions per call, where the target can
+    count them), ``stack`` (worst stack of a call, bytes) and ``flash`` (code + data of the
+    library as linked, bytes) are None where they do not apply. ``note`` says why a target
+    was not run (a missing toolchain: the install command) or what it ran on."""
+
+    target: str                 # e.g. "mps2-an386 (Cortex-M4F)", "powerpc (qemu-ppc)"
+    isa: str                    # e.g. "ARMv7E-M Thumb-2, FPv4-SP", "PowerPC 32"
+    endianness: str             # "little" or "big"
+    precision: str              # "double" or "float"
+    functions: tuple[str, ...]
+    identical: int
+    total: int
+    max_rel_err: float
+    insns_per_call: dict[str, float] | None = None
+    stack: int | None = None
+    flash: int | None = None
+    note: str = ""
+    ran: bool = True
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def bit_identical(self) -> bool:
+        return self.ran and self.total > 0 and self.identical == self.total
