@@ -127,8 +127,13 @@ def pinocchio_prefix() -> Path:
     raise BenchError("Pinocchio's C++ headers not found: install the `pin` wheel (pip install pin)")
 
 
-def eigen_include() -> Path:
-    """The folder holding ``Eigen/Core``: the cmeel prefix of the pip wheels first, then Debian's."""
+def eigen_include(given: str | Path | None = None) -> Path:
+    """The folder holding ``Eigen/Core``: ``given`` (``bench --eigen DIR``), else the cmeel
+    prefix of the pip wheels (cmeel-eigen, the test extra), else Debian's."""
+    if given is not None:
+        if not (Path(given) / "Eigen" / "Core").exists():
+            raise BenchError(f"--eigen {given}: no Eigen/Core there")
+        return Path(given)
     candidates = []
     try:
         import cmeel  # noqa: F401, PLC0415
@@ -142,13 +147,9 @@ def eigen_include() -> Path:
     raise BenchError(f"Eigen's headers not found: {EIGEN_INSTALL}")
 
 
-def check_eigen() -> None:
-    eigen_include()
-
-
-def _eigen_version() -> str:
+def _eigen_version(eigen: Path) -> str:
     try:
-        text = (eigen_include() / "Eigen" / "src" / "Core" / "util" / "Macros.h").read_text()
+        text = (eigen / "Eigen" / "src" / "Core" / "util" / "Macros.h").read_text()
         v = [re.search(rf"#define EIGEN_{k}_VERSION (\d+)", text).group(1) for k in ("WORLD", "MAJOR", "MINOR")]
         return ".".join(v)
     except (OSError, AttributeError, BenchError):
@@ -184,7 +185,7 @@ def cpu_info() -> str:
     return f"{cpu} ({ncpu} logical CPUs{''.join(', ' + x for x in simd)}; -march=native is {march})"
 
 
-def machine_info() -> dict[str, str]:
+def machine_info(eigen: Path) -> dict[str, str]:
     def first_line(cmd):
         try:
             return subprocess.run(cmd, capture_output=True, text=True).stdout.splitlines()[0].strip()
@@ -203,7 +204,7 @@ def machine_info() -> dict[str, str]:
         "cc": first_line([os.environ.get("CC", "cc"), "--version"]),
         "cxx": first_line([os.environ.get("CXX", "c++"), "--version"]),
         "versions": (f"Python {platform.python_version()}, CasADi {casadi.__version__}, numpy {np.__version__}, "
-                     f"Pinocchio {pin_version}, Eigen {_eigen_version()}"),
+                     f"Pinocchio {pin_version}, Eigen {_eigen_version(eigen)} ({eigen})"),
     }
 
 
@@ -257,17 +258,19 @@ def _fresh_dir(bdir: Path, stamp: str) -> Path:
     return bdir
 
 
-def build(tag: str, flags: str, targets: list[str], jobs: int, gen: Path = GENERATED, prefix: str = "") -> Path:
+def build(tag: str, flags: str, targets: list[str], jobs: int, gen: Path = GENERATED, prefix: str = "",
+          eigen: Path | None = None) -> Path:
     """The benchmark programs of flag set ``tag`` against ``gen`` in build/bench-<prefix><tag>;
     the Pinocchio object (independent of the generated code, a minute to compile) is shared
     by every model in build/bench-pin-<tag>."""
     if shutil.which("make") is None:
         raise BenchError("make not found on PATH")
-    tools = f"{flags}\n{os.environ.get('CC', 'cc')}\n{os.environ.get('CXX', 'c++')}\n{cpu_info()}\n"
+    eigen = eigen_include(eigen)
+    tools = f"{flags}\n{os.environ.get('CC', 'cc')}\n{os.environ.get('CXX', 'c++')}\n{cpu_info()}\n{eigen}\n"
     bdir = _fresh_dir(cache_root() / f"bench-{prefix}{tag}", tools + f"{gen}\n")
     pin_dir = _fresh_dir(cache_root() / f"bench-pin-{tag}", tools)
     cmd = ["make", "-C", str(BENCH_SRC), f"-j{jobs}", f"BUILD={bdir}", f"OPT={flags}", f"GEN={gen}",
-           f"EIGEN_INC={eigen_include()}", f"CC={os.environ.get('CC', 'cc')}", f"CXX={os.environ.get('CXX', 'c++')}",
+           f"EIGEN_INC={eigen}", f"CC={os.environ.get('CC', 'cc')}", f"CXX={os.environ.get('CXX', 'c++')}",
            f"PIN_OBJ={pin_dir / 'pin_baseline.o'}"]
     if any("pin" in t for t in targets):
         cmd.append(f"PIN_PREFIX={pinocchio_prefix()}")
@@ -448,7 +451,8 @@ def regen_compile(jobs: int, model=None, gen_dir: Path = GENERATED) -> dict[str,
 
 
 def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print,
-              model_file: str | Path | None = None, generated: str | Path | None = None) -> Results:
+              model_file: str | Path | None = None, generated: str | Path | None = None,
+              eigen: str | Path | None = None) -> Results:
     """The whole benchmark for ``model_file`` (default models/rrc7.toml) and the C in
     ``generated`` (default generated/; for another model the folder
     `sc-teleop generate --model ... --out DIR` wrote). The Pinocchio + Eigen baseline is
@@ -458,13 +462,13 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print,
     gen = Path(generated).resolve() if generated is not None else GENERATED
     if not (gen / "Makefile").exists():
         raise BenchError(f"{gen}: no generated sources (run `sc-teleop generate`)")
-    check_eigen()
+    eigen = eigen_include(eigen)
     pin_prefix = pinocchio_prefix()
     jobs = max(2, os.cpu_count() or 2)
     n_inputs = N_INPUTS_QUICK if quick else N_INPUTS
     repeats = repeats or (REPEATS_QUICK if quick else REPEATS)
     min_ms = MIN_MS_QUICK if quick else MIN_MS
-    res = Results(info=machine_info(), quick=quick, n_inputs=n_inputs, repeats=repeats, min_ms=min_ms)
+    res = Results(info=machine_info(eigen), quick=quick, n_inputs=n_inputs, repeats=repeats, min_ms=min_ms)
     res.info["load"] = _loadavg()
     res.info["pin_prefix"] = str(pin_prefix)
 
@@ -487,7 +491,7 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print,
         targets = ["sct_bench"] + (["sct_pin_bench"] if with_pin and (tag == "native" or not quick) else [])
         progress(f"building {cache_root() / ('bench-' + tag_prefix + tag)} ({flags}): {', '.join(targets)}")
         t0 = time.perf_counter()
-        builds[tag] = (build(tag, flags, targets, jobs, gen, tag_prefix), targets)
+        builds[tag] = (build(tag, flags, targets, jobs, gen, tag_prefix, eigen), targets)
         progress(f"  ({time.perf_counter() - t0:.0f} s)")
 
     c_funcs = list_functions(builds["native"][0] / "sct_bench")
@@ -754,13 +758,14 @@ def cmd_bench(args) -> int:
 
     try:
         res = run_bench(args.repeats, args.quick, seed=args.seed, progress=progress,
-                        model_file=args.model, generated=args.generated)
+                        model_file=args.model, generated=args.generated, eigen=args.eigen)
     except BenchError as e:
         print(f"sc-teleop: bench: {e}", file=sys.stderr)
         return 1
     res.command = "sc-teleop bench" + (" --quick" if args.quick else "") + \
         (f" --repeats {args.repeats}" if args.repeats else "") + \
-        (f" --model {args.model} --generated {args.generated}" if args.model else "")
+        (f" --model {args.model} --generated {args.generated}" if args.model else "") + \
+        (f" --eigen {args.eigen}" if args.eigen else "")
     table = render(res)
     print(f"CPU: {res.info['cpu']}; {res.info['cc']}; {res.info['versions']}; load {res.info['load']}")
     print(table)
@@ -785,6 +790,8 @@ def register(subparsers) -> None:
                    help="smoke mode: few inputs and iterations; writes a report only with --out")
     p.add_argument("--out", default=None, help="report file (default ./out/reports/bench.md, bench_<model>.md for --model)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random inputs")
+    p.add_argument("--eigen", default=None, metavar="DIR",
+                   help="Eigen headers for the Pinocchio baseline (default: the cmeel-eigen wheel's, else /usr/include/eigen3)")
     p.add_argument("--model", default=None,
                    help="TOML model file (default: models/rrc7.toml)")
     p.add_argument("--generated", default=None, help="generated folder of --model (`generate --model M --out DIR`)")
