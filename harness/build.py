@@ -28,12 +28,14 @@ def generated_dir(generated: str | Path | None = None) -> Path:
 
 
 def build_dir(sanitize: bool = False, generated: str | Path | None = None) -> Path:
-    """The build folder for these sources: the same sources give the same folder."""
+    """The build folder for these sources: the same files in the same folders give the same
+    build folder (reused), other contents or another place another one."""
     kind = "harness-asan" if sanitize else "harness"
     gen = generated_dir(generated)
     if not gen.is_dir():
         raise BuildError(f"{gen}: no such folder (run `sc-teleop generate --out {gen}` first)")
-    return cache_dir(kind, tree_hash(gen, C_SOURCES, f"sanitize={sanitize}"))
+    # the folders themselves too: CMake binds a build folder to its source paths
+    return cache_dir(kind, tree_hash(gen, C_SOURCES, f"sanitize={sanitize}", str(gen), str(C_SOURCES)))
 
 
 def harness_path(sanitize: bool = False, generated: str | Path | None = None) -> Path:
