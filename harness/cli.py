@@ -170,7 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
 #: Modules that add subcommands: each has register(subparsers); a module may also define
 #: main_job_step() -> int, run by `sc-teleop all` after compare.
 PLUGINS = ("sc_teleop.harness.paper.reproduce", "sc_teleop.harness.paper.runs", "sc_teleop.harness.paper.identify",
-           "sc_teleop.harness.targets.embedded", "sc_teleop.harness.bench.benchmark",
+           "sc_teleop.harness.targets.embedded", "sc_teleop.harness.targets.matrix", "sc_teleop.harness.bench.benchmark",
            "sc_teleop.harness.checks.robustness", "sc_teleop.harness.checks.float_accuracy", "sc_teleop.harness.import_urdf")
 
 

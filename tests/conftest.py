@@ -41,6 +41,8 @@ def _have_eigen() -> bool:
 TOOLS = {
     "arm-none-eabi": (cross.have_m4, f"apt-get install {cross.APT_M4}"),
     "qemu-arm": (cross.have_linux_qemu, f"apt-get install {cross.APT_LINUX}"),
+    # the other Linux targets, by their qemu-user binary (cross.LINUX_TARGETS)
+    **{t.qemu: (t.available, f"apt-get install {t.apt}") for t in cross.LINUX_TARGETS if t is not cross.ARMHF},
     "g++": (lambda: shutil.which(os.environ.get("CXX", "c++")) is not None, "apt-get install g++"),
     "eigen": (_have_eigen, EIGEN_INSTALL),
     "pinocchio": (lambda: find_spec("pinocchio") is not None, "pip install pin"),
