@@ -11,6 +11,7 @@ bit-identical, or a target could not run (its note names the install command).
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -36,9 +37,9 @@ def near_count(samples: int) -> int:
 def firmware_rows(generated=None, model=None, samples: int = 200, near: int = NEAR_MIN, seed: int = 0,
                   progress=None) -> list[TargetResult]:
     """The bare-metal boards' rows (Cortex-M4F float; Cortex-M7 double and float)."""
-    # harness.targets.firmware is connected at merge (its module joins this one's imports)
-    from sc_teleop.harness.targets import firmware  # noqa: PLC0415
-
+    # CONNECTED AT MERGE: harness/targets/firmware.py is written on another branch; when it
+    # is merged this becomes `from sc_teleop.harness.targets import firmware` at the module top
+    firmware = importlib.import_module("sc_teleop.harness.targets.firmware")
     return firmware.run_boards(generated=generated, model=model, samples=samples, near=near, seed=seed,
                                progress=progress)
 
