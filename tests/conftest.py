@@ -41,6 +41,7 @@ def _have_eigen() -> bool:
 TOOLS = {
     "arm-none-eabi": (cross.have_m4, f"apt-get install {cross.APT_M4}"),
     "qemu-arm": (cross.have_linux_qemu, f"apt-get install {cross.APT_LINUX}"),
+    "qemu-system-arm": (lambda: shutil.which("qemu-system-arm") is not None, "apt-get install qemu-system-arm"),
     "g++": (lambda: shutil.which(os.environ.get("CXX", "c++")) is not None, "apt-get install g++"),
     "eigen": (_have_eigen, EIGEN_INSTALL),
     "pinocchio": (lambda: find_spec("pinocchio") is not None, "pip install pin"),
@@ -64,6 +65,8 @@ def require(*tools: str) -> None:
 def pytest_configure(config):
     config.addinivalue_line("markers", "requires(*tools): skip unless the tools (conftest.TOOLS) are installed; "
                                        f"fail instead under {REQUIRE_ALL}=1")
+    config.addinivalue_line("markers", "float_trig: asserts float bits that depend on the generated float C computing "
+                                       "sin and cos by arithmetic (not the platform libm's sinf/cosf)")
 
 
 @pytest.hookimpl(tryfirst=True)

@@ -57,7 +57,8 @@ def test_wheel_installs_one_top_level_package(wheel_env):
     assert tops == {"sc_teleop"} and top_level == ["sc_teleop"]
     for data in ("sc_teleop/models/rrc7.toml", "sc_teleop/generated/sc_teleop.h", "sc_teleop/generated/CMakeLists.txt",
                  "sc_teleop/harness/c/sct_harness.c", "sc_teleop/harness/c/CMakeLists.txt",
-                 "sc_teleop/harness/bench/sct_bench.c", "sc_teleop/symbolic/MATH.md"):
+                 "sc_teleop/harness/bench/sct_bench.c", "sc_teleop/symbolic/MATH.md",
+                 "sc_teleop/harness/targets/firmware/fw_main.c", "sc_teleop/harness/targets/firmware/mps2.ld"):
         assert data in names, f"{data} is not in the wheel"
     assert not any(n.startswith("sc_teleop/tests/") for n in names)
 
