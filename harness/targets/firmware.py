@@ -183,8 +183,11 @@ def build_objects(gen: Path, board: Board, precision: str, count_rows: int = COU
 
         def cc(job):
             src, obj, extra = job
-            _run([gcc, *flags, *extra, "-I", str(gen), "-I", str(FIRMWARE_SOURCES), "-c", str(src), "-o", str(obj)],
+            tmp = obj.with_name(f"{obj.stem}.tmp{os.getpid()}.o")     # its .su: <stem>.tmp<pid>.su
+            _run([gcc, *flags, *extra, "-I", str(gen), "-I", str(FIRMWARE_SOURCES), "-c", str(src), "-o", str(tmp)],
                  cwd=objs)
+            tmp.with_suffix(".su").replace(obj.with_suffix(".su"))
+            tmp.replace(obj)
 
         with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as ex:
             list(ex.map(cc, jobs))
@@ -216,21 +219,28 @@ def inputs_source(rows: dict[int, np.ndarray], precision: str) -> str:
 def link_images(objs: Objects, board: Board, precision: str, source: str) -> tuple[Path, Path]:
     """The value image and the counting image for these inputs (cached by their hash)."""
     gcc = cross.tool(TRIPLE, "gcc")
-    run = objs.folder / f"inputs-{_hash(source)}"
+    run = objs.folder / "runs" / f"inputs-{_hash(source)}"
     elf, count_elf = run / "fw.elf", run / "fw_count.elf"
     if elf.exists() and count_elf.exists():
+        os.utime(run)
         return elf, count_elf
     run.mkdir(parents=True, exist_ok=True)
-    (run / "fw_inputs.c").write_text(source)
-    inputs_o = run / "fw_inputs.o"
-    _run([gcc, *board.cpu, *CFLAGS, *_defines(precision), "-I", str(FIRMWARE_SOURCES), "-c", str(run / "fw_inputs.c"),
+    src = run / f"fw_inputs.{os.getpid()}.c"
+    src.write_text(source)
+    inputs_o = src.with_suffix(".o")
+    _run([gcc, *board.cpu, *CFLAGS, *_defines(precision), "-I", str(FIRMWARE_SOURCES), "-c", str(src),
           "-o", str(inputs_o)], cwd=run)
+    src.replace(run / "fw_inputs.c")
     common = [str(objs.firmware["fw_startup"]), str(objs.firmware["fw_semihost"]), str(inputs_o), *map(str, objs.library)]
     for out, main in ((elf, "fw_main"), (count_elf, "fw_main_count")):
-        tmp = out.with_suffix(".tmp")
+        tmp = out.with_suffix(f".tmp{os.getpid()}")
         _run([gcc, *board.cpu, "-O2", *LDFLAGS, "-T", str(FIRMWARE_SOURCES / "mps2.ld"), f"-Wl,-Map,{out.with_suffix('.map')}",
               str(objs.firmware[main]), *common, "-lm", "-o", str(tmp)], cwd=run)
         tmp.replace(out)
+    inputs_o.unlink()
+    for f in run.glob("*.su"):
+        f.unlink()
+    prune(f"firmware/{objs.folder.name}/runs")
     return elf, count_elf
 
 
@@ -414,7 +424,7 @@ def run_image(gen: Path, model: Model, board: Board, precision: str, smp: hc.Sam
     if count_insns:
         if progress:
             progress(f"{label}: counting executed instructions on {min(count_rows, len(smp))} rows per function")
-        trace = count_elf.with_suffix(".trace")
+        trace = count_elf.with_suffix(f".{os.getpid()}.trace")
         try:
             _run(qemu_command(board, count_elf, trace), timeout=QEMU_TIMEOUT)
             counts = count_calls(trace, symbol_ranges(count_elf))
