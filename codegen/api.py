@@ -11,12 +11,12 @@ from sc_teleop.symbolic.model import Model
 from . import VERSION
 from .spec import FUNCTION_DOC, INPUT_DOC, OUTPUT_DOC, QUAT_TOL_C, STATUS
 
-#: lanes of one block of the double trig loop (sct_d_trig)
+#: lanes of one block of the trig loops (sct_d_trig, sct_f_trig)
 TRIG_BLOCK = 4
 
 
 def trig_blocks(n: int) -> list[int]:
-    """First joint of each block of TRIG_BLOCK angles that sct_d_trig evaluates: 0, 4, ...
+    """First joint of each block of TRIG_BLOCK angles that sct_<p>_trig evaluates: 0, 4, ...
     and a last block ending at joint n (overlapping the one before it when 4 does not divide
     n; n >= 6). Each block reads phi and writes c, s in place: no copy into a padded array,
     whose scalar stores a vector load could not take from the store buffer."""
@@ -58,42 +58,58 @@ def _finite_expr(arrays: list[tuple[str, int, bool]], lit: str) -> str:
     return f"(({total}) - ({total}) == 0.0{lit} || ({' && '.join(exact)}))"
 
 
-def _trig_c(model: Model, R: str) -> list[str]:
-    """sct_d_trig: cos and sin of the joint angles by symbolic/trig.py's steps."""
+#: the fast blocks' claim in each precision (measured by tests/test_trig.py)
+_FAST_CLAIM = {
+    "double": "(the reduction is exact and |r| <= pi/4 + 1.6e-10 < 0.7854; tests/test_trig.py) and",
+    "float": "(k P1, k P2 and their differences are exact and |r| is below the r clamp; tests/test_trig.py) and",
+}
 
-    fast = trig.fast_steps()
+
+def _trig_c(model: Model, R: str, precision: str = "double") -> list[str]:
+    """sct_<p>_trig: cos and sin of the joint angles by symbolic/trig.py's steps for
+    ``precision`` (trig.TABLES)."""
+
+    table = trig.TABLES[precision]
+    p = "d" if precision == "double" else "f"
+    fast = table.fast_steps()
     blocks = trig_blocks(model.n)
+    interp = ("CasADi's evaluation of\n   symbolic/'s functions" if precision == "double"
+              else "trig.sincos_np's float\n   evaluation of trig.STEPS_F")
+    if precision == "double":
+        in_fast = f"fabs(phi[i]) <= {table.fast_limit!r}"
+    else:   # comparisons, not fabsf (a library call under -ffreestanding); false for a NaN
+        lim = table.literal(table.fast_limit)
+        in_fast = f"(phi[i] <= {lim}) & (phi[i] >= -{lim})"
     out = [
         "/* cos and sin of the joint angles (c, s: SCT_N values each): the steps of",
-        "   symbolic/trig.py, the same operations in the same order as CasADi's evaluation of",
-        "   symbolic/'s functions, so the results agree bit for bit; in blocks of",
+        f"   symbolic/trig.py, the same operations in the same order as {interp}, so the results agree bit for bit; in blocks of",
         f"   {TRIG_BLOCK} joints (first joints {', '.join(map(str, blocks))}; an overlap computes a joint twice, to the",
-        "   same value) that compilers vectorize. For |phi_i| <= " + f"{trig.FAST_LIMIT:g} the clamps are exact no-ops",
-        "   (the reduction is exact and |r| <= pi/4 + 1.6e-10 < 0.7854; tests/test_trig.py) and",
-        "   the fast blocks leave them out; otherwise all steps run. They need IEEE double",
+        "   same value) that compilers vectorize. For |phi_i| <= " + f"{table.fast_limit:g} the clamps are exact no-ops",
+        "   " + _FAST_CLAIM[precision],
+        "   the fast blocks leave them out; otherwise all steps run. They need IEEE " + precision,
         "   arithmetic as written: no -ffast-math, no contraction to fused multiply-adds",
         "   (-std=c99 turns it off), no excess precision. */",
         "#if defined(__FAST_MATH__)",
         '#error "generated/ needs IEEE arithmetic: build it without -ffast-math"',
         "#endif",
         "#if defined(FLT_EVAL_METHOD) && FLT_EVAL_METHOD != 0",
-        '#error "generated/ needs double arithmetic without excess precision (FLT_EVAL_METHOD 0)"',
+        f'#error "generated/ needs {precision} arithmetic without excess precision (FLT_EVAL_METHOD 0)"',
         "#endif",
-        f"void sct_d_trig(const {R} *restrict phi, {R} *restrict c, {R} *restrict s);",
-        f"void sct_d_trig(const {R} *restrict phi, {R} *restrict c, {R} *restrict s)",
+        f"void sct_{p}_trig(const {R} *restrict phi, {R} *restrict c, {R} *restrict s);",
+        f"void sct_{p}_trig(const {R} *restrict phi, {R} *restrict c, {R} *restrict s)",
         "{",
         "    int i, fast = 1;",
         "    for (i = 0; i < SCT_N; ++i) {",
-        f"        fast &= fabs(phi[i]) <= {trig.FAST_LIMIT!r};",
+        f"        fast &= {in_fast};",
         "    }",
         "    if (fast) {",
     ]
     for b in blocks:
         out += [f"        for (i = {b}; i < {b + TRIG_BLOCK}; ++i) {{"]
-        out += trig.c_loop(R, "            ", steps=fast)
+        out += trig.c_loop(R, "            ", steps=fast, table=table)
         out += ["        }"]
     out += ["    } else {", "        for (i = 0; i < SCT_N; ++i) {"]
-    out += trig.c_loop(R, "            ")
+    out += trig.c_loop(R, "            ", table=table)
     out += ["        }", "    }", "}", ""]
     return out
 
@@ -231,8 +247,7 @@ def render_api_c(model: Model, specs, p: str, precision: str) -> str:
     for spec in specs:
         out.append(f"int sct_{p}_{spec.name}_raw(const {R} **arg, {R} **res, int *iw, {R} *w, int mem);")
     out += [""]
-    if p == "d":
-        out += _trig_c(model, R)
+    out += _trig_c(model, R, precision)
     out += [
         "/* the sum of x[0..k-1] (the fast path of the finiteness tests, see the wrappers) */",
         f"static {R} sum_of(const {R} *x, int k)",
@@ -412,7 +427,7 @@ if(NOT CMAKE_SYSTEM_NAME STREQUAL "Generic")
   set_target_properties(sc_teleop PROPERTIES POSITION_INDEPENDENT_CODE ON)
 endif()
 if(NOT MSVC)
-  target_link_libraries(sc_teleop PUBLIC m)   # sinf, cosf, sqrtf, ... (newlib's libm on bare metal)
+  target_link_libraries(sc_teleop PUBLIC m)   # sqrt, sqrtf, fabs, fabsf (newlib's libm on bare metal)
 endif()
 
 # The warning set the generated code is held to (CI builds with it).

@@ -6,7 +6,8 @@ Layout of the output folder (``generated/`` for the default model)::
     sct_d_<fn>.c           CasADi code of <fn>, double, with cos and sin of phi as inputs
                            (entry sct_d_<fn>_core), and raw_entry's sct_d_<fn>_raw, which
                            computes them with sct_d_trig (symbolic/trig.py) and calls it
-    sct_f_<fn>.c           CasADi code of <fn>, float, with cosf/sinf (raw entry sct_f_<fn>_raw)
+    sct_f_<fn>.c           the same in float (sct_f_<fn>_core, sct_f_<fn>_raw, sct_f_trig:
+                           symbolic/trig.py's single-precision steps)
     sct_d_api.c            checked wrappers sct_d_<fn>(), generic sct_d_call()
     sct_f_api.c            the same in float
     sct_info.c             function table (names, sizes) shared by both precisions
@@ -18,8 +19,8 @@ Post-processing of CasADi's output (the emitter's job, not the compiler flags'):
 
 * float: CasADi writes double literals (``2.9999999999999999e-01``, ``1.``) and calls the
   double math functions. Each literal is rounded to the nearest float and written with a
-  ``f`` suffix (``%.9g`` round-trips a float exactly); ``sin, cos, sqrt, fabs, fmax`` become
-  ``sinf, cosf, sqrtf, fabsf, fmaxf``. The value of every constant is then the float
+  ``f`` suffix (``%.9g`` round-trips a float exactly); ``sqrt, fabs, fmax`` become
+  ``sqrtf, fabsf, fmaxf`` (the graph has no sin or cos: they are its inputs). The value of every constant is then the float
   rounding of the double one, which is what a float evaluation of the same math means.
 * both: the statements of CasADi's functions are re-ordered by codegen.schedule (the same
   operations, bit for bit the same results, an order chosen for register pressure and
@@ -170,27 +171,28 @@ def generate_raw(flat: ca.Function, cname: str, precision: str, entry: str = "_r
         return (Path(tmp) / (cname + ".c")).read_text()
 
 
-def raw_entry(model: Model, spec: FunctionSpec, cname: str) -> str:
-    """``cname``_raw for the double C: the public signature (phi as input), the trig loop
-    ``sct_d_trig`` (sct_d_api.c, symbolic/trig.py's steps), then the CasADi code of the
+def raw_entry(model: Model, spec: FunctionSpec, cname: str, p: str) -> str:
+    """``cname``_raw for precision ``p``: the public signature (phi as input), the trig loop
+    ``sct_<p>_trig`` (sct_<p>_api.c, symbolic/trig.py's steps), then the CasADi code of the
     "core" graph (cos phi, sin phi as inputs) emitted above it."""
     n = model.n
     k = len(spec.inputs)
     args = ["arg[0]", "cs", f"cs + {n}"] + [f"arg[{i}]" for i in range(2, k)]
+    what = ("(what CasADi evaluates for symbolic/'s functions, bit\n   for bit)" if p == "d"
+            else "(STEPS_F: what trig.sincos_np evaluates in float, bit\n   for bit)")
     lines = [
         "",
-        "/* The public function: cos and sin of the joint angles (arg[1]) by sct_d_trig, the",
-        "   arithmetic of symbolic/trig.py (what CasADi evaluates for symbolic/'s functions, bit",
-        "   for bit), then the code above.",
-        "   sct_d_trig is defined in sct_d_api.c (with restrict-qualified parameters, which do",
+        f"/* The public function: cos and sin of the joint angles (arg[1]) by sct_{p}_trig, the",
+        f"   arithmetic of symbolic/trig.py {what}, then the code above.",
+        f"   sct_{p}_trig is defined in sct_{p}_api.c (with restrict-qualified parameters, which do",
         "   not change its type). */",
-        "void sct_d_trig(const casadi_real *phi, casadi_real *c, casadi_real *s);",
+        f"void sct_{p}_trig(const casadi_real *phi, casadi_real *c, casadi_real *s);",
         f"CASADI_SYMBOL_EXPORT int {cname}_raw(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
         "casadi_real* w, int mem) {",
         f"  static const casadi_real zeros[{n}] = {{0}};",
         f"  casadi_real cs[{2 * n}];",
         f"  const casadi_real* a[{k + 1}];",
-        f"  sct_d_trig(arg[1] ? arg[1] : zeros, cs, cs + {n});",
+        f"  sct_{p}_trig(arg[1] ? arg[1] : zeros, cs, cs + {n});",
     ]
     lines += [f"  a[{i}] = {a};" for i, a in enumerate(args)]
     lines += ["  return casadi_f0(a, res, iw, w, mem);", "}", ""]
@@ -202,26 +204,21 @@ def emit(model: Model, out_dir: str | Path, progress=None) -> list[Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     specs, flat = flat_functions(model)
-    # double: the graph with cos, sin of the joint angles as inputs, behind the trig loop
-    # (symbolic/trig.py) of raw_entry; float: the graph with CasADi's cos and sin (cosf, sinf)
-    sources = {"d": flat_functions(model, trig="core")[1], "f": flat_functions(model, trig="libm")[1]}
+    # both precisions: the graph with cos, sin of the joint angles as inputs, behind the
+    # trig loop (symbolic/trig.py's table of that precision) of raw_entry
+    core = flat_functions(model, trig="core")[1]
     files: dict[str, str] = {}
     for p, precision in PRECISIONS.items():
         for spec in specs:
             cname = f"sct_{p}_{spec.name}"
             if progress:
                 progress(f"{cname}.c")
-            f = sources[p][spec.name]
-            if p == "d":
-                raw = schedule_file(postprocess(generate_raw(f, cname, precision, "_core"), precision))
-                close = '\n#ifdef __cplusplus\n} /* extern "C" */\n#endif\n'
-                if raw.count(close) != 1:
-                    raise RuntimeError(f"{cname}: CasADi's closing extern \"C\" block not found")
-                raw = raw.replace(close, raw_entry(model, spec, cname) + close)   # inside it: C linkage
-                what = f"{spec.name} ({precision}), CasADi SX code (cos, sin of phi as inputs) and its entry"
-            else:
-                raw = schedule_file(postprocess(generate_raw(f, cname, precision), precision))
-                what = f"{spec.name} ({precision}), CasADi SX code"
+            raw = schedule_file(postprocess(generate_raw(core[spec.name], cname, precision, "_core"), precision))
+            close = '\n#ifdef __cplusplus\n} /* extern "C" */\n#endif\n'
+            if raw.count(close) != 1:
+                raise RuntimeError(f"{cname}: CasADi's closing extern \"C\" block not found")
+            raw = raw.replace(close, raw_entry(model, spec, cname, p) + close)   # inside it: C linkage
+            what = f"{spec.name} ({precision}), CasADi SX code (cos, sin of phi as inputs) and its entry"
             files[f"{cname}.c"] = banner(model, what) + raw
         files[f"sct_{p}_api.c"] = banner(model, f"checked C API ({precision})") + render_api_c(model, specs, p, precision)
     files["sct_info.c"] = banner(model, "function table") + render_info_c(specs)

@@ -50,7 +50,7 @@ if(NOT CMAKE_SYSTEM_NAME STREQUAL "Generic")
   set_target_properties(sc_teleop PROPERTIES POSITION_INDEPENDENT_CODE ON)
 endif()
 if(NOT MSVC)
-  target_link_libraries(sc_teleop PUBLIC m)   # sinf, cosf, sqrtf, ... (newlib's libm on bare metal)
+  target_link_libraries(sc_teleop PUBLIC m)   # sqrt, sqrtf, fabs, fabsf (newlib's libm on bare metal)
 endif()
 
 # The warning set the generated code is held to (CI builds with it).

@@ -70,10 +70,11 @@ class Builder:
     """Builds every symbolic quantity once for a model; ``functions()`` wraps them.
 
     ``trig`` (TRIG_MODES) selects how cos(phi_i), sin(phi_i) enter: "sx", the public
-    functions (the arithmetic of symbolic/trig.py, which the double C evaluates in a
-    vectorizable loop); "libm", CasADi's cos and sin (the single-precision C, which calls
-    cosf and sinf); "core", the same graph with inputs (quat, cphi, sphi) in place of phi,
-    from which codegen emits the double C that follows its trig loop. Every mode builds
+    functions (the arithmetic of symbolic/trig.py's double steps, which the double C
+    evaluates in a vectorizable loop); "libm", CasADi's cos and sin (for C emitted straight
+    from a graph with phi as input, as harness/checks/float_accuracy's float prototypes);
+    "core", the same graph with inputs (quat, cphi, sphi) in place of phi, from which
+    codegen emits the C of both precisions that follows their trig loops. Every mode builds
     the identical graph below the trig values."""
 
     def __init__(self, model: Model, trig: str = "sx"):

@@ -79,7 +79,7 @@ def _rz_sym(c, s) -> ca.SX:
 def joint_trig(phi: ca.SX, trig: str) -> tuple[list, list]:
     """(cos phi_i, sin phi_i) for every joint: ``trig`` = "sx", the arithmetic of
     symbolic/trig.py (what the double-precision C evaluates, bit for bit), or "libm",
-    CasADi's cos and sin (what the single-precision C calls, cosf and sinf)."""
+    CasADi's cos and sin (cos, sin or cosf, sinf in C emitted from the graph)."""
     n = phi.shape[0]
     if trig == "libm":
         return [ca.cos(phi[i]) for i in range(n)], [ca.sin(phi[i]) for i in range(n)]

@@ -1,7 +1,12 @@
 """sin and cos of the joint angles by arithmetic, one definition for CasADi and C.
 
 symbolic/MATH.md section 1 needs cos(phi_i) and sin(phi_i) for the rotations Rz(phi_i). The
-double-precision functions evaluate them with the steps in ``STEPS`` instead of libm:
+generated C evaluates them with a table of steps instead of libm, one table per precision
+(``DOUBLE``: ``STEPS``; ``SINGLE``: ``STEPS_F``), each interpreted three ways: on CasADi SX
+(``sincos_sx``, double), as C text (``c_loop``) and on numpy arrays of the table's type
+(``sincos_np``).
+
+Double (``STEPS``):
 
 * x is clamped to +-1e15 (a no-op for any angle a robot has; beyond, no reduction of this
   kind means anything, and the clamp keeps k below 2^51, where the quadrant arithmetic below
@@ -27,23 +32,48 @@ double-precision functions evaluate them with the steps in ``STEPS`` instead of 
 Measured against numpy's sin and cos on 48,009 angles in [-1e6, 1e6] (random, and where
 the rounding of k flips): at most 1.11e-16 absolute (`pytest -s tests/test_trig.py`).
 
-Why: libm's sin and cos are calls that a C compiler cannot vectorize, and in
-sc_nullspace they are over a sixth of the time (harness/bench/benchmark.py). These steps use only
-+, -, * and comparisons, so the generated C evaluates them for all joints in one loop that
-compilers vectorize (``c_loop``), with the same operations in the same order as CasADi's
-evaluation of ``sincos_sx``: C and CasADi agree bit for bit for every finite angle, and
-both give NaN for a NaN or infinite one. In the CasADi graph each
-rounding (u + M) + (-M) is wrapped in floor() (floor of an integer is that integer, and its
-derivative is 0, so derivatives with respect to x are those of sin and cos); the C loop
-omits the floor, and needs no comparison or select outside the clamps and the guard.
+Single (``STEPS_F``, every constant a float, every operation in float):
 
-Single precision is not built from these steps (the constants are for double): the float C
-keeps sinf and cosf (codegen.emit).
+* x is clamped to +-1e6 (k below 2^20: the float roundings and the quadrant arithmetic stay
+  exact);
+* k = round(x 2/pi) by adding and subtracting 1.5 * 2^23 (exact for |x 2/pi| < 2^22);
+  r = ((x - k P1) - k P2) - k P3, a three-part Cody-Waite reduction: P1 (8 significant
+  bits) and P2 (11 bits) are pi/2 truncated, P3 = pi/2 - P1 - P2 rounded to a float
+  (|pi/2 - P1 - P2 - P3| < 1.8e-15). For |k| < 2^13 (|x| < 1.28e4) k P1, k P2, x - k P1 and
+  the next difference are exact, and r rounds once;
+* r is clamped to +-0.79 (both clamps are no-ops for |x| <= FAST_LIMIT_F = 1e4, where the
+  rounding of x 2/pi to a float leaves |r| a little above pi/4, measured at the rounding
+  boundaries by tests/test_trig.py);
+* sin r and cos r by the float kernels of FreeBSD's libm (__kernel_sindf, __kernel_cosdf:
+  |sin r / r - poly| < 2^-37.5, |cos r - poly| < 2^-34.1 on |r| <= pi/4), the coefficients
+  rounded to float (C0 = -0.5 exactly), cos r with fdlibm's splitting of 1 - z/2 as in
+  double;
+* the same quadrant selection and guard (|x| <= FLT_MAX) as in double.
+
+Measured against double sin and cos of the same float angles over [-1e4, 1e4] (random, near
+multiples of pi/4 and pi/2): see tests/test_trig.py (float section), which prints it.
+
+Why: libm's sin and cos are calls that a C compiler cannot vectorize, and in
+sc_nullspace they are over a sixth of the time (harness/bench/benchmark.py). On a
+microcontroller, libm's float sin and cos bring a large-argument reduction
+(__kernel_rem_pio2f) that is the deepest part of the stack, and their bits differ between
+libms. These steps use only +, -, * and comparisons, so the generated C evaluates them for
+all joints in one loop that compilers vectorize (``c_loop``), with the same operations in
+the same order as CasADi's evaluation of ``sincos_sx`` (double) or numpy's float32
+evaluation of ``sincos_np`` (float: CasADi evaluates in double only): C and the
+interpretation agree bit for bit for every finite angle, on every IEEE machine, and give
+NaN for a NaN or infinite one. In the CasADi graph each rounding (u + M) + (-M) is wrapped
+in floor() (floor of an integer is that integer, and its derivative is 0, so derivatives
+with respect to x are those of sin and cos); the C loop omits the floor, and needs no
+comparison or select outside the clamps and the guard.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import casadi as ca
+import numpy as np
 
 #: 1.5 * 2^52: y + MAGIC - MAGIC rounds y to an integer (round to nearest even, |y| < 2^51)
 MAGIC = 6755399441055744.0
@@ -120,63 +150,201 @@ STEPS = (
 #: the clamp steps: exact no-ops for |x| <= FAST_LIMIT (tests/test_trig.py)
 CLAMP_STEPS = ("xc0", "xc", "r2", "r")
 
+# --- single precision: every constant is a float (exactly representable in binary32) ---------
+
+#: 1.5 * 2^23: y + MAGIC_F - MAGIC_F rounds a float y to an integer (|y| < 2^22)
+MAGIC_F = 12582912.0
+X_CLAMP_F = 1e6
+FLT_MAX = 3.4028234663852886e38
+#: |x| up to which the float clamps are exact no-ops
+FAST_LIMIT_F = 1e4
+TWO_OVER_PI_F = 0.6366197466850281        # float(2/pi), 0x1.45f306p-1
+PIO2_F1 = 1.5703125                       # pi/2 truncated to 8 significant bits, 0x1.92p+0
+PIO2_F2 = 0.0004837512969970703           # (pi/2 - P1) truncated to 11 bits, 0x1.fb4p-12
+PIO2_F3 = 7.549790126404332e-08           # pi/2 - P1 - P2 rounded to float, 0x1.4442d2p-24
+R_CLAMP_F = 0.7900000214576721            # float(0.79)
+#: FreeBSD's __kernel_sindf S1..S4 and __kernel_cosdf C1..C3 rounded to float (C0 = -0.5)
+S_F = (-0.1666666716337204, 0.008333329111337662, -0.00019839334709104151, 2.7183114070794545e-06)
+C_F = (0.04166662320494652, -0.0013886763481423259, 2.439044874336105e-05)
+
+STEPS_F = (
+    ("xc0", "min", "x", X_CLAMP_F),
+    ("xc", "max", "xc0", -X_CLAMP_F),
+    ("t", "mul", "xc", TWO_OVER_PI_F),
+    ("k", "round", "t", None),
+    ("kp1", "mul", "k", PIO2_F1),
+    ("kp2", "mul", "k", PIO2_F2),
+    ("kp3", "mul", "k", PIO2_F3),
+    ("r0", "sub", "xc", "kp1"),
+    ("r1", "sub", "r0", "kp2"),
+    ("r2", "sub", "r1", "kp3"),
+    ("r3", "min", "r2", R_CLAMP_F),
+    ("r", "max", "r3", -R_CLAMP_F),
+    ("z", "mul", "r", "r"),
+    ("z2", "mul", "z", "z"),
+    ("rz", "mul", "r", "z"),
+    # sin r = r + r z ((S1 + z S2) + z^2 (S3 + z S4))
+    ("sa0", "mul", "z", S_F[1]), ("sa", "add", "sa0", S_F[0]),
+    ("sb0", "mul", "z", S_F[3]), ("sb", "add", "sb0", S_F[2]),
+    ("sd0", "mul", "z2", "sb"), ("sd", "add", "sa", "sd0"),
+    ("sf", "mul", "rz", "sd"), ("sr", "add", "r", "sf"),
+    # cos r = w + (((1 - w) - z/2) + z^2 ((C1 + z C2) + z^2 C3)), w = 1 - z/2
+    ("ca0", "mul", "z", C_F[1]), ("ca", "add", "ca0", C_F[0]),
+    ("cd0", "mul", "z2", C_F[2]), ("cd", "add", "ca", "cd0"),
+    ("cf", "mul", "z2", "cd"),
+    ("hz", "mul", "z", 0.5),
+    ("w", "sub", 1.0, "hz"),
+    ("w1", "sub", 1.0, "w"),
+    ("w2", "sub", "w1", "hz"),
+    ("w3", "add", "w2", "cf"),
+    ("cr", "add", "w", "w3"),
+) + STEPS[STEPS.index(("kh", "mul", "k", 0.5)):]
+
+
+@dataclass(frozen=True)
+class Table:
+    """One precision's steps and the constants their interpreters need."""
+
+    precision: str          # "double" or "float" (the C type)
+    steps: tuple
+    magic: float            # 1.5 * 2^(mantissa bits): the rounding constant
+    real_max: float         # the largest finite value (the guard)
+    fast_limit: float       # |x| up to which the clamps are exact no-ops
+    clamp_steps: tuple      # the clamps' names
+
+    @property
+    def dtype(self):
+        return np.float64 if self.precision == "double" else np.float32
+
+    def literal(self, v: float) -> str:
+        """A C literal of the table's type with exactly the value v."""
+        if self.precision == "double":
+            s = repr(float(v))
+            return s if ("e" in s or "." in s) else s + ".0"
+        f = np.float32(v)
+        if float(f) != float(v):
+            raise ValueError(f"{v!r} is not a float")
+        s = f"{float(f):.9g}"
+        return (s if ("e" in s or "." in s) else s + ".0") + "f"
+
+    def fast_steps(self) -> tuple:
+        """The steps without the clamps, each use of a clamp's result reading its operand
+        instead: the same values for |x| <= fast_limit (codegen's fast trig blocks)."""
+        passes = {name: a for name, _, a, _ in self.steps if name in self.clamp_steps}
+
+        def resolve(a):
+            while isinstance(a, str) and a in passes:
+                a = passes[a]
+            return a
+
+        return tuple((name, op, resolve(a), resolve(b)) for name, op, a, b in self.steps
+                     if name not in self.clamp_steps)
+
+
+DOUBLE = Table("double", STEPS, MAGIC, DBL_MAX, FAST_LIMIT, CLAMP_STEPS)
+SINGLE = Table("float", STEPS_F, MAGIC_F, FLT_MAX, FAST_LIMIT_F, ("xc0", "xc", "r3", "r"))
+TABLES = {"double": DOUBLE, "float": SINGLE}
+
 
 def fast_steps() -> tuple:
-    """STEPS without the clamps, each use of a clamp's result reading its operand instead:
-    the same values for |x| <= FAST_LIMIT (codegen's fast trig blocks)."""
-    passes = {name: a for name, _, a, _ in STEPS if name in CLAMP_STEPS}
-
-    def resolve(a):
-        while isinstance(a, str) and a in passes:
-            a = passes[a]
-        return a
-
-    return tuple((name, op, resolve(a), resolve(b)) for name, op, a, b in STEPS if name not in CLAMP_STEPS)
+    """STEPS without the clamps (``DOUBLE.fast_steps()``)."""
+    return DOUBLE.fast_steps()
 
 
-def _c_literal(v: float) -> str:
-    s = repr(float(v))
-    return s if ("e" in s or "." in s) else s + ".0"
-
-
-#: each op of STEPS: (on CasADi SX, as C text). guard: CasADi's if_else(c, 0, NaN) is
+#: each op of a table, on CasADi SX (double only). guard: CasADi's if_else(c, 0, NaN) is
 #: if_else_zero(!c, NaN), the C ternary the same value. round: (u + M) + (-M), not (u + M) - M,
 #: which CasADi simplifies to u; in the graph floor() of that integer, which is the integer,
-#: with derivative 0; the C has no floor. min, max: C comparisons, which a vectorizer turns
-#: into vector min/max or masks, the same values as fmin/fmax for every non-NaN argument
-#: (the checked API admits finite angles only).
-_OPS = {
-    "add": (lambda u, v: u + v, "{u} + {v}"),
-    "sub": (lambda u, v: u - v, "{u} - {v}"),
-    "mul": (lambda u, v: u * v, "{u} * {v}"),
-    "min": (ca.fmin, "{u} > {v} ? {v} : {u}"),
-    "max": (ca.fmax, "{u} < {v} ? {v} : {u}"),
-    "round": (lambda u, _: ca.floor((u + MAGIC) + (-MAGIC)),
-              "({u} + " + _c_literal(MAGIC) + ") + " + _c_literal(-MAGIC)),
-    "guard": (lambda u, _: ca.if_else(ca.fabs(u) <= DBL_MAX, 0.0, float("nan")),
-              "fabs({u}) <= " + _c_literal(DBL_MAX) + " ? 0.0 : NAN"),
+#: with derivative 0; the C has no floor.
+_SX_OPS = {
+    "add": lambda u, v: u + v,
+    "sub": lambda u, v: u - v,
+    "mul": lambda u, v: u * v,
+    "min": ca.fmin,
+    "max": ca.fmax,
+    "round": lambda u, _: ca.floor((u + MAGIC) + (-MAGIC)),
+    "guard": lambda u, _: ca.if_else(ca.fabs(u) <= DBL_MAX, 0.0, float("nan")),
 }
 
 
+def _c_ops(table: Table) -> dict[str, str]:
+    """Each op as C text of the table's type. min, max: C comparisons, which a vectorizer
+    turns into vector min/max or masks, the same values as fmin/fmax for every non-NaN
+    argument (a NaN angle reaches the result through the guard). guard: in float u - u == 0
+    (0 for a finite u, NaN otherwise), the same value as |u| <= FLT_MAX without a call
+    (fabsf is a library call under -ffreestanding)."""
+    zero = table.literal(0.0)
+    guard = ("fabs({u}) <= " + table.literal(table.real_max) if table.precision == "double"
+             else "{u} - {u} == " + zero)
+    return {
+        "add": "{u} + {v}",
+        "sub": "{u} - {v}",
+        "mul": "{u} * {v}",
+        "min": "{u} > {v} ? {v} : {u}",
+        "max": "{u} < {v} ? {v} : {u}",
+        "round": "({u} + " + table.literal(table.magic) + ") + " + table.literal(-table.magic),
+        "guard": guard + f" ? {zero} : NAN",
+    }
+
+
 def sincos_sx(x: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """(sin x, cos x) of a scalar SX by ``STEPS``."""
+    """(sin x, cos x) of a scalar SX by ``STEPS`` (double)."""
     env = {"x": x}
     for name, op, a, b in STEPS:
         u = env[a] if isinstance(a, str) else a
         v = None if b is None else (env[b] if isinstance(b, str) else b)
-        env[name] = _OPS[op][0](u, v)
+        env[name] = _SX_OPS[op](u, v)
     return env["s"], env["c"]
 
 
-def c_loop(real: str, indent: str = "        ", steps=None) -> list[str]:
-    """The body of the C loop over joints ``i``: the same operations as ``sincos_sx`` on
-    ``phi[i]`` (``steps``, default STEPS), written to ``s[i]`` and ``c[i]``."""
+def evaluate_np(env: dict, table: Table = SINGLE, steps=None) -> dict:
+    """Evaluate ``steps`` (default all of the table's) on numpy arrays, every operation in
+    the table's numpy type: IEEE binary32 (binary64) arithmetic, each operation rounded once,
+    as the C loop on an IEEE machine without contraction. ``env`` maps the names the steps
+    read ("x", or the results of earlier steps) to arrays; returns it with every result."""
+    dt = table.dtype
+    env = {k: np.asarray(v, dt) for k, v in env.items()}
+    const = lambda a: env[a] if isinstance(a, str) else dt(a)   # noqa: E731
+    with np.errstate(invalid="ignore", over="ignore"):
+        for name, op, a, b in (table.steps if steps is None else steps):
+            u = const(a)
+            v = None if b is None else const(b)
+            if op == "add":
+                r = u + v
+            elif op == "sub":
+                r = u - v
+            elif op == "mul":
+                r = u * v
+            elif op == "min":
+                r = np.where(u > v, v, u)
+            elif op == "max":
+                r = np.where(u < v, v, u)
+            elif op == "round":
+                r = (u + dt(table.magic)) + dt(-table.magic)
+            elif op == "guard":
+                r = np.where(np.abs(u) <= dt(table.real_max), dt(0.0), dt(np.nan))
+            else:
+                raise ValueError(f"unknown step op {op!r}")
+            env[name] = np.asarray(r, dt)
+    return env
+
+
+def sincos_np(x, table: Table = SINGLE, steps=None) -> tuple[np.ndarray, np.ndarray]:
+    """(sin x, cos x) of an array by the table's steps (``evaluate_np``)."""
+    env = evaluate_np({"x": x}, table, steps)
+    return env["s"], env["c"]
+
+
+def c_loop(real: str, indent: str = "        ", steps=None, table: Table = DOUBLE) -> list[str]:
+    """The body of the C loop over joints ``i``: the same operations as the table's
+    interpretation on ``phi[i]`` (``steps``, default all of the table's), written to ``s[i]``
+    and ``c[i]``."""
+    ops = _c_ops(table)
     out = [f"{indent}const {real} x_i = phi[i];"]
     names = {"x": "x_i"}
-    for name, op, a, b in (STEPS if steps is None else steps):
-        u = names[a] if isinstance(a, str) else _c_literal(a)
-        v = None if b is None else (names[b] if isinstance(b, str) else _c_literal(b))
-        out.append(f"{indent}const {real} v_{name} = " + _OPS[op][1].format(u=u, v=v) + ";")
+    for name, op, a, b in (table.steps if steps is None else steps):
+        u = names[a] if isinstance(a, str) else table.literal(a)
+        v = None if b is None else (names[b] if isinstance(b, str) else table.literal(b))
+        out.append(f"{indent}const {real} v_{name} = " + ops[op].format(u=u, v=v) + ";")
         names[name] = f"v_{name}"
     out.append(f"{indent}s[i] = {names['s']};")
     out.append(f"{indent}c[i] = {names['c']};")

@@ -66,13 +66,35 @@ def test_m4_measurements_are_consistent(m4):
 
 
 @needs_m4
+@pytest.mark.parametrize("opt", cross.OPT_LEVELS)
+def test_m4_float_objects_call_only_sqrtf_and_fabsf(tmp_path, opt):
+    """`arm-none-eabi-nm -u` of every float object (compiled here, as a firmware would):
+    besides the library's own sct_f_* symbols only sqrtf and fabsf; no sinf or cosf (sin and
+    cos are arithmetic, symbolic/trig.py), no double helper or double math."""
+    gcc, nm = cross.tool(cross.M4_TRIPLE, "gcc"), cross.tool(cross.M4_TRIPLE, "nm")
+    srcs = [s for s in cross.sources(GENERATED) if s.startswith("sct_f_")]
+    assert "sct_f_api.c" in srcs and len(srcs) == len(cross.function_names(GENERATED)) + 1
+    external = set()
+    for src in srcs:
+        obj = tmp_path / (src[:-2] + ".o")
+        subprocess.run([gcc, *cross.M4_CPU, opt, *cross.M4_COMMON, "-I", str(GENERATED), "-c", str(GENERATED / src),
+                        "-o", str(obj)], check=True, capture_output=True, cwd=tmp_path)
+        undef = cross.undefined_symbols(nm, obj)
+        assert not {"sinf", "cosf", "sin", "cos"} & undef, (src, undef)
+        assert not any(cross.is_double_helper(s) or cross.is_double_math(s) for s in undef), (src, undef)
+        external |= {s for s in undef if not s.startswith("sct_f_")}
+    assert external <= {"sqrtf", "fabsf"} and "sqrtf" in external, external
+
+
+@needs_m4
 def test_m4_build_fails_on_a_double_call(tmp_path, capsys):
     """A double call smuggled into the float code (explicit casts, so -Wdouble-promotion is
     silent) is found and fails the command."""
     gen = tmp_path / "generated"
     shutil.copytree(GENERATED, gen)
     src = gen / "sct_f_kinematics.c"
-    text, n = re.subn(r"\bcosf\((\w+)\)", r"(float)cos((double)\1)", src.read_text(), count=1)
+    text, n = re.subn(r"=arg\[1\]\? arg\[1\]\[(\d+)\] : 0;", r"=arg[1]? (float)cos((double)arg[1][\1]) : 0;",
+                      src.read_text(), count=1)
     assert n == 1
     src.write_text(text)
     rc = cli_main(["embedded", "--generated", str(gen), "--opt", "O2", "--no-qemu", "--quiet"])
@@ -118,7 +140,9 @@ def test_qemu_arm_equals_x86_64(cross_isa):
     assert not bad, "\n".join(bad)
     checks = {(r.precision, r.check) for r in rows}
     assert ("double", "arm vs x86-64, all") in checks
-    assert ("double", "arm vs x86-64 generic libm, all") in checks
+    assert ("float", "arm vs x86-64, all") in checks
+    # no libm in the float results either: every output bit-identical to x86-64 in both precisions
+    assert all(r.identical == meta["n_random"] + meta["n_near"] for r in rows if r.check == "arm vs x86-64, all")
     assert ("float", "arm float vs x86-64 double, away") in checks
 
 

@@ -334,7 +334,8 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
     on J from several sources, against the double C. Returns (table lines, {column: {bin: (median, max)}})."""
 
     samples, _ = make_samples(per_bin, seed, DET_BINS, [], progress)
-    # CasADi's cos and sin, as the float library has them (the prototypes below are emitted in float)
+    # CasADi's cos and sin (cosf, sinf in the float prototypes below; the float library's
+    # trig steps, symbolic/trig.py, agree with them to about 1 ulp)
     b = Builder(load_model(), trig="libm")
     gj = b.gjacobian()
     R0f = ca.Function("R0", [b.sym.quat], [b.R0])

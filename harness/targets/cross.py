@@ -51,8 +51,9 @@ APT_LINUX = "gcc-arm-linux-gnueabihf libc6-dev-armhf-cross qemu-user"
 #: hashes all of them)
 HARNESS_C = ("sct_harness.c", "sct_parse.c", "sct_parse.h")
 
-#: the only math the float library may call
-SINGLE_MATH = frozenset({"sinf", "cosf", "sqrtf", "fabsf", "fmaxf"})
+#: the only math the float library may call (sin and cos are arithmetic: symbolic/trig.py;
+#: both are exact or correctly rounded on every IEEE FPU)
+SINGLE_MATH = frozenset({"sqrtf", "fabsf"})
 DOUBLE_MATH = frozenset({
     "sin", "cos", "tan", "sqrt", "fabs", "fmax", "fmin", "pow", "exp", "log", "log10", "atan",
     "atan2", "asin", "acos", "floor", "ceil", "fmod", "hypot", "sincos", "round", "trunc",

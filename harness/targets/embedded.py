@@ -7,16 +7,16 @@ Linux under qemu-arm against the x86-64 build.
    remain. Fails (exit 1) on any double-precision helper, double math call, .f64
    instruction, allocation or stdio symbol (harness/targets/cross.py says how each is measured).
 2. Cross-ISA equivalence: sct_harness built for arm-linux-gnueabihf (static) and run under
-   qemu-arm on the same rows as the x86-64 build: double results within 1e-12 relative
-   (harness.compare's error measure with the typical-size floor), float results within
-   harness.compare's float tolerances against the x86-64 double results.
+   qemu-arm on the same rows as the x86-64 build: double and float results bit-identical to
+   x86-64 (no libm in them but sqrt and fabs), float results within harness.compare's float
+   tolerances against the x86-64 double results (harness.compare's error measure with the
+   typical-size floor).
 
 Every number is computed from whatever ``generated/`` holds.
 """
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
@@ -38,12 +38,6 @@ TARGET_FUNCTION = "sc_nullspace"
 TARGET_OPT = "-O2"
 TARGET_INSNS = 6000
 TARGET_STACK = 1024
-TOL_CROSS_DOUBLE = 1e-12
-#: glibc's x86-64 libm picks FMA variants of sin, cos (and sinf, cosf) at run time on CPUs
-#: with FMA; they differ from the generic code armhf runs by 1 ulp on about 1 argument in
-#: 800. With these tunables x86-64 runs the generic variants too, and the two ISAs must then
-#: agree bit for bit: what is left of a difference is libm, not the generated code.
-GENERIC_LIBM_ENV = {"GLIBC_TUNABLES": "glibc.cpu.hwcaps=-FMA,-AVX2"}
 
 
 # --- Cortex-M4F table ---------------------------------------------------------------------------
@@ -100,8 +94,7 @@ def m4_notes(rep: cross.M4Report) -> str:
         "`-ffp-contract=off`; with `-std=gnu99` GCC would contract to `vfma.f32` and the M4 results would round "
         "differently from the x86-64 build).",
         "- newlib's `sqrtf` wrapper sets errno, which pulls `__errno` and `impure_data` into the link (the RAM "
-        "column); `cosf`/`sinf` of large arguments go through `__ieee754_rem_pio2f` / `__kernel_rem_pio2f`, the "
-        "deepest part of the worst stack chain.",
+        "column). sin and cos of the joint angles are arithmetic in `sct_f_trig` (symbolic/trig.py), no libm call.",
     ]
     if rep.problems:
         lines.append("- PROBLEMS: " + "; ".join(rep.problems))
@@ -117,11 +110,12 @@ def m4_targets(rep: cross.M4Report) -> tuple[str, bool]:
     checks = [
         (f"body {f.body_insns} instructions <= {TARGET_INSNS}", f.body_insns <= TARGET_INSNS),
         (f"stack {f.stack_call} B (wrapper + raw + body) <= {TARGET_STACK}", f.stack_call <= TARGET_STACK),
+        (f"worst stack {f.stack_worst} B (with the libm callees) <= {TARGET_STACK}", f.stack_worst <= TARGET_STACK),
         (f"{dbl} double helpers", dbl == 0),
     ]
     text = (f"Targets ({TARGET_FUNCTION}, {TARGET_OPT}): "
             + "; ".join(f"{c} {'met' if ok else 'NOT MET'}" for c, ok in checks)
-            + f". With the libm callees the worst stack is {f.stack_worst} B. Flash: {f.obj_flash} B object, "
+            + f". Flash: {f.obj_flash} B object, "
             f"{f.linked_flash} B linked with libm.")
     return text, all(ok for _, ok in checks)
 
@@ -158,12 +152,10 @@ def specs_from_harness(exe_cmd: list[str]):
     return specs
 
 
-def _run_rows(cmd: list[str], name: str, precision: str, rows: np.ndarray,
-              env: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _run_rows(cmd: list[str], name: str, precision: str, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     text = "\n".join(" ".join(repr(float(x)) for x in r) for r in rows) + "\n"
-    r = subprocess.run([*cmd, "--precision", precision, name], input=text, capture_output=True, text=True,
-                       env={**os.environ, **env} if env else None)
+    r = subprocess.run([*cmd, "--precision", precision, name], input=text, capture_output=True, text=True)
     if r.returncode != 0:
         raise cross.CrossError(f"{' '.join(Path(c).name for c in cmd)} {name} failed (exit {r.returncode}): "
                                f"{r.stderr[-2000:]}")
@@ -202,16 +194,12 @@ def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: 
         ad, as_ = _run_rows(arm, spec.name, "double", rows)
         xf, xfs = _run_rows(x86, spec.name, "float", rows)
         af, afs = _run_rows(arm, spec.name, "float", rows)
-        gd, _ = _run_rows(x86, spec.name, "double", rows, GENERIC_LIBM_ENV)
-        gf, _ = _run_rows(x86, spec.name, "float", rows, GENERIC_LIBM_ENV)
         rows_out.append(CrossRow(spec.name, "-", "both", "status equal to x86-64 (double, float)",
                                  float((xs != as_).sum() + (xfs != afs).sum()), "0 differ",
                                  bool(np.all(xs == as_) and np.all(xfs == afs))))
         typical = {nm: float(np.median(v[2][rand])) for nm, v in hc.per_output_errors(xd, xd, spec, None).items()}
         e_d = hc.per_output_errors(ad, xd, spec, typical)
-        e_g = hc.per_output_errors(ad, gd, spec, typical)
         e_ff = hc.per_output_errors(af, xf, spec, typical)
-        e_gf = hc.per_output_errors(af, gf, spec, typical)
         e_fd = hc.per_output_errors(af, xd, spec, typical)
         finite = np.all(np.isfinite(af), axis=1)
         off = 0
@@ -219,22 +207,12 @@ def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: 
             sl = slice(off, off + r * c)
             off += r * c
             same = lambda a, b: int(np.all(a[:, sl] == b[:, sl], axis=1).sum())  # noqa: E731
-            rel = e_d[name][1]
-            if spec.name in hc.ILL_CONDITIONED:
-                # they divide by det(A) (nullspace also by c^T c): libm's 1-ulp differences in
-                # sin/cos grow by cond(J)^2, as between any two correct double computations
-                bound = np.maximum(TOL_CROSS_DOUBLE, hc.TOL_COND2 * smp.kappa ** 2)
-                rows_out.append(CrossRow(spec.name, name, "double", "arm vs x86-64, all", float(rel.max()),
-                                         f"max({TOL_CROSS_DOUBLE:g}, {hc.TOL_COND2:g}*cond(J)^2)", bool(np.all(rel <= bound)), same(ad, xd)))
-            else:
-                rows_out.append(CrossRow(spec.name, name, "double", "arm vs x86-64, all", float(rel.max()),
-                                         f"{TOL_CROSS_DOUBLE:g}", bool(rel.max() <= TOL_CROSS_DOUBLE), same(ad, xd)))
-            rows_out.append(CrossRow(spec.name, name, "double", "arm vs x86-64 generic libm, all",
-                                     float(e_g[name][1].max()), "bit-identical", same(ad, gd) == len(smp), same(ad, gd)))
-            rows_out.append(CrossRow(spec.name, name, "float", "arm vs x86-64 generic libm, all",
-                                     float(e_gf[name][1].max()), "bit-identical", same(af, gf) == len(smp), same(af, gf)))
-            rows_out.append(CrossRow(spec.name, name, "float", "arm vs x86-64 float, all",
-                                     float(e_ff[name][1].max()), "(info)", True, same(af, xf)))
+            # the generated code calls no libm function but sqrt and fabs (sin and cos are
+            # arithmetic, symbolic/trig.py): the two ISAs must agree bit for bit
+            rows_out.append(CrossRow(spec.name, name, "double", "arm vs x86-64, all", float(e_d[name][1].max()),
+                                     "bit-identical", same(ad, xd) == len(smp), same(ad, xd)))
+            rows_out.append(CrossRow(spec.name, name, "float", "arm vs x86-64, all", float(e_ff[name][1].max()),
+                                     "bit-identical", same(af, xf) == len(smp), same(af, xf)))
             tol = hc.float_tol(name)
             rel = e_fd[name][1]
             rows_out.append(CrossRow(spec.name, name, "float", "arm float vs x86-64 double, away",
@@ -271,11 +249,9 @@ def cross_table(rows: list[CrossRow], meta: dict) -> str:
         f"{meta['n_random']} random + {meta['n_near']} near-singular configurations "
         f"({meta['n_away']} of the random ones away from singularities); {meta['gcc']}, `-O2 -std=c99 -static`; "
         f"{meta['qemu']}. Fused multiply-add instructions in the armhf generated code: {meta['fused']}. "
-        f"*x86-64* is the default x86-64 build ({meta['x86']}); *x86-64 generic libm* is the same binary run with "
-        f"`{' '.join(f'{k}={v}' for k, v in GENERIC_LIBM_ENV.items())}`, which keeps glibc from selecting its FMA "
-        "variants of sin/cos/sinf/cosf: then both ISAs must agree bit for bit, and the remaining x86-64 "
-        "differences are libm's (1 ulp of sin/cos, amplified by cond(J)^2 only where pinv and nullspace divide "
-        "by det(A)).",
+        f"*x86-64* is the default x86-64 build ({meta['x86']}). The generated code of both precisions calls no "
+        "libm function but sqrt/sqrtf and fabs/fabsf (exact or correctly rounded on both ISAs; sin and cos are "
+        "arithmetic, symbolic/trig.py), so both ISAs must agree bit for bit, with no libm switch.",
         "",
         f"| function | output | precision | check | max rel err | tolerance | identical to x86-64 (of {n}) | result |",
         "|---|---|---|---|---:|---:|---:|---|",
