@@ -50,8 +50,10 @@ Single (``STEPS_F``, every constant a float, every operation in float):
   double;
 * the same quadrant selection and guard (|x| <= FLT_MAX) as in double.
 
-Measured against double sin and cos of the same float angles over [-1e4, 1e4] (random, near
-multiples of pi/4 and pi/2): see tests/test_trig.py (float section), which prints it.
+Measured against double sin and cos of the same float angles on 210,013 angles in
+[-1e4, 1e4] (random, and next to multiples of pi/4 and pi/2): at most 6.43e-08 absolute
+(1.08 x 2^-24); every finite float gives |sin|, |cos| <= 1, NaN and infinity NaN
+(`pytest -s tests/test_trig.py`).
 
 Why: libm's sin and cos are calls that a C compiler cannot vectorize, and in
 sc_nullspace they are over a sixth of the time (harness/bench/benchmark.py). On a
