@@ -28,7 +28,7 @@ import numpy as np
 from sc_teleop.harness import compare as hc
 from sc_teleop.harness.build import check_generated, ensure_built
 from sc_teleop.harness.targets import cross
-from sc_teleop.harness.targets.embedded import GENERIC_LIBM_ENV, specs_from_harness
+from sc_teleop.harness.targets.embedded import specs_from_harness
 from sc_teleop.harness.targets.result import TargetResult
 from sc_teleop.symbolic import load_model
 
@@ -120,9 +120,7 @@ def run_target(target: cross.LinuxTarget, gen: Path, specs, inputs: dict, x86: d
             for spec in specs:
                 got = run_harness(cmd, spec.name, precision, inputs[spec.name], len(random))
                 i, t, e = compare_outputs(got, x86[spec.name, precision], spec, random)
-                generic = x86.get((spec.name, precision, "generic"))
-                gi = compare_outputs(got, generic, spec, random)[0] if generic is not None else None
-                per_fn[spec.name] = (i, t, e, gi)
+                per_fn[spec.name] = (i, t, e)
                 ident, total, worst = ident + i, total + t, max(worst, e)
             note = f"{fused} fused multiply-add instructions in the generated code" if fused else ""
             rows.append(TargetResult(
@@ -155,9 +153,6 @@ def run_isas(generated=None, model=None, samples: int = 200, near: int = 20, see
     for spec in specs:
         for precision in PRECISIONS:
             x86[spec.name, precision] = run_harness(x86_cmd, spec.name, precision, inputs[spec.name], len(smp))
-            # the same binary with glibc's generic (non-FMA) libm variants: the libm every other ISA runs
-            x86[spec.name, precision, "generic"] = run_harness(x86_cmd, spec.name, precision, inputs[spec.name],
-                                                               len(smp), GENERIC_LIBM_ENV)
     with ThreadPoolExecutor(max_workers=jobs or os.cpu_count() or 2) as ex:
         done = list(ex.map(lambda t: run_target(t, gen, specs, inputs, x86, random, progress), chosen))
     return [r for rows in done for r in rows]

@@ -18,7 +18,6 @@ from concurrent.futures import ThreadPoolExecutor
 from sc_teleop.harness.build import BuildError, check_generated
 from sc_teleop.harness.paths import report_path
 from sc_teleop.harness.targets import cross, firmware, isa
-from sc_teleop.harness.targets.embedded import GENERIC_LIBM_ENV
 from sc_teleop.harness.targets.result import TargetResult
 from sc_teleop.symbolic import load_model
 
@@ -117,15 +116,6 @@ def notes(rows: list[TargetResult]) -> str:
         if off:
             lines.append(f"- {r.target} {r.precision}, values differing from x86-64: "
                          + ", ".join(f"{f} {v[1] - v[0]} of {v[1]} ({v[2]:.3g})" for f, v in off.items()))
-    generic = [(r, sum(v[3] for v in r.extra["per_function"].values()))
-               for r in rows if r.ran and r.extra.get("per_function")
-               and all(v[3] is not None for v in r.extra["per_function"].values())]
-    if generic:
-        env = " ".join(f"{k}={v}" for k, v in GENERIC_LIBM_ENV.items())
-        off = [f"{r.target} {r.precision} {g:,} / {r.total:,}" for r, g in generic if g != r.total]
-        lines.append(f"- Against the same x86-64 binary run with glibc's generic (non-FMA) libm variants (`{env}`): "
-                     + ("; ".join(off) + " bit-identical values" if off else
-                        f"all {len(generic)} of these rows bit-identical as well") + ".")
     for r in rows:
         if not r.ran:
             lines.append(f"- {r.target} {r.precision}: {r.note}" + (f" ({r.extra['why']})" if r.extra.get("why") else ""))
