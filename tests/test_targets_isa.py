@@ -182,3 +182,16 @@ def test_committed_report_matches_the_builds(rows):
         assert ident == total and cells[6] == "0", line[0]
         assert cells[9] == f"{r.flash:,}", "stale flash: rerun `sc-teleop targets --report harness/reports/targets.md`"
     assert "all bit-identical to x86-64" in text
+
+
+def test_the_whole_command_passes_on_every_target(tmp_path, capsys):
+    """`sc-teleop targets` over every row source (boards and ISAs), as CI runs it."""
+    require_all()
+    require("qemu-system-arm", "arm-none-eabi")
+    report = tmp_path / "targets.md"
+    rc = cli_main(["targets", "--samples", "16", "--quiet", "--report", str(report)])
+    out = capsys.readouterr().out
+    assert rc == 0, out[-3000:]
+    n_rows = sum(1 for ln in out.splitlines() if ln.startswith("| ") and (" | little | " in ln or " | big | " in ln))
+    assert n_rows == 3 + 2 * len(cross.LINUX_TARGETS), out[-3000:]
+    assert f"{n_rows} rows: all bit-identical to x86-64" in out
