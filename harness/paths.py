@@ -44,9 +44,9 @@ def out_dir(sub: str, given: str | Path | None = None) -> Path:
 def cache_root() -> Path:
     env = os.environ.get(CACHE_ENV)
     if env:
-        return Path(env)
+        return Path(env).expanduser().resolve()      # absolute: builds run in other folders
     xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "sc-teleop"
+    return ((Path(xdg) if xdg else Path.home() / ".cache") / "sc-teleop").resolve()
 
 
 def tree_hash(*parts: str | bytes | Path) -> str:
