@@ -72,7 +72,9 @@ def _trig_c(model: Model, R: str, precision: str = "double") -> list[str]:
     table = trig.TABLES[precision]
     p = "d" if precision == "double" else "f"
     fast = table.fast_steps()
-    blocks = trig_blocks(model.n)
+    # double: blocks of TRIG_BLOCK joints that vector units take whole; float runs on MCUs
+    # without them, where an overlapping block would cost a joint's steps: one pass
+    blocks = trig_blocks(model.n) if precision == "double" else None
     interp = ("CasADi's evaluation of\n   symbolic/'s functions" if precision == "double"
               else "trig.sincos_np's float\n   evaluation of trig.STEPS_F")
     if precision == "double":
@@ -80,11 +82,16 @@ def _trig_c(model: Model, R: str, precision: str = "double") -> list[str]:
     else:   # comparisons, not fabsf (a library call under -ffreestanding); false for a NaN
         lim = table.literal(table.fast_limit)
         in_fast = f"(phi[i] <= {lim}) & (phi[i] >= -{lim})"
+    layout = ([f"   symbolic/trig.py, the same operations in the same order as {interp}, so the results agree bit for bit; in blocks of",
+               f"   {TRIG_BLOCK} joints (first joints {', '.join(map(str, blocks))}; an overlap computes a joint twice, to the",
+               "   same value) that compilers vectorize. For |phi_i| <= " + f"{table.fast_limit:g} the clamps are exact no-ops"]
+              if blocks is not None else
+              [f"   symbolic/trig.py, the same operations in the same order as {interp}, so the results agree bit for bit; one",
+               "   pass over the joints (no overlapping blocks: the float C is for cores without vector units).",
+               "   For |phi_i| <= " + f"{table.fast_limit:g} the clamps are exact no-ops"])
     out = [
         "/* cos and sin of the joint angles (c, s: SCT_N values each): the steps of",
-        f"   symbolic/trig.py, the same operations in the same order as {interp}, so the results agree bit for bit; in blocks of",
-        f"   {TRIG_BLOCK} joints (first joints {', '.join(map(str, blocks))}; an overlap computes a joint twice, to the",
-        "   same value) that compilers vectorize. For |phi_i| <= " + f"{table.fast_limit:g} the clamps are exact no-ops",
+        *layout,
         "   " + _FAST_CLAIM[precision],
         "   the fast blocks leave them out; otherwise all steps run. They need IEEE " + precision,
         "   arithmetic as written: no -ffast-math, no contraction to fused multiply-adds",
@@ -104,8 +111,8 @@ def _trig_c(model: Model, R: str, precision: str = "double") -> list[str]:
         "    }",
         "    if (fast) {",
     ]
-    for b in blocks:
-        out += [f"        for (i = {b}; i < {b + TRIG_BLOCK}; ++i) {{"]
+    for b, e in ([(b, f"{b + TRIG_BLOCK}") for b in blocks] if blocks is not None else [(0, "SCT_N")]):
+        out += [f"        for (i = {b}; i < {e}; ++i) {{"]
         out += trig.c_loop(R, "            ", steps=fast, table=table)
         out += ["        }"]
     out += ["    } else {", "        for (i = 0; i < SCT_N; ++i) {"]

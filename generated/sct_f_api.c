@@ -20,9 +20,9 @@ int sct_f_dls_raw(const sct_f_real **arg, sct_f_real **res, int *iw, sct_f_real 
 
 /* cos and sin of the joint angles (c, s: SCT_N values each): the steps of
    symbolic/trig.py, the same operations in the same order as trig.sincos_np's float
-   evaluation of trig.STEPS_F, so the results agree bit for bit; in blocks of
-   4 joints (first joints 0, 3; an overlap computes a joint twice, to the
-   same value) that compilers vectorize. For |phi_i| <= 10000 the clamps are exact no-ops
+   evaluation of trig.STEPS_F, so the results agree bit for bit; one
+   pass over the joints (no overlapping blocks: the float C is for cores without vector units).
+   For |phi_i| <= 10000 the clamps are exact no-ops
    (k P1, k P2 and their differences are exact and |r| is below the r clamp; tests/test_trig.py) and
    the fast blocks leave them out; otherwise all steps run. They need IEEE float
    arithmetic as written: no -ffast-math, no contraction to fused multiply-adds
@@ -41,71 +41,7 @@ void sct_f_trig(const sct_f_real *restrict phi, sct_f_real *restrict c, sct_f_re
         fast &= (phi[i] <= 10000.0f) & (phi[i] >= -10000.0f);
     }
     if (fast) {
-        for (i = 0; i < 4; ++i) {
-            const sct_f_real x_i = phi[i];
-            const sct_f_real v_t = x_i * 0.636619747f;
-            const sct_f_real v_k = (v_t + 12582912.0f) + -12582912.0f;
-            const sct_f_real v_kp1 = v_k * 1.5703125f;
-            const sct_f_real v_kp2 = v_k * 0.000483751297f;
-            const sct_f_real v_kp3 = v_k * 7.54979013e-08f;
-            const sct_f_real v_r0 = x_i - v_kp1;
-            const sct_f_real v_r1 = v_r0 - v_kp2;
-            const sct_f_real v_r2 = v_r1 - v_kp3;
-            const sct_f_real v_z = v_r2 * v_r2;
-            const sct_f_real v_z2 = v_z * v_z;
-            const sct_f_real v_rz = v_r2 * v_z;
-            const sct_f_real v_sa0 = v_z * 0.00833332911f;
-            const sct_f_real v_sa = v_sa0 + -0.166666672f;
-            const sct_f_real v_sb0 = v_z * 2.71831141e-06f;
-            const sct_f_real v_sb = v_sb0 + -0.000198393347f;
-            const sct_f_real v_sd0 = v_z2 * v_sb;
-            const sct_f_real v_sd = v_sa + v_sd0;
-            const sct_f_real v_sf = v_rz * v_sd;
-            const sct_f_real v_sr = v_r2 + v_sf;
-            const sct_f_real v_ca0 = v_z * -0.00138867635f;
-            const sct_f_real v_ca = v_ca0 + 0.0416666232f;
-            const sct_f_real v_cd0 = v_z2 * 2.43904487e-05f;
-            const sct_f_real v_cd = v_ca + v_cd0;
-            const sct_f_real v_cf = v_z2 * v_cd;
-            const sct_f_real v_hz = v_z * 0.5f;
-            const sct_f_real v_w = 1.0f - v_hz;
-            const sct_f_real v_w1 = 1.0f - v_w;
-            const sct_f_real v_w2 = v_w1 - v_hz;
-            const sct_f_real v_w3 = v_w2 + v_cf;
-            const sct_f_real v_cr = v_w + v_w3;
-            const sct_f_real v_kh = v_k * 0.5f;
-            const sct_f_real v_kh1 = v_kh - 0.25f;
-            const sct_f_real v_h = (v_kh1 + 12582912.0f) + -12582912.0f;
-            const sct_f_real v_h_2 = v_h * 2.0f;
-            const sct_f_real v_p = v_k - v_h_2;
-            const sct_f_real v_kq = v_k * 0.25f;
-            const sct_f_real v_kq1 = v_kq - 0.375f;
-            const sct_f_real v_h2 = (v_kq1 + 12582912.0f) + -12582912.0f;
-            const sct_f_real v_h2_2 = v_h2 * 2.0f;
-            const sct_f_real v_p2 = v_h - v_h2_2;
-            const sct_f_real v_p2_2 = v_p2 * 2.0f;
-            const sct_f_real v_sgn_s = 1.0f - v_p2_2;
-            const sct_f_real v_p_2 = v_p * 2.0f;
-            const sct_f_real v_alt = 1.0f - v_p_2;
-            const sct_f_real v_sgn_c = v_sgn_s * v_alt;
-            const sct_f_real v_q = 1.0f - v_p;
-            const sct_f_real v_ps = v_p * v_sgn_s;
-            const sct_f_real v_qs = v_q * v_sgn_s;
-            const sct_f_real v_pc = v_p * v_sgn_c;
-            const sct_f_real v_qc = v_q * v_sgn_c;
-            const sct_f_real v_s1 = v_ps * v_cr;
-            const sct_f_real v_s2 = v_qs * v_sr;
-            const sct_f_real v_s0 = v_s1 + v_s2;
-            const sct_f_real v_c1 = v_pc * v_sr;
-            const sct_f_real v_c2 = v_qc * v_cr;
-            const sct_f_real v_c0 = v_c1 + v_c2;
-            const sct_f_real v_g = x_i - x_i == 0.0f ? 0.0f : NAN;
-            const sct_f_real v_s = v_s0 + v_g;
-            const sct_f_real v_c = v_c0 + v_g;
-            s[i] = v_s;
-            c[i] = v_c;
-        }
-        for (i = 3; i < 7; ++i) {
+        for (i = 0; i < SCT_N; ++i) {
             const sct_f_real x_i = phi[i];
             const sct_f_real v_t = x_i * 0.636619747f;
             const sct_f_real v_k = (v_t + 12582912.0f) + -12582912.0f;

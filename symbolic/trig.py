@@ -231,7 +231,7 @@ class Table:
 
     def fast_steps(self) -> tuple:
         """The steps without the clamps, each use of a clamp's result reading its operand
-        instead: the same values for |x| <= fast_limit (codegen's fast trig blocks)."""
+        instead: the same values for |x| <= fast_limit (the fast path of codegen's trig loop)."""
         passes = {name: a for name, _, a, _ in self.steps if name in self.clamp_steps}
 
         def resolve(a):

@@ -76,8 +76,6 @@ def test_float_firmware_is_bit_identical_to_x86_64(rows, board):
 
 @needs_board
 @pytest.mark.float_trig
-@pytest.mark.xfail(strict=True, reason="measured: 4031-4059 executed instructions per sct_f_sc_nullspace call on the "
-                   "M4F (mps2-an386, -O2, arithmetic sin/cos), above the goal of 4000; `sc-teleop targets` prints it")
 def test_m4f_sc_nullspace_meets_the_instruction_goal(rows):
     """Depends on the float trig: newlib's sinf/cosf (range reduction included) cost a few hundred
     instructions per call."""
