@@ -53,9 +53,8 @@ def input_text(rows: np.ndarray) -> str:
     return "\n".join(" ".join(repr(float(x)) for x in r) for r in rows) + "\n"
 
 
-def run_harness(cmd: list[str], name: str, precision: str, text: str, n: int, env: dict | None = None) -> Output:
-    r = subprocess.run([*cmd, "--precision", precision, name], input=text, capture_output=True, text=True,
-                       env={**os.environ, **env} if env else None)
+def run_harness(cmd: list[str], name: str, precision: str, text: str, n: int) -> Output:
+    r = subprocess.run([*cmd, "--precision", precision, name], input=text, capture_output=True, text=True)
     if r.returncode != 0:
         raise cross.CrossError(f"{Path(cmd[0]).name} sct_harness {name} --precision {precision} failed "
                                f"(exit {r.returncode}): {r.stderr.strip()[-500:]}")
