@@ -171,7 +171,8 @@ def build_parser() -> argparse.ArgumentParser:
 #: main_job_step() -> int, run by `sc-teleop all` after compare.
 PLUGINS = ("sc_teleop.harness.paper.reproduce", "sc_teleop.harness.paper.runs", "sc_teleop.harness.paper.identify",
            "sc_teleop.harness.targets.embedded", "sc_teleop.harness.targets.matrix", "sc_teleop.harness.bench.benchmark",
-           "sc_teleop.harness.checks.robustness", "sc_teleop.harness.checks.float_accuracy", "sc_teleop.harness.import_urdf")
+           "sc_teleop.harness.checks.robustness", "sc_teleop.harness.checks.float_accuracy", "sc_teleop.harness.import_urdf",
+           "sc_teleop.harness.console.build")
 
 
 def _plugins():

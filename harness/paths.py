@@ -4,8 +4,9 @@ Read (package data of ``sc_teleop``, found with importlib.resources, so a checko
 installed wheel look the same):
 
 * ``SHIPPED_GENERATED``: the emitted C of the default model (``generated/``);
-* ``C_SOURCES``: the harness's C (``harness/c/``: sct_harness, sct_shared, teleop_loop);
-* ``BENCH_SOURCES``: the benchmark's C and C++ (``harness/bench/``).
+* ``C_SOURCES``: the harness's C (``harness/c/``: sct_harness, sct_shared, sct_loop, teleop_loop);
+* ``BENCH_SOURCES``: the benchmark's C and C++ (``harness/bench/``);
+* ``CONSOLE_SOURCES``: the operator console's page and its C entry points (``harness/console/``).
 
 Written, never into the package:
 
@@ -29,6 +30,7 @@ PACKAGE = Path(str(resources.files("sc_teleop"))).resolve()
 SHIPPED_GENERATED = PACKAGE / "generated"
 C_SOURCES = PACKAGE / "harness" / "c"
 BENCH_SOURCES = PACKAGE / "harness" / "bench"
+CONSOLE_SOURCES = PACKAGE / "harness" / "console"
 
 #: environment variable naming the build cache folder
 CACHE_ENV = "SC_TELEOP_CACHE"

@@ -31,8 +31,16 @@ set_target_properties(sct_shared PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON
 target_compile_options(sct_shared PRIVATE -Wall -Wextra -Wpedantic -Werror)
 target_link_libraries(sct_shared PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,sc_teleop>")
 
+# The operator loop's step (law, RK4, rate limits, angle ranges): teleop_loop's and the
+# console's (harness/console, the same source as WebAssembly).
+add_library(sct_loop STATIC sct_loop.c)
+set_target_properties(sct_loop PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_compile_options(sct_loop PRIVATE -Wall -Wextra -Wpedantic -Werror)
+target_include_directories(sct_loop PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(sct_loop PUBLIC sc_teleop)
+
 # The fixed-rate teleoperation loop example.
 add_executable(teleop_loop teleop_loop.c)
 set_target_properties(teleop_loop PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 target_compile_options(teleop_loop PRIVATE -Wall -Wextra -Wpedantic -Werror)
-target_link_libraries(teleop_loop PRIVATE sc_teleop sct_parse)
+target_link_libraries(teleop_loop PRIVATE sct_loop sc_teleop sct_parse)

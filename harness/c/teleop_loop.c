@@ -9,22 +9,23 @@
  * S the end-effector command screw [v; w] (inertial frame; normalized here, S = 0 holds
  * the arm still), l the magnitude (xdot = l S), steps how many control periods the command
  * is held (a positive integer, default 1). Blank lines and lines starting with '#' are
- * skipped. For every control period of length dt the loop evaluates the law and integrates
- * the zero-momentum state, base attitude quat [w, x, y, z] (base -> inertial) and joint
- * angles phi, by RK4 (or explicit Euler) with the command held over the period:
+ * skipped. Every control period of length dt is one sct_loop_step (sct_loop.h: the law,
+ * RK4 or Euler over the zero-momentum state quat, phi, the rate limits and the angle
+ * ranges), and the loop writes state lines "t phi[1..n] quat[w x y z] phidot[1..n] state"
+ * (stdout or --out), state OK or RATE_LIMITED (phidot scaled uniformly to the rate limits:
+ * the end effector keeps its line, slower). The state is kept in double; --precision float
+ * evaluates the law in float (sct_f_*).
  *
- *       phidot, w0 = law(quat, phi, S, l, param)
- *       d(quat)/dt = 1/2 [0; w0] (x) quat       (w0 in the inertial frame)
- *       d(phi)/dt  = phidot
- *
- * and writes state lines "t phi[1..n] quat[w x y z] phidot[1..n] status" (stdout or --out).
- * The state is kept in double; --precision float evaluates the law in float (sct_f_*).
+ * Limits: the model's (sct_phidot_max, sct_phi_min, sct_phi_max of the generated code);
+ * --phidot-max, --phi-min, --phi-max replace them (n comma-separated numbers each),
+ * --no-limits drops them. A start angle outside its range is a usage error.
  *
  * Safe stop: a malformed command (wrong count of numbers, a token that is not a number, a
  * non-finite value, a bad step count, an over-long line, a NUL byte; lines and numbers are
- * read by sct_parse, like sct_harness's) or a law status other than SCT_OK
- * sets the joint rates to zero, writes a last state line with status "SAFE_STOP", names
- * the line on stderr, and exits with status 3. Usage errors exit with status 2.
+ * read by sct_parse, like sct_harness's), a law status other than SCT_OK (state
+ * "SAFE_STOP") or a step that would take a joint out of its range (state "JOINT_LIMIT")
+ * sets the joint rates to zero, writes a last state line with that state, names the line
+ * or the joint on stderr, and exits with status 3. Usage errors exit with status 2.
  *
  * At the end the per-step execution time (law evaluations + integration, measured with
  * clock_gettime(CLOCK_MONOTONIC), I/O excluded) is printed on stderr: min, median, p99,
@@ -42,153 +43,25 @@
 #include <time.h>
 
 #include "sc_teleop.h"
+#include "sct_loop.h"
 #include "sct_parse.h"
 
 #define MAX_LINE 4096
-#define N_LAW_IN (4 + SCT_N + 6 + 1 + 1)
-#define N_LAW_OUT (SCT_N + 3)
 #define EXIT_USAGE 2
 #define EXIT_SAFE_STOP 3
-
-typedef struct {
-    double quat[4];
-    double phi[SCT_N];
-} state_t;
-
-typedef struct {
-    int index;          /* function table index of the law */
-    int use_float;
-    double param;
-    double S[6];
-    double ell;
-} law_t;
 
 static void usage(FILE *f)
 {
     fprintf(f,
             "usage: teleop_loop [--law NAME] [--precision double|float] [--dt SECONDS]\n"
             "                   [--param P] [--integrator rk4|euler] [--phi0 a,b,...] [--quat0 w,x,y,z]\n"
+            "                   [--phidot-max a,b,...] [--phi-min a,b,...] [--phi-max a,b,...] [--no-limits]\n"
             "                   [--repeat-last N] [--every K] [--out FILE] [--no-state] [--realtime]\n"
             "                   [COMMANDS|-]\n"
             "commands: one per line, \"S1 S2 S3 S4 S5 S6 l [steps]\"\n");
 }
 
-/* One evaluation of the law at (quat, phi): phidot and w0 in double. Returns the status. */
-static int eval_law(const law_t *law, const double quat[4], const double phi[SCT_N], double phidot[SCT_N],
-                    double w0[3])
-{
-    double in[N_LAW_IN], out[N_LAW_OUT];
-    int k, st;
-    for (k = 0; k < 4; ++k) {
-        in[k] = quat[k];
-    }
-    for (k = 0; k < SCT_N; ++k) {
-        in[4 + k] = phi[k];
-    }
-    for (k = 0; k < 6; ++k) {
-        in[4 + SCT_N + k] = law->S[k];
-    }
-    in[4 + SCT_N + 6] = law->ell;
-    in[4 + SCT_N + 7] = law->param;
-    if (law->use_float) {
-        float in_f[N_LAW_IN], out_f[N_LAW_OUT];
-        for (k = 0; k < N_LAW_IN; ++k) {
-            in_f[k] = (float)in[k];
-        }
-        st = sct_f_call(law->index, in_f, out_f);
-        for (k = 0; k < N_LAW_OUT; ++k) {
-            out[k] = (double)out_f[k];
-        }
-    } else {
-        st = sct_d_call(law->index, in, out);
-    }
-    for (k = 0; k < SCT_N; ++k) {
-        phidot[k] = out[k];
-    }
-    for (k = 0; k < 3; ++k) {
-        w0[k] = out[SCT_N + k];
-    }
-    return st;
-}
-
-static void normalize_quat(double q[4])
-{
-    double s = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
-    int k;
-    for (k = 0; k < 4; ++k) {
-        q[k] /= s;
-    }
-}
-
-/* The state derivative; dq = 1/2 [0; w] (x) q. */
-static int deriv(const law_t *law, const state_t *x, state_t *dx, double phidot_out[SCT_N])
-{
-    double q[4], phidot[SCT_N], w[3];
-    int k, st;
-    memcpy(q, x->quat, sizeof q);
-    normalize_quat(q);   /* RK4 stages leave |q| = 1 + O(h^2); the API accepts 1e-5 */
-    st = eval_law(law, q, x->phi, phidot, w);
-    dx->quat[0] = 0.5 * (-w[0] * q[1] - w[1] * q[2] - w[2] * q[3]);
-    dx->quat[1] = 0.5 * (w[0] * q[0] + w[1] * q[3] - w[2] * q[2]);
-    dx->quat[2] = 0.5 * (-w[0] * q[3] + w[1] * q[0] + w[2] * q[1]);
-    dx->quat[3] = 0.5 * (w[0] * q[2] - w[1] * q[1] + w[2] * q[0]);
-    for (k = 0; k < SCT_N; ++k) {
-        dx->phi[k] = phidot[k];
-        if (phidot_out != NULL) {
-            phidot_out[k] = phidot[k];
-        }
-    }
-    return st;
-}
-
-static void axpy(state_t *y, const state_t *x, double a, const state_t *d)
-{
-    int k;
-    for (k = 0; k < 4; ++k) {
-        y->quat[k] = x->quat[k] + a * d->quat[k];
-    }
-    for (k = 0; k < SCT_N; ++k) {
-        y->phi[k] = x->phi[k] + a * d->phi[k];
-    }
-}
-
-/* One control period. Returns the first nonzero law status (the state is then unchanged). */
-static int step(const law_t *law, state_t *x, double dt, int rk4, double phidot[SCT_N])
-{
-    state_t k1, k2, k3, k4, tmp, next;
-    int st, k;
-    st = deriv(law, x, &k1, phidot);
-    if (st != SCT_OK) {
-        return st;
-    }
-    if (!rk4) {
-        axpy(&next, x, dt, &k1);
-    } else {
-        axpy(&tmp, x, 0.5 * dt, &k1);
-        if ((st = deriv(law, &tmp, &k2, NULL)) != SCT_OK) {
-            return st;
-        }
-        axpy(&tmp, x, 0.5 * dt, &k2);
-        if ((st = deriv(law, &tmp, &k3, NULL)) != SCT_OK) {
-            return st;
-        }
-        axpy(&tmp, x, dt, &k3);
-        if ((st = deriv(law, &tmp, &k4, NULL)) != SCT_OK) {
-            return st;
-        }
-        for (k = 0; k < 4; ++k) {
-            next.quat[k] = x->quat[k] + dt / 6.0 * (k1.quat[k] + 2.0 * k2.quat[k] + 2.0 * k3.quat[k] + k4.quat[k]);
-        }
-        for (k = 0; k < SCT_N; ++k) {
-            next.phi[k] = x->phi[k] + dt / 6.0 * (k1.phi[k] + 2.0 * k2.phi[k] + 2.0 * k3.phi[k] + k4.phi[k]);
-        }
-    }
-    normalize_quat(next.quat);
-    *x = next;
-    return SCT_OK;
-}
-
-static void write_state(FILE *f, double t, const state_t *x, const double phidot[SCT_N], const char *status)
+static void write_state(FILE *f, double t, const sct_loop_state *x, const double phidot[SCT_N], const char *status)
 {
     int k;
     fprintf(f, "%.9f", t);
@@ -316,18 +189,25 @@ int main(int argc, char **argv)
     int have_param = 0, rk4 = 1, write_states = 1, realtime = 0, a, k, rc = 0;
     long repeat_last = 0, every = 1, lineno = 0, step_no = 0, overruns = 0;
     FILE *in = stdin, *out = stdout;
-    law_t law;
-    state_t x;
-    double phidot[SCT_N];
+    sct_loop_config law;
+    sct_loop_state x;
+    sct_loop_result res;
+    double phidot[SCT_N], phidot_max[SCT_N], phi_min[SCT_N], phi_max[SCT_N];
+    int use_limits = 1;
     timings_t tm = {NULL, 0, 0, 0};
     struct timespec next_tick;
     int have_command = 0;
+    const char *stop_state = "SAFE_STOP", *last_state = "OK";
+    long rate_limited = 0;
 
     x.quat[0] = 1.0;
     x.quat[1] = x.quat[2] = x.quat[3] = 0.0;
     for (k = 0; k < SCT_N; ++k) {
         x.phi[k] = 0.5;
         phidot[k] = 0.0;
+        phidot_max[k] = sct_phidot_max[k];
+        phi_min[k] = sct_phi_min[k];
+        phi_max[k] = sct_phi_max[k];
     }
     for (a = 1; a < argc; ++a) {
         const char *o = argv[a];
@@ -340,6 +220,8 @@ int main(int argc, char **argv)
             write_states = 0;
         } else if (strcmp(o, "--realtime") == 0) {
             realtime = 1;
+        } else if (strcmp(o, "--no-limits") == 0) {
+            use_limits = 0;
         } else if (o[0] == '-' && o[1] == '-' && v == NULL) {
             fprintf(stderr, "teleop_loop: option %s needs a value\n", o);
             return EXIT_USAGE;
@@ -373,6 +255,12 @@ int main(int argc, char **argv)
         } else if (strcmp(o, "--phi0") == 0) {
             if (sct_parse_list(argv[++a], x.phi, SCT_N) != 0) {
                 fprintf(stderr, "teleop_loop: --phi0 needs %d comma-separated finite numbers\n", SCT_N);
+                return EXIT_USAGE;
+            }
+        } else if (strcmp(o, "--phidot-max") == 0 || strcmp(o, "--phi-min") == 0 || strcmp(o, "--phi-max") == 0) {
+            double *dst = o[4] == 'd' ? phidot_max : o[6] == 'i' ? phi_min : phi_max;
+            if (sct_parse_list(argv[++a], dst, SCT_N) != 0) {
+                fprintf(stderr, "teleop_loop: %s needs %d comma-separated finite numbers\n", o, SCT_N);
                 return EXIT_USAGE;
             }
         } else if (strcmp(o, "--quat0") == 0) {
@@ -410,14 +298,8 @@ int main(int argc, char **argv)
             return EXIT_USAGE;
         }
     }
-    law.index = -1;
-    for (k = 0; k < SCT_N_FUNCTIONS; ++k) {
-        if (strcmp(sct_functions[k].name, law_name) == 0) {
-            law.index = k;
-        }
-    }
-    if (law.index < 0 || sct_functions[law.index].in_total != N_LAW_IN ||
-        sct_functions[law.index].out_total != N_LAW_OUT) {
+    law.law = sct_loop_find_law(law_name);
+    if (law.law < 0) {
         fprintf(stderr, "teleop_loop: '%s' is not a law (quat, phi, S, ell, param -> phidot, w0)\n", law_name);
         return EXIT_USAGE;
     }
@@ -426,10 +308,30 @@ int main(int argc, char **argv)
         return EXIT_USAGE;
     }
     law.use_float = strcmp(precision, "float") == 0;
+    law.rk4 = rk4;
+    law.dt = dt;
     law.param = have_param ? param : strcmp(law_name, "sc_nullspace") == 0 ? 0.01 : strcmp(law_name, "dls") == 0 ? 0.05 : 0.0;
     law.ell = 0.0;
     for (k = 0; k < 6; ++k) {
         law.S[k] = 0.0;
+    }
+    law.phidot_max = use_limits ? phidot_max : NULL;
+    law.phi_min = use_limits ? phi_min : NULL;
+    law.phi_max = use_limits ? phi_max : NULL;
+    for (k = 0; k < SCT_N && use_limits; ++k) {
+        if (!(phidot_max[k] > 0.0)) {
+            fprintf(stderr, "teleop_loop: rate limit of joint %d must be positive, got %g\n", k + 1, phidot_max[k]);
+            return EXIT_USAGE;
+        }
+        if (!(phi_min[k] < phi_max[k])) {
+            fprintf(stderr, "teleop_loop: angle range of joint %d is empty: [%g, %g]\n", k + 1, phi_min[k], phi_max[k]);
+            return EXIT_USAGE;
+        }
+        if (!(x.phi[k] >= phi_min[k] && x.phi[k] <= phi_max[k])) {
+            fprintf(stderr, "teleop_loop: start angle of joint %d, %g, is outside its range [%g, %g]\n", k + 1,
+                    x.phi[k], phi_min[k], phi_max[k]);
+            return EXIT_USAGE;
+        }
     }
     if (in_path != NULL && strcmp(in_path, "-") != 0) {
         in = fopen(in_path, "r");
@@ -490,21 +392,33 @@ int main(int argc, char **argv)
             struct timespec t0, t1;
             int st;
             clock_gettime(CLOCK_MONOTONIC, &t0);
-            st = step(&law, &x, dt, rk4, phidot);
+            st = sct_loop_step(&law, &x, &res);
             clock_gettime(CLOCK_MONOTONIC, &t1);
+            memcpy(phidot, res.phidot, sizeof phidot);
             record(&tm, elapsed_ns(&t0, &t1));
             if (elapsed_ns(&t0, &t1) > (long)(dt * 1e9)) {
                 ++overruns;
             }
-            if (st != SCT_OK) {
-                snprintf(msg, sizeof msg, "step %ld: %s returned status %d (%s)", step_no + 1, law_name, st,
-                         sct_status_string(st));
+            if (st == SCT_LOOP_SAFE_STOP) {
+                snprintf(msg, sizeof msg, "step %ld: %s returned status %d (%s)", step_no + 1, law_name,
+                         res.law_status, sct_status_string(res.law_status));
+                stop_state = sct_loop_state_name(st);
                 goto safe_stop;
+            }
+            if (st == SCT_LOOP_JOINT_LIMIT) {
+                snprintf(msg, sizeof msg, "step %ld: joint %d would leave its range [%g, %g]", step_no + 1,
+                         res.joint + 1, phi_min[res.joint], phi_max[res.joint]);
+                stop_state = sct_loop_state_name(st);
+                goto safe_stop;
+            }
+            last_state = sct_loop_state_name(st);
+            if (st == SCT_LOOP_RATE_LIMITED) {
+                ++rate_limited;
             }
             ++step_no;
             t = (double)step_no * dt;
             if (write_states && step_no % every == 0) {
-                write_state(out, t, &x, phidot, "OK");
+                write_state(out, t, &x, phidot, last_state);
             }
             if (realtime) {
                 next_tick.tv_nsec += (long)(dt * 1e9);
@@ -527,12 +441,15 @@ int main(int argc, char **argv)
             fprintf(stderr, "teleop_loop: %s (command line %ld); safe stop (joint rates zero) at t = %.6f s\n", msg,
                     lineno, t);
         }
-        write_state(out, t, &x, phidot, "SAFE_STOP");
+        write_state(out, t, &x, phidot, stop_state);
         rc = EXIT_SAFE_STOP;
         break;
     }
     if (write_states && rc == 0 && step_no % every != 0) {
-        write_state(out, t, &x, phidot, "OK");
+        write_state(out, t, &x, phidot, last_state);
+    }
+    if (rate_limited > 0) {
+        fprintf(stderr, "teleop_loop: %ld of %ld steps rate-limited\n", rate_limited, step_no);
     }
     if (out != stdout && fclose(out) != 0) {
         fprintf(stderr, "teleop_loop: error writing '%s'\n", out_path);

@@ -1,8 +1,9 @@
 """``sc-teleop targets``: the generated C on every flight target, one matrix.
 
 The rows come from the row sources (functions returning ``TargetResult`` lists): the Linux
-ISAs under qemu-user (harness.targets.isa.run_isas) and the bare-metal boards under
-qemu-system-arm (harness.targets.firmware.run_boards), run in parallel. Every row is one
+ISAs under qemu-user (harness.targets.isa.run_isas), the bare-metal boards under
+qemu-system-arm (harness.targets.firmware.run_boards) and the operator console's
+WebAssembly module under node (harness.targets.wasm.wasm_rows), run in parallel. Every row is one
 target and precision, compared bit for bit with the x86-64 build of the same generated/ on
 the compare's input sets. The command fails (exit 1) when a target that ran is not
 bit-identical, or a target could not run (its note names the install command).
@@ -17,7 +18,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 from sc_teleop.harness.build import BuildError, check_generated
 from sc_teleop.harness.paths import report_path
-from sc_teleop.harness.targets import cross, firmware, isa
+from sc_teleop.harness.targets import cross, firmware, isa, wasm
 from sc_teleop.harness.targets.result import TargetResult
 from sc_teleop.symbolic import load_model
 
@@ -45,8 +46,14 @@ def isa_rows(generated=None, model=None, samples: int = 200, near: int = NEAR_MI
     return isa.run_isas(generated=generated, model=model, samples=samples, near=near, seed=seed, progress=progress)
 
 
+def wasm_rows(generated=None, model=None, samples: int = 200, near: int = NEAR_MIN, seed: int = 0,
+              progress=None) -> list[TargetResult]:
+    """The operator console's WebAssembly module under node (double)."""
+    return wasm.wasm_rows(generated=generated, model=model, samples=samples, near=near, seed=seed, progress=progress)
+
+
 #: every row source of the matrix, in the matrix's order
-ROW_SOURCES = (firmware_rows, isa_rows)
+ROW_SOURCES = (firmware_rows, isa_rows, wasm_rows)
 
 
 def collect(sources, **kw) -> list[TargetResult]:
@@ -198,7 +205,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def register(subparsers) -> None:
     p = subparsers.add_parser("targets", help="every flight target bit for bit against x86-64: the matrix",
                               description="Build the generated C for the bare-metal boards (qemu-system-arm) and the "
-                              "Linux ISAs (qemu-user: armhf, aarch64, riscv64, big-endian powerpc and sparc), run "
+                              "Linux ISAs (qemu-user: armhf, aarch64, riscv64, big-endian powerpc and sparc), and the console's "
+                              "WebAssembly module (node), run "
                               "both precisions on the compare's input sets and compare with x86-64 bit for bit. "
                               "Exit 1 when a target is not bit-identical or could not run.")
     add_arguments(p)

@@ -1,0 +1,212 @@
+/* sct_loop: one control period of the operator loop (see sct_loop.h). */
+#include <math.h>
+
+#include "sct_loop.h"
+
+#define N_LAW_IN (4 + SCT_N + 6 + 1 + 1)
+#define N_LAW_OUT (SCT_N + 3)
+
+static const char *const state_names[SCT_LOOP_N_STATES] = {"OK", "RATE_LIMITED", "JOINT_LIMIT", "SAFE_STOP"};
+
+const char *sct_loop_state_name(int state)
+{
+    return state >= 0 && state < SCT_LOOP_N_STATES ? state_names[state] : "UNKNOWN";
+}
+
+static int same_name(const char *a, const char *b)
+{
+    while (*a != '\0' && *a == *b) {
+        ++a;
+        ++b;
+    }
+    return *a == *b;
+}
+
+int sct_loop_find_law(const char *name)
+{
+    int k;
+    for (k = 0; k < SCT_N_FUNCTIONS; ++k) {
+        if (same_name(sct_functions[k].name, name)) {
+            return sct_functions[k].in_total == N_LAW_IN && sct_functions[k].out_total == N_LAW_OUT ? k : -1;
+        }
+    }
+    return -1;
+}
+
+/* One evaluation of the law at (quat, phi), phidot and w0 in double, scaled to the rate
+ * limits; *scale is the factor. Returns the law's status. */
+static int eval_law(const sct_loop_config *c, const double quat[4], const double phi[SCT_N], double phidot[SCT_N],
+                    double w0[3], double *scale)
+{
+    double in[N_LAW_IN], out[N_LAW_OUT], s = 1.0;
+    int k, st;
+    for (k = 0; k < 4; ++k) {
+        in[k] = quat[k];
+    }
+    for (k = 0; k < SCT_N; ++k) {
+        in[4 + k] = phi[k];
+    }
+    for (k = 0; k < 6; ++k) {
+        in[4 + SCT_N + k] = c->S[k];
+    }
+    in[4 + SCT_N + 6] = c->ell;
+    in[4 + SCT_N + 7] = c->param;
+    if (c->use_float) {
+        float in_f[N_LAW_IN], out_f[N_LAW_OUT];
+        for (k = 0; k < N_LAW_IN; ++k) {
+            in_f[k] = (float)in[k];
+        }
+        st = sct_f_call(c->law, in_f, out_f);
+        for (k = 0; k < N_LAW_OUT; ++k) {
+            out[k] = (double)out_f[k];
+        }
+    } else {
+        st = sct_d_call(c->law, in, out);
+    }
+    if (st == SCT_OK && c->phidot_max != NULL) {
+        for (k = 0; k < SCT_N; ++k) {
+            double a = fabs(out[k]), m = c->phidot_max[k];
+            if (a > m && m > 0.0 && m < s * a) {
+                s = m / a;    /* a > m > 0: the divisor cannot vanish */
+            }
+        }
+    }
+    for (k = 0; k < SCT_N; ++k) {
+        phidot[k] = s * out[k];
+    }
+    for (k = 0; k < 3; ++k) {
+        w0[k] = s * out[SCT_N + k];
+    }
+    *scale = s;
+    return st;
+}
+
+static void normalize_quat(double q[4])
+{
+    double s = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    int k;
+    for (k = 0; k < 4; ++k) {
+        q[k] /= s;     /* |q| = 1 + O(dt^2), never near zero */
+    }
+}
+
+/* The state derivative at x; dq = 1/2 [0; w] (x) q. phidot and w0 of the evaluation are
+ * returned when the pointers are not NULL; *scale is lowered to the evaluation's factor. */
+static int deriv(const sct_loop_config *c, const sct_loop_state *x, sct_loop_state *dx, double *scale,
+                 double phidot_out[SCT_N], double w0_out[3])
+{
+    double q[4], phidot[SCT_N], w[3], s;
+    int k, st;
+    for (k = 0; k < 4; ++k) {
+        q[k] = x->quat[k];
+    }
+    normalize_quat(q);   /* RK4 stages leave |q| = 1 + O(h^2); the API accepts SCT_QUAT_TOL */
+    st = eval_law(c, q, x->phi, phidot, w, &s);
+    if (s < *scale) {
+        *scale = s;
+    }
+    dx->quat[0] = 0.5 * (-w[0] * q[1] - w[1] * q[2] - w[2] * q[3]);
+    dx->quat[1] = 0.5 * (w[0] * q[0] + w[1] * q[3] - w[2] * q[2]);
+    dx->quat[2] = 0.5 * (-w[0] * q[3] + w[1] * q[0] + w[2] * q[1]);
+    dx->quat[3] = 0.5 * (w[0] * q[2] - w[1] * q[1] + w[2] * q[0]);
+    for (k = 0; k < SCT_N; ++k) {
+        dx->phi[k] = phidot[k];
+        if (phidot_out != NULL) {
+            phidot_out[k] = phidot[k];
+        }
+    }
+    if (w0_out != NULL) {
+        for (k = 0; k < 3; ++k) {
+            w0_out[k] = w[k];
+        }
+    }
+    return st;
+}
+
+static void axpy(sct_loop_state *y, const sct_loop_state *x, double a, const sct_loop_state *d)
+{
+    int k;
+    for (k = 0; k < 4; ++k) {
+        y->quat[k] = x->quat[k] + a * d->quat[k];
+    }
+    for (k = 0; k < SCT_N; ++k) {
+        y->phi[k] = x->phi[k] + a * d->phi[k];
+    }
+}
+
+/* The first joint whose end angle leaves its range (or goes further outside), or -1. */
+static int leaving_joint(const sct_loop_config *c, const sct_loop_state *x, const sct_loop_state *next)
+{
+    int k;
+    for (k = 0; k < SCT_N; ++k) {
+        double p = next->phi[k];
+        if ((c->phi_max != NULL && p > c->phi_max[k] && p > x->phi[k]) ||
+            (c->phi_min != NULL && p < c->phi_min[k] && p < x->phi[k])) {
+            return k;
+        }
+    }
+    return -1;
+}
+
+static int stop(sct_loop_result *r, int state, int law_status)
+{
+    int k;
+    for (k = 0; k < SCT_N; ++k) {
+        r->phidot[k] = 0.0;
+    }
+    for (k = 0; k < 3; ++k) {
+        r->w0[k] = 0.0;
+    }
+    if (law_status != SCT_OK) {
+        r->law_status = law_status;
+    }
+    return state;
+}
+
+int sct_loop_step(const sct_loop_config *c, sct_loop_state *x, sct_loop_result *r)
+{
+    sct_loop_state k1, k2, k3, k4, tmp, next;
+    int st, k;
+    r->scale = 1.0;
+    r->law_status = SCT_OK;
+    r->joint = -1;
+    if (c->law < 0 || c->law >= SCT_N_FUNCTIONS || sct_functions[c->law].in_total != N_LAW_IN ||
+        sct_functions[c->law].out_total != N_LAW_OUT) {
+        return stop(r, SCT_LOOP_SAFE_STOP, SCT_E_INDEX);
+    }
+    if (!(c->dt > 0.0 && c->dt < HUGE_VAL)) {     /* NaN, <= 0 and inf fail */
+        return stop(r, SCT_LOOP_SAFE_STOP, SCT_E_PARAM);
+    }
+    st = deriv(c, x, &k1, &r->scale, r->phidot, r->w0);
+    if (st != SCT_OK) {
+        return stop(r, SCT_LOOP_SAFE_STOP, st);
+    }
+    if (!c->rk4) {
+        axpy(&next, x, c->dt, &k1);
+    } else {
+        axpy(&tmp, x, 0.5 * c->dt, &k1);
+        if ((st = deriv(c, &tmp, &k2, &r->scale, NULL, NULL)) != SCT_OK) {
+            return stop(r, SCT_LOOP_SAFE_STOP, st);
+        }
+        axpy(&tmp, x, 0.5 * c->dt, &k2);
+        if ((st = deriv(c, &tmp, &k3, &r->scale, NULL, NULL)) != SCT_OK) {
+            return stop(r, SCT_LOOP_SAFE_STOP, st);
+        }
+        axpy(&tmp, x, c->dt, &k3);
+        if ((st = deriv(c, &tmp, &k4, &r->scale, NULL, NULL)) != SCT_OK) {
+            return stop(r, SCT_LOOP_SAFE_STOP, st);
+        }
+        for (k = 0; k < 4; ++k) {
+            next.quat[k] = x->quat[k] + c->dt / 6.0 * (k1.quat[k] + 2.0 * k2.quat[k] + 2.0 * k3.quat[k] + k4.quat[k]);
+        }
+        for (k = 0; k < SCT_N; ++k) {
+            next.phi[k] = x->phi[k] + c->dt / 6.0 * (k1.phi[k] + 2.0 * k2.phi[k] + 2.0 * k3.phi[k] + k4.phi[k]);
+        }
+    }
+    normalize_quat(next.quat);
+    if ((r->joint = leaving_joint(c, x, &next)) >= 0) {
+        return stop(r, SCT_LOOP_JOINT_LIMIT, SCT_OK);
+    }
+    *x = next;
+    return r->scale < 1.0 ? SCT_LOOP_RATE_LIMITED : SCT_LOOP_OK;
+}

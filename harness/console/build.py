@@ -1,0 +1,197 @@
+"""``sc-teleop console``: the operator console, a static page that teleoperates the
+free-flyer in the browser with the generated C as WebAssembly.
+
+The page (harness/console/: index.html, console.css, render.js, console.js, sim.js) is
+copied into the output folder with three written files:
+
+* ``sct_console.wasm``: the generated double and float C of the model, the operator loop's
+  step (harness/c/sct_loop.c, the one teleop_loop runs) and sct_console.c, compiled by
+  Debian's clang for ``wasm32-wasi`` and linked by lld against wasi-libc (its memcpy and
+  memset; nothing else is linked and the module imports nothing);
+* ``sct_module.js``: the same module as base64 text, so the page loads it with a classic
+  ``<script>`` and works from file:// (no fetch, no ES modules);
+* ``model.js``: what the page needs from the model that the module does not carry: the
+  laws and their default parameters, start configurations, the replayable runs (the
+  paper's runs 1-5 for the paper's arm, the ``sc-teleop runs`` experiment for any other
+  model), the base's box.
+
+``--serve`` serves the folder on 127.0.0.1 (http.server; ``.wasm`` as application/wasm).
+"""
+
+from __future__ import annotations
+
+import base64
+import functools
+import http.server
+import json
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from sc_teleop.harness.build import check_generated
+from sc_teleop.harness.paper.claims import paper_runs
+from sc_teleop.harness.paper.runs import PINV_STEP, SC_NULLSPACE_STEP, experiment
+from sc_teleop.harness.paper.simulate import DEFAULT_DT, PHI1, PHI2
+from sc_teleop.harness.paths import C_SOURCES, CONSOLE_SOURCES, out_dir
+from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, SC_LAWS, has_nullspace
+from sc_teleop.symbolic.model import Model
+
+#: the page's static files (harness/console/), copied as they are
+STATIC = ("index.html", "console.css", "render.js", "console.js", "sim.js")
+WASM = "sct_console.wasm"
+#: what the module exports besides the generated API's sct_d_call and sct_status_string
+EXPORTS = ("sct_d_call", "sct_status_string", "sct_console_scratch", "sct_console_scratch_size", "sct_console_n",
+           "sct_console_n_functions", "sct_console_function_name", "sct_console_state_name", "sct_console_limits",
+           "sct_console_step")
+CLANG_FLAGS = ("--target=wasm32-wasi", "-O2", "-std=c99", "-ffp-contract=off", "-Wall", "-Wextra", "-Wpedantic",
+               "-Werror", "-nostdlib", "-Wl,--no-entry", "-Wl,--strip-all")
+INSTALL = "apt-get install clang lld wasi-libc"
+#: the paper's parameter names of the laws that take one
+PARAM_NAME = {"sc_nullspace": "eps", "dls": "lambda"}
+DEFAULT_PORT = 8765
+
+
+class ConsoleError(RuntimeError):
+    """The console cannot be built (no wasm toolchain, a compile error); one line."""
+
+
+def clang() -> str:
+    exe = shutil.which("clang")
+    if exe is None or shutil.which("wasm-ld") is None:
+        raise ConsoleError(f"the console needs clang and wasm-ld for wasm32: {INSTALL}")
+    return exe
+
+
+def compile_wasm(generated: Path, out: Path) -> Path:
+    """sct_console.wasm from the generated folder (module docstring)."""
+    sources = sorted(generated.glob("*.c")) + [C_SOURCES / "sct_loop.c", CONSOLE_SOURCES / "sct_console.c"]
+    cmd = [clang(), *CLANG_FLAGS, *(f"-Wl,--export={e}" for e in EXPORTS), f"-I{generated}", f"-I{C_SOURCES}",
+           *map(str, sources), "-lc", "-o", str(out / WASM)]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        first = next((line for line in r.stderr.splitlines() if "error" in line), r.stderr.strip()[:200])
+        if "wasm32-wasi" in r.stderr and ("libc" in r.stderr or "stdlib.h" in r.stderr or "math.h" in r.stderr):
+            first += f" (wasi-libc: {INSTALL})"
+        raise ConsoleError(f"clang for wasm32 failed: {first}")
+    return out / WASM
+
+
+def base_box(model: Model) -> list[float]:
+    """Edge lengths of the uniform box with the base's mass and principal inertia:
+    I_x = m0 (b^2 + c^2) / 12 and so on, a^2 = 6 (I_y + I_z - I_x) / m0."""
+    I = np.linalg.eigvalsh(model.I0) if np.count_nonzero(model.I0 - np.diag(np.diag(model.I0))) else np.diag(model.I0)
+    Ix, Iy, Iz = (float(v) for v in I)
+    return [math.sqrt(max(6.0 * (b + c - a) / model.m0, 0.0)) for a, b, c in ((Ix, Iy, Iz), (Iy, Iz, Ix), (Iz, Ix, Iy))]
+
+
+def _limit(v: float) -> float | None:
+    return float(v) if math.isfinite(v) else None
+
+
+def model_data(model: Model) -> dict:
+    """The page's SCT_MODEL (module docstring)."""
+    laws = [name for name in LAW_NAMES if has_nullspace(model.n) or name not in ("nullspace", "sc_nullspace")]
+    phi0, S, ell, eps, det0 = experiment(model)
+    starts = {}
+    paper = model.sha256 == load_model().sha256
+    if paper:
+        starts = {"phi1": list(PHI1), "phi2": list(PHI2)}
+        specs = list(paper_runs().values())[:5]
+    else:
+        specs = [("pinv", ell * det0, 0.0, PINV_STEP), ("sc_pinv", ell, 0.0, 1.0)]
+        if has_nullspace(model.n):
+            specs.append(("sc_nullspace", ell, eps, SC_NULLSPACE_STEP))
+    starts["max_det"] = [float(v) for v in phi0]
+    runs = []
+    if paper:
+        for s in specs:
+            runs.append({"name": s.name, "title": s.title, "law": s.law, "phi0": list(s.phi0), "S": list(s.S),
+                         "ell": s.ell, "param": s.param, "dt": DEFAULT_DT * s.step_scale})
+    else:
+        for law, l_, param, scale in specs:
+            runs.append({"name": law, "title": f"{model.name}: {law} from the largest-det(A) start (sc-teleop runs)",
+                         "law": law, "phi0": starts["max_det"], "S": list(S), "ell": l_, "param": param,
+                         "dt": DEFAULT_DT * scale})
+    return {
+        "name": model.name,
+        "description": model.description,
+        "n": model.n,
+        "dt": DEFAULT_DT,
+        "laws": laws,
+        "sc_laws": [name for name in SC_LAWS if name in laws],
+        "law_param": {name: LAW_PARAM[name] for name in laws},
+        "param_name": {k: v for k, v in PARAM_NAME.items() if k in laws},
+        "phidot_max": [_limit(v) for v in model.phidot_max],
+        "phi_min": [_limit(v) for v in model.phi_min],
+        "phi_max": [_limit(v) for v in model.phi_max],
+        "starts": starts,
+        "runs": runs,
+        "base_box": base_box(model),
+        "ee_offset": float(np.linalg.norm(model.ce)),
+    }
+
+
+def build_console(model: Model, generated: Path, out: Path) -> Path:
+    """Write the page for ``model`` into ``out``; returns index.html."""
+    out.mkdir(parents=True, exist_ok=True)
+    wasm = compile_wasm(generated, out)
+    text = base64.b64encode(wasm.read_bytes()).decode("ascii")
+    (out / "sct_module.js").write_text(f"/* sct_console.wasm of model '{model.name}', base64 (sc-teleop console) */\n"
+                                       f"const SCT_WASM_BASE64 = \"{text}\";\n")
+    (out / "model.js").write_text(f"/* model '{model.name}' for the operator console (sc-teleop console) */\n"
+                                  f"const SCT_MODEL = {json.dumps(model_data(model), indent=1)};\n")
+    for name in STATIC:
+        shutil.copyfile(CONSOLE_SOURCES / name, out / name)
+    return out / "index.html"
+
+
+def serve(folder: Path, port: int) -> None:
+    """Serve ``folder`` on 127.0.0.1:port until interrupted."""
+    handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(folder))
+    handler.extensions_map = {**http.server.SimpleHTTPRequestHandler.extensions_map, ".wasm": "application/wasm"}
+    with http.server.ThreadingHTTPServer(("127.0.0.1", port), handler) as httpd:
+        print(f"serving {folder} at http://127.0.0.1:{httpd.server_address[1]}/ (Ctrl-C stops)", flush=True)
+        try:
+            httpd.serve_forever()
+        except KeyboardInterrupt:
+            pass
+
+
+def cmd_console(args) -> int:
+    model = load_model(args.model)
+    gen = check_generated(model, args.generated)
+    out = out_dir("console", args.out)
+    if not 0 <= args.port <= 65535:
+        print(f"sc-teleop: error: --port must be 0..65535, got {args.port}", file=sys.stderr)
+        return 2
+    try:
+        index = build_console(model, gen, out)
+    except (ConsoleError, OSError) as e:
+        print(f"sc-teleop: error: {e}", file=sys.stderr)
+        return 2
+    print(f"wrote {index} (open it in a browser; the folder works on its own)")
+    if args.serve:
+        try:
+            serve(out, args.port)
+        except OSError as e:
+            print(f"sc-teleop: error: cannot serve on 127.0.0.1:{args.port}: {e.strerror or e}", file=sys.stderr)
+            return 2
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("console", help="the operator console: teleoperate the free-flyer in the browser",
+                              description="Build a static page (HTML, JS, the generated C as WebAssembly) that "
+                              "simulates the zero-momentum free-flyer in real time under the chosen law, driven by "
+                              "keyboard, gamepad or on-screen controls; optionally serve it on 127.0.0.1.")
+    p.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml)")
+    p.add_argument("--generated", default=None, help="folder generated for --model (default: the shipped generated/)")
+    p.add_argument("--out", default=None, help="output folder (default: ./out/console)")
+    p.add_argument("--serve", action="store_true", help="serve the folder on 127.0.0.1 after building it")
+    p.add_argument("--port", type=int, default=DEFAULT_PORT, help=f"port for --serve (default {DEFAULT_PORT}; 0: any)")
+    p.set_defaults(func=cmd_console)
