@@ -6,7 +6,8 @@
 #define N_LAW_IN (4 + SCT_N + 6 + 1 + 1)
 #define N_LAW_OUT (SCT_N + 3)
 
-static const char *const state_names[SCT_LOOP_N_STATES] = {"OK", "RATE_LIMITED", "JOINT_LIMIT", "SAFE_STOP"};
+static const char *const state_names[SCT_LOOP_N_STATES] = {"OK", "RATE_LIMITED", "JOINT_LIMIT", "SAFE_STOP",
+                                                                 "STALLED"};
 
 const char *sct_loop_state_name(int state)
 {
@@ -202,6 +203,9 @@ int sct_loop_step(const sct_loop_config *c, sct_loop_state *x, sct_loop_result *
         for (k = 0; k < SCT_N; ++k) {
             next.phi[k] = x->phi[k] + c->dt / 6.0 * (k1.phi[k] + 2.0 * k2.phi[k] + 2.0 * k3.phi[k] + k4.phi[k]);
         }
+    }
+    if (r->scale < SCT_LOOP_MIN_SCALE) {
+        return stop(r, SCT_LOOP_STALLED, SCT_OK);
     }
     normalize_quat(next.quat);
     if ((r->joint = leaving_joint(c, x, &next)) >= 0) {

@@ -14,7 +14,11 @@
  *   s = min(1, min_k phidot_max_k / |phidot_k|), one factor for all joints, so J phidot keeps
  *   the commanded direction and the end effector stays on its line, slower. The quotient is
  *   formed only where |phidot_k| > phidot_max_k > 0: no division by a vanishing quantity.
- *   The step is then SCT_LOOP_RATE_LIMITED.
+ *   The step is then SCT_LOOP_RATE_LIMITED. Where the law asks for more than
+ *   1/SCT_LOOP_MIN_SCALE times the limits (s < SCT_LOOP_MIN_SCALE: a non-SC law at a
+ *   singularity, its rates growing without bound) the end effector would crawl at less than
+ *   SCT_LOOP_MIN_SCALE of the commanded speed along a singular direction: the step is not
+ *   taken, SCT_LOOP_STALLED, joint rates zero.
  * - angle: a step whose end state would take a joint outside [phi_min_k, phi_max_k] (or
  *   further outside, if it starts there) is not taken: SCT_LOOP_JOINT_LIMIT, state unchanged,
  *   joint rates zero.
@@ -36,7 +40,11 @@
 #define SCT_LOOP_RATE_LIMITED 1  /* stepped with phidot scaled uniformly to the rate limits */
 #define SCT_LOOP_JOINT_LIMIT 2   /* not stepped: a joint would leave its angle range; joint rates zero */
 #define SCT_LOOP_SAFE_STOP 3     /* not stepped: the law's status is not SCT_OK; joint rates zero */
-#define SCT_LOOP_N_STATES 4
+#define SCT_LOOP_STALLED 4       /* not stepped: the rate limits would scale phidot below SCT_LOOP_MIN_SCALE; joint rates zero */
+#define SCT_LOOP_N_STATES 5
+
+/* The smallest rate-limit factor s a step is taken with (SCT_LOOP_STALLED below it) */
+#define SCT_LOOP_MIN_SCALE 1e-3
 
 typedef struct {
     double quat[4];        /* base attitude, unit quaternion [w, x, y, z], base -> inertial */
@@ -69,7 +77,7 @@ typedef struct {
  * finite is a safe stop with law_status SCT_E_INDEX or SCT_E_PARAM. */
 int sct_loop_step(const sct_loop_config *c, sct_loop_state *x, sct_loop_result *r);
 
-/* "OK", "RATE_LIMITED", "JOINT_LIMIT", "SAFE_STOP"; "UNKNOWN" for any other value. */
+/* "OK", "RATE_LIMITED", "JOINT_LIMIT", "SAFE_STOP", "STALLED"; "UNKNOWN" for any other value. */
 const char *sct_loop_state_name(int state);
 
 /* The index of the law called name (a function quat, phi, S, ell, param -> phidot, w0), or -1. */

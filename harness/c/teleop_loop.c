@@ -23,7 +23,8 @@
  * Safe stop: a malformed command (wrong count of numbers, a token that is not a number, a
  * non-finite value, a bad step count, an over-long line, a NUL byte; lines and numbers are
  * read by sct_parse, like sct_harness's), a law status other than SCT_OK (state
- * "SAFE_STOP") or a step that would take a joint out of its range (state "JOINT_LIMIT")
+ * "SAFE_STOP"), a step that would take a joint out of its range (state "JOINT_LIMIT") or
+ * whose law asks for more than 1/SCT_LOOP_MIN_SCALE times the rate limits (state "STALLED")
  * sets the joint rates to zero, writes a last state line with that state, names the line
  * or the joint on stderr, and exits with status 3. Usage errors exit with status 2.
  *
@@ -402,6 +403,12 @@ int main(int argc, char **argv)
             if (st == SCT_LOOP_SAFE_STOP) {
                 snprintf(msg, sizeof msg, "step %ld: %s returned status %d (%s)", step_no + 1, law_name,
                          res.law_status, sct_status_string(res.law_status));
+                stop_state = sct_loop_state_name(st);
+                goto safe_stop;
+            }
+            if (st == SCT_LOOP_STALLED) {
+                snprintf(msg, sizeof msg, "step %ld: %s asks for more than %g times the rate limits (scale %.3g)",
+                         step_no + 1, law_name, 1.0 / SCT_LOOP_MIN_SCALE, res.scale);
                 stop_state = sct_loop_state_name(st);
                 goto safe_stop;
             }

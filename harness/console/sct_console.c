@@ -40,6 +40,11 @@ const char *sct_console_function_name(int k)
     return k >= 0 && k < SCT_N_FUNCTIONS ? sct_functions[k].name : 0;
 }
 
+int sct_console_n_states(void)
+{
+    return SCT_LOOP_N_STATES;
+}
+
 /* sct_loop_state_name: the name of a step state. */
 const char *sct_console_state_name(int state)
 {

@@ -56,7 +56,8 @@
       for (let k = 0; k < mod.sct_console_n_functions(); ++k) {
         this.functions[cString(mod, mod.sct_console_function_name(k))] = k;
       }
-      this.stateNames = [0, 1, 2, 3].map((s) => cString(mod, mod.sct_console_state_name(s)));
+      this.stateNames = Array.from({ length: mod.sct_console_n_states() },
+                                   (_, s) => cString(mod, mod.sct_console_state_name(s)));
       const lim = this.view(mod.sct_console_limits(), 3 * this.n);
       this.limits = {
         phidot_max: Array.from(lim.subarray(0, this.n)),
@@ -159,7 +160,7 @@
       this.phidot = out.slice(0, n);
       this.w0 = out.slice(n, n + 3);
       this.scale = out[n + 3];
-      if (st <= 1) {
+      if (this.stateNames[st] === "OK" || this.stateNames[st] === "RATE_LIMITED") {
         this.quat = s.slice(0, 4);
         this.phi = s.slice(4);
         this.steps += 1;
