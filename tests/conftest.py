@@ -12,6 +12,7 @@ import pytest
 
 from sc_teleop.harness.bench.benchmark import EIGEN_INSTALL, BenchError, eigen_include
 from sc_teleop.harness.configs import SingularSearch, random_phi, random_quat
+from sc_teleop.harness.console import build as console_wasm
 from sc_teleop.harness.targets import cross
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.functions import Builder
@@ -49,6 +50,11 @@ TOOLS = {
     "pinocchio": (lambda: find_spec("pinocchio") is not None, "pip install pin"),
     "sc-teleop": (lambda: shutil.which("sc-teleop") is not None, "pip install -e ."),
     "ruff": (lambda: find_spec("ruff") is not None, "pip install ruff"),
+    # the operator console: its WebAssembly module (clang, lld, wasi-libc), node, a headless browser
+    "clang-wasm": (lambda: not console_wasm.missing_toolchain(), f"apt-get install {console_wasm.WASM_APT}"),
+    "node": (lambda: shutil.which("node") is not None, "apt-get install nodejs"),
+    "chromium": (lambda: all(shutil.which(t) for t in ("chromium", "chromedriver")) and find_spec("selenium") is not None,
+                 "apt-get install chromium chromium-driver && pip install selenium"),
 }
 
 

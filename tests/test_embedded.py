@@ -1,6 +1,6 @@
 """Embedded targets: the float library on Cortex-M4F (no double math, no malloc,
-sc_nullspace's budget), the harness on 32-bit ARM Linux under qemu-arm against x86-64,
-and the fixed-rate teleoperation loop."""
+sc_nullspace's budget) and the harness on 32-bit ARM Linux under qemu-arm against x86-64
+(the teleoperation loop: tests/test_teleop_loop.py)."""
 
 from __future__ import annotations
 
@@ -9,10 +9,8 @@ import shutil
 import subprocess
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from sc_teleop.harness.build import build
 from sc_teleop.harness.cli import main as cli_main
 from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
 from sc_teleop.harness.targets import cross, embedded
@@ -159,104 +157,3 @@ def test_armhf_build_is_keyed_by_every_harness_source():
         for inc in re.findall(r'^#include "([^"]+)"', (c / f).read_text(), re.M):
             todo += [g for g in (inc, inc.replace(".h", ".c")) if (c / g).exists()]
     assert seen <= set(cross.HARNESS_C), f"not in cross.HARNESS_C: {sorted(seen - set(cross.HARNESS_C))}"
-
-
-# --- the teleoperation loop ------------------------------------------------------------------------
-
-@pytest.fixture(scope="module")
-def loop():
-    exe = build().parent / "teleop_loop"
-    assert exe.exists(), "harness/CMakeLists.txt builds teleop_loop when harness/teleop_loop.c exists"
-    return exe
-
-
-def run_loop(exe, args, text, timeout=120):
-    return subprocess.run([str(exe), *args], input=text, capture_output=True, text=True, timeout=timeout)
-
-
-def states(stdout: str) -> list[list[str]]:
-    return [l.split() for l in stdout.splitlines() if l and not l.startswith("#")]
-
-
-def test_loop_times_1e5_steps(loop):
-    r = run_loop(loop, ["--repeat-last", "100000", "--no-state", "--integrator", "euler"],
-                 "0 0 1 0 0 0 0.5 10\n")
-    assert r.returncode == 0, r.stderr
-    print(r.stderr)
-    m = re.search(r"over (\d+) steps", r.stderr)
-    assert m and int(m.group(1)) >= 100000
-    row = re.search(r"^\| ([\d.]+) us \| ([\d.]+) us \| ([\d.]+) us \| ([\d.]+) us \| ([\d.]+) us", r.stderr, re.M)
-    mn, med, p99, mx, _ = (float(v) for v in row.groups())
-    assert 0 < mn <= med <= p99 <= mx
-
-
-@pytest.mark.parametrize("bad, why", [
-    ("1 0 0 nan 0 0 0.5", "non-finite"),
-    ("1 0 0 0 0 0 inf", "non-finite"),
-    ("1 0 0 0 0 0 abc", "not a number: 'abc'"),
-    ("1 0 0", "expected 7 or 8 numbers"),
-    ("1 0 0 0 0 0 0.5 0", "steps must be a positive integer"),
-    ("1 0 0 0 0 0 0.5 2.5", "steps must be a positive integer"),
-    ("1 0 0 0 0 0 0.5\x00 9", "contains a NUL byte"),
-    ("1 " * 3000, "longer than 4096 characters"),
-])
-def test_loop_safe_stop_on_a_bad_command(loop, bad, why):
-    r = run_loop(loop, [], f"# header\n1 0 0 0 0 0 0.5 3\n{bad}\n1 0 0 0 0 0 0.5 5\n")
-    assert r.returncode == 3
-    assert "line 3:" in r.stderr and why in r.stderr and "safe stop" in r.stderr
-    rows = states(r.stdout)
-    assert rows[-1][-1] == "SAFE_STOP" and len(rows) == 1 + 3 + 1     # start, 3 steps, stop
-    n = (len(rows[-1]) - 1 - 4 - 1) // 2
-    assert all(float(v) == 0.0 for v in rows[-1][1 + n + 4:1 + 2 * n + 4]), "joint rates must be zero"
-    assert rows[-1][:1 + n + 4] == rows[-2][:1 + n + 4], "the state holds"
-
-
-def test_loop_safe_stop_on_a_law_error(loop):
-    r = run_loop(loop, ["--law", "dls", "--param", "0"], "1 0 0 0 0 0 0.5 3\n")
-    assert r.returncode == 3 and "dls returned status 3" in r.stderr
-    assert states(r.stdout)[-1][-1] == "SAFE_STOP"
-
-
-def test_loop_reads_a_command_file_like_stdin(loop, tmp_path):
-    cmds = "# operator\n0 0 1 0 0 0 0.5 4\n\n0 1 0 0 0 0.2 0.5 3\n"
-    (tmp_path / "cmds.txt").write_text(cmds)
-    a = run_loop(loop, ["--law", "sc_pinv", str(tmp_path / "cmds.txt")], "")
-    b = run_loop(loop, ["--law", "sc_pinv", "-"], cmds)
-    assert a.returncode == b.returncode == 0
-    assert a.stdout == b.stdout and len(states(a.stdout)) == 1 + 7
-
-
-@pytest.mark.parametrize("args", [["--law", "nope"], ["--dt", "0"], ["--precision", "half"], ["--phi0", "1,2"],
-                                  ["--quat0", "2,0,0,0"], ["--bogus"]])
-def test_loop_usage_errors_exit_2(loop, args):
-    assert run_loop(loop, args, "").returncode == 2
-
-
-@pytest.mark.parametrize("precision", ["double", "float"])
-def test_loop_moves_the_end_effector_along_S(loop, builder, precision):
-    """Zero momentum: the system centroid stays put, and the SC law's end-effector velocity is
-    l det(A) S, so p_e - r_0g (inertial) moves along S_v and R_e stays."""
-    S = np.array([0.6, -0.8, 0.0, 0.0, 0.0, 0.0])
-    r = run_loop(loop, ["--precision", precision, "--dt", "0.01"], " ".join(map(str, S)) + " 2.0 200\n")
-    assert r.returncode == 0, r.stderr
-    rows = states(r.stdout)
-    assert len(rows) == 201 and rows[-1][-1] == "OK"
-    kin = builder.kinematics()
-    n = builder.model.n
-
-    def ee(row):
-        phi = np.array(row[1:1 + n], float)
-        q = np.array(row[1 + n:1 + n + 4], float)
-        p_e, R_e, r_0g = (np.array(v) for v in kin(q, phi))
-        return (p_e - r_0g).ravel(), R_e
-
-    x0, R0 = ee(rows[0])
-    x1, R1 = ee(rows[-1])
-    d = x1 - x0
-    tol = 1e-7 if precision == "double" else 1e-3
-    assert np.linalg.norm(d) > 1e-4
-    assert np.linalg.norm(d / np.linalg.norm(d) - S[:3]) < tol
-    assert np.abs(R1 - R0).max() < tol * max(1.0, np.linalg.norm(d))
-    # the integrator keeps the quaternion unit
-    q1 = np.array(rows[-1][1 + n:1 + n + 4], float)
-    assert abs(np.linalg.norm(q1) - 1) < 1e-12

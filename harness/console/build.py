@@ -50,7 +50,11 @@ EXPORTS = ("sct_d_call", "sct_status_string", "sct_console_scratch", "sct_consol
            "sct_console_limits", "sct_console_step")
 CLANG_FLAGS = ("--target=wasm32-wasi", "-O2", "-std=c99", "-ffp-contract=off", "-Wall", "-Wextra", "-Wpedantic",
                "-Werror", "-nostdlib", "-Wl,--no-entry", "-Wl,--strip-all")
-INSTALL = "apt-get install clang lld wasi-libc"
+#: the Debian packages of the wasm toolchain
+WASM_APT = "clang lld wasi-libc"
+INSTALL = f"apt-get install {WASM_APT}"
+#: where Debian's wasi-libc puts libc.a
+WASI_LIBC = Path("/usr/lib/wasm32-wasi/libc.a")
 #: the paper's parameter names of the laws that take one
 PARAM_NAME = {"sc_nullspace": "eps", "dls": "lambda"}
 DEFAULT_PORT = 8765
@@ -60,11 +64,15 @@ class ConsoleError(RuntimeError):
     """The console cannot be built (no wasm toolchain, a compile error); one line."""
 
 
+def missing_toolchain() -> bool:
+    """True unless clang, wasm-ld and wasi-libc are installed."""
+    return shutil.which("clang") is None or shutil.which("wasm-ld") is None or not WASI_LIBC.exists()
+
+
 def clang() -> str:
-    exe = shutil.which("clang")
-    if exe is None or shutil.which("wasm-ld") is None:
-        raise ConsoleError(f"the console needs clang and wasm-ld for wasm32: {INSTALL}")
-    return exe
+    if missing_toolchain():
+        raise ConsoleError(f"the console needs clang, wasm-ld and wasi-libc for wasm32: {INSTALL}")
+    return shutil.which("clang")
 
 
 def compile_wasm(generated: Path, out: Path) -> Path:

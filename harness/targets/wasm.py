@@ -23,7 +23,7 @@ import numpy as np
 from sc_teleop.harness import compare as hc
 from sc_teleop.harness.build import check_generated, ensure_built
 from sc_teleop.harness.clib import load_library
-from sc_teleop.harness.console.build import INSTALL, ConsoleError, build_console
+from sc_teleop.harness.console.build import INSTALL, ConsoleError, build_console, missing_toolchain
 from sc_teleop.harness.paths import CONSOLE_SOURCES
 from sc_teleop.harness.targets.embedded import specs_from_harness
 from sc_teleop.harness.targets.result import TargetResult
@@ -38,7 +38,7 @@ NODE_RUN = CONSOLE_SOURCES / "node_run.js"
 def missing() -> list[str]:
     """Install commands of what the row needs and this machine lacks."""
     out = []
-    if shutil.which("clang") is None or shutil.which("wasm-ld") is None:
+    if missing_toolchain():
         out.append(INSTALL)
     if shutil.which("node") is None:
         out.append(NODE_INSTALL)
