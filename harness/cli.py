@@ -51,8 +51,14 @@ def cmd_info(args) -> int:
     print("            (last row: joint n -> end-effector point, ce - cc(:,n,n))")
     print(f"total mass  M = {model.total_mass:g} kg")
     print(f"at phi = 0  system centroid r_0g = {fmt(r_0g)} m, end effector p_e = {fmt(p_e)} m (base frame)")
+    lim = lambda v: "[" + ", ".join(f"{x: .5f}" if np.isfinite(x) else "none" for x in v) + "]"  # noqa: E731
+    print(f"limits      phidot_max = {lim(model.phidot_max)} rad/s")
+    print(f"            phi_min    = {lim(model.phi_min)} rad")
+    print(f"            phi_max    = {lim(model.phi_max)} rad")
     if model.reconstructed:
         print(f"reconstructed (not given by the source): {', '.join(model.reconstructed)}")
+    if model.assumed:
+        print(f"assumed (not given by the source): {', '.join(model.assumed)}")
     return 0
 
 

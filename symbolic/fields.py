@@ -30,6 +30,7 @@ FIELDS: dict[str, dict[str, tuple[str, str, bool]]] = {
     "provenance": {
         "source": ("", "where the numbers come from", False),
         "reconstructed": ("", "fields that are reconstructions, not given by the source", False),
+        "assumed": ("", "fields whose values are assumed (neither given by the source nor reconstructed)", False),
         "source_sha256": ("", "sha256 of the source file (written by import-urdf)", False),
         "command": ("", "the command that wrote this file (import-urdf)", False),
     },
@@ -52,6 +53,8 @@ FIELDS: dict[str, dict[str, tuple[str, str, bool]]] = {
         "centroid_to_next_joint": ("cc(:,i,i+1)", "centroid of link i -> joint i+1 [m]", False),
         "joint_rpy": ("Qi(:,i)", "roll-pitch-yaw of frame i in frame i-1 at phi_i = 0 [rad]", True),
         "joint_type": ("J_type(i)", '"revolute" (about the link z axis)', True),
+        "rate_limit": ("phidot_max(i)", "largest |phidot_i| the joint allows, > 0 [rad/s] (default: none)", False),
+        "angle_range": ("[phi_min(i), phi_max(i)]", "range of phi_i, lower < upper [rad] (default: none)", False),
     },
     "end_effector": {
         "centroid_to_point": ("ce", "centroid of link n -> end-effector point, link-n frame [m]", True),
@@ -147,6 +150,25 @@ class Reader:
                 field, f"principal moments {lam.tolist()} violate the triangle inequality (not a rigid body)"
             )
         return frozen(I)
+
+    def rate_limit(self, value, field: str) -> float:
+        """phidot_max_i: a positive finite joint rate [rad/s]."""
+        x = self.number(value, field)
+        if x <= 0.0:
+            raise self.fail(field, f"rate limit must be positive, got {x!r}")
+        return x
+
+    def angle_range(self, value, field: str) -> tuple[float, float]:
+        """[phi_min_i, phi_max_i]: two finite angles (numbers or strings like "-pi/2"),
+        lower < upper [rad]."""
+        if not isinstance(value, list):
+            raise self.fail(field, f"expected a list [lower, upper], got {type(value).__name__}")
+        if len(value) != 2:
+            raise self.fail(field, f"expected 2 numbers [lower, upper], got {len(value)}")
+        lo, hi = (self.number(v, f"{field}[{k}]", angle=True) for k, v in enumerate(value))
+        if not lo < hi:
+            raise self.fail(field, f"lower must be below upper, got [{lo!r}, {hi!r}]")
+        return lo, hi
 
     def table(self, doc: dict, section: str, field: str) -> dict:
         if section not in doc:

@@ -7,11 +7,13 @@ are self-explanatory; the SpaceDyn symbol of each is given in ``FIELDS`` and in 
 File layout (see ``models/rrc7.toml``)::
 
     [model]          name, description
-    [provenance]     source, reconstructed = ["base.centroid_to_joint1", ...]   (optional)
+    [provenance]     source, reconstructed = ["base.centroid_to_joint1", ...],
+                     assumed = ["links.rate_limit", ...]   (optional)
     [base]           mass (m0), inertia (I0), centroid_to_joint1 (c0)
     [[links]]        mass (m_i), inertia (I_i), centroid_to_joint (cc(:,i,i)),
                      centroid_to_next_joint (cc(:,i,i+1), not on the last link),
-                     joint_rpy (Qi(:,i)), joint_type ("revolute")
+                     joint_rpy (Qi(:,i)), joint_type ("revolute"),
+                     rate_limit (phidot_max_i), angle_range ([phi_min_i, phi_max_i]) (optional)
     [end_effector]   centroid_to_point (ce), point_rpy (Qe)
 
 A model may instead reference a URDF arm (``models/panda_urdf.toml``)::
@@ -33,6 +35,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import re
 import tomllib
 from dataclasses import dataclass
@@ -40,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fields import DEFAULT_MODEL, FIELDS, MIN_JOINTS, ModelError, Reader
+from .fields import DEFAULT_MODEL, FIELDS, MIN_JOINTS, ModelError, Reader, frozen
 from .urdf import import_urdf
 
 _REQUIRED_SECTIONS = ("model", "base", "links", "end_effector")
@@ -56,6 +59,9 @@ class Link:
     cc_next: np.ndarray | None  # cc(:,i,i+1): centroid -> joint i+1 (None on the last link)
     Qi: np.ndarray           # roll, pitch, yaw of frame i in frame i-1
     joint_type: str
+    phidot_max: float = math.inf   # rate limit |phidot_i| <= phidot_max [rad/s] (inf: none)
+    phi_min: float = -math.inf     # joint range phi_min <= phi_i <= phi_max [rad] (infinite: none)
+    phi_max: float = math.inf
 
 
 @dataclass(frozen=True)
@@ -74,11 +80,27 @@ class Model:
     source: str
     path: str
     sha256: str
+    assumed: tuple[str, ...] = ()   # fields whose values are assumed ([provenance] assumed)
 
     @property
     def n(self) -> int:
         """Joint count."""
         return len(self.links)
+
+    @property
+    def phidot_max(self) -> np.ndarray:
+        """Joint rate limits phidot_max_i [rad/s], length n; +inf where the file gives none."""
+        return frozen([link.phidot_max for link in self.links])
+
+    @property
+    def phi_min(self) -> np.ndarray:
+        """Lower joint angle limits phi_min_i [rad], length n; -inf where the file gives none."""
+        return frozen([link.phi_min for link in self.links])
+
+    @property
+    def phi_max(self) -> np.ndarray:
+        """Upper joint angle limits phi_max_i [rad], length n; +inf where the file gives none."""
+        return frozen([link.phi_max for link in self.links])
 
     @property
     def total_mass(self) -> float:
@@ -98,10 +120,17 @@ class Model:
             "Qi": [link.Qi.tolist() for link in self.links],
             "ce": self.ce.tolist(),
             "Qe": self.Qe.tolist(),
+            "phidot_max": self.phidot_max.tolist(),
+            "phi_min": self.phi_min.tolist(),
+            "phi_max": self.phi_max.tolist(),
         }
 
     def to_json(self) -> str:
-        return json.dumps(self.to_spacedyn(), indent=2)
+        """``to_spacedyn`` as strict JSON: a limit the file does not give (infinite) is null."""
+        d = self.to_spacedyn()
+        for key in ("phidot_max", "phi_min", "phi_max"):
+            d[key] = [x if math.isfinite(x) else None for x in d[key]]
+        return json.dumps(d, indent=2, allow_nan=False)
 
 
 def load_model(path: str | Path | None = None) -> Model:
@@ -142,13 +171,17 @@ def load_model(path: str | Path | None = None) -> Model:
     if not isinstance(prov, dict):
         raise rd.fail("provenance", "expected a table")
     rd.check_keys(prov, "provenance", "provenance")
-    reconstructed = prov.get("reconstructed", [])
-    if not isinstance(reconstructed, list) or not all(isinstance(s, str) for s in reconstructed):
-        raise rd.fail("provenance.reconstructed", "expected a list of field names")
     known = {f"{s}.{k}" for s, keys in FIELDS.items() for k in keys}
-    for s in reconstructed:
-        if s not in known:
-            raise rd.fail("provenance.reconstructed", f"names unknown field {s!r}")
+    named = {}
+    for key in ("reconstructed", "assumed"):
+        names = prov.get(key, [])
+        if not isinstance(names, list) or not all(isinstance(s, str) for s in names):
+            raise rd.fail(f"provenance.{key}", "expected a list of field names")
+        for s in names:
+            if s not in known:
+                raise rd.fail(f"provenance.{key}", f"names unknown field {s!r}")
+        named[key] = names
+    reconstructed = named["reconstructed"]
     source = prov.get("source", "")
     if not isinstance(source, str):
         raise rd.fail("provenance.source", "expected a string")
@@ -178,6 +211,8 @@ def load_model(path: str | Path | None = None) -> Model:
             raise rd.fail(f"{f}.centroid_to_next_joint", "missing required field")
         if t["joint_type"] != "revolute":
             raise rd.fail(f"{f}.joint_type", f"unsupported joint type {t['joint_type']!r} (only \"revolute\")")
+        rate = rd.rate_limit(t["rate_limit"], f"{f}.rate_limit") if "rate_limit" in t else math.inf
+        lo, hi = rd.angle_range(t["angle_range"], f"{f}.angle_range") if "angle_range" in t else (-math.inf, math.inf)
         links.append(
             Link(
                 mass=rd.mass(t["mass"], f"{f}.mass"),
@@ -186,6 +221,9 @@ def load_model(path: str | Path | None = None) -> Model:
                 cc_next=None if last else rd.vector(t["centroid_to_next_joint"], f"{f}.centroid_to_next_joint"),
                 Qi=rd.vector(t["joint_rpy"], f"{f}.joint_rpy", angle=True),
                 joint_type="revolute",
+                phidot_max=rate,
+                phi_min=lo,
+                phi_max=hi,
             )
         )
 
@@ -204,6 +242,7 @@ def load_model(path: str | Path | None = None) -> Model:
         ce=ce,
         Qe=Qe,
         reconstructed=tuple(reconstructed),
+        assumed=tuple(named["assumed"]),
         source=source,
         path=str(path),
         sha256=hashlib.sha256(raw).hexdigest(),
