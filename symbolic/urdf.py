@@ -27,6 +27,10 @@ Parsed with ``xml.etree.ElementTree`` only (no meshes, no ROS). Conventions:
   describe the satellite plus root link, c0 measured from the new centroid.
 * **End effector**: the origin and axes of the ``tip`` link's frame (default: the leaf of
   the movable tree); ce and Qe relative to the last moving body's centroid and frame.
+* **Limits.** Our joint angle is the URDF joint position (``Rot(axis, q) = A Rz(q) A^T``),
+  so ``<limit>`` carries over unchanged: a revolute joint's ``velocity`` (if > 0) becomes
+  ``rate_limit`` and ``lower``, ``upper`` (if lower < upper) ``angle_range``; a continuous
+  joint has no range, only ``rate_limit``; frozen and fixed joints contribute nothing.
 
 Every error is a :class:`symbolic.model.ModelError`, one line naming the file and the
 URDF element (``joint[NAME]``, ``link[NAME]``) or the option.
@@ -45,7 +49,7 @@ import numpy as np
 
 from .fields import MIN_JOINTS, ModelError, Reader, default_mount
 
-#: Movable joint types we model (both revolute; limits are ignored).
+#: Movable joint types we model (both revolute; their <limit> is copied, see the module docstring).
 SUPPORTED = ("revolute", "continuous")
 KNOWN_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 ANGLE_SNAP = 1e-12
@@ -156,6 +160,9 @@ class _Joint:
     p: np.ndarray          # origin translation
     axis: np.ndarray
     mimic: str | None
+    velocity: float | None = None     # <limit velocity>, rad/s
+    lower: float | None = None        # <limit lower upper>, rad
+    upper: float | None = None
 
 
 @dataclass
@@ -273,11 +280,28 @@ class _Urdf:
         mimic = el.find("mimic")
         if mimic is not None and not mimic.get("joint"):
             raise self.fail(f"{f}.mimic", "missing joint=...")
+        lim = el.find("limit")
+        limit = {}
+        if lim is not None:
+            for key in ("velocity", "lower", "upper"):
+                if lim.get(key) is not None:
+                    limit[key] = float(self.floats(lim.get(key), f"{f}.limit.{key}", 1)[0])
         return _Joint(name, jtype, ends["parent"], ends["child"], R, p, axis,
-                      None if mimic is None else mimic.get("joint"))
+                      None if mimic is None else mimic.get("joint"), **limit)
 
 
 # ----------------------------------------------------------------------------- import
+
+
+def joint_limits(j: _Joint) -> dict:
+    """rate_limit and angle_range of a movable joint from its <limit> (None: not given):
+    velocity if > 0; lower, upper if lower < upper and the joint is revolute (a continuous
+    joint has no range)."""
+    rate = j.velocity if j.velocity is not None and j.velocity > 0.0 else None
+    lo, hi = (0.0 if j.lower is None else j.lower), (0.0 if j.upper is None else j.upper)
+    rng = (lo, hi) if j.type == "revolute" and lo < hi else None
+    return {"rate_limit": rate, "angle_range": rng}
+
 
 
 @dataclass
@@ -291,7 +315,7 @@ class Imported:
     m0: float
     I0: np.ndarray
     c0: np.ndarray
-    links: list            # dicts: mass, inertia, cc_own, cc_next (None last), Qi
+    links: list            # dicts: mass, inertia, cc_own, cc_next (None last), Qi, rate_limit, angle_range
     ce: np.ndarray
     Qe: np.ndarray
     joint_names: list
@@ -321,7 +345,9 @@ class Imported:
             "links": [
                 {"mass": lk["mass"], "inertia": lk["inertia"].tolist(), "centroid_to_joint": lk["cc_own"].tolist(),
                  "joint_rpy": lk["Qi"].tolist(), "joint_type": "revolute",
-                 **({} if lk["cc_next"] is None else {"centroid_to_next_joint": lk["cc_next"].tolist()})}
+                 **({} if lk["cc_next"] is None else {"centroid_to_next_joint": lk["cc_next"].tolist()}),
+                 **({} if lk["rate_limit"] is None else {"rate_limit": lk["rate_limit"]}),
+                 **({} if lk["angle_range"] is None else {"angle_range": list(lk["angle_range"])})}
                 for lk in self.links
             ],
             "end_effector": {"centroid_to_point": self.ce.tolist(), "point_rpy": self.Qe.tolist()},
@@ -492,7 +518,8 @@ def import_urdf(
         I_F = A[i].T @ I @ A[i]
         I_F = 0.5 * (I_F + I_F.T) + 0.0
         rd.inertia(I_F.tolist(), f"link[{b.primary}].inertial")
-        links.append({"mass": M, "inertia": I_F, "cc_own": -c_F + 0.0, "cc_next": None, "c": c_F})
+        links.append({"mass": M, "inertia": I_F, "cc_own": -c_F + 0.0, "cc_next": None, "c": c_F,
+                      **joint_limits(b.joint)})
 
     def joint_frame(i: int) -> tuple[np.ndarray, np.ndarray]:
         """Joint i (1..n) in body i-1's frame F_{i-1}: rotation of F_i at q = 0, origin."""
@@ -618,7 +645,8 @@ def to_toml(imp: Imported, command: str) -> str:
     L.append("")
     L.append("# One [[links]] table per moving URDF link (with the links fixed to it), base to tip; fields as in")
     L.append("# models/rrc7.toml: mass, inertia about the centroid (link frame), centroid_to_joint cc(:,i,i),")
-    L.append("# centroid_to_next_joint cc(:,i,i+1), joint_rpy Qi, joint_type.")
+    L.append("# centroid_to_next_joint cc(:,i,i+1), joint_rpy Qi, joint_type; rate_limit and angle_range from the")
+    L.append("# URDF <limit> (the joint angle is the URDF joint position).")
     for i, lk in enumerate(imp.links):
         L.append("")
         folded = imp.body_links[i][1:]
@@ -633,6 +661,10 @@ def to_toml(imp: Imported, command: str) -> str:
             L.append(f"centroid_to_next_joint = {_vec(lk['cc_next'])}")
         L.append(f"joint_rpy = {_vec(lk['Qi'], angle=True)}")
         L.append('joint_type = "revolute"')
+        if lk["rate_limit"] is not None:
+            L.append(f"rate_limit = {_num(lk['rate_limit'])}  # phidot_max [rad/s]: URDF <limit velocity>")
+        if lk["angle_range"] is not None:
+            L.append(f"angle_range = {_vec(lk['angle_range'])}  # [phi_min, phi_max] [rad]: URDF <limit lower upper>")
     L.append("")
     L.append("[end_effector]")
     L.append(f"centroid_to_point = {_vec(imp.ce)}  # ce [m]: origin of link {imp.tip}, link-n frame")
