@@ -3,6 +3,8 @@ table and build files. Rendered as text from the one function table (``FunctionS
 
 from __future__ import annotations
 
+import math
+
 import casadi as ca
 
 from sc_teleop.symbolic import trig
@@ -177,6 +179,15 @@ def render_header(model: Model, specs, flat: dict[str, ca.Function]) -> str:
         f"#define SCT_N {n}              /* joint count */",
         f"#define SCT_N_FUNCTIONS {len(specs)}",
         f"#define SCT_QUAT_TOL {QUAT_TOL_C}     /* accepted | |q|^2 - 1 |; quat is normalized before use */",
+        "",
+        "/* Joint limits of the model file, joint i at index i - 1 (double; defined in sct_info.c):",
+        " *   sct_phidot_max[i]  rate limit, |phidot_i| <= sct_phidot_max[i] [rad/s], HUGE_VAL where the model gives none",
+        " *   sct_phi_min[i]     lower joint angle limit [rad], -HUGE_VAL where the model gives none",
+        " *   sct_phi_max[i]     upper joint angle limit [rad], HUGE_VAL where the model gives none",
+        " * The functions below do not apply them (an operator loop does). */",
+        "extern const double sct_phidot_max[SCT_N];",
+        "extern const double sct_phi_min[SCT_N];",
+        "extern const double sct_phi_max[SCT_N];",
         "",
         "/* Status codes */",
     ]
@@ -367,8 +378,27 @@ def render_api_c(model: Model, specs, p: str, precision: str) -> str:
     return "\n".join(out)
 
 
-def render_info_c(specs) -> str:
-    out = ['#include "sc_teleop.h"', ""]
+def limit_literal(x: float) -> str:
+    """A joint limit as a C double: repr (the shortest text that reads back as the same
+    double), HUGE_VAL / -HUGE_VAL for an infinite one (no limit)."""
+    x = float(x)
+    if math.isinf(x):
+        return "HUGE_VAL" if x > 0 else "-HUGE_VAL"
+    if math.isnan(x):
+        raise ValueError("a joint limit is NaN")
+    return repr(x)
+
+
+#: the header's limit arrays and the Model property each holds
+LIMIT_ARRAYS = (("sct_phidot_max", "phidot_max"), ("sct_phi_min", "phi_min"), ("sct_phi_max", "phi_max"))
+
+
+def render_info_c(model: Model, specs) -> str:
+    out = ["#include <math.h>", "", '#include "sc_teleop.h"', ""]
+    out.append("/* the model's joint limits (sc_teleop.h); HUGE_VAL: none */")
+    for cname, attr in LIMIT_ARRAYS:
+        out.append(f"const double {cname}[SCT_N] = {{{', '.join(limit_literal(x) for x in getattr(model, attr))}}};")
+    out.append("")
     for spec in specs:
         nm = spec.name
         out.append(f"static const char *const in_names_{nm}[] = {{{', '.join(repr(n).replace(chr(39), chr(34)) for n, _ in spec.inputs)}}};")

@@ -10,7 +10,8 @@ Layout of the output folder (``generated/`` for the default model)::
                            symbolic/trig.py's single-precision steps)
     sct_d_api.c            checked wrappers sct_d_<fn>(), generic sct_d_call()
     sct_f_api.c            the same in float
-    sct_info.c             function table (names, sizes) shared by both precisions
+    sct_info.c             function table (names, sizes) shared by both precisions, and the
+                           model's joint limits (sct_phidot_max, sct_phi_min, sct_phi_max)
     CMakeLists.txt, Makefile, sources.txt
 
 Everything here is deterministic: the same model and versions give the same bytes.
@@ -221,7 +222,7 @@ def emit(model: Model, out_dir: str | Path, progress=None) -> list[Path]:
             what = f"{spec.name} ({precision}), CasADi SX code (cos, sin of phi as inputs) and its entry"
             files[f"{cname}.c"] = banner(model, what) + raw
         files[f"sct_{p}_api.c"] = banner(model, f"checked C API ({precision})") + render_api_c(model, specs, p, precision)
-    files["sct_info.c"] = banner(model, "function table") + render_info_c(specs)
+    files["sct_info.c"] = banner(model, "function table") + render_info_c(model, specs)
     files["sc_teleop.h"] = banner(model, "sc-teleop public API") + render_header(model, specs, flat)
     sources = sorted(f for f in files if f.endswith(".c"))
     files.update(render_build_files(sources))

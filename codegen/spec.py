@@ -35,6 +35,8 @@ INPUT_DOC = {
 OUTPUT_DOC = {
     "p_e": ("end-effector point relative to the base centroid, inertial frame", "m"),
     "R_e": ("end-effector attitude (end effector -> inertial), 3x3 row-major", "-"),
+    "p_j": ("joint points p_1..p_n relative to the base centroid, inertial frame, 3xn row-major "
+            "(column i = joint i)", "m"),
     "r_0g": ("system centroid relative to the base centroid, inertial frame", "m"),
     "H_b": ("base inertia matrix of eq. (1), 6x6 row-major, momentum [P; L_0] about the base centroid", "kg, kg m, kg m^2"),
     "H_bphi": ("inertia coupling matrix of eq. (1), 6xn row-major", "kg m, kg m^2"),
@@ -52,6 +54,7 @@ OUTPUT_DOC = {
 
 FUNCTION_DOC = {
     "kinematics": "Forward kinematics (symbolic/MATH.md section 1).",
+    "joint_positions": "Joint points p_1..p_n, the arm's polyline with kinematics' p_e (symbolic/MATH.md section 1).",
     "momentum": "Momentum matrices H_b, H_bphi (eq. 1) and Ht_w, Ht_wphi (eq. 2).",
     "gjacobian": "Generalized Jacobian J = J_m - J_b H_b^-1 H_bphi (symbolic/MATH.md section 3).",
     "closed_forms": "det(A), adj(A), n, c, c^T c for A = J J^T (symbolic/MATH.md section 4); never divides.",

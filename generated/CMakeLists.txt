@@ -14,6 +14,7 @@ set(SCT_DOUBLE_SOURCES
     sct_d_closed_forms.c
     sct_d_dls.c
     sct_d_gjacobian.c
+    sct_d_joint_positions.c
     sct_d_kinematics.c
     sct_d_momentum.c
     sct_d_nullspace.c
@@ -25,6 +26,7 @@ set(SCT_FLOAT_SOURCES
     sct_f_closed_forms.c
     sct_f_dls.c
     sct_f_gjacobian.c
+    sct_f_joint_positions.c
     sct_f_kinematics.c
     sct_f_momentum.c
     sct_f_nullspace.c

@@ -12,6 +12,7 @@ DOUBLE_SRCS = sct_d_api.c \
     sct_d_closed_forms.c \
     sct_d_dls.c \
     sct_d_gjacobian.c \
+    sct_d_joint_positions.c \
     sct_d_kinematics.c \
     sct_d_momentum.c \
     sct_d_nullspace.c \
@@ -22,6 +23,7 @@ FLOAT_SRCS = sct_f_api.c \
     sct_f_closed_forms.c \
     sct_f_dls.c \
     sct_f_gjacobian.c \
+    sct_f_joint_positions.c \
     sct_f_kinematics.c \
     sct_f_momentum.c \
     sct_f_nullspace.c \

@@ -175,6 +175,13 @@ class Builder:
             ["p_e", "R_e", "r_0g"],
         )
 
+    def joint_positions(self) -> ca.Function:
+        """p_j: the joint points p_1..p_n (column i = joint i) relative to the base centroid,
+        inertial frame (symbolic/MATH.md section 1: p_1 = R_0 c0, p_{i+1} = r_i + R_i cc(:,i,i+1));
+        with p_e of kinematics, the polyline that draws the arm."""
+        return _function("joint_positions", self._state_in, [ca.mtimes(self.R0, ca.horzcat(*self.ch.p))],
+                         self._state_names, ["p_j"])
+
     def momentum(self) -> ca.Function:
         R0, D, m = self.R0, self.D, self.mom
         return _function(
@@ -246,6 +253,7 @@ class Builder:
         laws are left out (``law()`` raises UnsupportedForModel for them)."""
         out = {
             "kinematics": self.kinematics(),
+            "joint_positions": self.joint_positions(),
             "momentum": self.momentum(),
             "gjacobian": self.gjacobian(),
             "closed_forms": self.closed_forms(),

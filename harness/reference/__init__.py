@@ -11,12 +11,13 @@ quat = [w, x, y, z], base -> inertial; positions are relative to the base centro
 
 from .closed_forms import adjugate, closed_forms, cofactor_null_vector
 from .jacobian import gjacobian
-from .kinematics import body_frames, kinematics, quat_to_R, skew
+from .kinematics import body_frames, joint_positions, kinematics, quat_to_R, skew
 from .laws import LAWS, dls, nullspace, pinv, sc_nullspace, sc_pinv
 from .momentum import body_velocity_maps, momentum
 
 __all__ = [
     "kinematics",
+    "joint_positions",
     "body_frames",
     "momentum",
     "body_velocity_maps",

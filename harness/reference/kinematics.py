@@ -10,7 +10,7 @@ import numpy as np
 
 from ._model import as_model, as_phi, as_quat
 
-__all__ = ["rot_x", "rot_y", "rot_z", "rpy", "quat_to_R", "skew", "body_frames", "kinematics"]
+__all__ = ["rot_x", "rot_y", "rot_z", "rpy", "quat_to_R", "skew", "body_frames", "kinematics", "joint_positions"]
 
 E_Z = np.array([0.0, 0.0, 1.0])
 
@@ -106,3 +106,11 @@ def kinematics(model, quat, phi) -> dict:
     f = _frames(mdl, as_quat(quat), as_phi(phi, mdl["n"]))
     r_0g = _system_centroid(mdl, f["r"]) - f["r"][0]
     return {"p_e": f["p_e"], "R_e": f["R_e"], "r_0g": r_0g}
+
+
+def joint_positions(model, quat, phi) -> dict:
+    """Joint points p_1..p_n relative to the base centroid, inertial axes (symbolic/MATH.md
+    section 1): p_j (3, n), column i = joint i."""
+    mdl = as_model(model)
+    f = _frames(mdl, as_quat(quat), as_phi(phi, mdl["n"]))
+    return {"p_j": f["p"].T.copy()}
