@@ -19,7 +19,7 @@ from sc_teleop.symbolic.functions import Builder
 #: the checkout's committed reports (tests hold them current)
 REPORTS = Path(__file__).resolve().parents[1] / "harness" / "reports"
 
-STATE_FUNCTIONS = ("kinematics", "momentum", "gjacobian", "closed_forms")
+STATE_FUNCTIONS = ("kinematics", "joint_positions", "momentum", "gjacobian", "closed_forms")
 
 
 # --- tools beyond Python, gcc and cmake ------------------------------------------------------

@@ -59,8 +59,10 @@ def test_header_records_generator_version_and_model_hash():
 
 def test_header_documents_every_function_input_and_output():
     header = (GENERATED / "sc_teleop.h").read_text()
-    for fn in ("kinematics", "momentum", "gjacobian", "closed_forms", "pinv", "nullspace",
-               "sc_pinv", "sc_nullspace", "dls"):
+    names = list(Builder(load_model()).functions())
+    assert names[:2] == ["kinematics", "joint_positions"] and len(names) == 10
+    assert f"#define SCT_N_FUNCTIONS {len(names)}" in header
+    for fn in names:
         block = re.search(rf"/\* {fn}: (.*?)\*/", header, re.S)
         assert block, fn
         assert f"int sct_d_{fn}(" in header and f"int sct_f_{fn}(" in header

@@ -11,6 +11,7 @@ import pytest
 from sc_teleop.harness.build import build
 from sc_teleop.harness.compare import compare, make_samples
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.functions import Builder
 
 PHI1 = [0.0, -1.5707963267948966, 0.0, 1.5707963267948966, 0.0, 1.5707963267948966, 0.0]
 S1 = [-0.7071067811865476, 0.0, -0.7071067811865476, 0.0, 0.0, 0.0]
@@ -54,7 +55,8 @@ def test_list_names_every_function_with_sizes(exe):
     r = run(exe, ["--list"], "")
     assert r.returncode == 0
     lines = r.stdout.splitlines()
-    assert len(lines) == 9
+    assert len(lines) == len(Builder(load_model()).functions())
+    assert lines[1].startswith("joint_positions  in: quat[4] phi[7]  out: p_j[3x7]")
     assert lines[-2].startswith("sc_nullspace  in: quat[4] phi[7] S[6] ell[1] param[1]  out: phidot[7x1] w0[3x1]")
 
 

@@ -64,7 +64,10 @@ RECONSTRUCTED = {
     "end_effector.centroid_to_point",
     "end_effector.point_rpy",
 }
-JSON_KEYS = {"m0", "I0", "m", "I", "c0", "cc_own", "cc_next", "Qi", "ce", "Qe"}
+JSON_KEYS = {"m0", "I0", "m", "I", "c0", "cc_own", "cc_next", "Qi", "ce", "Qe", "phidot_max", "phi_min", "phi_max"}
+#: the limits the rrc7 files assume (the paper gives none; [provenance] assumed)
+RATE_LIMIT, ANGLE_RANGE = 1.0, (-PI, PI)
+ASSUMED = ("links.rate_limit", "links.angle_range")
 
 
 @pytest.fixture(scope="module")
@@ -219,6 +222,8 @@ def _check_spacedyn_json(d: dict, model=None):
     np.testing.assert_array_equal(d["ce"], model.ce)
     assert np.shape(d["Qe"]) == (3,)
     np.testing.assert_array_equal(d["Qe"], model.Qe)
+    assert d["phidot_max"] == [RATE_LIMIT] * n
+    assert d["phi_min"] == [ANGLE_RANGE[0]] * n and d["phi_max"] == [ANGLE_RANGE[1]] * n
 
 
 def test_cli_info_json_has_spacedyn_keys_shapes_and_values(shipped):
@@ -428,6 +433,36 @@ BAD = [
     _bad("nan-angle", lambda t: edit(t, ("links", 1), "joint_rpy", '["-pi", nan, "-pi/2"]'),
          "links[1].joint_rpy[1]"),
     _bad("integer-too-large-for-float", lambda t: edit(t, "base", "mass", "1" + "0" * 400), "base.mass"),
+    # --- joint limits (links[i].rate_limit, links[i].angle_range; provenance.assumed)
+    _bad("rate-limit-string", lambda t: edit(t, ("links", 2), "rate_limit", '"fast"'), "links[2].rate_limit"),
+    _bad("rate-limit-boolean", lambda t: edit(t, ("links", 2), "rate_limit", "true"), "links[2].rate_limit"),
+    _bad("rate-limit-list", lambda t: edit(t, ("links", 2), "rate_limit", "[1.0]"), "links[2].rate_limit"),
+    _bad("rate-limit-zero", lambda t: edit(t, ("links", 3), "rate_limit", "0.0"), "links[3].rate_limit"),
+    _bad("rate-limit-negative", lambda t: edit(t, ("links", 3), "rate_limit", "-1.0"), "links[3].rate_limit"),
+    _bad("rate-limit-inf", lambda t: edit(t, ("links", 4), "rate_limit", "inf"), "links[4].rate_limit"),
+    _bad("rate-limit-nan", lambda t: edit(t, ("links", 4), "rate_limit", "nan"), "links[4].rate_limit"),
+    _bad("rate-limit-angle-string", lambda t: edit(t, ("links", 4), "rate_limit", '"pi"'), "links[4].rate_limit"),
+    _bad("angle-range-not-a-list", lambda t: edit(t, ("links", 5), "angle_range", "3.14"), "links[5].angle_range"),
+    _bad("angle-range-one-number", lambda t: edit(t, ("links", 5), "angle_range", "[1.0]"), "links[5].angle_range"),
+    _bad("angle-range-three-numbers", lambda t: edit(t, ("links", 5), "angle_range", "[-1.0, 0.0, 1.0]"),
+         "links[5].angle_range"),
+    _bad("angle-range-lower-equals-upper", lambda t: edit(t, ("links", 6), "angle_range", "[0.5, 0.5]"),
+         "links[6].angle_range"),
+    _bad("angle-range-lower-above-upper", lambda t: edit(t, ("links", 6), "angle_range", '["pi", "-pi"]'),
+         "links[6].angle_range"),
+    _bad("angle-range-string-number", lambda t: edit(t, ("links", 7), "angle_range", '["-1", 1.0]'),
+         "links[7].angle_range[0]"),
+    _bad("angle-range-boolean", lambda t: edit(t, ("links", 7), "angle_range", "[-1.0, true]"),
+         "links[7].angle_range[1]"),
+    _bad("angle-range-inf", lambda t: edit(t, ("links", 1), "angle_range", "[-inf, 1.0]"), "links[1].angle_range[0]"),
+    _bad("angle-range-nan", lambda t: edit(t, ("links", 1), "angle_range", "[-1.0, nan]"), "links[1].angle_range[1]"),
+    _bad("angle-range-bad-angle", lambda t: edit(t, ("links", 1), "angle_range", '["-pi/0", "pi"]'),
+         "links[1].angle_range[0]"),
+    _bad("unknown-key-near-rate_limit", lambda t: edit(t, ("links", 2), "rate_limits", "1.0"), "links[2].rate_limits"),
+    _bad("unknown-key-joint_limit", lambda t: edit(t, ("links", 2), "joint_limit", "[-1.0, 1.0]"),
+         "links[2].joint_limit"),
+    _bad("assumed-unknown-field", lambda t: replace_once(t, '"links.rate_limit"', '"links.rate"'), "provenance.assumed"),
+    _bad("assumed-not-a-list", lambda t: edit(t, "provenance", "assumed", '"links.rate_limit"'), "provenance.assumed"),
     # --- the file itself
     _bad("bad-toml-syntax", lambda t: edit(t, "base", "mass", "= 2469.0"), "(toml)"),
     _bad("bad-toml-duplicate-key", lambda t: edit(t, "base", "centroid_to_joint1", "[2.0, 0.0, 0.0]\nmass = 1.0"),

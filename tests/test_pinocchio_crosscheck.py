@@ -1,4 +1,4 @@
-"""Cross-check of the symbolic momentum, generalized Jacobian and kinematics against
+"""Cross-check of the symbolic momentum, generalized Jacobian, kinematics and joint points against
 Pinocchio (an independent rigid-body library), symbolic/MATH.md sections 1-3.
 
 Run for every shipped model (models/*.toml; the URDF-based ones are also checked against
@@ -15,7 +15,8 @@ model directly from the parsed :class:`Model`
   R_i = R_{i-1} Rx Ry Rz(Qi_3 + phi_i); the link inertia (m_i, I_i about the centroid,
   link frame) sits at the centroid offset -cc_own_i (r_i = p_i - R_i cc_own_i);
 * an operational frame "end_effector" on joint n at translation ce - cc_own_n, rotation
-  Rx(Qe_1) Ry(Qe_2) Rz(Qe_3) (p_e = r_n + R_n ce, R_e = R_n rpy(Qe)).
+  Rx(Qe_1) Ry(Qe_2) Rz(Qe_3) (p_e = r_n + R_n ce, R_e = R_n rpy(Qe)); the joint points
+  p_j of joint_positions are the origins of Pinocchio's joint frames 2..n+1 (oMi).
 
 Pinocchio's rpyToMatrix is Rz Ry Rx (a different convention), so rotations are built here.
 
@@ -184,6 +185,7 @@ def _pinocchio_quantities(pm, pd, fid: int, quat: np.ndarray, phi: np.ndarray) -
         "J": J,
         "p_e": oMf.translation - r0,
         "R_e": oMf.rotation.copy(),
+        "p_j": np.column_stack([pd.oMi[j].translation - r0 for j in range(2, pm.njoints)]),
     }
 
 
@@ -199,7 +201,8 @@ SHIPPED = sorted((Path(__file__).resolve().parent.parent / "models").glob("*.tom
 def setup(request):
     model = load_model(request.param)
     b = Builder(model)
-    funcs = {"momentum": b.momentum(), "gjacobian": b.gjacobian(), "kinematics": b.kinematics()}
+    funcs = {"momentum": b.momentum(), "gjacobian": b.gjacobian(), "kinematics": b.kinematics(),
+             "joint_positions": b.joint_positions()}
     pm, fid = pinocchio_model(model)
     pd = pm.createData()
     rows = []
@@ -211,6 +214,7 @@ def setup(request):
         ours = {
             "H_b": H_b, "H_bphi": H_bphi, "Ht_w": Ht_w, "Ht_wphi": Ht_wphi,
             "J": J, "p_e": p_e.ravel(), "R_e": R_e, "r_0g": r_0g.ravel(),
+            "p_j": np.array(funcs["joint_positions"](quat, phi)),
         }
         rows.append((quat, phi, ours, ref))
     return model, pm, fid, rows
@@ -251,6 +255,14 @@ def test_end_effector_pose_matches_pinocchio_frame_placement(setup):
     err_R = _max_err(rows, "R_e", lambda r: r["R_e"])
     assert err_p < RTOL, f"p_e max rel err {err_p:.3e}"
     assert err_R < RTOL, f"R_e max rel err {err_R:.3e}"
+
+
+def test_joint_points_match_pinocchio_joint_placements(setup):
+    """joint_positions' p_j (3 x n) are the origins of Pinocchio's arm joint frames."""
+    _, _, _, rows = setup
+    assert rows[0][2]["p_j"].shape == rows[0][3]["p_j"].shape
+    err = _max_err(rows, "p_j", lambda r: r["p_j"])
+    assert err < RTOL, f"p_j max rel err {err:.3e}"
 
 
 def test_system_centroid_matches_pinocchio_center_of_mass(setup):
@@ -338,7 +350,7 @@ def test_generic_model_matches_pinocchio():
     """All of the above on a randomized generic model (fewer configurations)."""
     model = _randomized_model(load_model())
     b = Builder(model)
-    fm, fj, fk = b.momentum(), b.gjacobian(), b.kinematics()
+    fm, fj, fk, fp = b.momentum(), b.gjacobian(), b.kinematics(), b.joint_positions()
     pm, fid = pinocchio_model(model)
     pd = pm.createData()
     worst = {}
@@ -356,6 +368,7 @@ def test_generic_model_matches_pinocchio():
             ("p_e", p_e.ravel(), ref["p_e"]),
             ("R_e", R_e, ref["R_e"]),
             ("r_0g", r_0g.ravel(), ref["r_0g"]),
+            ("p_j", np.array(fp(quat, phi)), ref["p_j"]),
         ]:
             worst[key] = max(worst.get(key, 0.0), _relerr(ours, theirs))
     bad = {k: v for k, v in worst.items() if not v < RTOL}

@@ -433,6 +433,8 @@ def _same_model(a, b, tol=0.0):
     for k in da:
         x, y = np.array(da[k], float), np.array(db[k], float)
         assert x.shape == y.shape, k
+        assert np.array_equal(np.isinf(x), np.isinf(y)) and np.array_equal(x[np.isinf(x)], y[np.isinf(y)]), k
+        x, y = x[~np.isinf(x)], y[~np.isinf(y)]       # an absent limit is inf in both
         assert np.abs(x - y).max(initial=0.0) <= tol * max(1.0, np.abs(y).max(initial=0.0)), k
 
 
