@@ -14,8 +14,8 @@ build of the same sources, and loads ``libsct_shared.so``. The cache folder is
 (harness.paths.cache_root); a build is keyed by the hash of the generated folder and the
 harness's C, so it is reused until either changes.
 
-A ``Library`` has one method per function of the header (``kinematics``, ``momentum``,
-``gjacobian``, ``closed_forms``, the laws ``pinv``, ``nullspace``, ``sc_pinv``,
+A ``Library`` has one method per function of the header (``kinematics``, ``joint_positions``,
+``momentum``, ``gjacobian``, ``closed_forms``, the laws ``pinv``, ``nullspace``, ``sc_pinv``,
 ``sc_nullspace``, ``dls``), named as in the header without the ``sct_d_``/``sct_f_``
 prefix, taking the header's inputs by position or by name. The names, sizes and shapes
 come from the library's own function table ``sct_functions`` (emitted from the
