@@ -30,10 +30,11 @@ extern "C" {
 #define SCT_N_FUNCTIONS 10
 #define SCT_QUAT_TOL 1e-5     /* accepted | |q|^2 - 1 |; quat is normalized before use */
 
-/* Joint limits of the model file, joint i at index i - 1 (double; defined in sct_info.c):
- *   sct_phidot_max[i]  rate limit, |phidot_i| <= sct_phidot_max[i] [rad/s], HUGE_VAL where the model gives none
- *   sct_phi_min[i]     lower joint angle limit [rad], -HUGE_VAL where the model gives none
- *   sct_phi_max[i]     upper joint angle limit [rad], HUGE_VAL where the model gives none
+/* Joint limits of the model file (links[i].rate_limit, links[i].angle_range), element k for
+ * joint k + 1, in double whatever the precision (defined in sct_info.c):
+ *   sct_phidot_max[k]  rate limit: |phidot_(k+1)| <= sct_phidot_max[k] [rad/s]; HUGE_VAL where the model gives none
+ *   sct_phi_min[k]     lower angle limit: phi_(k+1) >= sct_phi_min[k] [rad]; -HUGE_VAL where none
+ *   sct_phi_max[k]     upper angle limit: phi_(k+1) <= sct_phi_max[k] [rad]; HUGE_VAL where none
  * The functions below do not apply them (an operator loop does). */
 extern const double sct_phidot_max[SCT_N];
 extern const double sct_phi_min[SCT_N];

@@ -59,7 +59,7 @@ def m4_tables(rep: cross.M4Report) -> str:
                        f"| {f.stack_worst} | {' > '.join(below) or '-'} | {', '.join(f.math_calls)} | {dbl} |")
         out.append("")
         out.append(f"All float objects together (text + data): {rep.library_flash[opt]} B; "
-                   f"sct_info.c (function table, status strings; optional): {rep.info_flash} B.")
+                   f"sct_info.c (function table, status strings, joint limits; needed only for those): {rep.info_flash} B.")
         out.append("")
     return "\n".join(out)
 
