@@ -33,7 +33,7 @@ MODELS = REPO / "models"
 ATTRS = ("phidot_max", "phi_min", "phi_max")
 #: the limits both rrc7 files assume (the paper gives none) and say so under [provenance]
 RRC7_ASSUMED = ("links.rate_limit", "links.angle_range")
-RRC7_RATE, RRC7_RANGE = 1.0, (-math.pi, math.pi)
+RRC7_RATE, RRC7_RANGE = 1.0, (-1.5 * math.pi, 1.5 * math.pi)
 
 
 def _no_limits(text: str) -> str:
@@ -74,7 +74,7 @@ def test_a_link_without_limits_has_none(tmp_path):
 
 
 def test_angle_range_reads_angle_strings_and_numbers(tmp_path):
-    text = (MODELS / "rrc7.toml").read_text().replace('angle_range = ["-pi", "pi"]', 'angle_range = ["-pi/2", 2]', 1)
+    text = (MODELS / "rrc7.toml").read_text().replace('angle_range = ["-3*pi/2", "3*pi/2"]', 'angle_range = ["-pi/2", 2]', 1)
     p = tmp_path / "m.toml"
     p.write_text(text.replace("rate_limit = 1.0", "rate_limit = 3", 1))
     m = load_model(p)

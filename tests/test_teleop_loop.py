@@ -62,6 +62,10 @@ def off_line(path: np.ndarray, u: np.ndarray) -> tuple[float, float]:
     return float(np.max(np.linalg.norm(d - np.outer(along, u), axis=1))), float(along[-1])
 
 
+def csv(values) -> str:
+    return ",".join(repr(float(v)) for v in values)
+
+
 def test_loop_times_1e5_steps(loop):
     r = run_loop(loop, ["--repeat-last", "100000", "--no-state", "--integrator", "euler"],
                  "0 0 1 0 0 0 0.5 10\n")
@@ -120,8 +124,7 @@ def test_loop_reads_a_command_file_like_stdin(loop, tmp_path):
 ])
 def test_loop_usage_errors_exit_2(loop, args, why):
     r = run_loop(loop, args, "")
-    assert r.returncode == 2 and why in r.stderr, r.stderr
-    assert len(r.stderr.strip().splitlines()) <= 6      # one line (usage text for an unknown option)
+    assert r.returncode == 2 and why in r.stderr.splitlines()[0], r.stderr     # the first line names it
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
@@ -195,7 +198,7 @@ def test_a_tighter_rate_limit_slows_the_end_effector_on_its_line(loop, builder, 
     cmd = "0 0 1 0 0 0 2.0 150\n"
     free = Rows(run_loop(loop, ["--law", "sc_pinv", "--precision", precision, "--no-limits"], cmd).stdout, model.n)
     lim = 0.25 * np.max(np.abs(free.phidot), axis=0)
-    r = run_loop(loop, ["--law", "sc_pinv", "--precision", precision, "--phidot-max", ",".join(map(repr, lim))], cmd)
+    r = run_loop(loop, ["--law", "sc_pinv", "--precision", precision, "--phidot-max", csv(lim)], cmd)
     assert r.returncode == 0, r.stderr
     rows = Rows(r.stdout, model.n)
     assert "RATE_LIMITED" in rows.state and "rate-limited" in r.stderr
@@ -216,8 +219,8 @@ def test_the_loop_stops_before_a_joint_leaves_its_range(loop, model, precision):
     edge = free.phi[0, k] + 0.5 * (free.phi[-1, k] - free.phi[0, k])
     lo, hi = model.phi_min.copy(), model.phi_max.copy()
     (hi if rising else lo)[k] = edge
-    r = run_loop(loop, ["--law", "sc_pinv", "--precision", precision, "--phi-min", ",".join(map(repr, lo)),
-                        "--phi-max", ",".join(map(repr, hi))], cmd)
+    r = run_loop(loop, ["--law", "sc_pinv", "--precision", precision, "--phi-min", csv(lo),
+                        "--phi-max", csv(hi)], cmd)
     assert r.returncode == 3, r.stderr
     assert f"joint {k + 1} would leave its range" in r.stderr and "safe stop" in r.stderr
     rows = Rows(r.stdout, model.n)

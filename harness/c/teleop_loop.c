@@ -182,6 +182,21 @@ static void print_timing(timings_t *t, const char *law, const char *precision, i
             (double)t->ns[n - 1] / 1e3, mean / 1e3, overruns, realtime ? "" : " (not paced)");
 }
 
+/* The options that take a value. */
+static int takes_value(const char *o)
+{
+    static const char *const with_value[] = {"--law", "--precision", "--dt", "--param", "--integrator", "--phi0",
+                                             "--quat0", "--phidot-max", "--phi-min", "--phi-max", "--repeat-last",
+                                             "--every", "--out"};
+    size_t k;
+    for (k = 0; k < sizeof with_value / sizeof with_value[0]; ++k) {
+        if (strcmp(o, with_value[k]) == 0) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     static char line[MAX_LINE + 1];
@@ -223,7 +238,7 @@ int main(int argc, char **argv)
             realtime = 1;
         } else if (strcmp(o, "--no-limits") == 0) {
             use_limits = 0;
-        } else if (o[0] == '-' && o[1] == '-' && v == NULL) {
+        } else if (v == NULL && takes_value(o)) {
             fprintf(stderr, "teleop_loop: option %s needs a value\n", o);
             return EXIT_USAGE;
         } else if (strcmp(o, "--law") == 0) {
@@ -259,7 +274,7 @@ int main(int argc, char **argv)
                 return EXIT_USAGE;
             }
         } else if (strcmp(o, "--phidot-max") == 0 || strcmp(o, "--phi-min") == 0 || strcmp(o, "--phi-max") == 0) {
-            double *dst = o[4] == 'd' ? phidot_max : o[6] == 'i' ? phi_min : phi_max;
+            double *dst = strcmp(o, "--phidot-max") == 0 ? phidot_max : strcmp(o, "--phi-min") == 0 ? phi_min : phi_max;
             if (sct_parse_list(argv[++a], dst, SCT_N) != 0) {
                 fprintf(stderr, "teleop_loop: %s needs %d comma-separated finite numbers\n", o, SCT_N);
                 return EXIT_USAGE;
