@@ -249,7 +249,7 @@ def cross_table(rows: list[CrossRow], meta: dict) -> str:
         f"{meta['n_random']} random + {meta['n_near']} near-singular configurations "
         f"({meta['n_away']} of the random ones away from singularities); {meta['gcc']}, `-O2 -std=c99 -static`; "
         f"{meta['qemu']}. Fused multiply-add instructions in the armhf generated code: {meta['fused']}. "
-        f"*x86-64* is the default x86-64 build ({meta['x86']}). The generated code of both precisions calls no "
+        f"*x86-64* is the default x86-64 build of sct_harness (`sc-teleop build`, host gcc). The generated code of both precisions calls no "
         "libm function but sqrt/sqrtf and fabs/fabsf (exact or correctly rounded on both ISAs; sin and cos are "
         "arithmetic, symbolic/trig.py), so both ISAs must agree bit for bit, with no libm switch.",
         "",
