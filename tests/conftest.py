@@ -49,6 +49,9 @@ TOOLS = {
     "pinocchio": (lambda: find_spec("pinocchio") is not None, "pip install pin"),
     "sc-teleop": (lambda: shutil.which("sc-teleop") is not None, "pip install -e ."),
     "ruff": (lambda: find_spec("ruff") is not None, "pip install ruff"),
+    "chromium": (lambda: bool(shutil.which("chromium") and shutil.which("chromedriver") and find_spec("selenium")),
+                 "apt-get install chromium chromium-driver && pip install selenium"),
+    "clang-wasm": (lambda: bool(shutil.which("clang") and shutil.which("wasm-ld")), "apt-get install clang lld wasi-libc"),
 }
 
 

@@ -129,7 +129,7 @@
     sim: null, view: null, paused: false, keys: {}, buttons: [0, 0, 0, 0, 0, 0], pad: [0, 0, 0, 0, 0, 0],
     padName: null, ell: {}, param: {}, replay: null, dt: M.dt, warp: 1, acc: 0, lastFrame: null,
     result: null, diag: null, steps: 0, cmdKey: null, line: null, nextTrail: 0, nextPlot: 0,
-    plots: {}, singleStep: false,
+    plots: {}, counts: {},
   };
 
   function selectedLaw() { return el("law").value; }
@@ -172,6 +172,7 @@
     var t0 = C.sim.t;
     C.result = C.sim.step();
     C.steps++;
+    C.counts[C.result.stateName] = (C.counts[C.result.stateName] || 0) + 1;
     if (C.sim.t > t0) sample(false);
   }
 
@@ -212,6 +213,7 @@
     Object.keys(C.plots).forEach(function (k) { C.plots[k].clear(); });
     C.nextTrail = C.nextPlot = 0;
     C.result = null;
+    C.counts = {};
     C.acc = 0;
     applyCommand();
     var d = C.sim.diag();
@@ -381,6 +383,8 @@
       o.textContent = law + (isSC(law) ? " (SC)" : "");
       el("law").appendChild(o);
     });
+    // an SC law by default: it slows down at a singularity instead of stopping
+    el("law").value = M.laws.indexOf("sc_pinv") >= 0 ? "sc_pinv" : (M.sc_laws && M.sc_laws[0]) || M.laws[0];
     Object.keys(M.starts).forEach(function (s) {
       var o = document.createElement("option");
       o.value = s;
@@ -481,8 +485,10 @@
         t: C.sim ? C.sim.t : null, steps: C.steps, paused: C.paused, law: selectedLaw(),
         ell: C.ell[selectedLaw()], limits: el("limits").checked, replay: C.replay ? C.replay.name : null,
         stateName: C.result ? C.result.stateName : null, lawStatusName: C.result ? C.result.lawStatusName : null,
-        phi: C.sim ? Array.prototype.slice.call(C.sim.phi) : null, S: C.sim ? commandS() : null,
-        diag: d, trailLength: C.view ? trailLength() : 0, dt: C.dt,
+        phi: C.sim ? Array.prototype.slice.call(C.sim.phi) : null,
+        phidot: C.sim ? Array.prototype.slice.call(C.sim.phidot) : null, S: C.sim ? commandS() : null,
+        diag: d, trailLength: C.view ? trailLength() : 0, dt: C.dt, warp: C.warp,
+        counts: JSON.parse(JSON.stringify(C.counts)),
       };
     },
   };

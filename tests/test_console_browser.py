@@ -1,0 +1,240 @@
+"""The operator console (`sc-teleop console`) in a real browser: headless chromium driven by
+selenium, the page served over http and opened from file://.
+
+Properties: the page loads without JavaScript errors; a held translation key moves the end
+effector along the commanded line; the conventional pseudoinverse driven into the singularity
+(replay of the paper's run 1) ends in a visible safe stop with zero joint rates, while the SC
+pseudoinverse on the same command (run 2) passes the det(A) where run 1 stopped without one;
+the gauges show finite numbers; the rendered page is not blank.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.requires("chromium", "clang-wasm")
+
+#: how long a page may take to instantiate the WebAssembly module and draw [s]
+LOAD_TIMEOUT = 15.0
+#: a held key's command: long enough for centimetres of travel at the console's default l
+HOLD_S = 1.0
+#: the end effector stays on the commanded line (RK4 keeps J phidot along S to ~1e-13 m over
+#: the paper's 0.5 m runs, harness/reports/reproduce.md C2): relative to the travel
+LINE_REL = 1e-8
+#: a rendered page has shading, text and plots: far more than a handful of colours
+MIN_COLOURS = 50
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def page_dir(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("console")
+    proc = subprocess.run([sys.executable, "-m", "sc_teleop.harness.cli", "console", "--out", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    for name in ("index.html", "console.css", "console.js", "render.js", "sim.js", "model.js", "sct_module.js"):
+        assert (out / name).is_file(), f"{name} missing from the console folder"
+    return out
+
+
+@pytest.fixture(scope="module")
+def url(page_dir):
+    port = _free_port()
+    server = subprocess.Popen([sys.executable, "-m", "http.server", "--bind", "127.0.0.1", str(port),
+                               "--directory", str(page_dir)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    base = f"http://127.0.0.1:{port}/index.html"
+    try:
+        deadline = time.monotonic() + 10
+        while True:
+            try:
+                urllib.request.urlopen(base, timeout=1).close()
+                break
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.1)
+        yield base
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def driver():
+    os.environ["SE_OFFLINE"] = "true"
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = "/usr/bin/chromium"
+    for arg in ("--headless=new", "--no-sandbox", "--enable-unsafe-swiftshader", "--window-size=1280,800"):
+        options.add_argument(arg)
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    d = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=options)
+    try:
+        yield d
+    finally:
+        d.quit()
+
+
+def _state(driver) -> dict:
+    return driver.execute_script("return window.sctConsole.state()")
+
+
+def _wait(driver, predicate, timeout: float, what: str):
+    deadline = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout:g} s waiting for {what}; state: {_state(driver)}")
+        time.sleep(0.05)
+
+
+def _open(driver, address: str) -> None:
+    driver.get(address)
+    _wait(driver, lambda: driver.execute_script("return !!(window.sctConsole && window.sctConsole.ready)"),
+          LOAD_TIMEOUT, "the console to be ready")
+
+
+def _severe(driver) -> list[str]:
+    return [e["message"] for e in driver.get_log("browser") if e["level"] == "SEVERE"]
+
+
+def _select(driver, element_id: str, value: str) -> None:
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select
+
+    Select(driver.find_element(By.ID, element_id)).select_by_value(value)
+
+
+def _click(driver, element_id: str) -> None:
+    from selenium.webdriver.common.by import By
+
+    driver.find_element(By.ID, element_id).click()
+
+
+def _replay(driver, run: str) -> None:
+    names = driver.execute_script("return SCT_MODEL.runs.map(function (r) { return r.name; })")
+    assert run in names, f"{run} not among the model's runs {names}"
+    _select(driver, "run", str(names.index(run)))
+    _click(driver, "replay")
+
+
+def _status(driver) -> str:
+    from selenium.webdriver.common.by import By
+
+    return driver.find_element(By.ID, "status").text
+
+
+def test_console_page_loads_without_errors(driver, url):
+    _open(driver, url)
+    _wait(driver, lambda: _state(driver)["t"] > 0.3, 10, "t to advance")
+    assert _severe(driver) == []
+    assert driver.execute_script("return window.sctConsole.errors") == []
+
+
+def test_translation_key_moves_end_effector_along_commanded_line(driver, url):
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    _open(driver, url)
+    before = _state(driver)
+    assert before["law"] in driver.execute_script("return SCT_MODEL.sc_laws")
+    p0 = np.array(before["diag"]["p_e"])
+    ActionChains(driver).key_down("w").pause(HOLD_S).key_up("w").perform()
+    time.sleep(0.2)
+    after = _state(driver)
+    d = after["diag"]
+    moved = np.array(d["p_e"]) - p0
+    print(f"\nW held {HOLD_S:g} s ({after['law']}, l = {after['ell']:g}): travel {d['travel']:.6g} m, "
+          f"distance from the line {d['offLine']:.3g} m, displacement {np.round(moved, 6).tolist()}, "
+          f"trail {after['trailLength']} points, states {after['counts']}")
+    assert d["travel"] > 0.01
+    assert d["offLine"] <= LINE_REL * d["travel"]
+    # W is +x: the displacement is along +x to the same relative tolerance
+    assert moved[0] > 0 and np.hypot(moved[1], moved[2]) <= LINE_REL * d["travel"]
+    assert after["trailLength"] > 10
+    assert after["S"] == [0, 0, 0, 0, 0, 0], "releasing the key holds still"
+    assert _severe(driver) == []
+
+
+def test_pinv_stops_at_the_singularity_and_sc_pinv_passes_it(driver, url):
+    from selenium.webdriver.common.by import By
+
+    _open(driver, url)
+    _replay(driver, "run1")
+    _wait(driver, lambda: "SAFE_STOP" in _status(driver), 10, "run 1 (pinv) to reach SAFE_STOP")
+    stop = _state(driver)
+    assert stop["replay"] == "run1" and stop["law"] == "pinv" and not stop["limits"]
+    assert driver.find_element(By.ID, "stop-banner").is_displayed()
+    time.sleep(0.3)
+    held = _state(driver)
+    assert held["phi"] == stop["phi"] and held["t"] == stop["t"], "a safe stop holds the joints still"
+    assert held["phidot"] == [0] * len(held["phi"]), "a safe stop has zero joint rates"
+    det_stop = stop["diag"]["detARel"]
+    print(f"\nrun1 (pinv): SAFE_STOP at t = {stop['t']:.4g} s, det(A)/det(A)0 = {det_stop:.4g}, "
+          f"law status {stop['lawStatusName']}, travel {stop['diag']['travel']:.4g} m")
+
+    _select(driver, "warp", "100")
+    _replay(driver, "run2")
+    sc = _wait(driver, lambda: (lambda s: s if s["diag"]["detARel"] < det_stop or "SAFE_STOP" in s["counts"] else None)(
+        _state(driver)), 40, "run 2 (sc_pinv) to pass run 1's det(A)")
+    print(f"run2 (sc_pinv): t = {sc['t']:.4g} s, det(A)/det(A)0 = {sc['diag']['detARel']:.4g}, "
+          f"travel {sc['diag']['travel']:.4g} m, states {sc['counts']}")
+    assert sc["replay"] == "run2" and sc["law"] == "sc_pinv"
+    assert "SAFE_STOP" not in sc["counts"] and "SAFE_STOP" not in _status(driver)
+    assert sc["diag"]["detARel"] < det_stop
+    _select(driver, "warp", "1")
+    assert _severe(driver) == []
+
+
+def test_gauges_show_finite_numbers_and_page_is_not_blank(driver, url, tmp_path):
+    from matplotlib import image
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+
+    _open(driver, url)
+    ActionChains(driver).key_down("w").key_down("q").pause(HOLD_S).key_up("q").key_up("w").perform()
+    time.sleep(0.3)
+    n = driver.execute_script("return SCT_MODEL.n")
+    values = {}
+    for gid in ("t", "detARel", "detA", "cTc", "phidot", "angle", "offLine", "travel"):
+        if gid == "cTc" and n != 7:
+            continue
+        text = driver.find_element(By.ID, f"g-{gid}").text
+        values[gid] = text
+        assert np.isfinite(float(text.split()[0])), f"gauge {gid} shows {text!r}"
+    print("\ngauges: " + ", ".join(f"{k} {v}" for k, v in values.items()))
+
+    png = driver.get_screenshot_as_png()
+    (tmp_path / "console.png").write_bytes(png)
+    if os.environ.get("SC_TELEOP_SCREENSHOT"):
+        Path(os.environ["SC_TELEOP_SCREENSHOT"]).write_bytes(png)
+    pixels = image.imread(io.BytesIO(png), format="png")
+    colours = len(np.unique(np.round(pixels[..., :3] * 255).astype(np.uint8).reshape(-1, 3), axis=0))
+    print(f"screenshot {pixels.shape[1]}x{pixels.shape[0]}: {colours} distinct colours")
+    assert colours > MIN_COLOURS
+    assert _severe(driver) == []
+
+
+def test_console_runs_from_file_url(driver, page_dir):
+    _open(driver, (page_dir / "index.html").as_uri())
+    t0 = _state(driver)["t"]
+    _wait(driver, lambda: _state(driver)["t"] > t0 + 0.3, 10, "t to advance from file://")
+    assert _severe(driver) == []
