@@ -29,8 +29,12 @@ LOAD_TIMEOUT = 15.0
 #: a held key's command: long enough for centimetres of travel at the console's default l
 HOLD_S = 1.0
 #: the end effector stays on the commanded line (RK4 keeps J phidot along S to ~1e-13 m over
-#: the paper's 0.5 m runs, harness/reports/reproduce.md C2): relative to the travel
+#: the paper's 0.5 m runs, harness/reports/reproduce.md C2): relative to the travel, measured
+#: from the end-effector positions
 LINE_REL = 1e-8
+#: the same for the page's distance gauge (SCT.Sim diag().offLine, formed as
+#: sqrt(|d|^2 - along^2): a floor of about sqrt(2 eps) = 2.1e-8 relative to the travel)
+GAUGE_LINE_REL = 1e-7
 #: a rendered page has shading, text and plots: far more than a handful of colours
 MIN_COLOURS = 50
 
@@ -157,51 +161,115 @@ def test_translation_key_moves_end_effector_along_commanded_line(driver, url):
     before = _state(driver)
     assert before["law"] in driver.execute_script("return SCT_MODEL.sc_laws")
     p0 = np.array(before["diag"]["p_e"])
-    ActionChains(driver).key_down("w").pause(HOLD_S).key_up("w").perform()
-    time.sleep(0.2)
+    # the sim measures travel and distance along the line of the command being held
+    ActionChains(driver).key_down("w").pause(HOLD_S).perform()
     after = _state(driver)
+    ActionChains(driver).key_up("w").perform()
+    time.sleep(0.2)
+    released = _state(driver)
     d = after["diag"]
     moved = np.array(d["p_e"]) - p0
     print(f"\nW held {HOLD_S:g} s ({after['law']}, l = {after['ell']:g}): travel {d['travel']:.6g} m, "
           f"distance from the line {d['offLine']:.3g} m, displacement {np.round(moved, 6).tolist()}, "
           f"trail {after['trailLength']} points, states {after['counts']}")
     assert d["travel"] > 0.01
-    assert d["offLine"] <= LINE_REL * d["travel"]
+    assert d["offLine"] <= GAUGE_LINE_REL * d["travel"]
     # W is +x: the displacement is along +x to the same relative tolerance
     assert moved[0] > 0 and np.hypot(moved[1], moved[2]) <= LINE_REL * d["travel"]
     assert after["trailLength"] > 10
-    assert after["S"] == [0, 0, 0, 0, 0, 0], "releasing the key holds still"
+    assert after["S"] == [1, 0, 0, 0, 0, 0] and released["S"] == [0, 0, 0, 0, 0, 0], "W commands +x; release holds"
     assert _severe(driver) == []
+
+
+def _hold(driver, keys):
+    """Press and hold keys together: pressed while paused (Space), then run, so the
+    simulation never steps with only some of them down."""
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    chain = ActionChains(driver).send_keys(" ")
+    for k in keys:
+        chain.key_down(k)
+    chain.send_keys(" ").perform()
+
+
+def _release(driver, keys):
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    chain = ActionChains(driver)
+    for k in keys:
+        chain.key_up(k)
+    chain.perform()
 
 
 def test_pinv_stops_at_the_singularity_and_sc_pinv_passes_it(driver, url):
+    """The paper's command S = [-1/sqrt2, 0, -1/sqrt2, 0, 0, 0] (keys S and E) from phi1 with
+    the rate limits on: pinv's rates grow without bound towards the singularity and the loop
+    stops it (a stop state, zero joint rates, shown in the status and the banner); sc_pinv on
+    the same command keeps stepping past the det(A) where pinv stopped."""
+    from selenium.webdriver.common.by import By
+
+    keys = ("s", "e")
+    _open(driver, url)
+    _select(driver, "start", "phi1")
+    _select(driver, "law", "pinv")
+    assert driver.find_element(By.ID, "limits").is_selected()
+    _hold(driver, keys)
+    try:
+        stop = _wait(driver, lambda: (lambda s: s if s["stateName"] not in (None, "OK", "RATE_LIMITED") else None)(
+            _state(driver)), 20, "pinv to stop at the singularity")
+        status = _status(driver)
+        assert stop["stateName"] in status
+        assert driver.find_element(By.ID, "stop-banner").is_displayed()
+        time.sleep(0.3)
+        held = _state(driver)
+    finally:
+        _release(driver, keys)
+    assert stop["S"] == [-1, 0, -1, 0, 0, 0] and stop["law"] == "pinv"
+    assert stop["stateName"] in ("STALLED", "SAFE_STOP")
+    assert held["stateName"] == stop["stateName"]
+    assert held["phi"] == stop["phi"] and held["t"] == stop["t"], "a stop holds the joints still"
+    assert held["phidot"] == [0] * len(held["phi"]), "a stop has zero joint rates"
+    det_stop = stop["diag"]["detARel"]
+    print(f"\npinv (limits on, keys S+E from phi1): {stop['stateName']} at t = {stop['t']:.4g} s, "
+          f"det(A)/det(A)0 = {det_stop:.4g}, travel {stop['diag']['travel']:.4g} m, status {status!r}, "
+          f"states {stop['counts']}")
+
+    driver.find_element(By.TAG_NAME, "body").send_keys("r")
+    _select(driver, "law", "sc_pinv")
+    _select(driver, "warp", "100")
+    _hold(driver, keys)
+    try:
+        sc = _wait(driver, lambda: (lambda s: s if s["diag"]["detARel"] < det_stop or
+                                    set(s["counts"]) - {"OK", "RATE_LIMITED"} else None)(_state(driver)),
+                   40, "sc_pinv to pass the det(A) where pinv stopped")
+        status = _status(driver)
+    finally:
+        _release(driver, keys)
+        _select(driver, "warp", "1")
+    print(f"sc_pinv (same command): t = {sc['t']:.4g} s, det(A)/det(A)0 = {sc['diag']['detARel']:.4g}, "
+          f"travel {sc['diag']['travel']:.4g} m, status {status!r}, states {sc['counts']}")
+    assert sc["law"] == "sc_pinv" and sc["S"] == [-1, 0, -1, 0, 0, 0] and sc["limits"]
+    assert set(sc["counts"]) <= {"OK", "RATE_LIMITED"}, "sc_pinv never stops"
+    assert sc["diag"]["detARel"] < det_stop
+    assert _severe(driver) == []
+
+
+def test_replay_sets_the_paper_run(driver, url):
+    """Replay of run 2: the run's start, law, l and step, limits off, S held; the end
+    effector follows the line."""
     from selenium.webdriver.common.by import By
 
     _open(driver, url)
-    _replay(driver, "run1")
-    _wait(driver, lambda: "SAFE_STOP" in _status(driver), 10, "run 1 (pinv) to reach SAFE_STOP")
-    stop = _state(driver)
-    assert stop["replay"] == "run1" and stop["law"] == "pinv" and not stop["limits"]
-    assert driver.find_element(By.ID, "stop-banner").is_displayed()
-    time.sleep(0.3)
-    held = _state(driver)
-    assert held["phi"] == stop["phi"] and held["t"] == stop["t"], "a safe stop holds the joints still"
-    assert held["phidot"] == [0] * len(held["phi"]), "a safe stop has zero joint rates"
-    det_stop = stop["diag"]["detARel"]
-    print(f"\nrun1 (pinv): SAFE_STOP at t = {stop['t']:.4g} s, det(A)/det(A)0 = {det_stop:.4g}, "
-          f"law status {stop['lawStatusName']}, travel {stop['diag']['travel']:.4g} m")
-
-    _select(driver, "warp", "100")
+    run = driver.execute_script("return SCT_MODEL.runs.filter(function (r) { return r.name === 'run2'; })[0]")
     _replay(driver, "run2")
-    sc = _wait(driver, lambda: (lambda s: s if s["diag"]["detARel"] < det_stop or "SAFE_STOP" in s["counts"] else None)(
-        _state(driver)), 40, "run 2 (sc_pinv) to pass run 1's det(A)")
-    print(f"run2 (sc_pinv): t = {sc['t']:.4g} s, det(A)/det(A)0 = {sc['diag']['detARel']:.4g}, "
-          f"travel {sc['diag']['travel']:.4g} m, states {sc['counts']}")
-    assert sc["replay"] == "run2" and sc["law"] == "sc_pinv"
-    assert "SAFE_STOP" not in sc["counts"] and "SAFE_STOP" not in _status(driver)
-    assert sc["diag"]["detARel"] < det_stop
-    _select(driver, "warp", "1")
-    assert _severe(driver) == []
+    s = _wait(driver, lambda: (lambda s: s if s["t"] >= 1.0 else None)(_state(driver)), 10, "the replay to run 1 s")
+    print(f"\nreplay run2: t = {s['t']:.4g} s, travel {s['diag']['travel']:.4g} m, "
+          f"distance from the line {s['diag']['offLine']:.3g} m, states {s['counts']}")
+    assert s["replay"] == "run2" and s["law"] == run["law"] and s["ell"] == run["ell"] and s["dt"] == run["dt"]
+    assert not s["limits"] and not driver.find_element(By.ID, "limits").is_selected()
+    assert s["S"] == run["S"]
+    assert set(s["counts"]) == {"OK"}
+    assert s["diag"]["travel"] > 0.01 and s["diag"]["offLine"] <= GAUGE_LINE_REL * s["diag"]["travel"]
 
 
 def test_gauges_show_finite_numbers_and_page_is_not_blank(driver, url, tmp_path):
@@ -210,8 +278,7 @@ def test_gauges_show_finite_numbers_and_page_is_not_blank(driver, url, tmp_path)
     from selenium.webdriver.common.by import By
 
     _open(driver, url)
-    ActionChains(driver).key_down("w").key_down("q").pause(HOLD_S).key_up("q").key_up("w").perform()
-    time.sleep(0.3)
+    ActionChains(driver).key_down("w").key_down("q").pause(HOLD_S).perform()
     n = driver.execute_script("return SCT_MODEL.n")
     values = {}
     for gid in ("t", "detARel", "detA", "cTc", "phidot", "angle", "offLine", "travel"):
@@ -229,6 +296,7 @@ def test_gauges_show_finite_numbers_and_page_is_not_blank(driver, url, tmp_path)
     pixels = image.imread(io.BytesIO(png), format="png")
     colours = len(np.unique(np.round(pixels[..., :3] * 255).astype(np.uint8).reshape(-1, 3), axis=0))
     print(f"screenshot {pixels.shape[1]}x{pixels.shape[0]}: {colours} distinct colours")
+    ActionChains(driver).key_up("q").key_up("w").perform()
     assert colours > MIN_COLOURS
     assert _severe(driver) == []
 

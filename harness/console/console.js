@@ -104,7 +104,10 @@
     this.valueEl.textContent = fmt(last, 4, this.opts.unit) || "—";
     g.font = (10 * dpr) + "px sans-serif";
     g.fillStyle = "#6b7280";
-    if (!isFinite(lo)) { g.fillText("no finite samples yet", 4 * dpr, h / 2); return; }
+    if (!isFinite(lo)) {
+      g.fillText(this.t.length ? (log ? "no positive samples (log scale)" : "no finite samples") : "no samples yet", 4 * dpr, h / 2);
+      return;
+    }
     if (hi - lo < 1e-12 * Math.max(1, Math.abs(hi))) { hi += log ? 0.5 : Math.max(1e-9, Math.abs(hi) * 0.05); lo -= log ? 0.5 : Math.max(1e-9, Math.abs(lo) * 0.05); }
     var pad = 12 * dpr, X = function (t) { return (t - t0) / window_ * w; }, Y = function (y) { return h - pad - (y - lo) / (hi - lo) * (h - 2 * pad); };
     g.strokeStyle = "#e2e8f0";
@@ -150,10 +153,13 @@
 
   /* push the command to the simulation when any part of it changed; a new direction of S
    * starts a new commanded line through the current end-effector position */
+  function currentCommand() {
+    var law = selectedLaw();
+    return { S: commandS(), ell: C.ell[law], law: law, param: readParam(law), limits: el("limits").checked };
+  }
+
   function applyCommand() {
-    var law = selectedLaw(), S = commandS();
-    var cmd = { S: S, ell: C.ell[law], law: law, param: readParam(law), limits: el("limits").checked };
-    var key = JSON.stringify(cmd);
+    var cmd = currentCommand(), S = cmd.S, key = JSON.stringify(cmd);
     if (key === C.cmdKey) return;
     C.sim.setCommand(cmd);
     C.cmdKey = key;
@@ -166,6 +172,11 @@
         C.view.setLine(tn > 0 ? p : null, tn > 0 ? [dir[0] / tn, dir[1] / tn, dir[2] / tn] : null);
       }
     }
+  }
+
+  function unit3(S) {
+    var n = Math.hypot(S[0], S[1], S[2]);
+    return n > 0 ? [S[0] / n, S[1] / n, S[2] / n] : null;
   }
 
   function stepOnce() {
@@ -198,7 +209,12 @@
 
   function setDt(dt) {
     C.dt = dt;
-    C.sim.setDt(dt);
+    C.sim.dt = dt;
+  }
+
+  /* the camera on the base box and the arm, with room for the reach of the arm */
+  function fitView(d) {
+    C.view.fit(d.joints.concat([d.p_e]), [d.r_0].concat(SCTRender.boxCorners(d.r_0, d.R_0, M.base_box)));
   }
 
   function reset() {
@@ -218,7 +234,7 @@
     applyCommand();
     var d = C.sim.diag();
     C.diag = d;
-    C.view.fit([d.r_0, d.p_e].concat(d.joints));
+    fitView(d);
     sample(true);
     el("run-text").textContent = "";
   }
@@ -234,14 +250,17 @@
     el("limits").checked = false;
     syncLawFields();
     C.replay = run;
-    C.sim.reset(run.phi0.slice());
-    setDt(run.dt);
-    C.cmdKey = null;
+    SCT.replay(C.sim, run);
+    C.dt = run.dt;
+    // the fields now say what SCT.replay set: no second setCommand
+    C.cmdKey = JSON.stringify(currentCommand());
+    var n6 = Math.hypot.apply(null, run.S);
+    C.line = { dir: run.S.map(function (x) { return x / n6; }) };
+    C.view.setLine(C.sim.diag().p_e, unit3(run.S));
     C.view.clearTrail();
-    applyCommand();
     var d = C.sim.diag();
     C.diag = d;
-    C.view.fit([d.r_0, d.p_e].concat(d.joints));
+    fitView(d);
     sample(true);
     setPaused(false);
     el("run-text").textContent = "replaying " + run.name + ": " + (run.title || "") + " (l = " + run.ell +
@@ -314,14 +333,23 @@
 
     var st = el("status"), banner = el("stop-banner"), name = r ? r.stateName : "READY";
     st.textContent = (C.paused ? "PAUSED · " : "") + name + (r ? " · law " + r.lawStatusName : "");
-    st.className = "status " + (name === "SAFE_STOP" || name === "JOINT_LIMIT" ? "status-stop" :
-      name === "RATE_LIMITED" ? "status-rate" : C.paused ? "status-paused" : "status-ok");
+    var stopped = r && name !== "OK" && name !== "RATE_LIMITED";
+    st.className = "status " + (stopped ? "status-stop" : name === "RATE_LIMITED" ? "status-rate" :
+      C.paused ? "status-paused" : "status-ok");
     if (name === "SAFE_STOP") {
       banner.hidden = false;
       banner.textContent = "SAFE STOP — law status " + r.lawStatusName + ": joint rates zero. R resets.";
+    } else if (name === "STALLED") {
+      banner.hidden = false;
+      banner.textContent = "STALLED — the law asks for far more than the rate limits (a non-SC law at a " +
+        "singularity): joint rates zero. Release, command another direction, or reset.";
     } else if (name === "JOINT_LIMIT") {
       banner.hidden = false;
-      banner.textContent = "JOINT LIMIT — a joint would leave its range: joint rates zero. Command away or reset.";
+      banner.textContent = "JOINT LIMIT — joint " + (isFinite(r.joint) && r.joint >= 0 ? r.joint + 1 + " " : "") +
+        "would leave its range: joint rates zero. Command away or reset.";
+    } else if (stopped) {
+      banner.hidden = false;
+      banner.textContent = name + " — the step was not taken: joint rates zero.";
     } else banner.hidden = true;
   }
 
@@ -401,8 +429,13 @@
     });
     if (!(M.runs || []).length) el("replay-set").hidden = true;
     var lim = C.sim.limitsOf(), parts = [];
-    if (lim.phidot_max) parts.push("|φ̇_k| ≤ " + fmt(Math.min.apply(null, lim.phidot_max), 3) + "… rad/s");
-    if (lim.phi_min || lim.phi_max) parts.push("joint ranges");
+    var finite = function (a) { return (a || []).filter(function (v) { return v !== null && isFinite(v); }); };
+    var rates = finite(lim.phidot_max);
+    if (rates.length) {
+      var lo = Math.min.apply(null, rates), hi = Math.max.apply(null, rates);
+      parts.push("|φ̇_k| ≤ " + fmt(lo, 3) + (hi > lo ? "…" + fmt(hi, 3) : "") + " rad/s");
+    }
+    if (finite(lim.phi_min).length || finite(lim.phi_max).length) parts.push("joint ranges");
     el("limits-text").textContent = parts.length ? parts.join(", ") : "(the model has none)";
 
     var grid = el("axis-buttons");

@@ -88,15 +88,16 @@ var SCTRender = (function () {
 
   var MESH_VS = "attribute vec3 p; attribute vec3 n; uniform mat4 M, VP; varying vec3 vn;" +
     "void main(){ vn = mat3(M) * n; gl_Position = VP * M * vec4(p, 1.0); }";
-  var MESH_FS = "precision mediump float; varying vec3 vn; uniform vec3 color, light;" +
-    "void main(){ vec3 nn = normalize(vn); float d = max(dot(nn, light), 0.0);" +
-    " gl_FragColor = vec4(color * (0.35 + 0.65 * d), 1.0); }";
-  var LINE_VS = "attribute vec3 p; uniform mat4 VP; void main(){ gl_Position = VP * vec4(p, 1.0); }";
+  var MESH_FS = "precision mediump float; varying vec3 vn; uniform vec3 color, light; uniform float alpha;" +
+    "void main(){ vec3 nn = normalize(vn); float d = abs(dot(nn, light));" +
+    " gl_FragColor = vec4(color * (0.35 + 0.65 * d), alpha); }";
+  var LINE_VS = "attribute vec3 p; uniform mat4 VP; uniform float size;" +
+    "void main(){ gl_Position = VP * vec4(p, 1.0); gl_PointSize = size; }";
   var LINE_FS = "precision mediump float; uniform vec4 color; void main(){ gl_FragColor = color; }";
 
   var COLORS = {
     base: [0.72, 0.74, 0.80], link: [0.93, 0.55, 0.16], joint: [0.20, 0.35, 0.75],
-    ee: [0.85, 0.15, 0.20], trail: [0.10, 0.55, 0.25, 1], line: [0.55, 0.20, 0.70, 0.9],
+    ee: [0.85, 0.15, 0.20], trail: [0.05, 0.50, 0.20, 1], line: [0.75, 0.55, 0.85, 1],
     grid: [0.80, 0.82, 0.86, 1], x: [0.85, 0.20, 0.20, 1], y: [0.20, 0.65, 0.25, 1], z: [0.20, 0.35, 0.85, 1],
   };
   var TRAIL_MAX = 20000;
@@ -111,8 +112,8 @@ var SCTRender = (function () {
     this.trail = new Float32Array(3 * TRAIL_MAX);
     this.trailLen = 0;
     this.line = null;
-    this.mesh = this._program(MESH_VS, MESH_FS, ["p", "n"], ["M", "VP", "color", "light"]);
-    this.lines = this._program(LINE_VS, LINE_FS, ["p"], ["VP", "color"]);
+    this.mesh = this._program(MESH_VS, MESH_FS, ["p", "n"], ["M", "VP", "color", "light", "alpha"]);
+    this.lines = this._program(LINE_VS, LINE_FS, ["p"], ["VP", "color", "size"]);
     this.cube = this._buffer(cubeMesh());
     this.cyl = this._buffer(cylinderMesh(12));
     this.sphere = this._buffer(sphereMesh(8, 12));
@@ -122,6 +123,7 @@ var SCTRender = (function () {
     this._grid(1);
     this._controls();
     gl.enable(gl.DEPTH_TEST);
+    gl.depthFunc(gl.LEQUAL);   // the trail, drawn after the commanded line, shows on it
   }
 
   View.prototype._program = function (vs, fs, attrs, unis) {
@@ -159,17 +161,21 @@ var SCTRender = (function () {
     this.gridStep = step;
   };
 
-  /* fit the camera and the grid to a set of points (called at reset) */
-  View.prototype.fit = function (points) {
+  function bounds(points) {
     var lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
     points.forEach(function (p) { for (var k = 0; k < 3; k++) { lo[k] = Math.min(lo[k], p[k]); hi[k] = Math.max(hi[k], p[k]); } });
-    var c = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2];
-    var r = Math.max(norm(sub(hi, lo)) / 2, 0.1);
-    this.target = c;
-    this.dist = 3.2 * r;
-    this.gridZ = lo[2] - 0.25 * r;
-    this.linkRadius = 0.02 * r;
-    this._grid(2 * r);
+    return { lo: lo, hi: hi, c: [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2], r: Math.max(norm(sub(hi, lo)) / 2, 0.05) };
+  }
+
+  /* at reset: the camera on the arm (its points); the grid under the whole scene (arm and base
+   * box corners), the links' thickness from the arm's size */
+  View.prototype.fit = function (arm, all) {
+    var a = bounds(arm), s = bounds(arm.concat(all));
+    this.target = a.c;
+    this.dist = 4.5 * a.r;
+    this.gridZ = s.lo[2] - 0.1 * s.r;
+    this.linkRadius = 0.025 * a.r;
+    this._grid(1.2 * s.r);
   };
 
   View.prototype._controls = function () {
@@ -245,6 +251,7 @@ var SCTRender = (function () {
     gl.useProgram(this.lines.prog);
     gl.enableVertexAttribArray(this.lines.a.p);
     gl.uniformMatrix4fv(this.lines.u.VP, false, VP);
+    gl.uniform1f(this.lines.u.size, 1);
     this._drawLines(this.dyn, this.gridVerts, this.gridVerts.length / 3, gl.LINES, COLORS.grid);
     var L = this.axisLen, z0 = this.gridZ || 0;
     this._drawLines(this.dyn, new Float32Array([0, 0, z0, L, 0, z0]), 2, gl.LINES, COLORS.x);
@@ -262,6 +269,9 @@ var SCTRender = (function () {
         this.trailDirty = false;
       }
       this._drawLines(this.trailBuf, null, this.trailLen, gl.LINE_STRIP, COLORS.trail);
+      // WebGL lines are one pixel wide: the samples as points make the trail stand out
+      gl.uniform1f(this.lines.u.size, 3 * (window.devicePixelRatio || 1));
+      this._drawLines(this.trailBuf, null, this.trailLen, gl.POINTS, COLORS.trail);
     }
     gl.disableVertexAttribArray(this.lines.a.p);
 
@@ -271,9 +281,7 @@ var SCTRender = (function () {
     gl.enableVertexAttribArray(this.mesh.a.n);
     gl.uniformMatrix4fv(this.mesh.u.VP, false, VP);
     gl.uniform3fv(this.mesh.u.light, light);
-    var R = scene.R_0, b = scene.box;
-    this._drawMesh(this.cube, frame(scaled([R[0], R[3], R[6]], b[0]), scaled([R[1], R[4], R[7]], b[1]),
-      scaled([R[2], R[5], R[8]], b[2]), scene.r_0), COLORS.base);
+    gl.uniform1f(this.mesh.u.alpha, 1);
     var pts = [scene.r_0].concat(scene.joints, [scene.p_e]);
     var rad = this.linkRadius || 0.02, self = this;
     for (var i = 0; i + 1 < pts.length; i++) {
@@ -289,9 +297,30 @@ var SCTRender = (function () {
     });
     var k = 2.2 * rad;
     this._drawMesh(this.sphere, frame([k, 0, 0], [0, k, 0], [0, 0, k], scene.p_e), COLORS.ee);
+    // the base last and translucent: the arm inside or behind it stays visible
+    var R = scene.R_0, b = scene.box;
+    gl.enable(gl.BLEND);
+    gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA);
+    gl.depthMask(false);
+    gl.uniform1f(this.mesh.u.alpha, 0.55);
+    this._drawMesh(this.cube, frame(scaled([R[0], R[3], R[6]], b[0]), scaled([R[1], R[4], R[7]], b[1]),
+      scaled([R[2], R[5], R[8]], b[2]), scene.r_0), COLORS.base);
+    gl.uniform1f(this.mesh.u.alpha, 1);
+    gl.depthMask(true);
+    gl.disable(gl.BLEND);
     gl.disableVertexAttribArray(this.mesh.a.p);
     gl.disableVertexAttribArray(this.mesh.a.n);
   };
 
-  return { View: View, TRAIL_MAX: TRAIL_MAX };
+  /* the 8 corners of the box of edge lengths b at r with attitude R (row-major) */
+  function boxCorners(r, R, b) {
+    var out = [];
+    [-0.5, 0.5].forEach(function (x) { [-0.5, 0.5].forEach(function (y) { [-0.5, 0.5].forEach(function (z) {
+      var l = [x * b[0], y * b[1], z * b[2]];
+      out.push([0, 1, 2].map(function (i) { return r[i] + R[3 * i] * l[0] + R[3 * i + 1] * l[1] + R[3 * i + 2] * l[2]; }));
+    }); }); });
+    return out;
+  }
+
+  return { View: View, TRAIL_MAX: TRAIL_MAX, boxCorners: boxCorners };
 })();
