@@ -301,6 +301,44 @@ def test_gauges_show_finite_numbers_and_page_is_not_blank(driver, url, tmp_path)
     assert _severe(driver) == []
 
 
+def test_buttons_gamepad_and_single_step_set_the_command(driver, url):
+    """On-screen +vx held -> S = +x; a 6-axis gamepad (3D mouse) -> S = its axes; N while
+    paused steps once (t advances by dt)."""
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+
+    _open(driver, url)
+    button = driver.find_element(By.ID, "axis-pvx")
+    ActionChains(driver).click_and_hold(button).perform()
+    try:
+        held = _wait(driver, lambda: (lambda s: s if s["S"] == [1, 0, 0, 0, 0, 0] else None)(_state(driver)), 5,
+                     "the +vx button to command +x")
+        time.sleep(0.3)
+        moving = _state(driver)
+    finally:
+        ActionChains(driver).release(button).perform()
+    assert moving["diag"]["travel"] > held["diag"]["travel"]
+    _wait(driver, lambda: _state(driver)["S"] == [0, 0, 0, 0, 0, 0], 5, "the released button to hold")
+
+    driver.execute_script("navigator.getGamepads = function () { return [{connected: true, id: 'test 3D mouse', "
+                          "mapping: '', axes: [0, 0.5, 0, 0, 0, -0.25], buttons: []}]; };")
+    _wait(driver, lambda: _state(driver)["S"] == [0, 0.5, 0, 0, 0, -0.25], 5, "the gamepad axes to command S")
+    driver.execute_script("navigator.getGamepads = function () { return []; };")
+    _wait(driver, lambda: _state(driver)["S"] == [0, 0, 0, 0, 0, 0], 5, "no gamepad to hold")
+
+    body = driver.find_element(By.TAG_NAME, "body")
+    body.send_keys(" ")
+    _wait(driver, lambda: _state(driver)["paused"], 5, "Space to pause")
+    t0 = _state(driver)["t"]
+    time.sleep(0.2)
+    assert _state(driver)["t"] == t0, "paused: t holds"
+    body.send_keys("n")
+    s = _wait(driver, lambda: (lambda s: s if s["t"] != t0 else None)(_state(driver)), 5, "N to step once")
+    assert s["t"] == pytest.approx(t0 + s["dt"], rel=1e-12) and s["paused"]
+    body.send_keys(" ")
+    assert _severe(driver) == []
+
+
 def test_console_runs_from_file_url(driver, page_dir):
     _open(driver, (page_dir / "index.html").as_uri())
     t0 = _state(driver)["t"]

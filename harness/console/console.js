@@ -105,7 +105,8 @@
     g.font = (10 * dpr) + "px sans-serif";
     g.fillStyle = "#6b7280";
     if (!isFinite(lo)) {
-      g.fillText(this.t.length ? (log ? "no positive samples (log scale)" : "no finite samples") : "no samples yet", 4 * dpr, h / 2);
+      g.fillText(this.opts.none || (this.t.length ? (log ? "no positive samples (log scale)" : "no finite samples") :
+        "no samples yet"), 4 * dpr, h / 2);
       return;
     }
     if (hi - lo < 1e-12 * Math.max(1, Math.abs(hi))) { hi += log ? 0.5 : Math.max(1e-9, Math.abs(hi) * 0.05); lo -= log ? 0.5 : Math.max(1e-9, Math.abs(lo) * 0.05); }
@@ -276,7 +277,7 @@
   function syncLawFields() {
     var law = selectedLaw(), pn = M.param_name && M.param_name[law];
     if (!(law in C.ell)) C.ell[law] = defaultEll(law);
-    el("ell").value = C.ell[law];
+    el("ell").value = Number(C.ell[law].toPrecision(6));
     el("ell-slider").value = Math.log10(Math.max(C.ell[law], 1e-3));
     el("param-row").style.display = pn ? "" : "none";
     if (pn) {
@@ -319,7 +320,7 @@
     if (!r) { gauge("state", null, "not stepped yet"); gauge("law", null, "not stepped yet"); }
     gauge("detARel", fmt(d.detARel, 5), isFinite(d.detA) ? "det(A) = 0 at start" : "non-finite");
     gauge("detA", fmt(d.detA, 5), "non-finite");
-    gauge("cTc", fmt(d.cTc, 5), d.cTc === null ? "null-space vector only for n = 7; n = " + M.n : "non-finite");
+    gauge("cTc", fmt(d.cTc, 5), d.cTc === null ? "n = " + M.n + ": no null space" : "non-finite");
     gauge("phidot", fmt(d.phidotNorm, 5), "non-finite");
     gauge("angle", fmt(d.baseAngle * 180 / Math.PI, 5), "non-finite");
     gauge("offLine", fmt(d.offLine, 3), C.line ? "non-finite" : "no command yet");
@@ -501,7 +502,7 @@
 
     var plots = el("plots");
     C.plots.det = new Strip(plots, "det(A)/det(A)₀ (log)", { log: true, color: "#c53030" });
-    C.plots.ctc = new Strip(plots, "cᵀc (log)", { log: true, color: "#805ad5" });
+    C.plots.ctc = new Strip(plots, "cᵀc (log)", { log: true, color: "#805ad5", none: M.n !== 7 ? "n = " + M.n + ": no null space" : null });
     C.plots.phidot = new Strip(plots, "|φ̇| [rad/s]", { unit: "rad/s", color: "#2b6cb0" });
     C.plots.angle = new Strip(plots, "base angle [deg]", { unit: "deg", color: "#2f855a" });
     C.plots.line = new Strip(plots, "off line [m] (log)", { log: true, unit: "m", color: "#b7791f" });

@@ -59,6 +59,15 @@ var SCTRender = (function () {
         v.push(p[0], p[1], p[2], n[0], n[1], n[2]);
       });
     });
+    // counter-clockwise seen from outside: with back faces culled the box vanishes when the
+    // camera is inside it instead of veiling the view
+    for (var t = 0; t < v.length; t += 18) {
+      var e1 = [v[t + 6] - v[t], v[t + 7] - v[t + 1], v[t + 8] - v[t + 2]];
+      var e2 = [v[t + 12] - v[t], v[t + 13] - v[t + 1], v[t + 14] - v[t + 2]];
+      var c = cross(e1, e2);
+      if (c[0] * v[t + 3] + c[1] * v[t + 4] + c[2] * v[t + 5] < 0)
+        for (var k = 0; k < 6; k++) { var tmp = v[t + 6 + k]; v[t + 6 + k] = v[t + 12 + k]; v[t + 12 + k] = tmp; }
+    }
     return new Float32Array(v);
   }
   function cylinderMesh(k) {   // radius 1, z from 0 to 1, side only
@@ -98,7 +107,7 @@ var SCTRender = (function () {
   var COLORS = {
     base: [0.72, 0.74, 0.80], link: [0.93, 0.55, 0.16], joint: [0.20, 0.35, 0.75],
     ee: [0.85, 0.15, 0.20], trail: [0.05, 0.50, 0.20, 1], line: [0.75, 0.55, 0.85, 1],
-    grid: [0.80, 0.82, 0.86, 1], x: [0.85, 0.20, 0.20, 1], y: [0.20, 0.65, 0.25, 1], z: [0.20, 0.35, 0.85, 1],
+    grid: [0.80, 0.82, 0.86, 1], edge: [0.35, 0.38, 0.45, 1], x: [0.85, 0.20, 0.20, 1], y: [0.20, 0.65, 0.25, 1], z: [0.20, 0.35, 0.85, 1],
   };
   var TRAIL_MAX = 20000;
 
@@ -302,14 +311,26 @@ var SCTRender = (function () {
     gl.enable(gl.BLEND);
     gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA);
     gl.depthMask(false);
-    gl.uniform1f(this.mesh.u.alpha, 0.55);
+    gl.enable(gl.CULL_FACE);
+    gl.uniform1f(this.mesh.u.alpha, 0.3);
     this._drawMesh(this.cube, frame(scaled([R[0], R[3], R[6]], b[0]), scaled([R[1], R[4], R[7]], b[1]),
       scaled([R[2], R[5], R[8]], b[2]), scene.r_0), COLORS.base);
     gl.uniform1f(this.mesh.u.alpha, 1);
+    gl.disable(gl.CULL_FACE);
     gl.depthMask(true);
     gl.disable(gl.BLEND);
     gl.disableVertexAttribArray(this.mesh.a.p);
     gl.disableVertexAttribArray(this.mesh.a.n);
+
+    // the base box's edges
+    var c = boxCorners(scene.r_0, R, b), e = [];
+    [[0, 1], [2, 3], [4, 5], [6, 7], [0, 2], [1, 3], [4, 6], [5, 7], [0, 4], [1, 5], [2, 6], [3, 7]].forEach(function (ij) {
+      e.push(c[ij[0]][0], c[ij[0]][1], c[ij[0]][2], c[ij[1]][0], c[ij[1]][1], c[ij[1]][2]);
+    });
+    gl.useProgram(this.lines.prog);
+    gl.enableVertexAttribArray(this.lines.a.p);
+    this._drawLines(this.dyn, new Float32Array(e), 24, gl.LINES, COLORS.edge);
+    gl.disableVertexAttribArray(this.lines.a.p);
   };
 
   /* the 8 corners of the box of edge lengths b at r with attitude R (row-major) */
