@@ -21,6 +21,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from matplotlib import image
+
+try:
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select
+except ImportError:   # an optional dependency: the requires mark skips the module without it
+    webdriver = None
 
 pytestmark = pytest.mark.requires("chromium", "clang-wasm")
 
@@ -81,8 +91,6 @@ def url(page_dir):
 @pytest.fixture(scope="module")
 def driver():
     os.environ["SE_OFFLINE"] = "true"
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
 
     options = webdriver.ChromeOptions()
     options.binary_location = "/usr/bin/chromium"
@@ -122,15 +130,10 @@ def _severe(driver) -> list[str]:
 
 
 def _select(driver, element_id: str, value: str) -> None:
-    from selenium.webdriver.common.by import By
-    from selenium.webdriver.support.ui import Select
-
     Select(driver.find_element(By.ID, element_id)).select_by_value(value)
 
 
 def _click(driver, element_id: str) -> None:
-    from selenium.webdriver.common.by import By
-
     driver.find_element(By.ID, element_id).click()
 
 
@@ -142,8 +145,6 @@ def _replay(driver, run: str) -> None:
 
 
 def _status(driver) -> str:
-    from selenium.webdriver.common.by import By
-
     return driver.find_element(By.ID, "status").text
 
 
@@ -155,8 +156,6 @@ def test_console_page_loads_without_errors(driver, url):
 
 
 def test_translation_key_moves_end_effector_along_commanded_line(driver, url):
-    from selenium.webdriver.common.action_chains import ActionChains
-
     _open(driver, url)
     before = _state(driver)
     assert before["law"] in driver.execute_script("return SCT_MODEL.sc_laws")
@@ -184,8 +183,6 @@ def test_translation_key_moves_end_effector_along_commanded_line(driver, url):
 def _hold(driver, keys):
     """Press and hold keys together: pressed while paused (Space), then run, so the
     simulation never steps with only some of them down."""
-    from selenium.webdriver.common.action_chains import ActionChains
-
     chain = ActionChains(driver).send_keys(" ")
     for k in keys:
         chain.key_down(k)
@@ -193,8 +190,6 @@ def _hold(driver, keys):
 
 
 def _release(driver, keys):
-    from selenium.webdriver.common.action_chains import ActionChains
-
     chain = ActionChains(driver)
     for k in keys:
         chain.key_up(k)
@@ -206,8 +201,6 @@ def test_pinv_stops_at_the_singularity_and_sc_pinv_passes_it(driver, url):
     the rate limits on: pinv's rates grow without bound towards the singularity and the loop
     stops it (a stop state, zero joint rates, shown in the status and the banner); sc_pinv on
     the same command keeps stepping past the det(A) where pinv stopped."""
-    from selenium.webdriver.common.by import By
-
     keys = ("s", "e")
     _open(driver, url)
     _select(driver, "start", "phi1")
@@ -257,8 +250,6 @@ def test_pinv_stops_at_the_singularity_and_sc_pinv_passes_it(driver, url):
 def test_replay_sets_the_paper_run(driver, url):
     """Replay of run 2: the run's start, law, l and step, limits off, S held; the end
     effector follows the line."""
-    from selenium.webdriver.common.by import By
-
     _open(driver, url)
     run = driver.execute_script("return SCT_MODEL.runs.filter(function (r) { return r.name === 'run2'; })[0]")
     _replay(driver, "run2")
@@ -273,10 +264,6 @@ def test_replay_sets_the_paper_run(driver, url):
 
 
 def test_gauges_show_finite_numbers_and_page_is_not_blank(driver, url, tmp_path):
-    from matplotlib import image
-    from selenium.webdriver.common.action_chains import ActionChains
-    from selenium.webdriver.common.by import By
-
     _open(driver, url)
     ActionChains(driver).key_down("w").key_down("q").pause(HOLD_S).perform()
     n = driver.execute_script("return SCT_MODEL.n")
@@ -304,9 +291,6 @@ def test_gauges_show_finite_numbers_and_page_is_not_blank(driver, url, tmp_path)
 def test_buttons_gamepad_and_single_step_set_the_command(driver, url):
     """On-screen +vx held -> S = +x; a 6-axis gamepad (3D mouse) -> S = its axes; N while
     paused steps once (t advances by dt)."""
-    from selenium.webdriver.common.action_chains import ActionChains
-    from selenium.webdriver.common.by import By
-
     _open(driver, url)
     button = driver.find_element(By.ID, "axis-pvx")
     ActionChains(driver).click_and_hold(button).perform()

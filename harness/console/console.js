@@ -213,7 +213,7 @@
     C.sim.dt = dt;
   }
 
-  /* the camera on the base box and the arm, with room for the reach of the arm */
+  /* the camera on the arm, the grid under the arm and the base box */
   function fitView(d) {
     C.view.fit(d.joints.concat([d.p_e]), [d.r_0].concat(SCTRender.boxCorners(d.r_0, d.R_0, M.base_box)));
   }
@@ -265,7 +265,7 @@
     sample(true);
     setPaused(false);
     el("run-text").textContent = "replaying " + run.name + ": " + (run.title || "") + " (l = " + run.ell +
-      ", dt = " + run.dt + " s, limits off; R resets)";
+      ", dt = " + run.dt + " s, limits off; the run's S is held, R ends the replay)";
   }
 
   function setPaused(p) {
@@ -356,7 +356,12 @@
 
   // --- frame loop ---------------------------------------------------------------------------
   function pollGamepad() {
-    var pads = navigator.getGamepads ? navigator.getGamepads() : [], pad = null;
+    var pads = [], pad = null;
+    try {
+      pads = navigator.getGamepads ? navigator.getGamepads() || [] : [];
+    } catch (err) {
+      pads = [];   // refused by the browser's permissions policy: no gamepad
+    }
     for (var i = 0; i < pads.length; i++) if (pads[i] && pads[i].connected) { pad = pads[i]; break; }
     var S = [0, 0, 0, 0, 0, 0];
     if (pad) {
@@ -375,7 +380,18 @@
     if (txt !== C.padName) { el("gamepad-text").textContent = txt; C.padName = txt; }
   }
 
+  /* one animation frame; an exception stops the loop (and the simulation) with the error shown */
   function frame(now) {
+    try {
+      frameBody(now);
+    } catch (err) {
+      showError("the simulation stopped: " + (err && err.message || err));
+      return;
+    }
+    requestAnimationFrame(frame);
+  }
+
+  function frameBody(now) {
     var elapsed = C.lastFrame === null ? 0 : Math.min((now - C.lastFrame) / 1000, MAX_FRAME_S);
     C.lastFrame = now;
     pollGamepad();
@@ -395,7 +411,6 @@
     updateGauges(now);
     var win = PLOT_WALL * C.warp;
     Object.keys(C.plots).forEach(function (k) { C.plots[k].draw(C.sim.t, win); });
-    requestAnimationFrame(frame);
   }
 
   // --- controls -----------------------------------------------------------------------------
