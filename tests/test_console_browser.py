@@ -47,6 +47,9 @@ LINE_REL = 1e-8
 GAUGE_LINE_REL = 1e-7
 #: a rendered page has shading, text and plots: far more than a handful of colours
 MIN_COLOURS = 50
+#: simulated time of the replayed run 3 at the screenshot [s]: its early joint-speed peak and
+#: most of its travel are behind it (harness/reports/reproduce.md, C3)
+REPLAY_SHOT_T = 60.0
 
 
 def _free_port() -> int:
@@ -148,6 +151,22 @@ def _status(driver) -> str:
     return driver.find_element(By.ID, "status").text
 
 
+def _hold(driver, keys):
+    """Press and hold keys together: pressed while paused (Space), then run, so the
+    simulation never steps with only some of them down."""
+    chain = ActionChains(driver).send_keys(" ")
+    for k in keys:
+        chain.key_down(k)
+    chain.send_keys(" ").perform()
+
+
+def _release(driver, keys):
+    chain = ActionChains(driver)
+    for k in keys:
+        chain.key_up(k)
+    chain.perform()
+
+
 def test_console_page_loads_without_errors(driver, url):
     _open(driver, url)
     _wait(driver, lambda: _state(driver)["t"] > 0.3, 10, "t to advance")
@@ -178,22 +197,6 @@ def test_translation_key_moves_end_effector_along_commanded_line(driver, url):
     assert after["trailLength"] > 10
     assert after["S"] == [1, 0, 0, 0, 0, 0] and released["S"] == [0, 0, 0, 0, 0, 0], "W commands +x; release holds"
     assert _severe(driver) == []
-
-
-def _hold(driver, keys):
-    """Press and hold keys together: pressed while paused (Space), then run, so the
-    simulation never steps with only some of them down."""
-    chain = ActionChains(driver).send_keys(" ")
-    for k in keys:
-        chain.key_down(k)
-    chain.send_keys(" ").perform()
-
-
-def _release(driver, keys):
-    chain = ActionChains(driver)
-    for k in keys:
-        chain.key_up(k)
-    chain.perform()
 
 
 def test_pinv_stops_at_the_singularity_and_sc_pinv_passes_it(driver, url):
@@ -263,27 +266,48 @@ def test_replay_sets_the_paper_run(driver, url):
     assert s["diag"]["travel"] > 0.01 and s["diag"]["offLine"] <= GAUGE_LINE_REL * s["diag"]["travel"]
 
 
-def test_gauges_show_finite_numbers_and_page_is_not_blank(driver, url, tmp_path):
-    _open(driver, url)
-    ActionChains(driver).key_down("w").key_down("q").pause(HOLD_S).perform()
+def _gauge_values(driver) -> dict[str, str]:
+    """The gauges that always show a number (c^T c only for n = 7), each asserted finite."""
     n = driver.execute_script("return SCT_MODEL.n")
-    values = {}
-    for gid in ("t", "detARel", "detA", "cTc", "phidot", "angle", "offLine", "travel"):
-        if gid == "cTc" and n != 7:
-            continue
-        text = driver.find_element(By.ID, f"g-{gid}").text
-        values[gid] = text
+    ids = ("t", "detARel", "detA", "cTc", "phidot", "angle", "offLine", "travel")
+    # one snapshot of all the gauges (they change every frame)
+    texts = driver.execute_script("return arguments[0].map(function (g) { return document.getElementById('g-' + g).textContent; })",
+                                  list(ids))
+    values = dict(zip(ids, texts, strict=True))
+    if n != 7:
+        assert "no null space" in values.pop("cTc")
+    for gid, text in values.items():
         assert np.isfinite(float(text.split()[0])), f"gauge {gid} shows {text!r}"
-    print("\ngauges: " + ", ".join(f"{k} {v}" for k, v in values.items()))
+    return values
 
-    png = driver.get_screenshot_as_png()
+
+def test_gauges_show_finite_numbers_and_page_is_not_blank(driver, url, tmp_path):
+    """Gauges while two keys are held, then during run 3 (sc_nullspace) replayed at 100x
+    towards the singularity; the screenshot there is the page's picture."""
+    _open(driver, url)
+    _hold(driver, ("w", "q"))
+    try:
+        time.sleep(HOLD_S)
+        held = _gauge_values(driver)
+    finally:
+        _release(driver, ("w", "q"))
+    print("\ngauges, W+Q held: " + ", ".join(f"{k} {v}" for k, v in held.items()))
+
+    _select(driver, "warp", "100")
+    _replay(driver, "run3")
+    try:
+        _wait(driver, lambda: _state(driver)["t"] >= REPLAY_SHOT_T, 30, f"run 3 to reach t = {REPLAY_SHOT_T:g} s")
+        values = _gauge_values(driver)
+        png = driver.get_screenshot_as_png()
+    finally:
+        _select(driver, "warp", "1")
+    print("gauges, run 3 replayed: " + ", ".join(f"{k} {v}" for k, v in values.items()))
     (tmp_path / "console.png").write_bytes(png)
     if os.environ.get("SC_TELEOP_SCREENSHOT"):
         Path(os.environ["SC_TELEOP_SCREENSHOT"]).write_bytes(png)
     pixels = image.imread(io.BytesIO(png), format="png")
     colours = len(np.unique(np.round(pixels[..., :3] * 255).astype(np.uint8).reshape(-1, 3), axis=0))
-    print(f"screenshot {pixels.shape[1]}x{pixels.shape[0]}: {colours} distinct colours")
-    ActionChains(driver).key_up("q").key_up("w").perform()
+    print(f"screenshot {pixels.shape[1]}x{pixels.shape[0]} ({tmp_path / 'console.png'}): {colours} distinct colours")
     assert colours > MIN_COLOURS
     assert _severe(driver) == []
 

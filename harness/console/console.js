@@ -20,8 +20,8 @@
   var AXIS_KEYS = [["W", "S"], ["A", "D"], ["Q", "E"], ["I", "K"], ["J", "L"], ["U", "O"]];
   var GAMEPAD_DEADZONE = 0.12;
   /* the strip charts show the last PLOT_WALL seconds of wall-clock time (times the time warp
-   * in simulated time), PLOT_SAMPLES samples each */
-  var PLOT_WALL = 20, PLOT_SAMPLES = 400;
+   * in simulated time), PLOT_SAMPLES samples over the window */
+  var PLOT_WALL = 20, PLOT_SAMPLES = 1000;
   /* wall-clock budget of the steps of one animation frame [ms]: past it, the rest of the
    * frame's simulated time is dropped (the simulation runs slower than real time) */
   var FRAME_BUDGET_MS = 25, MAX_FRAME_S = 0.1;
@@ -86,13 +86,15 @@
   Strip.prototype.push = function (t, v) {
     this.t.push(t);
     this.v.push(v === null || v === undefined ? NaN : v);
-    if (this.t.length > 4 * PLOT_SAMPLES) { this.t = this.t.slice(-PLOT_SAMPLES); this.v = this.v.slice(-PLOT_SAMPLES); }
+    if (this.t.length > 2 * PLOT_SAMPLES) { this.t = this.t.slice(-PLOT_SAMPLES); this.v = this.v.slice(-PLOT_SAMPLES); }
   };
   Strip.prototype.draw = function (tNow, window_) {
     var cv = this.canvas, dpr = window.devicePixelRatio || 1;
     var w = Math.max(1, Math.round(cv.clientWidth * dpr)), h = Math.max(1, Math.round(cv.clientHeight * dpr));
     if (cv.width !== w || cv.height !== h) { cv.width = w; cv.height = h; }
-    var g = cv.getContext("2d"), log = this.opts.log, t0 = tNow - window_;
+    // the window ends now; until it is full it starts at the first sample
+    var g = cv.getContext("2d"), log = this.opts.log, t0 = Math.max(tNow - window_, this.t.length ? this.t[0] : tNow);
+    var span = Math.max(tNow - t0, 1e-9);
     g.clearRect(0, 0, w, h);
     var ys = [], lo = Infinity, hi = -Infinity;
     for (var i = 0; i < this.t.length; i++) {
@@ -110,7 +112,7 @@
       return;
     }
     if (hi - lo < 1e-12 * Math.max(1, Math.abs(hi))) { hi += log ? 0.5 : Math.max(1e-9, Math.abs(hi) * 0.05); lo -= log ? 0.5 : Math.max(1e-9, Math.abs(lo) * 0.05); }
-    var pad = 12 * dpr, X = function (t) { return (t - t0) / window_ * w; }, Y = function (y) { return h - pad - (y - lo) / (hi - lo) * (h - 2 * pad); };
+    var pad = 12 * dpr, X = function (t) { return (t - t0) / span * w; }, Y = function (y) { return h - pad - (y - lo) / (hi - lo) * (h - 2 * pad); };
     g.strokeStyle = "#e2e8f0";
     g.beginPath(); g.moveTo(0, Y(lo)); g.lineTo(w, Y(lo)); g.moveTo(0, Y(hi)); g.lineTo(w, Y(hi)); g.stroke();
     g.strokeStyle = this.opts.color || "#2b6cb0";
@@ -133,7 +135,7 @@
     sim: null, view: null, paused: false, keys: {}, buttons: [0, 0, 0, 0, 0, 0], pad: [0, 0, 0, 0, 0, 0],
     padName: null, ell: {}, param: {}, replay: null, dt: M.dt, warp: 1, acc: 0, lastFrame: null,
     result: null, diag: null, steps: 0, cmdKey: null, line: null, nextTrail: 0, nextPlot: 0,
-    plots: {}, counts: {},
+    plots: {}, counts: {}, phidotPeak: 0,
   };
 
   function selectedLaw() { return el("law").value; }
@@ -183,6 +185,9 @@
   function stepOnce() {
     var t0 = C.sim.t;
     C.result = C.sim.step();
+    var pd = C.sim.phidot, q = 0;
+    for (var i = 0; i < pd.length; i++) q += pd[i] * pd[i];
+    if (q > C.phidotPeak * C.phidotPeak) C.phidotPeak = Math.sqrt(q);
     C.steps++;
     C.counts[C.result.stateName] = (C.counts[C.result.stateName] || 0) + 1;
     if (C.sim.t > t0) sample(false);
@@ -201,7 +206,9 @@
     if (force || t >= C.nextPlot) {
       C.plots.det.push(t, d.detARel);
       C.plots.ctc.push(t, d.cTc);
-      C.plots.phidot.push(t, d.phidotNorm);
+      // the largest |phidot| since the last sample: a peak between samples is not lost
+      C.plots.phidot.push(t, Math.max(d.phidotNorm, C.phidotPeak));
+      C.phidotPeak = 0;
       C.plots.angle.push(t, d.baseAngle * 180 / Math.PI);
       C.plots.line.push(t, d.offLine);
       C.nextPlot = t + win / PLOT_SAMPLES - 1e-12;
@@ -229,6 +236,7 @@
     C.view.clearTrail();
     Object.keys(C.plots).forEach(function (k) { C.plots[k].clear(); });
     C.nextTrail = C.nextPlot = 0;
+    C.phidotPeak = 0;
     C.result = null;
     C.counts = {};
     C.acc = 0;
@@ -264,8 +272,8 @@
     fitView(d);
     sample(true);
     setPaused(false);
-    el("run-text").textContent = "replaying " + run.name + ": " + (run.title || "") + " (l = " + run.ell +
-      ", dt = " + run.dt + " s, limits off; the run's S is held, R ends the replay)";
+    el("run-text").textContent = "replaying " + run.name + " (dt = " + run.dt + " s, limits off); R ends it";
+    el("run-text").title = run.title || "";
   }
 
   function setPaused(p) {
@@ -439,7 +447,8 @@
     (M.runs || []).forEach(function (run, i) {
       var o = document.createElement("option");
       o.value = String(i);
-      o.textContent = run.name + ": " + run.law;
+      var from = Object.keys(M.starts).filter(function (k) { return JSON.stringify(M.starts[k]) === JSON.stringify(run.phi0); });
+      o.textContent = run.name + ": " + run.law + (from.length ? " from " + from[0] : "");
       o.title = run.title || "";
       el("run").appendChild(o);
     });
