@@ -3,9 +3,11 @@ selenium, the page served over http and opened from file://.
 
 Properties: the page loads without JavaScript errors; a held translation key moves the end
 effector along the commanded line; the conventional pseudoinverse driven into the singularity
-(replay of the paper's run 1) ends in a visible safe stop with zero joint rates, while the SC
-pseudoinverse on the same command (run 2) passes the det(A) where run 1 stopped without one;
-the gauges show finite numbers; the rendered page is not blank.
+with the keys (the paper's S from phi1, rate limits on) ends in a visible stop of the operator
+loop with zero joint rates, while the SC pseudoinverse on the same command passes the det(A)
+where pinv stopped without one; a replay sets the paper's run; buttons, gamepad axes and the
+single step reach the command; the gauges show finite numbers; the rendered page is not blank;
+the page runs from file:// too.
 """
 
 from __future__ import annotations

@@ -103,7 +103,8 @@
       if (this.t[i] >= t0 && isFinite(y)) { lo = Math.min(lo, y); hi = Math.max(hi, y); }
     }
     var last = this.v.length ? this.v[this.v.length - 1] : NaN;
-    this.valueEl.textContent = fmt(last, 4, this.opts.unit) || "—";
+    var shown = fmt(last, 4, this.opts.unit);
+    this.valueEl.textContent = shown || (this.t.length ? "— (" + (this.opts.none || "non-finite") + ")" : "—");
     g.font = (10 * dpr) + "px sans-serif";
     g.fillStyle = "#6b7280";
     if (!isFinite(lo)) {
