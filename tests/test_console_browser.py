@@ -131,7 +131,10 @@ def _open(driver, address: str) -> None:
 
 
 def _severe(driver) -> list[str]:
-    return [e["message"] for e in driver.get_log("browser") if e["level"] == "SEVERE"]
+    """The browser log's errors, but for the browser's own request of /favicon.ico (the page
+    has no icon; over http the server answers 404, which is no error of the page)."""
+    return [e["message"] for e in driver.get_log("browser")
+            if e["level"] == "SEVERE" and "/favicon.ico - Failed to load resource" not in e["message"]]
 
 
 def _select(driver, element_id: str, value: str) -> None:
