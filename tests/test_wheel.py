@@ -58,7 +58,9 @@ def test_wheel_installs_one_top_level_package(wheel_env):
     for data in ("sc_teleop/models/rrc7.toml", "sc_teleop/generated/sc_teleop.h", "sc_teleop/generated/CMakeLists.txt",
                  "sc_teleop/harness/c/sct_harness.c", "sc_teleop/harness/c/CMakeLists.txt",
                  "sc_teleop/harness/bench/sct_bench.c", "sc_teleop/symbolic/MATH.md",
-                 "sc_teleop/harness/targets/firmware/fw_main.c", "sc_teleop/harness/targets/firmware/mps2.ld"):
+                 "sc_teleop/harness/targets/firmware/fw_main.c", "sc_teleop/harness/targets/firmware/mps2.ld",
+                 "sc_teleop/harness/c/sct_loop.c", "sc_teleop/harness/console/index.html",
+                 "sc_teleop/harness/console/sct_console.c", "sc_teleop/harness/console/node_run.js"):
         assert data in names, f"{data} is not in the wheel"
     assert not any(n.startswith("sc_teleop/tests/") for n in names)
 
@@ -85,4 +87,23 @@ def test_wheel_commands_run_from_an_empty_folder(wheel_env):
     assert (work / "r" / "reproduce.md").is_file() and (work / "r" / "figures" / "figure1.png").is_file()
     assert "wrote r/reproduce.md" in rep
     assert sorted(p.name for p in work.iterdir()) == ["g", "r"], "a command wrote outside the folders it was given"
+    assert _tree(wheel_env["site"]) == wheel_env["before"], "a command wrote into site-packages"
+
+
+@pytest.mark.requires("clang-wasm", "node")
+def test_wheel_console_page_works_from_its_folder_alone(wheel_env):
+    """`sc-teleop console --out DIR` from the wheel: the folder holds the whole page, and the
+    page's own files (model.js, sct_module.js, sim.js) run the loop with nothing else around."""
+    cli, env = str(wheel_env["cli"]), wheel_env["env"]
+    work = wheel_env["work"].parent / "console_work"
+    work.mkdir()
+    out = _run([cli, "console", "--out", "c"], work, env).stdout
+    assert "wrote c/index.html" in out
+    assert {"index.html", "console.js", "render.js", "sim.js", "model.js", "sct_module.js"} <= {p.name for p in (work / "c").iterdir()}
+    alone = wheel_env["work"].parent / "page_alone"
+    (work / "c").rename(alone)
+    node_run = wheel_env["site"] / "harness" / "console" / "node_run.js"
+    r = _run(["node", str(node_run), str(alone), "replay", "run2", "100"], alone, env)
+    assert '"states":["OK"' in r.stdout
+    assert sorted(p.name for p in work.iterdir()) == [], "the console wrote outside its --out folder"
     assert _tree(wheel_env["site"]) == wheel_env["before"], "a command wrote into site-packages"
