@@ -23,7 +23,7 @@ import numpy as np
 from sc_teleop.harness import compare as hc
 from sc_teleop.harness.build import check_generated, ensure_built
 from sc_teleop.harness.clib import load_library
-from sc_teleop.harness.console.build import INSTALL, ConsoleError, build_console, missing_toolchain
+from sc_teleop.harness.console.build import CLANG_FLAGS, INSTALL, ConsoleError, build_console, missing_toolchain
 from sc_teleop.harness.paths import CONSOLE_SOURCES
 from sc_teleop.harness.targets.embedded import specs_from_harness
 from sc_teleop.harness.targets.result import TargetResult
@@ -103,7 +103,9 @@ def wasm_rows(generated=None, model=None, samples: int = 200, near: int = 20, se
             per_fn[spec.name] = (i, t, e)
             ident, total, worst = ident + i, total + t, max(worst, e)
     node = subprocess.run(["node", "--version"], capture_output=True, text=True).stdout.strip()
+    cc = subprocess.run(["clang", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     return [TargetResult(target=TARGET, isa=ISA, endianness="little", precision="double", functions=functions,
                          identical=ident, total=total, max_rel_err=worst, flash=size,
-                         note=f"node {node}; the console's module ({size} bytes, both precisions' code)",
+                         note=f"node {node}; {cc}, `{' '.join(CLANG_FLAGS[:4])}`, wasi-libc; the console's module "
+                              f"(both precisions' code)",
                          extra={"per_function": per_fn})]
