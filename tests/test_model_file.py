@@ -66,7 +66,7 @@ RECONSTRUCTED = {
 }
 JSON_KEYS = {"m0", "I0", "m", "I", "c0", "cc_own", "cc_next", "Qi", "ce", "Qe", "phidot_max", "phi_min", "phi_max"}
 #: the limits the rrc7 files assume (the paper gives none; [provenance] assumed)
-RATE_LIMIT, ANGLE_RANGE = 1.0, (-PI, PI)
+RATE_LIMIT, ANGLE_RANGE = 1.0, (-1.5 * PI, 1.5 * PI)
 ASSUMED = ("links.rate_limit", "links.angle_range")
 
 
