@@ -185,13 +185,13 @@ def test_committed_report_matches_the_builds(rows):
 
 
 def test_the_whole_command_passes_on_every_target(tmp_path, capsys):
-    """`sc-teleop targets` over every row source (boards and ISAs), as CI runs it."""
+    """`sc-teleop targets` over every row source (boards, ISAs, the console's module), as CI runs it."""
     require_all()
-    require("qemu-system-arm", "arm-none-eabi")
+    require("qemu-system-arm", "arm-none-eabi", "clang-wasm", "node")
     report = tmp_path / "targets.md"
     rc = cli_main(["targets", "--samples", "16", "--quiet", "--report", str(report)])
     out = capsys.readouterr().out
     assert rc == 0, out[-3000:]
     n_rows = sum(1 for ln in out.splitlines() if ln.startswith("| ") and (" | little | " in ln or " | big | " in ln))
-    assert n_rows == 3 + 2 * len(cross.LINUX_TARGETS), out[-3000:]
+    assert n_rows == 3 + 2 * len(cross.LINUX_TARGETS) + 1, out[-3000:]      # boards, ISAs, wasm32
     assert f"{n_rows} rows: all bit-identical to x86-64" in out
