@@ -44,9 +44,8 @@ HOLD_S = 1.0
 #: the paper's 0.5 m runs, harness/reports/reproduce.md C2): relative to the travel, measured
 #: from the end-effector positions
 LINE_REL = 1e-8
-#: the same for the page's distance gauge (SCT.Sim diag().offLine, formed as
-#: sqrt(|d|^2 - along^2): a floor of about sqrt(2 eps) = 2.1e-8 relative to the travel)
-GAUGE_LINE_REL = 1e-7
+#: the same for the page's distance gauge (SCT.Sim diag().offLine, |d - (d.u) u|)
+GAUGE_LINE_REL = 1e-8
 #: a rendered page has shading, text and plots: far more than a handful of colours
 MIN_COLOURS = 50
 #: simulated time of the replayed run 3 at the screenshot [s]: its early joint-speed peak and

@@ -215,7 +215,7 @@
       let along = 0;
       if (un > 0) {
         along = (d[0] * u[0] + d[1] * u[1] + d[2] * u[2]) / un;
-        offLine = Math.sqrt(Math.max(0, offLine * offLine - along * along));
+        offLine = Math.hypot(...d.map((di, i) => di - (along * u[i]) / un));   // |d - (d.u) u|: no cancellation floor
       }
       return {
         p_e,
