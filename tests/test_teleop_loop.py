@@ -16,8 +16,6 @@ from sc_teleop.harness.build import build
 PRECISIONS = ("double", "float")
 #: the command of a new user's first try: 3 m/s along x from the default start, 50 s
 RUN_AWAY = "1 0 0 0 0 0 3 5000\n"
-#: pinv at the singularity asks for more than this many times the rate limits (sct_loop.h)
-MIN_SCALE = 1e-3
 
 
 @pytest.fixture(scope="module")
