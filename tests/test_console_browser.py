@@ -225,7 +225,9 @@ def test_pinv_stops_at_the_singularity_and_sc_pinv_passes_it(driver, url):
     finally:
         _release(driver, keys)
     assert stop["S"] == [-1, 0, -1, 0, 0, 0] and stop["law"] == "pinv"
-    assert stop["stateName"] in ("STALLED", "SAFE_STOP")
+    assert stop["stateName"] == "STALLED", "pinv stops where it asks for more than 1000x the rate limits"
+    assert stop["counts"].get("RATE_LIMITED", 0) > 0, "rate-limited on the way"
+    assert stop["diag"]["detARel"] < 1e-3, "the stop is at the singularity"
     assert held["stateName"] == stop["stateName"]
     assert held["phi"] == stop["phi"] and held["t"] == stop["t"], "a stop holds the joints still"
     assert held["phidot"] == [0] * len(held["phi"]), "a stop has zero joint rates"

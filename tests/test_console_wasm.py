@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sc_teleop.harness.build import build
 from sc_teleop.harness.console.build import STATIC, WASM
 from sc_teleop.harness.paper.claims import paper_runs
 from sc_teleop.harness.paper.simulate import DEFAULT_DT, simulate
@@ -92,6 +93,27 @@ def test_the_page_replays_run_2_as_reproduce_does(page, model):
     print(f"run 2, {ref.t[-1]:g} s ({steps} steps): page vs reproduce C back end: "
           f"max |phi difference| {err_phi:.3e} rad, |quat difference| {err_q:.3e}")
     assert ref.t[-1] == pytest.approx(RUN2_T) and err_phi <= RUN2_TOL and err_q <= RUN2_TOL
+
+
+def test_the_page_loop_gives_teleop_loops_bits_with_the_limits(page, model):
+    """pinv into the singularity with the model's limits (3 m/s along x from the default
+    start): the page's loop (sct_loop_step in the module) and teleop_loop (the same C on
+    x86-64) agree bit for bit, step for step: rate-limited steps, then the same STALLED."""
+    start = [0.5] * model.n                                   # teleop_loop's default start
+    r = subprocess.run([str(build().parent / "teleop_loop"), "--law", "pinv"], input="1 0 0 0 0 0 3 5000\n",
+                       capture_output=True, text=True)
+    assert r.returncode == 3, r.stderr
+    rows = [line.split() for line in r.stdout.splitlines() if line and not line.startswith("#")]
+    n = model.n
+    ref_x = np.array([[float(v) for v in row[1 + n:5 + n] + row[1:1 + n]] for row in rows])   # quat, phi
+    ref_pd = np.array([[float(v) for v in row[5 + n:5 + 2 * n]] for row in rows[1:]])
+    got = json.loads(node(page, "drive", "pinv", 5000, ",".join(map(str, start)), 1, 0, 0, 0, 0, 0, 3))
+    assert got["states"] == [row[-1] for row in rows[1:]] and got["states"][-1] == "STALLED"
+    assert set(got["states"][:-1]) == {"RATE_LIMITED"}
+    x, pd = np.array(got["x"]), np.array(got["phidot"])
+    assert x.shape == ref_x.shape and np.array_equal(x.view(np.uint64), ref_x.view(np.uint64))
+    assert np.array_equal(pd.view(np.uint64), ref_pd.view(np.uint64))
+    print(f"pinv with limits: {len(got['states'])} steps, page == teleop_loop bit for bit, ending {got['states'][-1]}")
 
 
 def test_console_serves_the_page_on_localhost(page, tmp_path):

@@ -5,13 +5,16 @@ a non-SC law asks for more than 1/SCT_LOOP_MIN_SCALE times the limits (its singu
 
 from __future__ import annotations
 
+import ctypes
+import math
 import re
 import subprocess
 
 import numpy as np
 import pytest
 
-from sc_teleop.harness.build import build
+from sc_teleop.codegen.spec import Status
+from sc_teleop.harness.build import build, shared_library_path
 
 PRECISIONS = ("double", "float")
 #: the command of a new user's first try: 3 m/s along x from the default start, 50 s
@@ -151,9 +154,6 @@ def test_loop_moves_the_end_effector_along_S(loop, builder, precision):
     assert np.linalg.norm(d) > 1e-4
     assert np.linalg.norm(d / np.linalg.norm(d) - S[:3]) < tol
     assert np.abs(R1 - R0).max() < tol * max(1.0, np.linalg.norm(d))
-    # the integrator keeps the quaternion unit
-    q1 = np.array(rows[-1][1 + n:1 + n + 4], float)
-    assert abs(np.linalg.norm(q1) - 1) < 1e-12
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
@@ -174,9 +174,13 @@ def test_pinv_into_the_singularity_ends_rate_limited_and_stalled_on_the_line(loo
     assert np.allclose(ratio, 1.0, rtol=1e-12, atol=0)
     dist, travel = off_line(ee_path(builder, rows), np.array([1.0, 0.0, 0.0]))
     print(f"pinv ({precision}): stalled at t = {rows.t[-1]:.2f} s after {travel:.4f} m, off the line {dist:.2e} m")
-    assert travel > 0.1 and dist <= (1e-6 if precision == "double" else 1e-4) * travel
-    # ...and without the limits it spins: the rates the limits refuse
-    free = Rows(run_loop(loop, ["--law", "pinv", "--precision", precision, "--no-limits"], RUN_AWAY).stdout, model.n)
+    assert travel > 0.1 and dist <= (1e-8 if precision == "double" else 1e-6) * travel
+    # ...and without the limits it spins and never stops: the rates the limits refuse
+    r = run_loop(loop, ["--law", "pinv", "--precision", precision, "--no-limits"], RUN_AWAY)
+    assert r.returncode == 0, r.stderr
+    free = Rows(r.stdout, model.n)
+    assert len(free.t) == 5001 and set(free.state[1:]) == {"OK"}
+    print(f"pinv ({precision}) without limits: joint rates up to {np.max(np.abs(free.phidot)):.0f} rad/s over 50 s")
     assert np.max(np.abs(free.phidot)) > 100.0 * np.max(model.phidot_max)
 
 
@@ -228,3 +232,85 @@ def test_the_loop_stops_before_a_joint_leaves_its_range(loop, model, precision):
     # the next step would have crossed the edge: the free run crosses it right there
     i = len(rows.t) - 2
     assert (free.phi[i + 1, k] > edge) if rising else (free.phi[i + 1, k] < edge)
+
+
+# --- sct_loop_step itself (through libsct_shared): bad input is a safe stop that names it ----------
+
+class _Config(ctypes.Structure):
+    """sct_loop_config (harness/c/sct_loop.h)."""
+
+
+class _State(ctypes.Structure):
+    pass
+
+
+class _Result(ctypes.Structure):
+    pass
+
+
+def _structs(n: int) -> None:
+    if hasattr(_State, "_fields_"):
+        return
+    D, P = ctypes.c_double, ctypes.POINTER(ctypes.c_double)
+    _Config._fields_ = [("law", ctypes.c_int), ("use_float", ctypes.c_int), ("rk4", ctypes.c_int), ("dt", D),
+                        ("S", D * 6), ("ell", D), ("param", D), ("phidot_max", P), ("phi_min", P), ("phi_max", P)]
+    _State._fields_ = [("quat", D * 4), ("phi", D * n)]
+    _Result._fields_ = [("phidot", D * n), ("w0", D * 3), ("scale", D), ("law_status", ctypes.c_int),
+                        ("joint", ctypes.c_int)]
+
+
+@pytest.fixture(scope="module")
+def step_fn(model):
+    lib = ctypes.CDLL(str(build().parent / shared_library_path().name))
+    _structs(model.n)
+    lib.sct_loop_step.argtypes = [ctypes.POINTER(_Config), ctypes.POINTER(_State), ctypes.POINTER(_Result)]
+    lib.sct_loop_find_law.argtypes = [ctypes.c_char_p]
+    lib.sct_loop_state_name.restype = ctypes.c_char_p
+    return lib
+
+
+def _arr(values):
+    return (ctypes.c_double * len(values))(*values)
+
+
+@pytest.mark.parametrize("case, status", [
+    ({}, None),
+    ({"quat": [2.0, 0, 0, 0]}, Status.SCT_E_QUAT),
+    ({"quat": [1e-200, 0, 0, 0]}, Status.SCT_E_QUAT),
+    ({"quat": [math.nan, 0, 0, 0]}, Status.SCT_E_NONFINITE),
+    ({"quat": [math.inf, 0, 0, 0]}, Status.SCT_E_NONFINITE),
+    ({"phi3": math.nan}, Status.SCT_E_NONFINITE),
+    ({"rate": 0.0}, Status.SCT_E_PARAM),
+    ({"rate": -1.0}, Status.SCT_E_PARAM),
+    ({"rate": math.nan}, Status.SCT_E_PARAM),
+    ({"lo": math.nan}, Status.SCT_E_PARAM),
+    ({"lo": 1.0, "hi": 0.0}, Status.SCT_E_PARAM),
+    ({"dt": 0.0}, Status.SCT_E_PARAM),
+    ({"dt": math.inf}, Status.SCT_E_PARAM),
+    ({"law": -1}, Status.SCT_E_INDEX),
+    ({"S0": math.nan}, Status.SCT_E_NONFINITE),
+])
+def test_the_step_answers_bad_input_with_a_safe_stop_naming_it(step_fn, model, case, status):
+    n = model.n
+    rate = [case.get("rate", 1.0)] + [1.0] * (n - 1)
+    lo = [case.get("lo", -4.0)] + [-4.0] * (n - 1)
+    hi = [case.get("hi", 4.0)] + [4.0] * (n - 1)
+    cfg = _Config(law=case.get("law", step_fn.sct_loop_find_law(b"sc_pinv")), use_float=0, rk4=1,
+                  dt=case.get("dt", 0.01), S=(ctypes.c_double * 6)(case.get("S0", 1.0), 0, 0, 0, 0, 0), ell=1.0,
+                  param=0.0, phidot_max=_arr(rate), phi_min=_arr(lo), phi_max=_arr(hi))
+    phi = [0.5] * n
+    phi[3] = case.get("phi3", 0.5)
+    x = _State(quat=(ctypes.c_double * 4)(*case.get("quat", [1.0, 0, 0, 0])), phi=_arr(phi))
+    before = list(x.quat) + list(x.phi)
+    res = _Result()
+    res.phidot = _arr([7.0] * n)
+    st = step_fn.sct_loop_step(ctypes.byref(cfg), ctypes.byref(x), ctypes.byref(res))
+    name = step_fn.sct_loop_state_name(st).decode()
+    if status is None:
+        assert name in ("OK", "RATE_LIMITED") and res.law_status == Status.SCT_OK
+        assert list(x.phi) != phi[:]
+        return
+    assert name == "SAFE_STOP" and res.law_status == status
+    assert list(res.phidot) == [0.0] * n and list(res.w0) == [0.0] * 3
+    after = list(x.quat) + list(x.phi)
+    assert all((a == b) or (a != a and b != b) for a, b in zip(after, before, strict=True)), "the state holds"

@@ -25,8 +25,9 @@ set_target_properties(sct_harness PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED O
 target_compile_options(sct_harness PRIVATE -Wall -Wextra -Wpedantic -Werror)
 target_link_libraries(sct_harness PRIVATE sc_teleop sct_parse)
 
-# The same library as one shared object, for ctypes (the simulator's C back end).
-add_library(sct_shared SHARED sct_shared.c)
+# The same library as one shared object, for ctypes (the simulator's C back end), with the
+# operator loop's step (tests call sct_loop_step through it).
+add_library(sct_shared SHARED sct_shared.c sct_loop.c)
 set_target_properties(sct_shared PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 target_compile_options(sct_shared PRIVATE -Wall -Wextra -Wpedantic -Werror)
 target_link_libraries(sct_shared PRIVATE "$<LINK_LIBRARY:WHOLE_ARCHIVE,sc_teleop>")

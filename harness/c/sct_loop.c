@@ -82,13 +82,46 @@ static int eval_law(const sct_loop_config *c, const double quat[4], const double
     return st;
 }
 
+/* q / |q|. The step starts from a checked unit quaternion and RK4 keeps |q| = 1 + O(dt^2);
+ * a norm that is zero or not finite (a diverging stage) leaves q as it is, for the law to
+ * reject (SCT_E_QUAT or SCT_E_NONFINITE). */
 static void normalize_quat(double q[4])
 {
     double s = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
     int k;
-    for (k = 0; k < 4; ++k) {
-        q[k] /= s;     /* |q| = 1 + O(dt^2), never near zero */
+    if (!(s > 0.0 && s < HUGE_VAL)) {
+        return;
     }
+    for (k = 0; k < 4; ++k) {
+        q[k] /= s;
+    }
+}
+
+/* SCT_OK, or the status a bad state or config gets: a quaternion that is not finite
+ * (SCT_E_NONFINITE) or not unit within SCT_QUAT_TOL (SCT_E_QUAT), a rate limit that is not
+ * positive or an angle range that is empty or NaN (SCT_E_PARAM). */
+static int check(const sct_loop_config *c, const sct_loop_state *x)
+{
+    double q2 = 0.0;
+    int k;
+    for (k = 0; k < 4; ++k) {
+        if (!(fabs(x->quat[k]) < HUGE_VAL)) {
+            return SCT_E_NONFINITE;
+        }
+        q2 += x->quat[k] * x->quat[k];
+    }
+    if (!(fabs(q2 - 1.0) <= SCT_QUAT_TOL)) {
+        return SCT_E_QUAT;
+    }
+    for (k = 0; k < SCT_N; ++k) {
+        if ((c->phidot_max != NULL && !(c->phidot_max[k] > 0.0)) ||
+            (c->phi_min != NULL && c->phi_min[k] != c->phi_min[k]) ||
+            (c->phi_max != NULL && c->phi_max[k] != c->phi_max[k]) ||
+            (c->phi_min != NULL && c->phi_max != NULL && !(c->phi_min[k] <= c->phi_max[k]))) {
+            return SCT_E_PARAM;
+        }
+    }
+    return SCT_OK;
 }
 
 /* The state derivative at x; dq = 1/2 [0; w] (x) q. phidot and w0 of the evaluation are
@@ -177,6 +210,9 @@ int sct_loop_step(const sct_loop_config *c, sct_loop_state *x, sct_loop_result *
     }
     if (!(c->dt > 0.0 && c->dt < HUGE_VAL)) {     /* NaN, <= 0 and inf fail */
         return stop(r, SCT_LOOP_SAFE_STOP, SCT_E_PARAM);
+    }
+    if ((st = check(c, x)) != SCT_OK) {
+        return stop(r, SCT_LOOP_SAFE_STOP, st);
     }
     st = deriv(c, x, &k1, &r->scale, r->phidot, r->w0);
     if (st != SCT_OK) {

@@ -73,8 +73,11 @@ typedef struct {
 } sct_loop_result;
 
 /* One control period from *x (updated when the result is SCT_LOOP_OK or
- * SCT_LOOP_RATE_LIMITED). A config with no law of that index or a dt that is not positive and
- * finite is a safe stop with law_status SCT_E_INDEX or SCT_E_PARAM. */
+ * SCT_LOOP_RATE_LIMITED). Bad input is a safe stop (SCT_LOOP_SAFE_STOP, zero rates) with
+ * law_status naming it: no law of that index (SCT_E_INDEX); a dt that is not positive and
+ * finite, a rate limit that is not positive, an angle range that is NaN or empty
+ * (SCT_E_PARAM); a quaternion that is not finite (SCT_E_NONFINITE) or not unit within
+ * SCT_QUAT_TOL (SCT_E_QUAT). NULL limit pointers are the only way to say "no limit". */
 int sct_loop_step(const sct_loop_config *c, sct_loop_state *x, sct_loop_result *r);
 
 /* "OK", "RATE_LIMITED", "JOINT_LIMIT", "SAFE_STOP", "STALLED"; "UNKNOWN" for any other value. */

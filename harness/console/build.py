@@ -38,7 +38,7 @@ from sc_teleop.harness.paper.runs import PINV_STEP, SC_NULLSPACE_STEP, experimen
 from sc_teleop.harness.paper.simulate import DEFAULT_DT, PHI1, PHI2
 from sc_teleop.harness.paths import C_SOURCES, CONSOLE_SOURCES, out_dir
 from sc_teleop.symbolic import load_model
-from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, SC_LAWS, has_nullspace
+from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, NULLSPACE_LAWS, SC_LAWS, has_nullspace
 from sc_teleop.symbolic.model import Model
 
 #: the page's static files (harness/console/), copied as they are
@@ -46,8 +46,8 @@ STATIC = ("index.html", "console.css", "render.js", "console.js", "sim.js")
 WASM = "sct_console.wasm"
 #: what the module exports besides the generated API's sct_d_call and sct_status_string
 EXPORTS = ("sct_d_call", "sct_status_string", "sct_console_scratch", "sct_console_scratch_size", "sct_console_n",
-           "sct_console_n_functions", "sct_console_function_name", "sct_console_n_states", "sct_console_state_name",
-           "sct_console_limits", "sct_console_step")
+           "sct_console_n_functions", "sct_console_function_name", "sct_console_out_total", "sct_console_n_states",
+           "sct_console_state_name", "sct_console_limits", "sct_console_step")
 CLANG_FLAGS = ("--target=wasm32-wasi", "-O2", "-std=c99", "-ffp-contract=off", "-Wall", "-Wextra", "-Wpedantic",
                "-Werror", "-nostdlib", "-Wl,--no-entry", "-Wl,--strip-all")
 #: the Debian packages of the wasm toolchain
@@ -90,20 +90,16 @@ def compile_wasm(generated: Path, out: Path) -> Path:
 
 
 def base_box(model: Model) -> list[float]:
-    """Edge lengths of the uniform box with the base's mass and principal inertia:
-    I_x = m0 (b^2 + c^2) / 12 and so on, a^2 = 6 (I_y + I_z - I_x) / m0."""
-    I = np.linalg.eigvalsh(model.I0) if np.count_nonzero(model.I0 - np.diag(np.diag(model.I0))) else np.diag(model.I0)
-    Ix, Iy, Iz = (float(v) for v in I)
+    """Edge lengths along the base axes of the uniform box with the base's mass and the
+    diagonal of its inertia: I_x = m0 (b^2 + c^2) / 12 and so on, a^2 = 6 (I_y + I_z - I_x) / m0
+    (a drawing of the base; zero where the moments violate the box's triangle inequality)."""
+    Ix, Iy, Iz = (float(v) for v in np.diag(model.I0))
     return [math.sqrt(max(6.0 * (b + c - a) / model.m0, 0.0)) for a, b, c in ((Ix, Iy, Iz), (Iy, Iz, Ix), (Iz, Ix, Iy))]
-
-
-def _limit(v: float) -> float | None:
-    return float(v) if math.isfinite(v) else None
 
 
 def model_data(model: Model) -> dict:
     """The page's SCT_MODEL (module docstring)."""
-    laws = [name for name in LAW_NAMES if has_nullspace(model.n) or name not in ("nullspace", "sc_nullspace")]
+    laws = [name for name in LAW_NAMES if has_nullspace(model.n) or name not in NULLSPACE_LAWS]
     phi0, S, ell, eps, det0 = experiment(model)
     starts = {}
     paper = model.sha256 == load_model().sha256
@@ -134,9 +130,7 @@ def model_data(model: Model) -> dict:
         "sc_laws": [name for name in SC_LAWS if name in laws],
         "law_param": {name: LAW_PARAM[name] for name in laws},
         "param_name": {k: v for k, v in PARAM_NAME.items() if k in laws},
-        "phidot_max": [_limit(v) for v in model.phidot_max],
-        "phi_min": [_limit(v) for v in model.phi_min],
-        "phi_max": [_limit(v) for v in model.phi_max],
+        "has_nullspace": has_nullspace(model.n),
         "starts": starts,
         "runs": runs,
         "base_box": base_box(model),
@@ -146,7 +140,10 @@ def model_data(model: Model) -> dict:
 
 def build_console(model: Model, generated: Path, out: Path) -> Path:
     """Write the page for ``model`` into ``out``; returns index.html."""
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ConsoleError(f"cannot create the output folder {out}: {e.strerror or e}") from None
     wasm = compile_wasm(generated, out)
     text = base64.b64encode(wasm.read_bytes()).decode("ascii")
     (out / "sct_module.js").write_text(f"/* sct_console.wasm of model '{model.name}', base64 (sc-teleop console) */\n"

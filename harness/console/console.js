@@ -495,7 +495,9 @@
     el("ell-slider").addEventListener("change", function () { this.blur(); });
     el("param").addEventListener("change", function () {
       var v = Number(this.value);
-      if (isFinite(v) && v >= 0) C.param[selectedLaw()] = v; else this.value = C.param[selectedLaw()];
+      // the laws' ranges (generated/sc_teleop.h, SCT_E_PARAM): eps > 0 for sc_nullspace, lambda != 0 for dls
+      var ok = isFinite(v) && (selectedLaw() === "dls" ? v !== 0 : v > 0);
+      if (ok) C.param[selectedLaw()] = v; else this.value = C.param[selectedLaw()];
     });
     el("start").addEventListener("change", function () { reset(); this.blur(); });
     el("limits").addEventListener("change", function () { this.blur(); });

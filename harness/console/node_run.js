@@ -4,10 +4,13 @@
  *
  *   node node_run.js DIR eval K N_IN N_OUT IN.bin OUT.bin
  *       rows of N_IN float64 (little-endian) -> per row N_OUT outputs and the status of
- *       sct_d_call(K, ...), as float64
+ *       function K (SCT.Sim.callIndex: sct_d_call through the page's scratch area), as float64
  *   node node_run.js DIR replay RUN STEPS
  *       SCT.replay of SCT_MODEL.runs[RUN] (the page's replay), STEPS steps; prints JSON
  *       {t: [...], x: [[quat, phi], ...], states: [...]} (x[0] the start)
+ *   node node_run.js DIR drive LAW STEPS PHI0 S1 .. S6 ELL
+ *       the page's loop holding the command S, l with the model's limits, from PHI0 (comma-
+ *       separated), until STEPS steps or a stop; prints JSON {x, phidot, states}
  */
 "use strict";
 const fs = require("fs");
@@ -29,14 +32,14 @@ const wasm = vm.runInThisContext("SCT_WASM_BASE64");
     const rows = new Float64Array(buf.buffer, buf.byteOffset, buf.byteLength / 8);
     const count = rows.length / nIn;
     const result = new Float64Array(count * (nOut + 1));
-    const base = mod.sct_console_scratch();
-    const inp = new Float64Array(mod.memory.buffer, base, nIn);
-    const out = new Float64Array(mod.memory.buffer, base + 8 * 1024, nOut);
+    const sim = new SCT.Sim(mod, model);
     for (let r = 0; r < count; ++r) {
-      inp.set(rows.subarray(r * nIn, (r + 1) * nIn));
-      const st = mod.sct_d_call(k, base, base + 8 * 1024);
+      const { status, out } = sim.callIndex(k, rows.subarray(r * nIn, (r + 1) * nIn));   // the page's own call
+      if (out.length !== nOut) {
+        throw new Error(`function ${k} has ${out.length} outputs, expected ${nOut}`);
+      }
       result.set(out, r * (nOut + 1));
-      result[r * (nOut + 1) + nOut] = st;
+      result[r * (nOut + 1) + nOut] = status;
     }
     fs.writeFileSync(rest[4], Buffer.from(result.buffer));
   } else if (mode === "replay") {
@@ -53,8 +56,26 @@ const wasm = vm.runInThisContext("SCT_WASM_BASE64");
       x.push(sim.stateVector());
     }
     process.stdout.write(JSON.stringify({ t, x, states }));
+  } else if (mode === "drive") {
+    // the page's loop under a held command, limits on: STEPS steps from PHI0 (comma-separated)
+    const [law, steps, phi0, ...cmd] = rest;
+    const v = cmd.map(Number);
+    const sim = new SCT.Sim(mod, model);
+    sim.reset(phi0.split(",").map(Number));
+    sim.setCommand({ S: v.slice(0, 6), ell: v[6], law, param: model.law_param[law], limits: true });
+    const x = [sim.stateVector()], phidot = [], states = [];
+    for (let i = 0; i < Number(steps); ++i) {
+      const r = sim.step();
+      states.push(r.stateName);
+      x.push(sim.stateVector());
+      phidot.push(sim.phidot);
+      if (sim.stopped) {
+        break;
+      }
+    }
+    process.stdout.write(JSON.stringify({ x, phidot, states }));
   } else {
-    throw new Error(`unknown mode ${mode} (eval or replay)`);
+    throw new Error(`unknown mode ${mode} (eval, replay or drive)`);
   }
 })().catch((e) => {
   process.stderr.write(`node_run: ${e.message}\n`);

@@ -45,6 +45,12 @@ int sct_console_n_states(void)
     return SCT_LOOP_N_STATES;
 }
 
+/* Scalars out of function k, concatenated (sct_functions[k].out_total), or -1. */
+int sct_console_out_total(int k)
+{
+    return k >= 0 && k < SCT_N_FUNCTIONS ? sct_functions[k].out_total : -1;
+}
+
 /* sct_loop_state_name: the name of a step state. */
 const char *sct_console_state_name(int state)
 {

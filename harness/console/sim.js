@@ -40,6 +40,14 @@
     return new TextDecoder().decode(bytes.subarray(ptr, end));
   }
 
+  /* The scratch area's layout [doubles]: a step's command (9 values) at 0 and the state
+   * (4 + n) at STEP_STATE, its results after the state; a function call's inputs at 0 and
+   * its outputs at CALL_OUT. */
+  const STEP_STATE = 16;
+  const CALL_OUT = 512;
+  /* the step states after which the sim holds still until reset, as teleop_loop ends its run */
+  const STOPS = ["STALLED", "JOINT_LIMIT", "SAFE_STOP"];
+
   function finiteOrNull(v) {
     return Number.isFinite(v) ? v : null;
   }
@@ -58,6 +66,10 @@
       }
       this.stateNames = Array.from({ length: mod.sct_console_n_states() },
                                    (_, s) => cString(mod, mod.sct_console_state_name(s)));
+      this.stepOut = STEP_STATE + 4 + this.n;
+      if (this.stepOut + this.n + 6 > mod.sct_console_scratch_size() || this.stepOut + this.n + 6 > CALL_OUT) {
+        throw new Error(`n = ${this.n}: the step does not fit the module's scratch area`);
+      }
       const lim = this.view(mod.sct_console_limits(), 3 * this.n);
       this.limits = {
         phidot_max: Array.from(lim.subarray(0, this.n)),
@@ -86,17 +98,25 @@
       return this.limits;
     }
 
-    /* Evaluate a function of the generated table at (quat, phi): its outputs, concatenated. */
-    call(name, inputs, nOut) {
+    /* Evaluate function k of the generated table on its concatenated inputs: the status and
+     * the outputs, concatenated. */
+    callIndex(k, inputs) {
+      const nOut = this.mod.sct_console_out_total(k);
+      if (nOut < 0 || CALL_OUT + nOut > this.mod.sct_console_scratch_size() || inputs.length > CALL_OUT) {
+        throw new Error(`function ${k}: ${inputs.length} inputs, ${nOut} outputs do not fit the scratch area`);
+      }
+      this.scratch(0, inputs.length).set(inputs);
+      const base = this.mod.sct_console_scratch();
+      const st = this.mod.sct_d_call(k, base, base + 8 * CALL_OUT);
+      return { status: st, out: Array.from(this.scratch(CALL_OUT, nOut)) };
+    }
+
+    call(name, inputs) {
       const k = this.functions[name];
       if (k === undefined) {
         throw new Error(`no function ${name} in the module`);
       }
-      const inp = this.scratch(0, inputs.length);
-      inp.set(inputs);
-      const base = this.mod.sct_console_scratch();
-      const st = this.mod.sct_d_call(k, base, base + 8 * 512);
-      return { status: st, out: Array.from(this.scratch(512, nOut)) };
+      return this.callIndex(k, inputs);
     }
 
     stateVector() {
@@ -112,6 +132,7 @@
       this.phidot = new Array(this.n).fill(0);
       this.w0 = [0, 0, 0];
       this.last = { state: 0, stateName: this.stateNames[0], lawStatus: 0, lawStatusName: this.statusName(0) };
+      this.stopped = false;
       const k = this.kinematics();
       this.r_g = k.r_0g;
       this.detA0 = this.closedForms().detA;
@@ -143,20 +164,23 @@
       this.line = { origin: p, dir: this.command.S.slice(0, 3) };
     }
 
-    /* One control period: {state, stateName, lawStatus, lawStatusName}. */
+    /* One control period: {state, stateName, lawStatus, lawStatusName, joint}. After a stop
+     * (STALLED, JOINT_LIMIT, SAFE_STOP) the sim holds still, joint rates zero, until reset. */
     step() {
       const n = this.n;
+      if (this.stopped) {
+        return this.last;
+      }
       const law = this.functions[this.command.law];
       const c = this.command;
       const cmd = this.scratch(0, 9);
       cmd.set([...c.S, c.ell, c.param, this.dt]);
-      const state = this.scratch(16, 4 + n);
-      state.set(this.stateVector());
+      this.scratch(STEP_STATE, 4 + n).set(this.stateVector());
       const base = this.mod.sct_console_scratch();
-      const st = this.mod.sct_console_step(law === undefined ? -1 : law, c.limits ? 1 : 0, base, base + 8 * 16,
-                                           base + 8 * 64);
-      const s = Array.from(this.scratch(16, 4 + n));
-      const out = Array.from(this.scratch(64, n + 6));
+      const st = this.mod.sct_console_step(law === undefined ? -1 : law, c.limits ? 1 : 0, base,
+                                           base + 8 * STEP_STATE, base + 8 * this.stepOut);
+      const s = Array.from(this.scratch(STEP_STATE, 4 + n));
+      const out = Array.from(this.scratch(this.stepOut, n + 6));
       this.phidot = out.slice(0, n);
       this.w0 = out.slice(n, n + 3);
       this.scale = out[n + 3];
@@ -174,17 +198,18 @@
         lawStatusName: this.statusName(lawStatus),
         joint: out[n + 5],
       };
+      this.stopped = STOPS.includes(this.last.stateName);
       return this.last;
     }
 
     kinematics() {
-      const r = this.call("kinematics", this.stateVector(), 15);
+      const r = this.call("kinematics", this.stateVector());
       return { p_e: r.out.slice(0, 3), R_e: r.out.slice(3, 12), r_0g: r.out.slice(12, 15) };
     }
 
     closedForms() {
-      const r = this.call("closed_forms", this.stateVector(), this.n === 7 ? 48 : 37);
-      return { detA: r.out[0], cTc: this.n === 7 ? r.out[47] : null };
+      const r = this.call("closed_forms", this.stateVector());     // det_A, adj_A[, n_cof, c, cTc]
+      return { detA: r.out[0], cTc: this.model.has_nullspace ? r.out[r.out.length - 1] : null };
     }
 
     /* Diagnostics of the current state (what the gauges and the 3D view show). */
@@ -196,7 +221,7 @@
       if (pointsOnly) {
         return { p_e };
       }
-      const pj = this.call("joint_positions", this.stateVector(), 3 * n).out;
+      const pj = this.call("joint_positions", this.stateVector()).out;
       const joints = [];
       for (let j = 0; j < n; ++j) {
         joints.push([0, 1, 2].map((i) => r_0[i] + pj[i * n + j]));
