@@ -48,10 +48,6 @@
   /* the step states after which the sim holds still until reset, as teleop_loop ends its run */
   const STOPS = ["STALLED", "JOINT_LIMIT", "SAFE_STOP"];
 
-  function finiteOrNull(v) {
-    return Number.isFinite(v) ? v : null;
-  }
-
   class Sim {
     constructor(mod, model) {
       this.mod = mod;
@@ -267,7 +263,7 @@
     sim.reset(run.phi0);
   }
 
-  const SCT = { instantiate, Sim, replay, finiteOrNull };
+  const SCT = { instantiate, Sim, replay };
   root.SCT = SCT;
   if (typeof module !== "undefined" && module.exports) {
     module.exports = SCT;

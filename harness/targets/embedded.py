@@ -227,20 +227,13 @@ def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: 
                                              bool(finite[near].all()) and rel[near].max() <= hc.FLOAT_NEAR_TOL))
     meta = {
         "n_random": int(rand.sum()), "n_near": int(near.sum()), "n_away": int(away.sum()),
-        "arm_exe": str(arm_exe), "x86": _rel(x86[0]), "fused": cross.fused_count_armhf(arm_exe),
+        "arm_exe": str(arm_exe), "fused": cross.fused_count_armhf(arm_exe),
         "gcc": subprocess.run([cross.tool(cross.LINUX_TRIPLE, "gcc"), "--version"], capture_output=True,
                               text=True).stdout.splitlines()[0],
         "qemu": subprocess.run([arm[0], "--version"], capture_output=True, text=True).stdout.splitlines()[0],
         "seconds": time.perf_counter() - t0,
     }
     return rows_out, meta
-
-
-def _rel(path: str) -> str:
-    try:
-        return str(Path(path).resolve().relative_to(Path.cwd()))
-    except ValueError:
-        return str(path)
 
 
 def cross_table(rows: list[CrossRow], meta: dict) -> str:
