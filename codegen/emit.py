@@ -44,14 +44,35 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from sc_teleop.symbolic.errors import UsageError
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.model import Model
 
-from . import VERSION
+from . import CASADI_TESTED, VERSION
 from .api import render_api_c, render_build_files, render_header, render_info_c
 from .schedule import schedule_file
 
 PRECISIONS = {"d": "double", "f": "float"}
+
+
+class UntestedCasadi(UsageError):
+    """The installed CasADi is not a release the emitter's post-processing is tested with:
+    its C text could differ in ways the regular expressions below would miss."""
+
+
+def check_casadi(version: str | None = None) -> None:
+    """Refuse to emit with a CasADi release outside ``CASADI_TESTED`` (``version``: the
+    installed ``casadi.__version__`` unless given)."""
+    version = ca.__version__ if version is None else version
+    if ".".join(version.split(".")[:2]) not in CASADI_TESTED:
+        raise UntestedCasadi(f"casadi {version} is not a release the emitter is tested with "
+                             f"({', '.join(v + '.x' for v in CASADI_TESTED)}): pip install 'casadi>={CASADI_TESTED[0]},<"
+                             f"{_next_minor(CASADI_TESTED[-1])}'")
+
+
+def _next_minor(release: str) -> str:
+    major, minor = release.split(".")
+    return f"{major}.{int(minor) + 1}"
 
 
 @dataclass(frozen=True)
@@ -202,6 +223,7 @@ def raw_entry(model: Model, spec: FunctionSpec, cname: str, p: str) -> str:
 
 def emit(model: Model, out_dir: str | Path, progress=None) -> list[Path]:
     """Write the complete ``generated/`` contents for ``model`` into ``out_dir``."""
+    check_casadi()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     specs, flat = flat_functions(model)

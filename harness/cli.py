@@ -18,8 +18,8 @@ from sc_teleop.harness.build import BuildError, GeneratedMismatch, build, check_
 from sc_teleop.harness.compare import main_compare
 from sc_teleop.harness.paths import SHIPPED_GENERATED, out_dir
 from sc_teleop.symbolic import build_functions, load_model  # noqa: F401  (load errors surface here)
+from sc_teleop.symbolic.errors import UsageError
 from sc_teleop.symbolic.functions import Builder
-from sc_teleop.symbolic.model import ModelError
 
 EXIT_USAGE = 2
 
@@ -196,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ModelError, GeneratedMismatch) as e:
+    except (UsageError, GeneratedMismatch) as e:
         return _fail(str(e))
     except BrokenPipeError:  # e.g. `sc-teleop info --json | head`
         sys.stderr.close()

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import UsageError
+
 #: the shipped model files (package data) and the default one, the paper's arm
 MODELS = Path(str(resources.files("sc_teleop"))).resolve() / "models"
 DEFAULT_MODEL = MODELS / "rrc7.toml"
@@ -62,7 +64,7 @@ FIELDS: dict[str, dict[str, tuple[str, str, bool]]] = {
     },
 }
 
-class ModelError(ValueError):
+class ModelError(UsageError, ValueError):
     """A model file is unreadable or invalid; ``str()`` is one line naming file and field."""
 
     def __init__(self, path: str | Path, field: str, message: str):

@@ -50,6 +50,7 @@ TOOLS = {
     "pinocchio": (lambda: find_spec("pinocchio") is not None, "pip install pin"),
     "sc-teleop": (lambda: shutil.which("sc-teleop") is not None, "pip install -e ."),
     "ruff": (lambda: find_spec("ruff") is not None, "pip install ruff"),
+    "mypy": (lambda: find_spec("mypy") is not None, "pip install mypy"),
     # the operator console: its WebAssembly module (clang, lld, wasi-libc), node, a headless browser
     "clang-wasm": (lambda: not console_wasm.missing_toolchain(), f"apt-get install {console_wasm.WASM_APT}"),
     "node": (lambda: shutil.which("node") is not None, "apt-get install nodejs"),

@@ -1,8 +1,9 @@
 """The package as a user gets it: a wheel installed into a fresh virtual environment, its
 commands run from an empty folder outside the checkout.
 
-The venv sees the system's site-packages for the dependencies (casadi, numpy, ...), so
-nothing is downloaded; sc_teleop itself comes from the wheel, which the test checks.
+The venv gets the dependencies (casadi, numpy, ...) from the interpreter that runs the tests,
+wherever they live (the system's site-packages or an active venv's), so nothing is downloaded;
+sc_teleop itself comes from the wheel, which the test checks.
 Every command must work from package data alone and write only where it is told (or
 under ./out of the current folder), never into site-packages.
 """
@@ -10,6 +11,7 @@ under ./out of the current folder), never into site-packages.
 from __future__ import annotations
 
 import os
+import site
 import subprocess
 import sys
 import zipfile
@@ -31,6 +33,12 @@ def _tree(folder: Path) -> dict[str, int]:
             if p.is_file() and "__pycache__" not in p.parts}
 
 
+def _dependency_paths() -> list[str]:
+    """The running interpreter's site-packages folders, which hold the wheel's dependencies."""
+    paths = [*site.getsitepackages(), site.getusersitepackages()]
+    return [p for p in dict.fromkeys(paths) if Path(p).is_dir()]
+
+
 @pytest.fixture(scope="module")
 def wheel_env(tmp_path_factory):
     base = tmp_path_factory.mktemp("wheel")
@@ -38,8 +46,14 @@ def wheel_env(tmp_path_factory):
     env["SC_TELEOP_CACHE"] = str(base / "cache")
     _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(base / "dist"), str(REPO)], base, env)
     (whl,) = (base / "dist").glob("sc_teleop-*.whl")
-    _run([sys.executable, "-m", "venv", "--system-site-packages", str(base / "venv")], base, env)
+    # A bare venv, then a .pth file naming the running interpreter's site-packages folders:
+    # `--system-site-packages` would expose the base interpreter's, which lack the dependencies
+    # when the tests run inside a venv. The checkout's own editable install is left out, so the
+    # only sc_teleop the venv can import is the wheel's.
+    _run([sys.executable, "-m", "venv", str(base / "venv")], base, env)
     py = base / "venv" / "bin" / "python"
+    venv_site = Path(_run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], base, env).stdout.strip())
+    (venv_site / "_sc_teleop_test_deps.pth").write_text("".join(f"{d}\n" for d in _dependency_paths()))
     _run([str(py), "-m", "pip", "install", "-q", "--no-deps", str(whl)], base, env)
     site = Path(_run([str(py), "-c", "import sc_teleop, pathlib; print(pathlib.Path(sc_teleop.__file__).parent)"],
                      base, env).stdout.strip())
