@@ -4,7 +4,7 @@
 
     import sc_teleop
     lib = sc_teleop.load_library()                  # the shipped generated/, double
-    r = lib.sc_nullspace(quat, phi, S, ell, param)  # {"phidot": (7,), "w0": (3,), "status": 0}
+    r = lib.sc_nullspace(quat, phi, S, ell, param)  # {"phidot": (7,), "w0": (3,), "status": Status.SCT_OK}
     r = lib.sc_nullspace(quat=Q, phi=PHI, S=S, ell=3.0, param=0.01)   # Q (N, 4), PHI (N, 7)
 
 ``load_library`` builds the generated C of a folder (default: the shipped ``generated/``)
@@ -30,7 +30,9 @@ Inputs, for an input of size s (``lib.functions`` gives s):
 
 Outputs: a dict of output name -> numpy array, shape (rows,) for a vector, (rows, cols) for
 a matrix (row-major, as the C), () for a 1x1, each with a leading N for a batch, plus
-``"status"``: the C's status code (an int, or an int array of N). A nonzero status
+``"status"``: the C's status code, a ``Status`` member (an ``IntEnum`` named after the
+header's SCT_* codes, codegen.spec.STATUS) for one evaluation, an int array of N for a batch
+(``np.bincount`` counts it, ``Status(code)`` names a code). A nonzero status
 (``lib.status_string(code)``, e.g. SCT_E_NONFINITE for a NaN input) comes with all-zero
 outputs, as the C API documents; it is not a Python error. A wrong shape, an unknown or
 missing input name or a non-numeric input is a ``ValueError`` naming the input and the
@@ -52,7 +54,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sc_teleop.codegen.spec import STATUS as _STATUS
+from sc_teleop.codegen.spec import STATUS, Status
 from sc_teleop.harness.build import BuildError, check_generated, ensure_built, generated_dir, shared_library_path
 from sc_teleop.symbolic.model import Model, load_model
 
@@ -61,11 +63,12 @@ PRECISIONS = {"double": np.float64, "float": np.float32}
 _CTYPE = {"double": ctypes.c_double, "float": ctypes.c_float}
 _PREFIX = {"double": "d", "float": "f"}
 
-#: the C API's status codes by name (SCT_OK, SCT_E_NONFINITE, ...), as sc_teleop.h defines them
-STATUS: dict[str, int] = {name: value for name, value, _ in _STATUS}
+#: what each status code means (the text sct_status_string is emitted with)
+_MEANING: dict[int, str] = {value: meaning for _, value, meaning in STATUS}
 
-#: what an evaluation returns: output name -> array, and "status"
-Result = dict[str, np.ndarray | int]
+#: what an evaluation returns: output name -> array, and "status" (a Status, or an int
+#: array of N for a batch)
+Result = dict[str, np.ndarray | Status]
 
 
 class _CFunctionInfo(ctypes.Structure):
@@ -236,8 +239,13 @@ class Library:
             raise ValueError(f"no function {name!r} (functions: {', '.join(self._info)})") from None
 
     def status_string(self, code: int) -> str:
-        """The C's description of a status code (sct_status_string)."""
-        return self._dll.sct_status_string(int(code)).decode()
+        """What a status code means: its text in codegen.spec.STATUS, from which the C's
+        sct_status_string is emitted; a code outside the list gets the C's answer for it."""
+        code = int(code)
+        if code in _MEANING:
+            return _MEANING[code]
+        answer: bytes = self._dll.sct_status_string(code)
+        return answer.decode()
 
     def evaluator(self, name: str) -> Evaluator:
         """Preallocated buffers and a conversion-free call of ``name`` (see Evaluator)."""
@@ -298,7 +306,7 @@ class Library:
             block = out[:, off:off + r * c]
             off += r * c
             res[oname] = block.reshape((n,) + _shape(r, c)) if batch is not None else block[0].reshape(_shape(r, c))
-        res["status"] = status.astype(int) if batch is not None else int(status[0])
+        res["status"] = status.astype(int) if batch is not None else Status(int(status[0]))
         return res
 
     def _convert(self, fn: str, name: str, size: int, value) -> tuple[np.ndarray, int | None]:

@@ -6,6 +6,7 @@ non-finite input is the C's status with zero outputs; the model check; the build
 from __future__ import annotations
 
 import dataclasses
+import re
 from pathlib import Path
 
 import numpy as np
@@ -15,7 +16,8 @@ import sc_teleop
 from sc_teleop.codegen.emit import flat_functions
 from sc_teleop.harness import build as build_mod
 from sc_teleop.harness.build import BuildError, ensure_built
-from sc_teleop.harness.clib import STATUS, Library, load_library
+from sc_teleop.codegen.spec import STATUS, Status
+from sc_teleop.harness.clib import Library, load_library
 from sc_teleop.harness.compare import (
     TOL_C_CASADI,
     api_normalized,
@@ -98,7 +100,7 @@ def test_every_function_single_and_batch_equal_the_c_harness_bit_for_bit(libs, r
         singles = []
         for k in range(N):
             one = getattr(lib, info.name)(*[v[k] for v in split(info, x).values()])
-            assert isinstance(one["status"], int) and one["status"] == c_status[k]
+            assert type(one["status"]) is Status and one["status"] == c_status[k]
             for name, _, _ in info.outputs:
                 assert one[name].shape == info.output_shape(name)
             singles.append(flatten(info, one, None)[0])
@@ -176,13 +178,46 @@ def test_nonfinite_input_gives_the_status_and_zero_outputs(libs, rows, precision
         out = flatten(info, res, 6)
         for r in range(6):
             if r in bad:
-                assert res["status"][r] == STATUS["SCT_E_NONFINITE"], (info.name, r)
+                assert res["status"][r] == Status.SCT_E_NONFINITE, (info.name, r)
                 assert np.all(out[r] == 0), info.name
             else:
-                assert res["status"][r] == STATUS["SCT_OK"] and np.all(np.isfinite(out[r])), (info.name, r)
+                assert res["status"][r] == Status.SCT_OK and np.all(np.isfinite(out[r])), (info.name, r)
         one = lib.call(info.name, **{k: v[0] for k, v in split(info, x).items()})
-        assert one["status"] == STATUS["SCT_E_NONFINITE"] and np.all(flatten(info, one, None) == 0)
-    assert lib.status_string(STATUS["SCT_E_NONFINITE"]) == "an input is NaN or infinite"
+        assert one["status"] == Status.SCT_E_NONFINITE and np.all(flatten(info, one, None) == 0)
+    assert lib.status_string(Status.SCT_E_NONFINITE) == "an input is NaN or infinite"
+
+
+def test_status_is_an_enum_of_the_header_codes_single_and_batched(libs):
+    """One list (codegen.spec.STATUS) names the codes: Status's members are the header's
+    SCT_* #defines with their values, a single result's status is a member, a batched one an
+    integer array that np.bincount counts and Status(code) decodes."""
+    header = (ROOT / "generated" / "sc_teleop.h").read_text()
+    for name, value, _ in STATUS:
+        assert Status[name] == value and re.search(rf"^#define {name} {value}\b", header, re.M), name
+    assert [s.name for s in Status] == [name for name, _, _ in STATUS]
+    lib = libs["double"]
+    phi = np.zeros((4, 7))
+    phi[1, 0] = np.nan
+    quat = np.array([[1.0, 0, 0, 0], [1.0, 0, 0, 0], [2.0, 0, 0, 0], [1.0, 0, 0, 0]])
+    param = np.array([0.01, 0.01, 0.01, 0.0])
+    rb = lib.sc_nullspace(quat, phi, np.eye(6)[0], 1.0, param)
+    assert rb["status"].dtype.kind == "i" and rb["status"].shape == (4,)
+    assert [Status(int(c)) for c in rb["status"]] == [Status.SCT_OK, Status.SCT_E_NONFINITE, Status.SCT_E_QUAT,
+                                                      Status.SCT_E_PARAM]
+    assert np.bincount(rb["status"]).tolist() == [1, 1, 1, 1]
+    for k in range(4):
+        one = lib.sc_nullspace(quat[k], phi[k], np.eye(6)[0], 1.0, param[k])
+        assert type(one["status"]) is Status and one["status"] is Status(int(rb["status"][k]))
+        assert str(one["status"]) == str(int(rb["status"][k]))      # prints as the number
+
+
+def test_status_string_is_the_c_text_of_every_code(libs):
+    lib = libs["float"]
+    c_text = lib._dll.sct_status_string
+    for name, value, meaning in STATUS:
+        assert lib.status_string(Status[name]) == meaning == c_text(value).decode(), name
+    outside = max(s.value for s in Status) + 1
+    assert lib.status_string(outside) == c_text(outside).decode() == "unknown status"
 
 
 def test_a_library_of_another_model_is_refused_naming_both(model):
