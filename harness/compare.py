@@ -25,8 +25,10 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -73,7 +75,7 @@ class Samples:
         """Condition estimate of a non-SC law (see the module docstring)."""
         return self.kappa if law == "pinv" else np.maximum(self.kappa, self.kappa_c)
 
-    def __len__(self):
+    def __len__(self) -> int:
         return len(self.phi)
 
     def rows(self, spec: FunctionSpec) -> np.ndarray:
@@ -167,7 +169,7 @@ def eval_casadi(f: ca.Function, rows: np.ndarray) -> np.ndarray:
     return np.vstack([np.array(o) for o in outs]).T
 
 
-def eval_reference(spacedyn: dict, spec: FunctionSpec, rows: np.ndarray) -> np.ndarray:
+def eval_reference(spacedyn: dict[str, Any], spec: FunctionSpec, rows: np.ndarray) -> np.ndarray:
     fn = getattr(ref, spec.name)
     res = []
     for r in rows:
@@ -180,7 +182,8 @@ def eval_reference(spacedyn: dict, spec: FunctionSpec, rows: np.ndarray) -> np.n
     return np.array(res)
 
 
-def per_output_errors(a: np.ndarray, b: np.ndarray, spec: FunctionSpec, typical: dict | None):
+def per_output_errors(a: np.ndarray, b: np.ndarray, spec: FunctionSpec,
+                      typical: dict[str, float] | None) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """{output: (abs_err[N], rel_err[N], scale[N])} for row blocks a, b (N x out_total)."""
     res, off = {}, 0
     for name, r, c in spec.outputs:
@@ -226,62 +229,114 @@ class Report:
         return "\n".join(lines)
 
 
+@dataclass
+class Evaluations:
+    """One function evaluated on the samples by the three sources: the C (``c``, its
+    ``status``), CasADi (``casadi``, on the quaternion the C API evaluates, api_normalized)
+    and, in double, the numpy reference (``reference``); rows (N, out_total), outputs
+    concatenated row-major."""
+
+    spec: FunctionSpec
+    precision: str
+    c: np.ndarray
+    status: np.ndarray
+    casadi: np.ndarray
+    reference: np.ndarray | None
+
+
+def evaluate(model: Model, exe: Path, spec: FunctionSpec, f: ca.Function, precision: str,
+             smp: Samples) -> Evaluations:
+    """Run ``spec`` on every sample through sct_harness, CasADi ``f`` and the reference."""
+    rows = smp.rows(spec)
+    c_out, status = run_harness(exe, spec.name, precision, rows)
+    rows = rows.copy()
+    rows[:, :4] = api_normalized(rows[:, :4])
+    cas = eval_casadi(f, rows)
+    refv = eval_reference(model.to_spacedyn(), spec, rows) if precision == "double" else None
+    return Evaluations(spec, precision, c_out, status, cas, refv)
+
+
+def typical_sizes(ev: Evaluations, smp: Samples) -> dict[str, float]:
+    """{output: median over the random samples of max|CasADi output|}: the floor of the
+    relative errors (module docstring)."""
+    return {name: float(np.median(v[2][~smp.near])) for name, v in per_output_errors(ev.casadi, ev.casadi, ev.spec, None).items()}
+
+
+def check(ev: Evaluations, smp: Samples, n_joints: int) -> list[Row]:
+    """The rows of the verdict on one function's evaluations: its status, then each output
+    held to the tolerances of its precision (module docstring)."""
+    name = ev.spec.name
+    n_bad = float((ev.status != 0).sum())
+    rows = [Row(name, "-", "status == SCT_OK on all samples", n_bad, 0.0, "0 nonzero", bool(np.all(ev.status == 0)))]
+    typical = typical_sizes(ev, smp)
+    if ev.precision == "double":
+        return rows + _check_double(ev, smp, typical)
+    return rows + _check_float(ev, smp, typical, away_mask(smp, n_joints))
+
+
+def _check_double(ev: Evaluations, smp: Samples, typical: dict[str, float]) -> list[Row]:
+    """Double C vs CasADi on every sample, and vs the reference on the random and the
+    near-singular samples (pinv, nullspace: per sample, max(TOL_REF, TOL_COND2 cond^2))."""
+    spec, rows = ev.spec, []
+    if ev.reference is None:
+        raise ValueError(f"{spec.name}: a double evaluation without the reference")
+    rand, near = ~smp.near, smp.near
+    e_cas = per_output_errors(ev.c, ev.casadi, spec, typical)
+    e_ref = per_output_errors(ev.c, ev.reference, spec, typical)
+    for name, _, _ in spec.outputs:
+        da, rel, _ = e_cas[name]
+        rows.append(Row(spec.name, name, "C vs CasADi, all", da.max(), rel.max(), f"{TOL_C_CASADI:g}", rel.max() <= TOL_C_CASADI))
+        da, rel, _ = e_ref[name]
+        if spec.name in ILL_CONDITIONED:
+            bound = np.maximum(TOL_REF, TOL_COND2 * smp.cond(spec.name) ** 2)
+            for label, sel in (("random", rand), ("near-singular", near)):
+                if sel.any():
+                    rows.append(Row(spec.name, name, f"C vs reference, {label}", da[sel].max(), rel[sel].max(),
+                                    f"max({TOL_REF:g},{TOL_COND2:g}c^2)", bool(np.all(rel[sel] <= bound[sel]))))
+            continue
+        rows.append(Row(spec.name, name, "C vs reference, random", da[rand].max(), rel[rand].max(),
+                        f"{TOL_REF:g}", rel[rand].max() <= TOL_REF))
+        if near.any():
+            rows.append(Row(spec.name, name, "C vs reference, near-singular", da[near].max(), rel[near].max(),
+                            f"{TOL_REF:g}", rel[near].max() <= TOL_REF))
+    return rows
+
+
+def _check_float(ev: Evaluations, smp: Samples, typical: dict[str, float], away: np.ndarray) -> list[Row]:
+    """Float C vs CasADi (double) on the samples away from singularities; near-singular
+    samples finite (and, but for pinv and nullspace, within FLOAT_NEAR_TOL)."""
+    spec, rows = ev.spec, []
+    near = smp.near
+    e = per_output_errors(ev.c, ev.casadi, spec, typical)
+    finite = np.all(np.isfinite(ev.c), axis=1)
+    for name, _, _ in spec.outputs:
+        da, rel, _ = e[name]
+        tol = float_tol(name)
+        rows.append(Row(spec.name, name, "float vs double, away", da[away].max(), rel[away].max(),
+                        f"{tol:g}", rel[away].max() <= tol))
+        if near.any():
+            if spec.name in ILL_CONDITIONED:
+                rows.append(Row(spec.name, name, "near-singular: finite", da[near].max(), rel[near].max(),
+                                "finite", bool(finite[near].all())))
+            else:
+                rows.append(Row(spec.name, name, "near-singular: finite, bounded", da[near].max(), rel[near].max(),
+                                f"{FLOAT_NEAR_TOL:g}", bool(finite[near].all()) and rel[near].max() <= FLOAT_NEAR_TOL))
+    return rows
+
+
 def compare(model: Model, exe: Path, n_samples: int, precision: str = "double", seed: int = 0,
-            progress=None, samples: Samples | None = None) -> Report:
+            progress: Callable[[str], None] | None = None, samples: Samples | None = None) -> Report:
+    """The verdict C == CasADi (== reference in double) on ``samples`` (default: n_samples
+    random and max(20, n_samples / 10) near-singular configurations from ``seed``): every
+    function evaluated (evaluate), then checked (check)."""
     n_near = max(20, n_samples // 10)
     smp = samples if samples is not None else make_samples(model, n_samples, n_near, seed)
-    n_random = int((~smp.near).sum())
     specs, flat = flat_functions(model)
-    spacedyn = model.to_spacedyn()
-    rep = Report(precision, n_random, int(smp.near.sum()))
-    rand, near = ~smp.near, smp.near
-    away = away_mask(smp, model.n)
+    rep = Report(precision, int((~smp.near).sum()), int(smp.near.sum()))
     for i, spec in enumerate(specs):
         if progress:
             progress(f"[{i + 1}/{len(specs)}] {spec.name}: C ({precision}), CasADi, reference on {len(smp)} samples")
-        rows = smp.rows(spec)
-        c_out, status = run_harness(exe, spec.name, precision, rows)
-        rows = rows.copy()
-        rows[:, :4] = api_normalized(rows[:, :4])
-        cas = eval_casadi(flat[spec.name], rows)
-        ok_status = bool(np.all(status == 0))
-        rep.rows.append(Row(spec.name, "-", "status == SCT_OK on all samples", float((status != 0).sum()), 0.0, "0 nonzero", ok_status))
-        typical_cas = {name: float(np.median(v[2][rand])) for name, v in per_output_errors(cas, cas, spec, None).items()}
-        if precision == "double":
-            refv = eval_reference(spacedyn, spec, rows)
-            e_cas = per_output_errors(c_out, cas, spec, typical_cas)
-            e_ref = per_output_errors(c_out, refv, spec, typical_cas)
-            for name, _, _ in spec.outputs:
-                da, rel, _ = e_cas[name]
-                rep.rows.append(Row(spec.name, name, "C vs CasADi, all", da.max(), rel.max(), f"{TOL_C_CASADI:g}", rel.max() <= TOL_C_CASADI))
-                da, rel, _ = e_ref[name]
-                if spec.name in ILL_CONDITIONED:
-                    bound = np.maximum(TOL_REF, TOL_COND2 * smp.cond(spec.name) ** 2)
-                    for label, sel in (("random", rand), ("near-singular", near)):
-                        if sel.any():
-                            rep.rows.append(Row(spec.name, name, f"C vs reference, {label}", da[sel].max(), rel[sel].max(),
-                                                f"max({TOL_REF:g},{TOL_COND2:g}c^2)", bool(np.all(rel[sel] <= bound[sel]))))
-                    continue
-                rep.rows.append(Row(spec.name, name, "C vs reference, random", da[rand].max(), rel[rand].max(),
-                                    f"{TOL_REF:g}", rel[rand].max() <= TOL_REF))
-                if near.any():
-                    rep.rows.append(Row(spec.name, name, "C vs reference, near-singular", da[near].max(), rel[near].max(),
-                                        f"{TOL_REF:g}", rel[near].max() <= TOL_REF))
-        else:
-            e = per_output_errors(c_out, cas, spec, typical_cas)
-            finite = np.all(np.isfinite(c_out), axis=1)
-            for name, _, _ in spec.outputs:
-                da, rel, _ = e[name]
-                tol = float_tol(name)
-                rep.rows.append(Row(spec.name, name, "float vs double, away", da[away].max(), rel[away].max(),
-                                    f"{tol:g}", rel[away].max() <= tol))
-                if near.any():
-                    if spec.name in ILL_CONDITIONED:
-                        rep.rows.append(Row(spec.name, name, "near-singular: finite", da[near].max(), rel[near].max(),
-                                            "finite", bool(finite[near].all())))
-                    else:
-                        rep.rows.append(Row(spec.name, name, "near-singular: finite, bounded", da[near].max(), rel[near].max(),
-                                            f"{FLOAT_NEAR_TOL:g}", bool(finite[near].all()) and rel[near].max() <= FLOAT_NEAR_TOL))
+        rep.rows += check(evaluate(model, exe, spec, flat[spec.name], precision, smp), smp, model.n)
     return rep
 
 

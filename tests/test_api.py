@@ -14,9 +14,9 @@ import pytest
 
 import sc_teleop
 from sc_teleop.codegen.emit import flat_functions
+from sc_teleop.codegen.spec import STATUS, Status
 from sc_teleop.harness import build as build_mod
 from sc_teleop.harness.build import BuildError, ensure_built
-from sc_teleop.codegen.spec import STATUS, Status
 from sc_teleop.harness.clib import Library, load_library
 from sc_teleop.harness.compare import (
     TOL_C_CASADI,
