@@ -308,9 +308,11 @@ def _check_float(ev: Evaluations, smp: Samples, typical: dict[str, float], away:
     spec, rows = ev.spec, []
     near = smp.near
     e = per_output_errors(ev.c, ev.casadi, spec, typical)
-    finite = np.all(np.isfinite(ev.c), axis=1)
-    for name, _, _ in spec.outputs:
+    off = 0
+    for name, r, c in spec.outputs:
         da, rel, _ = e[name]
+        finite = np.all(np.isfinite(ev.c[:, off:off + r * c]), axis=1)      # this output's values
+        off += r * c
         tol = float_tol(name)
         rows.append(Row(spec.name, name, "float vs double, away", da[away].max(), rel[away].max(),
                         f"{tol:g}", rel[away].max() <= tol))
