@@ -51,8 +51,10 @@ import inspect
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from sc_teleop.codegen.spec import STATUS, Status
 from sc_teleop.harness.build import BuildError, check_generated, ensure_built, generated_dir, shared_library_path
@@ -66,9 +68,9 @@ _PREFIX = {"double": "d", "float": "f"}
 #: what each status code means (the text sct_status_string is emitted with)
 _MEANING: dict[int, str] = {value: meaning for _, value, meaning in STATUS}
 
-#: what an evaluation returns: output name -> array, and "status" (a Status, or an int
-#: array of N for a batch)
-Result = dict[str, np.ndarray | Status]
+#: what an evaluation returns: output name -> np.ndarray, and "status" -> a Status (one
+#: evaluation) or an int array of N (a batch)
+Result = dict[str, Any]
 
 
 class _CFunctionInfo(ctypes.Structure):
@@ -151,7 +153,8 @@ class Evaluator:
         self._args = (info.index, self.inp.ctypes.data, self.out.ctypes.data)
 
     def __call__(self) -> int:
-        return self._call(*self._args)
+        status: int = self._call(*self._args)
+        return status
 
 
 class Function:
@@ -169,7 +172,7 @@ class Function:
         self.__doc__ = (f"sct_{_PREFIX[lib.precision]}_{info.name}({ins}) -> {outs}, status "
                         "(see sc_teleop.h for the meaning of each).")
 
-    def __call__(self, *args, **kwargs) -> Result:
+    def __call__(self, *args: ArrayLike, **kwargs: ArrayLike) -> Result:
         return self._lib.call(self.info.name, *args, **kwargs)
 
     def __repr__(self) -> str:
@@ -269,7 +272,7 @@ class Library:
             self._batch(info.index, n, rows.ctypes.data, out.ctypes.data, status.ctypes.data)
         return out, status
 
-    def call(self, name: str, *args, **kwargs) -> Result:
+    def call(self, name: str, *args: ArrayLike, **kwargs: ArrayLike) -> Result:
         """Evaluate ``name`` on its inputs (by position or by name); see the module docstring."""
         info = self.info(name)
         names = [n for n, _ in info.inputs]
@@ -309,7 +312,7 @@ class Library:
         res["status"] = status.astype(int) if batch is not None else Status(int(status[0]))
         return res
 
-    def _convert(self, fn: str, name: str, size: int, value) -> tuple[np.ndarray, int | None]:
+    def _convert(self, fn: str, name: str, size: int, value: ArrayLike) -> tuple[np.ndarray, int | None]:
         """(value as (rows, size) or (1, size) of the library's type, N or None for one)."""
         try:
             a = np.asarray(value)

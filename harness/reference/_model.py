@@ -7,9 +7,20 @@ numeric modules can assume clean shapes and only ever raise on bad input here.
 
 from __future__ import annotations
 
-import numpy as np
+from collections.abc import Mapping
+from typing import Any
 
-__all__ = ["as_model", "as_quat", "as_phi", "as_vector", "as_scalar"]
+import numpy as np
+from numpy.typing import ArrayLike
+
+__all__ = ["Arrays", "Model", "SpaceDyn", "as_model", "as_phi", "as_quat", "as_scalar", "as_vector"]
+
+#: a model as the caller gives it: a dict in SpaceDyn notation (the keys of _KEYS)
+SpaceDyn = Mapping[str, Any]
+#: a validated model: those keys as float arrays (m0 a float) plus ``n``, the number of joints
+Model = dict[str, Any]
+#: named arrays: frames, momentum matrices, the outputs of a function by name
+Arrays = dict[str, np.ndarray]
 
 _KEYS = ("m0", "I0", "m", "I", "c0", "cc_own", "cc_next", "Qi", "ce", "Qe")
 
@@ -19,7 +30,7 @@ _KEYS = ("m0", "I0", "m", "I", "c0", "cc_own", "cc_next", "Qi", "ce", "Qe")
 _QUAT_NORM_TOL = 1e-6
 
 
-def _array(value, name: str, shape: tuple[int, ...]) -> np.ndarray:
+def _array(value: ArrayLike, name: str, shape: tuple[int, ...]) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -31,7 +42,7 @@ def _array(value, name: str, shape: tuple[int, ...]) -> np.ndarray:
     return arr
 
 
-def as_model(model) -> dict:
+def as_model(model: object) -> Model:
     """Validate a SpaceDyn-notation model dict and return numpy arrays.
 
     Returned keys: the input keys as arrays plus ``n`` (number of joints).
@@ -46,7 +57,7 @@ def as_model(model) -> dict:
     if m.ndim != 1 or m.size < 1:
         raise ValueError(f"model['m']: expected a list of n >= 1 masses, got shape {m.shape}")
     n = m.size
-    out = {"n": n}
+    out: Model = {"n": n}
     out["m0"] = float(_array(model["m0"], "model['m0']", ()))
     out["I0"] = _array(model["I0"], "model['I0']", (3, 3))
     out["m"] = _array(m, "model['m']", (n,))
@@ -66,7 +77,7 @@ def as_model(model) -> dict:
     return out
 
 
-def as_quat(quat) -> np.ndarray:
+def as_quat(quat: ArrayLike) -> np.ndarray:
     """Validate a [w, x, y, z] unit quaternion (base -> inertial)."""
     q = _array(quat, "quat", (4,))
     norm = np.linalg.norm(q)
@@ -76,13 +87,13 @@ def as_quat(quat) -> np.ndarray:
     return q / norm
 
 
-def as_phi(phi, n: int) -> np.ndarray:
+def as_phi(phi: ArrayLike, n: int) -> np.ndarray:
     return _array(phi, "phi", (n,))
 
 
-def as_vector(value, name: str, size: int) -> np.ndarray:
+def as_vector(value: ArrayLike, name: str, size: int) -> np.ndarray:
     return _array(value, name, (size,))
 
 
-def as_scalar(value, name: str) -> float:
+def as_scalar(value: ArrayLike, name: str) -> float:
     return float(_array(value, name, ()))

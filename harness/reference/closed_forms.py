@@ -6,8 +6,9 @@ A = J J^T is 6x6 (the paper's J^T J in eqs. (10), (13) is a dimension typo, see 
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from ._model import as_model, as_phi, as_quat
+from ._model import Arrays, Model, SpaceDyn, as_model, as_phi, as_quat
 from .jacobian import _gjacobian
 from .kinematics import _frames
 from .momentum import _momentum
@@ -49,7 +50,8 @@ def cofactor_null_vector(J: np.ndarray) -> np.ndarray:
     return np.array([(-1.0) ** i * np.linalg.det(np.delete(J, i, axis=1)) for i in range(cols)])
 
 
-def _closed_forms(mdl: dict, f: dict) -> dict:
+def _closed_forms(mdl: Model, f: Arrays) -> tuple[Arrays, np.ndarray, Arrays]:
+    """(the closed forms, J, the momentum matrices) on validated inputs."""
     mom = _momentum(mdl, f)
     J = _gjacobian(mdl, f, mom)
     A = J @ J.T
@@ -64,7 +66,7 @@ def _closed_forms(mdl: dict, f: dict) -> dict:
     return out, J, mom
 
 
-def closed_forms(model, quat, phi) -> dict:
+def closed_forms(model: SpaceDyn, quat: ArrayLike, phi: ArrayLike) -> Arrays:
     """det_A (), adj_A (6,6); for n = 7 also n_cof (7,), c = Ht_wphi n_cof (3,), cTc ().
 
     The null vector is only defined for one degree of redundancy (6 x 7 J), hence

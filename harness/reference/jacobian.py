@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from ._model import as_model, as_phi, as_quat
+from ._model import Arrays, Model, SpaceDyn, as_model, as_phi, as_quat
 from .kinematics import _frames, skew
 from .momentum import _momentum
 
 __all__ = ["gjacobian"]
 
 
-def _manipulator_jacobian(f: dict) -> np.ndarray:
+def _manipulator_jacobian(f: Arrays) -> np.ndarray:
     """J_m = [J_Te; J_Re] of the end-effector point with the base held fixed."""
     p, z, p_e = f["p"], f["z"], f["p_e"]
     n = p.shape[0]
@@ -22,7 +23,7 @@ def _manipulator_jacobian(f: dict) -> np.ndarray:
     return J_m
 
 
-def _gjacobian(mdl: dict, f: dict, mom: dict | None = None) -> np.ndarray:
+def _gjacobian(mdl: Model, f: Arrays, mom: Arrays | None = None) -> np.ndarray:
     if mom is None:
         mom = _momentum(mdl, f)
     J_m = _manipulator_jacobian(f)
@@ -33,7 +34,7 @@ def _gjacobian(mdl: dict, f: dict, mom: dict | None = None) -> np.ndarray:
     return J_m - J_b @ np.linalg.solve(mom["H_b"], mom["H_bphi"])
 
 
-def gjacobian(model, quat, phi) -> dict:
+def gjacobian(model: SpaceDyn, quat: ArrayLike, phi: ArrayLike) -> Arrays:
     """J (6, n) = J_m - J_b H_b^{-1} H_bphi; rows [v_e; w_e], inertial frame."""
     mdl = as_model(model)
     f = _frames(mdl, as_quat(quat), as_phi(phi, mdl["n"]))

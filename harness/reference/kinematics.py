@@ -7,8 +7,9 @@ expressed in inertial axes; R_0 is the active base -> inertial rotation.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from ._model import as_model, as_phi, as_quat
+from ._model import Arrays, Model, SpaceDyn, as_model, as_phi, as_quat
 
 __all__ = ["rot_x", "rot_y", "rot_z", "rpy", "quat_to_R", "skew", "body_frames", "kinematics", "joint_positions"]
 
@@ -30,13 +31,14 @@ def rot_z(a: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def rpy(q, extra_yaw: float = 0.0) -> np.ndarray:
+def rpy(q: ArrayLike, extra_yaw: float = 0.0) -> np.ndarray:
     """SpaceDyn roll-pitch-yaw: Rx(q1) Ry(q2) Rz(q3 + extra_yaw) (symbolic/MATH.md section 1).
 
     The joint angle enters as an extra rotation about the *last* (z) axis, which is
     why it is added to the yaw rather than applied as a separate factor elsewhere.
     """
-    return rot_x(q[0]) @ rot_y(q[1]) @ rot_z(q[2] + extra_yaw)
+    a = np.asarray(q, dtype=float)
+    return rot_x(a[0]) @ rot_y(a[1]) @ rot_z(a[2] + extra_yaw)
 
 
 def quat_to_R(q: np.ndarray) -> np.ndarray:
@@ -56,7 +58,7 @@ def skew(a: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
 
 
-def _frames(mdl: dict, q: np.ndarray, phi: np.ndarray) -> dict:
+def _frames(mdl: Model, q: np.ndarray, phi: np.ndarray) -> Arrays:
     """Core recursion on already-validated inputs (shared with the other modules)."""
     n = mdl["n"]
     r = np.zeros((n + 1, 3))  # r[0] = r_0 = origin by convention
@@ -80,7 +82,7 @@ def _frames(mdl: dict, q: np.ndarray, phi: np.ndarray) -> dict:
     return {"r": r, "R": R, "p": p, "z": z, "p_e": p_e, "R_e": R_e}
 
 
-def body_frames(model, quat, phi) -> dict:
+def body_frames(model: SpaceDyn, quat: ArrayLike, phi: ArrayLike) -> Arrays:
     """Centroids and frames of all bodies (symbolic/MATH.md section 1).
 
     Returns r (n+1, 3) centroids with the base at row 0, R (n+1, 3, 3) body
@@ -91,12 +93,12 @@ def body_frames(model, quat, phi) -> dict:
     return {k: f[k] for k in ("r", "R", "p", "z")}
 
 
-def _system_centroid(mdl: dict, r: np.ndarray) -> np.ndarray:
+def _system_centroid(mdl: Model, r: np.ndarray) -> np.ndarray:
     masses = np.concatenate(([mdl["m0"]], mdl["m"]))
     return masses @ r / masses.sum()
 
 
-def kinematics(model, quat, phi) -> dict:
+def kinematics(model: SpaceDyn, quat: ArrayLike, phi: ArrayLike) -> Arrays:
     """End-effector pose and system centroid (symbolic/MATH.md section 1).
 
     p_e = r_n + R_n ce, R_e = R_n Rx(Qe1) Ry(Qe2) Rz(Qe3), and r_0g = r_g - r_0
@@ -108,7 +110,7 @@ def kinematics(model, quat, phi) -> dict:
     return {"p_e": f["p_e"], "R_e": f["R_e"], "r_0g": r_0g}
 
 
-def joint_positions(model, quat, phi) -> dict:
+def joint_positions(model: SpaceDyn, quat: ArrayLike, phi: ArrayLike) -> Arrays:
     """Joint points p_1..p_n relative to the base centroid, inertial axes (symbolic/MATH.md
     section 1): p_j (3, n), column i = joint i."""
     mdl = as_model(model)

@@ -7,9 +7,12 @@ w0 = -Ht_w^{-1} Ht_wphi phidot (paper eq. (2)).
 
 from __future__ import annotations
 
-import numpy as np
+from collections.abc import Callable
 
-from ._model import as_model, as_phi, as_quat, as_scalar, as_vector
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._model import Arrays, Model, SpaceDyn, as_model, as_phi, as_quat, as_scalar, as_vector
 from .closed_forms import _closed_forms, has_cofactor_vector
 from .jacobian import _gjacobian
 from .kinematics import _frames
@@ -18,19 +21,20 @@ from .momentum import _momentum
 __all__ = ["pinv", "nullspace", "sc_pinv", "sc_nullspace", "dls", "LAWS"]
 
 
-def _setup(model, quat, phi, S, ell):
+def _setup(model: SpaceDyn, quat: ArrayLike, phi: ArrayLike, S: ArrayLike,
+           ell: ArrayLike) -> tuple[Model, Arrays, np.ndarray, float]:
     mdl = as_model(model)
     f = _frames(mdl, as_quat(quat), as_phi(phi, mdl["n"]))
     return mdl, f, as_vector(S, "S", 6), as_scalar(ell, "ell")
 
 
-def _require_cofactor_vector(mdl: dict, law: str) -> None:
+def _require_cofactor_vector(mdl: Model, law: str) -> None:
     # The projection uses the cofactor null vector, defined for a 6 x (6 + 1) J only.
     if not has_cofactor_vector(mdl["n"]):
         raise ValueError(f"{law} requires n = {6 + 1} joints, model has n = {mdl['n']}")
 
 
-def _result(mom: dict, phidot: np.ndarray) -> dict:
+def _result(mom: Arrays, phidot: np.ndarray) -> Arrays:
     w0 = -np.linalg.solve(mom["Ht_w"], mom["Ht_wphi"] @ phidot)
     return {"phidot": phidot, "w0": w0}
 
@@ -48,7 +52,8 @@ def _pinv_apply(J: np.ndarray, x: np.ndarray) -> np.ndarray:
         return Vt.T @ ((U.T @ x) / s)
 
 
-def pinv(model, quat, phi, S, ell, param=None) -> dict:
+def pinv(model: SpaceDyn, quat: ArrayLike, phi: ArrayLike, S: ArrayLike, ell: ArrayLike,
+        param: ArrayLike | None = None) -> Arrays:
     """phidot = J^T A^{-1} (ell S): paper eq. (6) with gamma = 0 and eq. (10) (typo fixed)."""
     mdl, f, S, ell = _setup(model, quat, phi, S, ell)
     mom = _momentum(mdl, f)
@@ -57,7 +62,8 @@ def pinv(model, quat, phi, S, ell, param=None) -> dict:
     return _result(mom, phidot)
 
 
-def nullspace(model, quat, phi, S, ell, param=None) -> dict:
+def nullspace(model: SpaceDyn, quat: ArrayLike, phi: ArrayLike, S: ArrayLike, ell: ArrayLike,
+        param: ArrayLike | None = None) -> Arrays:
     """phidot = (E - n c^T Ht_wphi / (c^T c)) J^T A^{-1} (ell S): paper eqs. (9), (11)."""
     mdl, f, S, ell = _setup(model, quat, phi, S, ell)
     _require_cofactor_vector(mdl, "nullspace")
@@ -68,7 +74,8 @@ def nullspace(model, quat, phi, S, ell, param=None) -> dict:
     return _result(mom, phidot)
 
 
-def sc_pinv(model, quat, phi, S, ell, param=None) -> dict:
+def sc_pinv(model: SpaceDyn, quat: ArrayLike, phi: ArrayLike, S: ArrayLike, ell: ArrayLike,
+        param: ArrayLike | None = None) -> Arrays:
     """phidot = ell J^T adj(A) S: paper eq. (14) (adj(J J^T), typo fixed)."""
     mdl, f, S, ell = _setup(model, quat, phi, S, ell)
     cf, J, mom = _closed_forms(mdl, f)
@@ -76,7 +83,8 @@ def sc_pinv(model, quat, phi, S, ell, param=None) -> dict:
     return _result(mom, phidot)
 
 
-def sc_nullspace(model, quat, phi, S, ell, param) -> dict:
+def sc_nullspace(model: SpaceDyn, quat: ArrayLike, phi: ArrayLike, S: ArrayLike, ell: ArrayLike,
+        param: ArrayLike) -> Arrays:
     """phidot = ell (E - sbar n c^T Ht_wphi) J^T adj(A) S, sbar = 1/max(c^T c, eps): paper eq. (13).
 
     param = eps. The clamp reads the paper's "restrict it when it reaches a certain
@@ -95,7 +103,8 @@ def sc_nullspace(model, quat, phi, S, ell, param) -> dict:
     return _result(mom, phidot)
 
 
-def dls(model, quat, phi, S, ell, param) -> dict:
+def dls(model: SpaceDyn, quat: ArrayLike, phi: ArrayLike, S: ArrayLike, ell: ArrayLike,
+        param: ArrayLike) -> Arrays:
     """phidot = J^T (A + lambda^2 E)^{-1} (ell S), lambda = param (baseline, paper refs. [8, 9])."""
     mdl, f, S, ell = _setup(model, quat, phi, S, ell)
     lam = as_scalar(param, "param")
@@ -105,7 +114,8 @@ def dls(model, quat, phi, S, ell, param) -> dict:
     return _result(mom, phidot)
 
 
-LAWS = {
+#: the laws by name, each (model, quat, phi, S, ell, param) -> {phidot, w0}
+LAWS: dict[str, Callable[..., Arrays]] = {
     "pinv": pinv,
     "nullspace": nullspace,
     "sc_pinv": sc_pinv,

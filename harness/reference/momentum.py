@@ -10,14 +10,15 @@ purpose: deriving one pair from the other would hide an error common to both.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from ._model import as_model, as_phi, as_quat
+from ._model import Arrays, Model, SpaceDyn, as_model, as_phi, as_quat
 from .kinematics import _frames, _system_centroid, skew
 
 __all__ = ["body_velocity_maps", "momentum"]
 
 
-def _velocity_maps(mdl: dict, f: dict) -> np.ndarray:
+def _velocity_maps(mdl: Model, f: Arrays) -> np.ndarray:
     """G (n+1, 6, 6+n): rows 0..2 map to v_k, rows 3..5 to omega_k."""
     n = mdl["n"]
     r, p, z = f["r"], f["p"], f["z"]
@@ -37,7 +38,7 @@ def _velocity_maps(mdl: dict, f: dict) -> np.ndarray:
     return G
 
 
-def body_velocity_maps(model, quat, phi) -> np.ndarray:
+def body_velocity_maps(model: SpaceDyn, quat: ArrayLike, phi: ArrayLike) -> np.ndarray:
     """Per-body velocity maps G (n+1, 6, 6+n) with [v_k; omega_k] = G[k] [v0; w0; phidot].
 
     Body 0 is the base. Velocities are of the body centroids, inertial frame
@@ -48,13 +49,13 @@ def body_velocity_maps(model, quat, phi) -> np.ndarray:
     return _velocity_maps(mdl, f)
 
 
-def _inertias_world(mdl: dict, R: np.ndarray) -> list[np.ndarray]:
+def _inertias_world(mdl: Model, R: np.ndarray) -> list[np.ndarray]:
     # I_k' = R_k I_k R_k^T: the body-frame inertia expressed in inertial axes.
     I_body = [mdl["I0"]] + list(mdl["I"])
     return [R[k] @ I_body[k] @ R[k].T for k in range(mdl["n"] + 1)]
 
 
-def _momentum(mdl: dict, f: dict) -> dict:
+def _momentum(mdl: Model, f: Arrays) -> Arrays:
     n = mdl["n"]
     r, R = f["r"], f["R"]
     G = _velocity_maps(mdl, f)
@@ -81,7 +82,7 @@ def _momentum(mdl: dict, f: dict) -> dict:
     return {"H_b": H_b, "H_bphi": H_bphi, "Ht_w": Ht_w, "Ht_wphi": Ht_wphi}
 
 
-def momentum(model, quat, phi) -> dict:
+def momentum(model: SpaceDyn, quat: ArrayLike, phi: ArrayLike) -> Arrays:
     """H_b (6,6), H_bphi (6,n) per symbolic/MATH.md eq. (1) (SpaceDyn calc_hh, angular
     momentum about the base centroid) and Ht_w (3,3), Ht_wphi (3,n) per symbolic/MATH.md
     eq. (2) (about the system centroid; paper eq. (2))."""
