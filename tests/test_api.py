@@ -1,11 +1,13 @@
 """The Python API over the generated C (harness/clib.py): every function, one evaluation
-and a batch, equals the C harness (same C: bit for bit) and CasADi (double: 1e-12); the
-function table is codegen's; bad input is a one-line ValueError naming the input; a
-non-finite input is the C's status with zero outputs; the model check; the build cache."""
+and a batch, equals the C harness (same C: bit for bit) and CasADi (double on x86-64: bit
+for bit); the function table is codegen's; the status is codegen.spec.Status; bad input is
+a one-line ValueError naming the input; a non-finite input is the C's status with zero
+outputs; the model check; the build cache."""
 
 from __future__ import annotations
 
 import dataclasses
+import platform
 import re
 from pathlib import Path
 
@@ -19,11 +21,9 @@ from sc_teleop.harness import build as build_mod
 from sc_teleop.harness.build import BuildError, ensure_built
 from sc_teleop.harness.clib import Library, load_library
 from sc_teleop.harness.compare import (
-    TOL_C_CASADI,
     api_normalized,
     eval_casadi,
     make_samples,
-    per_output_errors,
     run_harness,
 )
 from sc_teleop.harness.paths import cache_root
@@ -31,6 +31,8 @@ from sc_teleop.symbolic import load_model
 
 ROOT = Path(__file__).resolve().parent.parent
 N = 40
+#: platform.machine() of an x86-64 host
+X86_64 = ("x86_64", "AMD64")
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +109,8 @@ def test_every_function_single_and_batch_equal_the_c_harness_bit_for_bit(libs, r
         assert np.array_equal(np.array(singles), got), f"{info.name}: batch differs from a loop of single calls"
 
 
-def test_every_function_equals_casadi_in_double(libs, rows, flat):
+@pytest.mark.skipif(platform.machine() not in X86_64, reason="README: C == CasADi bit for bit in double on x86-64")
+def test_every_function_equals_casadi_bit_for_bit_in_double(libs, rows, flat):
     lib = libs["double"]
     for spec in flat[0]:
         x = rows[spec.name]
@@ -115,9 +118,9 @@ def test_every_function_equals_casadi_in_double(libs, rows, flat):
         xn = x.copy()
         xn[:, :4] = api_normalized(xn[:, :4])
         cas = eval_casadi(flat[1][spec.name], xn)
-        typical = {k: float(np.median(v[2])) for k, v in per_output_errors(cas, cas, spec, None).items()}
-        for name, (_, rel, _) in per_output_errors(got, cas, spec, typical).items():
-            assert rel.max() <= TOL_C_CASADI, (spec.name, name, rel.max())
+        assert got.dtype == cas.dtype == np.float64
+        differ = got.view(np.uint64) != cas.view(np.uint64)
+        assert not differ.any(), (spec.name, int(differ.sum()), np.abs(got - cas).max())
 
 
 def test_inputs_by_name_broadcast_and_lists_give_the_same_numbers(libs, rows):

@@ -1,15 +1,18 @@
-"""The C harness: C == CasADi == reference (compare, >= 2000 samples, both precisions),
+"""The C harness: C == CasADi == reference (compare, >= 2000 samples, both precisions; double
+C == CasADi bit for bit on x86-64),
 its input contract, the C API's status codes, and the same under ASan + UBSan."""
 
 from __future__ import annotations
 
+import platform
 import subprocess
 
 import numpy as np
 import pytest
 
+from sc_teleop.codegen.emit import flat_functions
 from sc_teleop.harness.build import build
-from sc_teleop.harness.compare import compare, make_samples
+from sc_teleop.harness.compare import Report, check, compare, evaluate, make_samples
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.functions import Builder
 
@@ -43,12 +46,33 @@ def run(exe, args, text):
     return subprocess.run([str(exe), *args], input=text, capture_output=True, text=True, timeout=120)
 
 
+@pytest.fixture(scope="session")
+def evaluations_2000(exe, samples_2000):
+    """{precision: [each function's C, CasADi and reference outputs on the 2000 + 200 samples]}."""
+    model = load_model()
+    specs, flat = flat_functions(model)
+    return {p: [evaluate(model, exe, s, flat[s.name], p, samples_2000) for s in specs] for p in ("double", "float")}
+
+
 @pytest.mark.parametrize("precision", ["double", "float"])
-def test_compare_2000_samples(exe, samples_2000, precision):
-    rep = compare(load_model(), exe, 2000, precision, samples=samples_2000)
+def test_compare_2000_samples(exe, samples_2000, evaluations_2000, precision):
+    rep = Report(precision, int((~samples_2000.near).sum()), int(samples_2000.near.sum()))
+    for ev in evaluations_2000[precision]:
+        rep.rows += check(ev, samples_2000, load_model().n)
     print(rep.table())
     assert rep.n_random >= 2000 and rep.n_near >= 100
     assert rep.ok, "\n".join(r.function + " " + r.output + " " + r.check for r in rep.rows if not r.ok)
+
+
+@pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="README: bit for bit in double on x86-64")
+def test_double_c_equals_casadi_bit_for_bit_on_2000_samples(evaluations_2000):
+    """README, Accuracy: double C vs CasADi measured 0, bit-identical, on x86-64 (compare's
+    tolerance TOL_C_CASADI is the bound elsewhere); every output value of every function on
+    the random and the near-singular samples."""
+    for ev in evaluations_2000["double"]:
+        assert ev.c.dtype == ev.casadi.dtype == np.float64 and ev.c.shape == ev.casadi.shape
+        differ = ev.c.view(np.uint64) != ev.casadi.view(np.uint64)
+        assert not differ.any(), (ev.spec.name, int(differ.sum()), np.abs(ev.c - ev.casadi).max())
 
 
 def test_list_names_every_function_with_sizes(exe):

@@ -10,6 +10,7 @@ error for those laws only.
 
 from __future__ import annotations
 
+import platform
 import subprocess
 import sys
 from pathlib import Path
@@ -18,11 +19,11 @@ import numpy as np
 import pytest
 from conftest import require
 
-from sc_teleop.codegen.emit import emit, tree_digest
+from sc_teleop.codegen.emit import emit, flat_functions, tree_digest
 from sc_teleop.harness.bench import benchmark
 from sc_teleop.harness.build import build
 from sc_teleop.harness.clib import load_library
-from sc_teleop.harness.compare import compare, make_samples
+from sc_teleop.harness.compare import Report, check, evaluate, make_samples
 from sc_teleop.harness.configs import SingularSearch
 from sc_teleop.harness.paper.runs import render, run_model
 from sc_teleop.symbolic import load_model
@@ -61,12 +62,31 @@ def test_generated_functions_match_n(pipeline):
         assert (gen / f"sct_d_{law}.c").exists() == has_nullspace(model.n)
 
 
-@pytest.mark.parametrize("precision", ["double", "float"])
-def test_compare(pipeline, precision):
+@pytest.fixture(scope="module")
+def evaluations(pipeline):
+    """(samples, {precision: each function's C, CasADi and reference outputs on them})."""
     model, _, exe = pipeline
     smp = make_samples(model, N_SAMPLES, N_SAMPLES // 10, seed=0)
-    rep = compare(model, exe, N_SAMPLES, precision, 0, None, samples=smp)
+    specs, flat = flat_functions(model)
+    return smp, {p: [evaluate(model, exe, s, flat[s.name], p, smp) for s in specs] for p in ("double", "float")}
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_compare(pipeline, evaluations, precision):
+    model = pipeline[0]
+    smp, evs = evaluations
+    rep = Report(precision, int((~smp.near).sum()), int(smp.near.sum()))
+    for ev in evs[precision]:
+        rep.rows += check(ev, smp, model.n)
     assert rep.ok, rep.table()
+
+
+@pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="README: bit for bit in double on x86-64")
+def test_double_c_equals_casadi_bit_for_bit(evaluations):
+    """README (compare of these models): C == CasADi bit for bit in double on x86-64."""
+    for ev in evaluations[1]["double"]:
+        differ = ev.c.view(np.uint64) != ev.casadi.view(np.uint64)
+        assert not differ.any(), (ev.spec.name, int(differ.sum()), np.abs(ev.c - ev.casadi).max())
 
 
 def test_reproduce_style_runs(pipeline):
