@@ -21,6 +21,7 @@ or the model that raised the gain materially fails it. A regression of the clamp
 from __future__ import annotations
 
 import math
+import platform
 from itertools import pairwise
 
 import numpy as np
@@ -30,6 +31,7 @@ from sc_teleop.codegen.spec import Status
 from sc_teleop.harness.build import ensure_built
 from sc_teleop.harness.checks import robustness as rb
 from sc_teleop.harness.cli import build_parser
+from sc_teleop.harness.compare import TOL_C_CASADI
 from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, SC_LAWS
 
 #: committed report values (double, 2-norm) and the asserted bounds (see the module docstring)
@@ -65,14 +67,34 @@ def test_sc_law_bounded_for_unit_command(bound, law, precision):
     assert b["ginf"] <= b["g2"] * (1 + 1e-12)      # |v|_inf <= |v|_2
 
 
-def test_c_matches_casadi_on_the_worst_sample(bound, lib):
-    """The screening (CasADi) and the C agree: the C double gain at the found maxima is the
-    CasADi one (both evaluate the same expression graph)."""
+def test_c_matches_casadi_on_the_worst_sample(bound, lib, builder):
+    """At the maximum found, the double C's gain matrix (columns phidot(e_k), ell = 1) is
+    CasADi's law bit for bit (the same expression graph; README: bit for bit in double on
+    x86-64, else within TOL_C_CASADI), and the reported gain is its sigma_max to 1e-9 (the
+    reported phi is wrapped into [-pi, pi): the angle rounds, the gain moves by ~cond 1e-16)."""
+    for law in SC_LAWS:
+        best = bound.best["d", law]
+        M_c, st = lib.gain_matrix("d", law, best["phi2"])
+        f = builder.law(law)
+        M_cas = np.column_stack([np.array(f(rb.IDENT, best["phi2"], np.eye(6)[k], 1.0, LAW_PARAM[law])[0]).ravel()
+                                 for k in range(6)])
+        assert st == Status.SCT_OK and M_c.shape == M_cas.shape == (lib.n, 6), (law, st)
+        if platform.machine() in ("x86_64", "AMD64"):
+            assert np.array_equal(M_c.view(np.uint64), M_cas.view(np.uint64)), (law, np.abs(M_c - M_cas).max())
+        else:
+            assert np.abs(M_c - M_cas).max() <= TOL_C_CASADI * np.abs(M_cas).max(), law
+        g_cas = rb.gains(M_cas)[0]
+        assert abs(g_cas - best["g2"]) <= 1e-9 * best["g2"], (law, g_cas, best["g2"])
+        assert bound.screen[law][0] <= best["g2"] * (1 + 1e-12)     # the ascent never loses the best sample
+
+
+def test_float_c_finds_the_double_sup_within_1e_3(bound):
+    """The float C's largest gain found is the double C's within 1e-3 (relative): float
+    rounding does not move the supremum of the SC laws."""
     for law in SC_LAWS:
         d = bound.best["d", law]["g2"]
         f = bound.best["f", law]["g2"]
         assert abs(f - d) <= 1e-3 * d, (law, d, f)
-        assert bound.screen[law][0] <= d * (1 + 1e-12)     # the ascent never loses the best sample
 
 
 def test_pinv_and_nullspace_exceed_any_bound_at_singular_points(bound):
