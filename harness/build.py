@@ -4,12 +4,12 @@ library it links, with CMake, in a cache folder keyed by the sources (harness.pa
 from __future__ import annotations
 
 import os
-import re
 import shutil
 import subprocess
 import sys
 from pathlib import Path
 
+from sc_teleop.harness.header import read_header
 from sc_teleop.harness.paths import C_SOURCES, SHIPPED_GENERATED, cache_dir, prune, tree_hash
 
 
@@ -88,14 +88,12 @@ def header_model(generated: str | Path | None = None) -> tuple[str, str]:
     """(SCT_MODEL_NAME, SCT_MODEL_SHA256) of a generated folder's header."""
     gen = generated_dir(generated)
     try:
-        header = (gen / "sc_teleop.h").read_text()
+        header = read_header(gen)
     except OSError:
         raise GeneratedMismatch(f"{gen}: no sc_teleop.h (run `sc-teleop generate --out {gen}` first)") from None
-    name = re.search(r'#define SCT_MODEL_NAME "([^"]*)"', header)
-    sha = re.search(r'#define SCT_MODEL_SHA256 "([0-9a-f]+)"', header)
-    if not (name and sha):
+    if header.model_name is None or header.model_sha256 is None:
         raise GeneratedMismatch(f"{gen}/sc_teleop.h: no SCT_MODEL_NAME / SCT_MODEL_SHA256 (not written by sc-teleop generate)")
-    return name.group(1), sha.group(1)
+    return header.model_name, header.model_sha256
 
 
 def check_generated(model, generated: str | Path | None = None) -> Path:
