@@ -14,6 +14,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from sc_teleop.harness.bisection import bisect
 from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace
 
 #: Gauss-Newton safeguards: singular values below RCOND * sigma_max are dropped from the
@@ -83,14 +84,8 @@ class SingularSearch:
             target = typical * 10 ** rng.uniform(np.log10(lo), np.log10(hi))
             u = rng.standard_normal(self.n)
             u /= np.linalg.norm(u)
-            # det grows quadratically away from the set: bisection on t in log scale
-            t_lo, t_hi = 0.0, 1e-2
-            for _ in range(200):
-                t = 0.5 * (t_lo + t_hi)
-                if self.det(ps + t * u) < target:
-                    t_lo = t
-                else:
-                    t_hi = t
+            # det grows quadratically away from the set: bisection on the distance t
+            t_lo, t_hi = bisect(lambda t, ps=ps, u=u, target=target: self.det(ps + t * u) < target, 0.0, 1e-2, 200)
             p = ps + 0.5 * (t_lo + t_hi) * u
             ratio = self.det(p) / typical
             if lo / 2 <= ratio <= 2 * hi:

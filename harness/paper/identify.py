@@ -16,7 +16,7 @@ Unknowns and how they are searched (symbolic/MODEL.md, "What is known about the 
 Stage 0 (``--no-prune`` skips it): on a run-3 path the end-effector attitude is fixed (S has
 no angular part, J n = 0), so link n's attitude relative to the mount changes only by the
 base rotation; a sign pattern whose link-n attitude at phi2 differs from that at phi1 by
-the angle g is at least (g - THETA_BASE_MAX)/sqrt(7) from phi2 on any path (``gap_bound``,
+the angle g is at least (g - THETA_BASE_MAX)/sqrt(n) from phi2 on any path (``gap_bound``,
 ``claims.c7_lower_bound``). Patterns whose bound exceeds the base model's own distance
 cannot win and are not simulated. Stage 1 simulates run 3 (RK4, step ``--dt``, until ``--horizon`` s at l = 3) for every
 (Qi1, Qi2..7) with the base model's c0, and scores each by
@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from sc_teleop.harness import reference as ref
-from sc_teleop.harness.paper.simulate import EPS_PAPER, PHI1, PHI2, S_PAPER, quat_rate, wrap
+from sc_teleop.harness.paper.simulate import ELL_PAPER, EPS_PAPER, PHI1, PHI2, S_PAPER, quat_rate, rk4_step, wrap
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.kinematics import rot_z, rpy
@@ -102,7 +102,7 @@ def link_gap(signs, yaws=None) -> float:
     return float(math.acos(max(-1.0, min(1.0, c))))
 
 
-def gap_bound(gap: float, n: int = 7) -> float:
+def gap_bound(gap: float, n: int) -> float:
     """Lower bound on min_t |phi(t) - phi2| for a run-3 path (claims.c7_lower_bound) with the
     base rotation at most THETA_BASE_MAX."""
     return max(0.0, gap - THETA_BASE_MAX) / math.sqrt(n)
@@ -145,22 +145,18 @@ def run3_path(model, dt: float, horizon: float, law_fn=None):
 
     def rates(x):
         q = x[:4] * (1.0 / math.sqrt(float(x[:4] @ x[:4])))
-        pd, w0 = law_fn(q, x[4:], S, 3.0, EPS_PAPER)
+        pd, w0 = law_fn(q, x[4:], S, ELL_PAPER, EPS_PAPER)
         pd, w0 = np.array(pd).ravel(), np.array(w0).ravel()
         return np.concatenate([quat_rate(w0, x[:4]), pd]), pd
 
     x = np.concatenate([[1.0, 0, 0, 0], PHI1])
     k = int(round(horizon / dt))
-    P, V = np.zeros((k + 1, 7)), np.zeros(k + 1)
+    P, V = np.zeros((k + 1, model.n)), np.zeros(k + 1)
     P[0] = x[4:]
     qw_min = 1.0
     for i in range(k):
-        k1, pd = rates(x)
+        x, (pd,) = rk4_step(rates, x, dt)
         V[i] = np.linalg.norm(pd)
-        k2 = rates(x + (dt / 2) * k1)[0]
-        k3 = rates(x + (dt / 2) * k2)[0]
-        k4 = rates(x + dt * k3)[0]
-        x = x + (dt / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
         x[:4] /= math.sqrt(float(x[:4] @ x[:4]))
         qw_min = min(qw_min, abs(float(x[0])))
         P[i + 1] = x[4:]
@@ -304,7 +300,7 @@ def identify(base, qi1: str = "all", dt: float = 0.02, horizon: float = 5.0, top
             "n_stage1": len(stage1), "n_stage2": len(stage2), "n_patterns": len(patterns),
             "n_pruned": len(patterns) - len(kept), "min_gap": min(p[2] for p in patterns),
             "best_gap": link_gap(best.signs, best.yaw()), "ref_screen": ref_screen,
-            "base_max": max(r["base_max"] for r in r1 + r2), "refined": refined}
+            "base_max": max(r["base_max"] for r in r1 + r2), "refined": refined, "n": base.n}
 
 
 def report(res: dict, base_name: str) -> str:
@@ -313,7 +309,7 @@ def report(res: dict, base_name: str) -> str:
         f"identify: {res['n_stage1']} + {res['n_stage2']} run-3 paths in {res['elapsed']:.1f} s "
         f"(screen dt = {res['dt']:g} s, horizon {res['horizon']:g} s)",
         f"Qi2..7 patterns: {res['n_patterns']}, pruned by the attitude-gap bound: {res['n_pruned']} "
-        f"(bound (gap - {math.degrees(THETA_BASE_MAX):g} deg)/sqrt(7) > {res['ref_screen']['d']:.4f} rad); "
+        f"(bound (gap - {math.degrees(THETA_BASE_MAX):g} deg)/sqrt({res['n']}) > {res['ref_screen']['d']:.4f} rad); "
         f"smallest gap over all patterns {math.degrees(res['min_gap']):.2f} deg",
         f"largest base rotation on any simulated path: {math.degrees(res['base_max']):.2f} deg "
         f"(pruning assumes <= {math.degrees(THETA_BASE_MAX):g} deg)",
@@ -330,7 +326,7 @@ def report(res: dict, base_name: str) -> str:
         f"best at dt = {res['final_dt']:g} s: d_min = {b['d']:.4f} rad (max-norm {b['maxnorm']:.4f}) at t = {b['t']:.3f} s; "
         f"{b['cand'].text()}",
         f"   its link-7 attitude gap {math.degrees(res['best_gap']):.2f} deg, lower bound "
-        f"{max(0.0, res['best_gap'] - b['base_max']) / math.sqrt(7):.4f} rad with its base rotation "
+        f"{max(0.0, res['best_gap'] - b['base_max']) / math.sqrt(res['n']):.4f} rad with its base rotation "
         f"{math.degrees(b['base_max']):.2f} deg",
         f"{base_name} at dt = {res['final_dt']:g} s: d_min = {ref['d']:.4f} rad (max-norm {ref['maxnorm']:.4f}) at t = {ref['t']:.3f} s",
         "sensitivity of the best (d_min [rad]):",

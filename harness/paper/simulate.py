@@ -40,13 +40,16 @@ from __future__ import annotations
 
 import csv
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from sc_teleop.codegen.spec import Status
+from sc_teleop.harness.bisection import bisect
 from sc_teleop.harness.clib import Library, load_library
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import LAW_PARAM, has_nullspace
@@ -137,6 +140,16 @@ def wrap(a):
     return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
 
+def rk4_step(rates: Callable[[Any], tuple[Any, ...]], x: Any, h: Any) -> tuple[Any, tuple[Any, ...]]:
+    """One classical RK4 step of xdot = f(x), f(x) = rates(x)[0], numpy or CasADi alike:
+    (x + h/6 (k1 + 2 k2 + 2 k3 + k4), the rest of rates(x) at the step's start)."""
+    k1, *start = rates(x)
+    k2 = rates(x + (h / 2) * k1)[0]
+    k3 = rates(x + (h / 2) * k2)[0]
+    k4 = rates(x + h * k3)[0]
+    return x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4), tuple(start)
+
+
 # ------------------------------------------------------------------------ back ends
 
 def unit_variant_law(builder: Builder, fns: dict) -> ca.Function:
@@ -177,11 +190,7 @@ class CasadiBackend:
             pd, w0 = f(qn, ps, S, ell, par)
             return ca.vertcat(*quat_rate(w0, qs), pd), pd, w0, qn
 
-        k1, pd1, w01, q1n = rates(x)
-        k2 = rates(x + (h / 2) * k1)[0]
-        k3 = rates(x + (h / 2) * k2)[0]
-        k4 = rates(x + h * k3)[0]
-        xn = x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+        xn, (pd1, w01, q1n) = rk4_step(rates, x, h)
         qn = xn[:4] * (1.0 / ca.sqrt(xn[0] * xn[0] + xn[1] * xn[1] + xn[2] * xn[2] + xn[3] * xn[3]))
         xn = ca.vertcat(qn, xn[4:])
         # diagnostics of the state x (start of the step), in diag_layout(n) order
@@ -242,11 +251,7 @@ class CBackend:
         return np.array(quat_rate(w0, x[:4]) + list(pd)), pd, w0
 
     def _step(self, x: np.ndarray, h: float):
-        k1, pd1, w01 = self._rates(x)
-        k2 = self._rates(x + (h / 2) * k1)[0]
-        k3 = self._rates(x + (h / 2) * k2)[0]
-        k4 = self._rates(x + h * k3)[0]
-        xn = x + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+        xn, (pd1, w01) = rk4_step(self._rates, x, h)
         q = xn[:4]
         xn[:4] = q * (1.0 / math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]))
         return xn, pd1, w01
@@ -461,13 +466,6 @@ def _refine(be, spec: RunSpec, x_prev: np.ndarray, h: float, reason: str, v0: fl
             return xn, dn, math.log(max(np.linalg.norm(dn[:n]), 1e-300) / UNSTABLE_SPEED)
         return xn, dn, math.log(STALL_RATIO * v0 / max(np.linalg.norm(dn[-6:]), 1e-300))
 
-    lo, hi = 0.0, h
-    best = g(hi)
-    for _ in range(iters):
-        mid = 0.5 * (lo + hi)
-        r = g(mid)
-        if r[2] >= 0:
-            hi, best = mid, r
-        else:
-            lo = mid
-    return best[0], best[1], hi
+    _, hi = bisect(lambda hh: g(hh)[2] < 0, 0.0, h, iters)
+    xn, dn, _ = g(hi)
+    return xn, dn, hi
