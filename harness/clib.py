@@ -351,3 +351,24 @@ def load_library(generated: str | Path | None = None, precision: str = "double",
                              f"not from {m.path} ('{m.name}', sha256 {m.sha256[:16]}): run `sc-teleop generate "
                              f"--model {m.path} --out DIR` and load_library(DIR)")
     return lib
+
+
+class RawFunction:
+    """A CasADi evaluation entry ``symbol(const real** arg, real** res, int* iw, real* w,
+    int mem)`` of a shared object of its own (a function emitted by codegen.emit outside the
+    generated library, e.g. a formulation the float-accuracy diagnosis compares), in
+    ``precision``: called with the inputs as vectors, returns the one output (float64)."""
+
+    def __init__(self, path: str | Path, symbol: str, precision: str, n_out: int, sz_w: int):
+        self._dtype = PRECISIONS[precision]
+        self._ptr = ctypes.POINTER(_CTYPE[precision])
+        self._fn = getattr(ctypes.CDLL(str(path)), symbol)
+        self.n_out, self.sz_w = n_out, max(sz_w, 1)
+
+    def __call__(self, *inputs: np.ndarray) -> np.ndarray:
+        P = self._ptr
+        args = [np.ascontiguousarray(a, self._dtype) for a in inputs]
+        out, w, iw = np.zeros(self.n_out, self._dtype), np.zeros(self.sz_w, self._dtype), np.zeros(1, np.int32)
+        self._fn((P * len(args))(*(a.ctypes.data_as(P) for a in args)), (P * 1)(out.ctypes.data_as(P)),
+                 iw.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), w.ctypes.data_as(P), 0)
+        return out.astype(np.float64)
