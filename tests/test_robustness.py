@@ -28,7 +28,10 @@ import pytest
 
 from sc_teleop.codegen.spec import Status
 from sc_teleop.harness.build import ensure_built
+from sc_teleop.harness.checks import bound as bd
+from sc_teleop.harness.checks import fuzz, nonfinite
 from sc_teleop.harness.checks import robustness as rb
+from sc_teleop.harness.checks.pair import LibraryPair
 from sc_teleop.harness.cli import build_parser
 from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, SC_LAWS
 
@@ -43,7 +46,7 @@ BLOWUP = 1e3
 @pytest.fixture(scope="module")
 def lib():
     ensure_built()
-    return rb.CLib()
+    return LibraryPair.load()
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +56,7 @@ def asan_exe():
 
 @pytest.fixture(scope="module")
 def bound(lib):
-    return rb.search_bound(samples=20_000, c_samples=2_000, seed=0, starts=3, max_iter=150, lib=lib)
+    return bd.search_bound(samples=20_000, c_samples=2_000, seed=0, starts=3, max_iter=150, lib=lib)
 
 
 @pytest.mark.parametrize("precision", ["d", "f"])
@@ -96,7 +99,7 @@ def test_pinv_and_nullspace_grow_without_bound_along_a_ray(bound):
 
 
 def test_no_nan_or_inf_at_exactly_singular_and_extreme_inputs(lib):
-    rows = rb.exact_singular_checks(lib)
+    rows = nonfinite.exact_singular_checks(lib)
     configs = {r.config for r in rows}
     assert "arm straight (phi = 0)" in configs
     assert any(c.startswith("det(A) = 0 root") for c in configs) and any(c.startswith("c = 0 root") for c in configs)
@@ -111,21 +114,22 @@ def test_no_nan_or_inf_at_exactly_singular_and_extreme_inputs(lib):
 def test_quaternion_rule_both_sides_of_threshold(lib, prec):
     phi1 = np.array([0.0, -math.pi / 2, 0.0, math.pi / 2, 0.0, math.pi / 2, 0.0])
     S = np.array([-1.0, 0.0, -1.0, 0.0, 0.0, 0.0]) / math.sqrt(2.0)
-    for case, q, expected in rb.quat_cases(prec):
+    for case, q, expected in nonfinite.quat_cases(prec):
         if prec == "f" and np.abs(q).max() > 3e38:
             expected = Status.SCT_E_NONFINITE
         for law in LAW_NAMES:
             with np.errstate(over="ignore"):
-                st, pd, w0 = lib.law(prec, law, q, phi1, S, 1.0, LAW_PARAM[law])
+                r = lib[prec].call(law, q, phi1, S, 1.0, LAW_PARAM[law])
+            st, pd, w0 = r["status"], r["phidot"], r["w0"]
             assert st == expected, (case, law, st)
             assert np.all(np.isfinite(pd)) and np.all(np.isfinite(w0))
             if st != Status.SCT_OK:
                 assert np.all(pd == 0) and np.all(w0 == 0)
-    assert rb.quat_normalization_check(lib) == []
+    assert nonfinite.quat_normalization_check(lib) == []
 
 
 def test_fuzz_parser_under_asan_ubsan(asan_exe):
-    fz = rb.run_fuzz(asan_exe, n_lines=100_000, seed=0, processes=4)
+    fz = fuzz.run_fuzz(asan_exe, n_lines=100_000, seed=0, processes=4)
     assert fz.lines >= 100_000
     assert fz.accepted >= 10_000 and fz.rejected >= 10_000
     assert not fz.problems, "\n".join(fz.problems[:20])
@@ -133,12 +137,12 @@ def test_fuzz_parser_under_asan_ubsan(asan_exe):
 
 
 def test_nul_byte_line_does_not_crash(asan_exe):
-    r = rb.nul_byte_check(asan_exe)
+    r = fuzz.nul_byte_check(asan_exe)
     assert r["returncode"] == 2 and not r["sanitizer"], r
 
 
 def test_nul_byte_line_is_rejected_alone_with_its_number(asan_exe):
-    r = rb.nul_byte_check(asan_exe)
+    r = fuzz.nul_byte_check(asan_exe)
     assert r["correct"], r
 
 

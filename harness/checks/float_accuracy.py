@@ -24,11 +24,10 @@ singularity, so an error relative to phidot's own size is the meaningful measure
 
 from __future__ import annotations
 
-import ctypes
-import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -37,7 +36,10 @@ import numpy as np
 
 from sc_teleop.codegen.emit import generate_raw, postprocess
 from sc_teleop.codegen.spec import Status
-from sc_teleop.harness.clib import load_library
+from sc_teleop.harness import process
+from sc_teleop.harness.bisection import bisect
+from sc_teleop.harness.checks.pair import LibraryPair
+from sc_teleop.harness.clib import RawFunction
 from sc_teleop.harness.compare import api_normalized
 from sc_teleop.harness.configs import AlgorithmicSearch, SingularSearch, random_phi, random_quat
 from sc_teleop.harness.paths import report_path
@@ -95,17 +97,13 @@ def _f32(x):
     return np.asarray(x, dtype=np.float32).astype(np.float64)
 
 
-def _bisect_out(fdet, ps: np.ndarray, u: np.ndarray, target: float, iters: int = 80) -> np.ndarray:
+def _bisect_out(fdet: Callable[[np.ndarray], float], ps: np.ndarray, u: np.ndarray, target: float,
+                iters: int = 80) -> np.ndarray:
     """ps + t u with fdet(.) = target, t by bisection in log t (the measure grows ~t^2)."""
-    lo, hi = -20.0, np.log(0.5)
+    hi = np.log(0.5)
     if fdet(ps + np.exp(hi) * u) < target:
         return ps + np.exp(hi) * u
-    for _ in range(iters):
-        mid = 0.5 * (lo + hi)
-        if fdet(ps + np.exp(mid) * u) < target:
-            lo = mid
-        else:
-            hi = mid
+    lo, hi = bisect(lambda s: fdet(ps + np.exp(s) * u) < target, -20.0, hi, iters)
     return ps + np.exp(0.5 * (lo + hi)) * u
 
 
@@ -163,20 +161,14 @@ def make_samples(per_bin: int, seed: int, det_bins=DET_BINS, ctc_bins=CTC_BINS, 
     return out, typical
 
 
-class CLaws:
-    """The laws' phidot of the generated C in double ("d") and float ("f") through the
-    Python API (harness.clib); one sample or a batch (leading N)."""
-
-    def __init__(self):
-        model = load_model()
-        self.libs = {"d": load_library(precision="double", model=model),
-                     "f": load_library(precision="float", model=model)}
-
-    def __call__(self, prec: str, law: str, quat, phi, S, ell=ELL, eps=EPS) -> np.ndarray:
-        r = self.libs[prec].call(law, quat, phi, S, ell, eps)
-        if np.any(r["status"] != Status.SCT_OK):
-            raise RuntimeError(f"sct_{prec}_{law}: status {np.max(r['status'])}")
-        return r["phidot"].astype(np.float64)
+def phidot(libs: LibraryPair, prec: str, law: str, quat: np.ndarray, phi: np.ndarray, S: np.ndarray,
+           ell: float = ELL, eps: float = EPS) -> np.ndarray:
+    """The law's phidot of the C in ``prec`` ("d" or "f"), one sample or a batch (leading
+    N); any nonzero status is an error (the samples are regular)."""
+    r = libs[prec].call(law, quat, phi, S, ell, eps)
+    if np.any(np.asarray(r["status"]) != Status.SCT_OK):
+        raise RuntimeError(f"sct_{prec}_{law}: status {np.max(r['status'])}")
+    return np.asarray(r["phidot"]).astype(np.float64)
 
 
 def direction_deg(f: np.ndarray, d: np.ndarray) -> float:
@@ -255,11 +247,11 @@ class Result:
 
 def run(per_bin: int = 200, seed: int = 0, progress=None, det_bins=DET_BINS, ctc_bins=CTC_BINS) -> Result:
     samples, typical = make_samples(per_bin, seed, det_bins, ctc_bins, progress)
-    c = CLaws()
+    c = LibraryPair.load()
     res = Result(per_bin, seed, typical, samples, list(det_bins), list(ctc_bins))
     quat, phi, S = (np.array([getattr(s, k) for s in samples]) for k in ("quat", "phi", "S"))
     for law in SC_LAWS:
-        d, f = c("d", law, quat, phi, S), c("f", law, quat, phi, S)
+        d, f = phidot(c, "d", law, quat, phi, S), phidot(c, "f", law, quat, phi, S)
         res.errors[law] = (np.array([direction_deg(a, b) for a, b in zip(f, d, strict=True)]),
                            np.array([magnitude_rel(a, b) for a, b in zip(f, d, strict=True)]))
     return res
@@ -298,9 +290,10 @@ def alt_jacobian(builder):
 
 class _ProtoX:
     """x = J^T adj(A) S^B (the SC core of sc_pinv) from a J^B expression, emitted by
-    codegen.emit exactly as generated/ is (float-clean) and compiled with gcc -std=c99."""
+    codegen.emit exactly as generated/ is (float-clean), compiled with gcc -std=c99 and
+    called through harness.clib.RawFunction."""
 
-    def __init__(self, builder, J, name: str, tmp: Path, output: str = "x"):
+    def __init__(self, builder: Builder, J: ca.SX, name: str, tmp: Path, output: str = "x"):
         Sb = ca.SX.sym("Sb", 6)
         rows = [[J[i, k] for k in range(J.shape[1])] for i in range(6)]
         if output == "x":
@@ -310,20 +303,14 @@ class _ProtoX:
         else:                                   # J itself, row-major
             x = ca.vertcat(*[r for row in rows for r in row])
         f = ca.Function(name, [builder.sym.phi, Sb], ca.cse([x]), ["phi", "Sb"], ["x"])
-        self.szw, self.n = max(f.sz_w(), 1), x.shape[0]
         cname = f"fa_{name}_f"
         (tmp / f"{cname}.c").write_text(postprocess(generate_raw(f, cname, "float"), "float"))
-        subprocess.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", str(tmp / f"{cname}.c"), "-o",
-                        str(tmp / f"{cname}.so"), "-lm"], check=True, capture_output=True)
-        self.fn = getattr(ctypes.CDLL(str(tmp / f"{cname}.so")), cname + "_raw")
+        process.run(["gcc", "-std=c99", "-O2", "-fPIC", "-shared", str(tmp / f"{cname}.c"), "-o", str(tmp / f"{cname}.so"), "-lm"],
+            RuntimeError, what=f"compiling {cname}.c")
+        self.fn = RawFunction(tmp / f"{cname}.so", cname + "_raw", "float", x.shape[0], f.sz_w())
 
-    def __call__(self, phi, Sb) -> np.ndarray:
-        P = ctypes.POINTER(ctypes.c_float)
-        a0, a1 = np.array(phi, np.float32), np.array(Sb, np.float32)
-        out, w, iw = np.zeros(self.n, np.float32), np.zeros(self.szw, np.float32), np.zeros(1, np.int32)
-        self.fn((P * 2)(a0.ctypes.data_as(P), a1.ctypes.data_as(P)), (P * 1)(out.ctypes.data_as(P)),
-                iw.ctypes.data_as(ctypes.POINTER(ctypes.c_int)), w.ctypes.data_as(P), 0)
-        return out.astype(np.float64)
+    def __call__(self, phi: np.ndarray, Sb: np.ndarray) -> np.ndarray:
+        return self.fn(phi, Sb)
 
 
 def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
@@ -339,7 +326,7 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
     b = Builder(load_model(), trig="libm")
     gj = b.gjacobian()
     R0f = ca.Function("R0", [b.sym.quat], [b.R0])
-    c = CLaws()
+    c = LibraryPair.load()
     rng = np.random.default_rng(seed + 1)
     tmpdir = tempfile.TemporaryDirectory()
     Jalt = alt_jacobian(b)
@@ -366,10 +353,10 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
         R0 = np.array(R0f(s.quat))
         Sb = np.r_[R0.T @ s.S[:3], R0.T @ s.S[3:]]
         Jd = np.array(gj([1, 0, 0, 0], s.phi))
-        xd = c("d", "sc_pinv", s.quat, s.phi, s.S)
-        Jc = c.libs["f"].gjacobian([1, 0, 0, 0], s.phi)["J"].astype(np.float64)
+        xd = phidot(c, "d", "sc_pinv", s.quat, s.phi, s.S)
+        Jc = np.asarray(c["f"].gjacobian([1, 0, 0, 0], s.phi)["J"]).astype(np.float64)
         Jr = Jd.astype(np.float32).astype(np.float64)
-        cols["C"].append(direction_deg(c("f", "sc_pinv", s.quat, s.phi, s.S), xd))
+        cols["C"].append(direction_deg(phidot(c, "f", "sc_pinv", s.quat, s.phi, s.S), xd))
         cols["Jc_exact"].append(direction_deg(x_of(Jc, Sb, float), xd))
         Jl, Ja = Jr.copy(), Jr.copy()
         Jl[:3], Ja[3:] = Jc[:3], Jc[3:]
@@ -392,7 +379,7 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
         ua_ = np.abs(proto_Jalt(s.phi, Sb32).reshape(6, -1) - Jd) / np.abs(Jd).max(axis=1, keepdims=True) / 2.0 ** -24
         ulps_alt[0].append(ua_[:3].max())
         ulps_alt[1].append(ua_[3:].max())
-        cols["phi_ulp"].append(direction_deg(c("d", "sc_pinv", s.quat, pp, s.S), xd))
+        cols["phi_ulp"].append(direction_deg(phidot(c, "d", "sc_pinv", s.quat, pp, s.S), xd))
     bins = np.array([s.bin for s in samples])
     stats = {k: {bb: (float(np.median(np.array(v)[bins == bb])), float(np.max(np.array(v)[bins == bb])))
                  for bb in range(len(DET_BINS))} for k, v in cols.items()}
