@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sc_teleop.harness.bench.benchmark import EIGEN_INSTALL, BenchError, eigen_include
+from sc_teleop.harness.bench.probe import EIGEN_INSTALL, BenchError, eigen_include
 from sc_teleop.harness.configs import SingularSearch, random_phi, random_quat
 from sc_teleop.harness.console import build as console_wasm
-from sc_teleop.harness.targets import cross
+from sc_teleop.harness.targets import linux, tools
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.functions import Builder
 
@@ -40,10 +40,10 @@ def _have_eigen() -> bool:
 
 #: tool -> (is it installed, the one-line install command)
 TOOLS = {
-    "arm-none-eabi": (cross.have_m4, f"apt-get install {cross.APT_M4}"),
-    "qemu-arm": (cross.have_linux_qemu, f"apt-get install {cross.APT_LINUX}"),
-    # the other Linux targets, by their qemu-user binary (cross.LINUX_TARGETS)
-    **{t.qemu: (t.available, f"apt-get install {t.apt}") for t in cross.LINUX_TARGETS if t is not cross.ARMHF},
+    "arm-none-eabi": (tools.have_m4, f"apt-get install {tools.APT_M4}"),
+    "qemu-arm": (linux.have_linux_qemu, f"apt-get install {linux.APT_LINUX}"),
+    # the other Linux targets, by their qemu-user binary (linux.LINUX_TARGETS)
+    **{t.qemu: (t.available, f"apt-get install {t.apt}") for t in linux.LINUX_TARGETS if t is not linux.ARMHF},
     "qemu-system-arm": (lambda: shutil.which("qemu-system-arm") is not None, "apt-get install qemu-system-arm"),
     "g++": (lambda: shutil.which(os.environ.get("CXX", "c++")) is not None, "apt-get install g++"),
     "eigen": (_have_eigen, EIGEN_INSTALL),

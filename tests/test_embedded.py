@@ -12,8 +12,9 @@ from pathlib import Path
 import pytest
 
 from sc_teleop.harness.cli import main as cli_main
+from sc_teleop.harness.paths import C_SOURCES
 from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
-from sc_teleop.harness.targets import cross, embedded
+from sc_teleop.harness.targets import binutils, embedded, linux, m4f, tools
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -25,16 +26,16 @@ needs_qemu = pytest.mark.requires("qemu-arm")
 
 @pytest.fixture(scope="module")
 def m4():
-    return cross.build_m4()
+    return m4f.build_m4()
 
 
 @needs_m4
 def test_m4_float_library_has_no_double_math_and_no_malloc(m4):
     assert m4.ok, "\n".join(m4.problems)
-    assert {f.opt for f in m4.functions} == set(cross.OPT_LEVELS)
-    assert {f.name for f in m4.functions} == set(cross.function_names(GENERATED))
+    assert {f.opt for f in m4.functions} == set(m4f.OPT_LEVELS)
+    assert {f.name for f in m4.functions} == set(tools.function_names(GENERATED))
     for f in m4.functions:
-        assert set(f.math_calls) <= cross.SINGLE_MATH, (f.opt, f.name, f.math_calls)
+        assert set(f.math_calls) <= m4f.SINGLE_MATH, (f.opt, f.name, f.math_calls)
         assert not (f.double_helpers or f.double_math or f.linked_double or f.f64), (f.opt, f.name)
         assert not f.forbidden and not f.other_calls, (f.opt, f.name, f.forbidden, f.other_calls)
         assert f.fused == 0, "-std=c99 must keep GCC from contracting to vfma"
@@ -64,22 +65,22 @@ def test_m4_measurements_are_consistent(m4):
 
 
 @needs_m4
-@pytest.mark.parametrize("opt", cross.OPT_LEVELS)
+@pytest.mark.parametrize("opt", m4f.OPT_LEVELS)
 def test_m4_float_objects_call_only_sqrtf_and_fabsf(tmp_path, opt):
     """`arm-none-eabi-nm -u` of every float object (compiled here, as a firmware would):
     besides the library's own sct_f_* symbols only sqrtf and fabsf; no sinf or cosf (sin and
     cos are arithmetic, symbolic/trig.py), no double helper or double math."""
-    gcc, nm = cross.tool(cross.M4_TRIPLE, "gcc"), cross.tool(cross.M4_TRIPLE, "nm")
-    srcs = [s for s in cross.sources(GENERATED) if s.startswith("sct_f_")]
-    assert "sct_f_api.c" in srcs and len(srcs) == len(cross.function_names(GENERATED)) + 1
+    gcc, nm = tools.tool(tools.M4_TRIPLE, "gcc"), tools.tool(tools.M4_TRIPLE, "nm")
+    srcs = [s for s in tools.sources(GENERATED) if s.startswith("sct_f_")]
+    assert "sct_f_api.c" in srcs and len(srcs) == len(tools.function_names(GENERATED)) + 1
     external = set()
     for src in srcs:
         obj = tmp_path / (src[:-2] + ".o")
-        subprocess.run([gcc, *cross.M4_CPU, opt, *cross.M4_COMMON, "-I", str(GENERATED), "-c", str(GENERATED / src),
+        subprocess.run([gcc, *m4f.M4_CPU, opt, *m4f.M4_COMMON, "-I", str(GENERATED), "-c", str(GENERATED / src),
                         "-o", str(obj)], check=True, capture_output=True, cwd=tmp_path)
-        undef = cross.undefined_symbols(nm, obj)
+        undef = binutils.undefined_symbols(nm, obj)
         assert not {"sinf", "cosf", "sin", "cos"} & undef, (src, undef)
-        assert not any(cross.is_double_helper(s) or cross.is_double_math(s) for s in undef), (src, undef)
+        assert not any(m4f.is_double_helper(s) or m4f.is_double_math(s) for s in undef), (src, undef)
         external |= {s for s in undef if not s.startswith("sct_f_")}
     assert external <= {"sqrtf", "fabsf"} and "sqrtf" in external, external
 
@@ -147,7 +148,7 @@ def test_qemu_arm_equals_x86_64(cross_isa):
 def test_armhf_build_is_keyed_by_every_harness_source():
     """The armhf sct_harness is rebuilt when any C file it is made of changes: every local
     #include of sct_harness.c (and theirs) is in the cache key, and each header's .c is compiled."""
-    c = cross.C_SOURCES
+    c = C_SOURCES
     todo, seen = ["sct_harness.c"], set()
     while todo:
         f = todo.pop()
@@ -156,4 +157,4 @@ def test_armhf_build_is_keyed_by_every_harness_source():
         seen.add(f)
         for inc in re.findall(r'^#include "([^"]+)"', (c / f).read_text(), re.M):
             todo += [g for g in (inc, inc.replace(".h", ".c")) if (c / g).exists()]
-    assert seen <= set(cross.HARNESS_C), f"not in cross.HARNESS_C: {sorted(seen - set(cross.HARNESS_C))}"
+    assert seen <= set(linux.HARNESS_C), f"not in linux.HARNESS_C: {sorted(seen - set(linux.HARNESS_C))}"

@@ -14,7 +14,7 @@ import pytest
 
 from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
-from sc_teleop.harness.targets import cross, firmware
+from sc_teleop.harness.targets import binutils, firmware, tools
 
 needs_board = pytest.mark.requires("qemu-system-arm", "arm-none-eabi")
 
@@ -46,7 +46,7 @@ def _summary(r) -> str:
 def test_rows_are_the_board_precisions_on_every_value(rows, model):
     assert set(rows) == {("mps2-an386", "float"), ("mps2-an500", "double"), ("mps2-an500", "float")}
     lib = load_library()
-    names = cross.function_names(GENERATED)
+    names = tools.function_names(GENERATED)
     per_row = sum(f.out_total for f in lib.functions)
     for r in rows.values():
         assert r.ran and r.endianness == "little"
@@ -117,8 +117,8 @@ def test_flash_is_the_image_without_the_input_rows(rows):
     in_per_row = sum(f.in_total for f in lib.functions)
     for r in rows.values():
         elf = Path(r.extra["elf"])
-        out = subprocess.run([cross.tool(cross.M4_TRIPLE, "size"), str(elf)], capture_output=True, text=True, check=True).stdout
-        text, data, _ = cross.parse_size(out)
+        out = subprocess.run([tools.tool(tools.M4_TRIPLE, "size"), str(elf)], capture_output=True, text=True, check=True).stdout
+        text, data, _ = binutils.parse_size(out)
         itemsize = 8 if r.precision == "double" else 4
         assert text + data - r.flash == (RANDOM + NEAR) * in_per_row * itemsize
         assert 0 < r.extra["flash_library"] < r.flash + r.extra["flash_library"]

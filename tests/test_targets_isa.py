@@ -17,11 +17,11 @@ from conftest import REPORTS, require
 from sc_teleop.codegen.emit import FunctionSpec
 from sc_teleop.harness.build import ensure_built
 from sc_teleop.harness.cli import main as cli_main
-from sc_teleop.harness.targets import cross, isa, matrix
+from sc_teleop.harness.targets import binutils, isa, linux, matrix
 from sc_teleop.harness.targets.embedded import specs_from_harness
 
 ROOT = Path(__file__).resolve().parents[1]
-TARGETS = [t.name for t in cross.LINUX_TARGETS]
+TARGETS = [t.name for t in linux.LINUX_TARGETS]
 #: small input sets: the command's default (200 + 20) runs in the committed report
 SAMPLES, NEAR = 24, 4
 
@@ -29,18 +29,18 @@ SAMPLES, NEAR = 24, 4
 @pytest.fixture(scope="module")
 def rows():
     """The rows of the installed targets (each test requires its own)."""
-    have = [t.name for t in cross.LINUX_TARGETS if t.available()]
+    have = [t.name for t in linux.LINUX_TARGETS if t.available()]
     if not have:
-        require(*(t.qemu for t in cross.LINUX_TARGETS))
+        require(*(t.qemu for t in linux.LINUX_TARGETS))
     return isa.run_isas(samples=SAMPLES, near=NEAR, seed=1, targets=have)
 
 
 def require_all():
-    require(*(t.qemu for t in cross.LINUX_TARGETS))
+    require(*(t.qemu for t in linux.LINUX_TARGETS))
 
 
 def row(rows, name, precision):
-    [r] = [r for r in rows if r.target == cross.LINUX[name].label and r.precision == precision]
+    [r] = [r for r in rows if r.target == linux.LINUX[name].label and r.precision == precision]
     return r
 
 
@@ -48,18 +48,18 @@ def row(rows, name, precision):
 
 def test_table_names_every_target_once():
     assert TARGETS == ["armhf", "aarch64", "riscv64", "powerpc", "sparc"]
-    assert {t.endianness for t in cross.LINUX_TARGETS} == {"big", "little"}
-    assert [t.name for t in cross.LINUX_TARGETS if t.endianness == "big"] == ["powerpc", "sparc"]
-    for t in cross.LINUX_TARGETS:
+    assert {t.endianness for t in linux.LINUX_TARGETS} == {"big", "little"}
+    assert [t.name for t in linux.LINUX_TARGETS if t.endianness == "big"] == ["powerpc", "sparc"]
+    for t in linux.LINUX_TARGETS:
         assert t.qemu in t.apt or "qemu-user" in t.apt.split()
         assert f"gcc-{t.triple}" in t.apt.split()
 
 
 def test_ci_installs_every_target():
-    """.ci/run installs the packages of every Linux target (it cannot import cross.py)."""
+    """.ci/run installs the packages of every Linux target (it cannot import linux.py)."""
     ci = (ROOT / ".ci" / "run").read_text()
     listed = set(re.findall(r"[\w.+-]+", ci))
-    for t in cross.LINUX_TARGETS:
+    for t in linux.LINUX_TARGETS:
         assert set(t.apt.split()) <= listed, f".ci/run lacks {sorted(set(t.apt.split()) - listed)}"
 
 
@@ -89,7 +89,7 @@ def test_compare_outputs_counts_one_digit_and_a_status():
 def test_fused_count_sees_contraction(name, tmp_path):
     """The fused-instruction pattern of each ISA finds GCC's contraction where the FPU has
     it (-ffp-contract=fast) and none under -std=c99: the zero of the real build means something."""
-    t = cross.LINUX[name]
+    t = linux.LINUX[name]
     require(t.qemu)
     src = tmp_path / "probe.c"
     src.write_text("double probe_d(double a, double b, double c) { return a * b + c; }\n"
@@ -99,7 +99,7 @@ def test_fused_count_sees_contraction(name, tmp_path):
         obj = tmp_path / f"{label}.o"
         subprocess.run([t.tool("gcc"), *t.mflags, "-O2", *flags, "-c", str(src), "-o", str(obj)], check=True)
         dis = subprocess.run([t.tool("objdump"), "-d", str(obj)], capture_output=True, text=True, check=True).stdout
-        counts[label] = cross.fused_in_objdump(dis, t.fused, prefixes=("probe_",))
+        counts[label] = binutils.fused_in_objdump(dis, t.fused, prefixes=("probe_",))
     assert counts["fast"][0] >= 2, counts
     assert counts["c99"][0] == 0 and counts["c99"][1] > 0, counts
 
@@ -107,7 +107,7 @@ def test_fused_count_sees_contraction(name, tmp_path):
 @pytest.mark.parametrize("name", TARGETS)
 @pytest.mark.parametrize("precision", isa.PRECISIONS)
 def test_bit_identical_to_x86_64(rows, name, precision):
-    require(cross.LINUX[name].qemu)
+    require(linux.LINUX[name].qemu)
     r = row(rows, name, precision)
     assert r.ran, r.note
     assert r.extra["fused"] == 0 and r.extra["insns_checked"] > 1000
@@ -119,7 +119,7 @@ def test_bit_identical_to_x86_64(rows, name, precision):
 
 
 def test_sparc_and_powerpc_are_32_bit_big_endian(rows):
-    require(cross.LINUX["sparc"].qemu, cross.LINUX["powerpc"].qemu)
+    require(linux.LINUX["sparc"].qemu, linux.LINUX["powerpc"].qemu)
     exe = Path(row(rows, "sparc", "double").extra["exe"])
     head = exe.read_bytes()[:20]
     assert head[:4] == b"\x7fELF" and head[4] == 1 and head[5] == 2     # ELFCLASS32, big-endian
@@ -141,7 +141,7 @@ def test_matrix_has_a_line_per_row_and_no_failure(rows):
 
 
 def test_failures_name_the_install_command_and_the_differences(rows):
-    missing = isa.not_run(cross.LINUX["powerpc"], rows[0].functions, "not run: qemu-ppc missing: apt-get install x")
+    missing = isa.not_run(linux.LINUX["powerpc"], rows[0].functions, "not run: qemu-ppc missing: apt-get install x")
     off = replace(rows[0], identical=rows[0].total - 3, max_rel_err=2e-16)
     bad = matrix.failures([*rows, *missing, off])
     assert len(bad) == 3
@@ -193,5 +193,5 @@ def test_the_whole_command_passes_on_every_target(tmp_path, capsys):
     out = capsys.readouterr().out
     assert rc == 0, out[-3000:]
     n_rows = sum(1 for ln in out.splitlines() if ln.startswith("| ") and (" | little | " in ln or " | big | " in ln))
-    assert n_rows == 3 + 2 * len(cross.LINUX_TARGETS) + 1, out[-3000:]      # boards, ISAs, wasm32
+    assert n_rows == 3 + 2 * len(linux.LINUX_TARGETS) + 1, out[-3000:]      # boards, ISAs, wasm32
     assert f"{n_rows} rows: all bit-identical to x86-64" in out

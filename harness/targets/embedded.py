@@ -5,7 +5,7 @@ Linux under qemu-arm against the x86-64 build.
    -mfloat-abi=hard, -O2 and -Os, -ffreestanding): per function the instruction count of
    CasADi's evaluation body and of the checked wrapper, flash, stack, the libm calls that
    remain. Fails (exit 1) on any double-precision helper, double math call, .f64
-   instruction, allocation or stdio symbol (harness/targets/cross.py says how each is measured).
+   instruction, allocation or stdio symbol (harness/targets/m4f.py says how each is measured).
 2. Cross-ISA equivalence: sct_harness built for arm-linux-gnueabihf (static) and run under
    qemu-arm on the same rows as the x86-64 build: double and float results bit-identical to
    x86-64 (no libm in them but sqrt and fabs), float results within harness.compare's float
@@ -29,7 +29,7 @@ from sc_teleop.codegen.emit import FunctionSpec
 from sc_teleop.harness import compare as hc
 from sc_teleop.harness.build import BuildError, check_generated, ensure_built
 from sc_teleop.harness.paths import report_path
-from sc_teleop.harness.targets import cross
+from sc_teleop.harness.targets import linux, m4f, tools
 from sc_teleop.symbolic import load_model
 
 REPORT_NAME = "embedded.md"
@@ -42,7 +42,7 @@ TARGET_STACK = 1024
 
 # --- Cortex-M4F table ---------------------------------------------------------------------------
 
-def m4_tables(rep: cross.M4Report) -> str:
+def m4_tables(rep: m4f.M4Report) -> str:
     out = []
     for opt in rep.opts:
         out.append(f"### Cortex-M4F, {opt}")
@@ -64,7 +64,7 @@ def m4_tables(rep: cross.M4Report) -> str:
     return "\n".join(out)
 
 
-def m4_notes(rep: cross.M4Report) -> str:
+def m4_notes(rep: m4f.M4Report) -> str:
     allm = sorted({m for f in rep.functions for m in f.math_calls})
     other = sorted({m for f in rep.functions for m in f.other_calls})
     fused = sum(f.fused for f in rep.functions)
@@ -101,7 +101,7 @@ def m4_notes(rep: cross.M4Report) -> str:
     return "\n".join(lines)
 
 
-def m4_targets(rep: cross.M4Report) -> tuple[str, bool]:
+def m4_targets(rep: m4f.M4Report) -> tuple[str, bool]:
     try:
         f = rep.by(TARGET_FUNCTION, TARGET_OPT)
     except KeyError:
@@ -157,11 +157,11 @@ def _run_rows(cmd: list[str], name: str, precision: str, rows: np.ndarray) -> tu
     text = "\n".join(" ".join(repr(float(x)) for x in r) for r in rows) + "\n"
     r = subprocess.run([*cmd, "--precision", precision, name], input=text, capture_output=True, text=True)
     if r.returncode != 0:
-        raise cross.CrossError(f"{' '.join(Path(c).name for c in cmd)} {name} failed (exit {r.returncode}): "
+        raise tools.CrossError(f"{' '.join(Path(c).name for c in cmd)} {name} failed (exit {r.returncode}): "
                                f"{r.stderr[-2000:]}")
     out = np.array([[float(t) for t in line.split()] for line in r.stdout.splitlines()])
     if out.shape[0] != len(rows):
-        raise cross.CrossError(f"{name}: {out.shape[0]} output lines for {len(rows)} inputs")
+        raise tools.CrossError(f"{name}: {out.shape[0]} output lines for {len(rows)} inputs")
     return out[:, :-1], out[:, -1].astype(int)
 
 
@@ -174,11 +174,11 @@ def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: 
     check_generated(model, generated)
 
     x86 = [str(ensure_built(generated=generated))]
-    arm_exe = cross.build_armhf_harness(generated, progress=progress)
-    arm = cross.qemu_command(arm_exe)
+    arm_exe = linux.build_armhf_harness(generated, progress=progress)
+    arm = linux.qemu_command(arm_exe)
     specs = specs_from_harness(x86)
     if [s.name for s in specs_from_harness(arm)] != [s.name for s in specs]:
-        raise cross.CrossError("the armhf and x86-64 harnesses list different functions")
+        raise tools.CrossError("the armhf and x86-64 harnesses list different functions")
     if progress:
         progress(f"sampling {n_random} random + {n_near} near-singular configurations")
     smp = hc.make_samples(model, n_random, n_near, seed)
@@ -227,8 +227,8 @@ def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: 
                                              bool(finite[near].all()) and rel[near].max() <= hc.FLOAT_NEAR_TOL))
     meta = {
         "n_random": int(rand.sum()), "n_near": int(near.sum()), "n_away": int(away.sum()),
-        "arm_exe": str(arm_exe), "fused": cross.fused_count_armhf(arm_exe),
-        "gcc": subprocess.run([cross.tool(cross.LINUX_TRIPLE, "gcc"), "--version"], capture_output=True,
+        "arm_exe": str(arm_exe), "fused": linux.fused_count_armhf(arm_exe),
+        "gcc": subprocess.run([linux.ARMHF.tool("gcc"), "--version"], capture_output=True,
                               text=True).stdout.splitlines()[0],
         "qemu": subprocess.run([arm[0], "--version"], capture_output=True, text=True).stdout.splitlines()[0],
         "seconds": time.perf_counter() - t0,
@@ -266,13 +266,13 @@ def run(args) -> int:
     progress = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
     model = load_model(args.model)
     gen = check_generated(model, args.generated)
-    opts = list(cross.OPT_LEVELS) if args.opt == "both" else [f"-{args.opt}"]
+    opts = list(m4f.OPT_LEVELS) if args.opt == "both" else [f"-{args.opt}"]
     if args.samples < 1:
         print("sc-teleop: error: --samples must be at least 1", file=sys.stderr)
         return 2
     try:
-        rep = cross.build_m4(gen, opts, progress=progress)
-    except cross.CrossError as e:
+        rep = m4f.build_m4(gen, opts, progress=progress)
+    except tools.CrossError as e:
         print(f"sc-teleop: error: {e}", file=sys.stderr)
         return 2
     target_text, targets_ok = m4_targets(rep)
@@ -281,14 +281,14 @@ def run(args) -> int:
     ok = rep.ok and (targets_ok or not args.require_targets)
     if args.no_qemu:
         parts += ["## Cross-ISA equivalence", "", "skipped (--no-qemu)", ""]
-    elif not cross.have_linux_qemu():
+    elif not linux.have_linux_qemu():
         parts += ["## Cross-ISA equivalence", "",
-                  f"skipped: arm-linux-gnueabihf-gcc or qemu-arm not found (apt-get install {cross.APT_LINUX})", ""]
+                  f"skipped: arm-linux-gnueabihf-gcc or qemu-arm not found (apt-get install {linux.APT_LINUX})", ""]
     else:
         try:
             rows, meta = cross_isa(gen if args.generated else None, args.samples, max(20, args.samples // 10),
                                    args.seed, progress, model=model)
-        except (cross.CrossError, BuildError) as e:
+        except (tools.CrossError, BuildError) as e:
             print(f"sc-teleop: error: {e}", file=sys.stderr)
             return 2
         parts += ["## Cross-ISA equivalence: arm-linux-gnueabihf under qemu-arm vs x86-64", "",

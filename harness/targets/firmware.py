@@ -45,7 +45,7 @@ Measured per image:
   (``extra["dispatch_insns"]``).
 * stack: the worst call chain from ``sct_<p>_call`` in the linked image, frames of the
   library from ``-fstack-usage`` and of the libm/libc functions from their prologues
-  (harness.targets.cross's analysis; tail calls counted as calls, an upper bound), and,
+  (harness.targets.m4f's analysis with harness.targets.binutils; tail calls counted as calls, an upper bound), and,
   measured, the deepest stack any call used (the image paints the stack below the call
   site with a pattern before each function's rows and finds the lowest overwritten word):
   ``extra["stack_measured"]`` per function, which the static bound must cover.
@@ -61,7 +61,7 @@ import hashlib
 import os
 import re
 import shutil
-import subprocess
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -70,11 +70,12 @@ import numpy as np
 
 from sc_teleop.codegen.emit import flat_functions
 from sc_teleop.harness import compare as hc
+from sc_teleop.harness import process
 from sc_teleop.harness.build import check_generated, generated_dir
 from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.paths import PACKAGE, cache_root, prune
-from sc_teleop.harness.targets import cross
-from sc_teleop.harness.targets.result import TargetResult
+from sc_teleop.harness.targets import binutils, tools
+from sc_teleop.harness.targets.result import TargetResult, max_rel_err
 from sc_teleop.symbolic.model import Model, load_model
 
 BOARDS = ("mps2-an386", "mps2-an500")
@@ -82,7 +83,7 @@ FIRMWARE_SOURCES = PACKAGE / "harness" / "targets" / "firmware"
 #: the firmware's own C (the cache key hashes all of them and the linker script)
 FW_C = ("fw_startup.c", "fw_semihost.c", "fw_main.c")
 FW_FILES = FW_C + ("fw_semihost.h", "fw_inputs.h", "mps2.ld")
-TRIPLE = cross.M4_TRIPLE
+TRIPLE = tools.M4_TRIPLE
 APT = "qemu-system-arm gcc-arm-none-eabi libnewlib-arm-none-eabi"
 INSTALL = f"apt-get install {APT}"
 CFLAGS = ["-O2", "-std=c99", "-ffunction-sections", "-fdata-sections", "-fstack-usage",
@@ -118,18 +119,11 @@ class FirmwareError(RuntimeError):
 
 
 def have_tools() -> bool:
-    return cross.have_m4() and shutil.which("qemu-system-arm") is not None
+    return tools.have_m4() and shutil.which("qemu-system-arm") is not None
 
 
 def _run(cmd: list[str], cwd: Path | None = None, timeout: float | None = None) -> str:
-    try:
-        r = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, timeout=timeout)
-    except subprocess.TimeoutExpired:
-        raise FirmwareError(f"{Path(cmd[0]).name} did not finish within {timeout} s") from None
-    if r.returncode != 0:
-        raise FirmwareError(f"{Path(cmd[0]).name} {' '.join(cmd[1:4])} ... failed (exit {r.returncode}):\n"
-                            f"{(r.stdout[-2000:] + r.stderr[-2000:])}")
-    return r.stdout
+    return process.run(cmd, FirmwareError, cwd=cwd, timeout=timeout)
 
 
 def _hash(*parts: str | bytes) -> str:
@@ -144,7 +138,7 @@ def _hash(*parts: str | bytes) -> str:
 def library_sources(generated: Path, precision: str) -> list[str]:
     """The generated sources of one precision (sct_<p>_*.c) and the shared ones (sct_info.c)."""
     other = "sct_f_" if precision == "double" else "sct_d_"
-    return [s for s in cross.sources(generated) if not s.startswith(other)]
+    return [s for s in tools.sources(generated) if not s.startswith(other)]
 
 
 def _defines(precision: str) -> list[str]:
@@ -162,7 +156,7 @@ class Objects:
 def build_objects(gen: Path, board: Board, precision: str, count_rows: int = COUNT_ROWS) -> Objects:
     """The library's objects and the firmware's for one board and precision, compiled into
     the build cache (keyed by the sources, the flags and the compiler) unless cached."""
-    gcc = cross.tool(TRIPLE, "gcc")
+    gcc = tools.tool(TRIPLE, "gcc")
     version = _run([gcc, "--version"]).splitlines()[0]
     srcs = library_sources(gen, precision)
     flags = [*board.cpu, *CFLAGS, *_defines(precision)]
@@ -177,11 +171,11 @@ def build_objects(gen: Path, board: Board, precision: str, count_rows: int = COU
     fw["fw_main_count"] = objs / "fw_main_count.o"
     if not done.exists():
         objs.mkdir(parents=True, exist_ok=True)
-        jobs = [(gen / s, o, []) for s, o in zip(srcs, lib, strict=True)]
+        jobs: list[tuple[Path, Path, list[str]]] = [(gen / s, o, []) for s, o in zip(srcs, lib, strict=True)]
         jobs += [(FIRMWARE_SOURCES / f, fw[Path(f).stem], []) for f in FW_C]
         jobs.append((FIRMWARE_SOURCES / "fw_main.c", fw["fw_main_count"], [f"-DFW_COUNT={count_rows}"]))
 
-        def cc(job):
+        def cc(job: tuple[Path, Path, list[str]]) -> None:
             src, obj, extra = job
             tmp = obj.with_name(f"{obj.stem}.tmp{os.getpid()}.o")     # its .su: <stem>.tmp<pid>.su
             _run([gcc, *flags, *extra, "-I", str(gen), "-I", str(FIRMWARE_SOURCES), "-c", str(src), "-o", str(tmp)],
@@ -218,7 +212,7 @@ def inputs_source(rows: dict[int, np.ndarray], precision: str) -> str:
 
 def link_images(objs: Objects, board: Board, precision: str, source: str) -> tuple[Path, Path]:
     """The value image and the counting image for these inputs (cached by their hash)."""
-    gcc = cross.tool(TRIPLE, "gcc")
+    gcc = tools.tool(TRIPLE, "gcc")
     run = objs.folder / "runs" / f"inputs-{_hash(source)}"
     elf, count_elf = run / "fw.elf", run / "fw_count.elf"
     if elf.exists() and count_elf.exists():
@@ -279,15 +273,16 @@ def parse_output(text: str, precision: str, out_total: dict[int, int], n_rows: i
             cur = int(line[2:], 16)
             rows[cur] = []
         elif line.startswith("S "):
-            i, b = line[2:].split()
-            stack[int(i, 16)] = int(b, 16)
+            idx, nbytes = line[2:].split()
+            stack[int(idx, 16)] = int(nbytes, 16)
         elif line == "E":
             break
         elif line.startswith(("ERROR", "FAULT")):
             raise FirmwareError(f"the firmware reported: {line}")
         elif cur is not None:
             rows[cur].append([int(t, 16) for t in line.split()])
-    out, status = {}, {}
+    out: dict[int, np.ndarray] = {}
+    status: dict[int, np.ndarray] = {}
     for i, k in out_total.items():
         a = np.array(rows.get(i, []), dtype=np.uint64)
         if a.shape != (n_rows, k + 1):
@@ -299,7 +294,7 @@ def parse_output(text: str, precision: str, out_total: dict[int, int], n_rows: i
 
 def symbol_ranges(elf: Path) -> dict[str, tuple[int, int]]:
     """name -> [start, end) of every sized function symbol (Thumb bit cleared)."""
-    nm = cross.tool(TRIPLE, "nm")
+    nm = tools.tool(TRIPLE, "nm")
     out = {}
     for line in _run([nm, "-S", str(elf)]).splitlines():
         parts = line.split()
@@ -341,41 +336,43 @@ def count_calls(trace: Path, ranges: dict[str, tuple[int, int]]) -> list[int]:
 def static_stack(elf: Path, objs: Objects, precision: str, names: list[str]) -> dict[str, int]:
     """Worst stack of a call through sct_<p>_call: over all functions ("call"), of each
     function (the dispatch's frame, "dispatch", plus the worst chain from sct_<p>_<fn>);
-    harness.targets.cross's analysis: -fstack-usage frames of the library, prologues of the
+    harness.targets.m4f's analysis with harness.targets.binutils: -fstack-usage frames of the library, prologues of the
     libm/libc code, tail calls counted as calls."""
-    objdump = cross.tool(TRIPLE, "objdump")
+    objdump = tools.tool(TRIPLE, "objdump")
     p = _PRECISION_PREFIX[precision]
-    linked = cross.parse_objdump(_run([objdump, "-d", str(elf)]), linked=True)
+    linked = binutils.parse_objdump(_run([objdump, "-d", str(elf)]), linked=True)
     graph = {s: d.calls | d.tail_calls for s, d in linked.items()}
     frames = {s: d.frame for s, d in linked.items()}
     for o in objs.library:
-        for sym, (nbytes, _) in cross.parse_su(o.with_suffix(".su")).items():
+        for sym, (nbytes, _) in binutils.parse_su(o.with_suffix(".su")).items():
             for s in linked:
                 if s == sym or re.sub(r"\.\d+$", "", s) == sym:
                     frames[s] = nbytes
     call = f"sct_{p}_call"
-    out = {"call": cross._stack_chain(call, frames, graph)[0], "dispatch": frames.get(call, 0)}
+    out = {"call": binutils.stack_chain(call, frames, graph)[0], "dispatch": frames.get(call, 0)}
     for n in names:
-        out[n] = frames.get(call, 0) + cross._stack_chain(f"sct_{p}_{n}", frames, graph)[0]
+        out[n] = frames.get(call, 0) + binutils.stack_chain(f"sct_{p}_{n}", frames, graph)[0]
     return out
 
 
 def flash(elf: Path, objs: Objects) -> tuple[int, int]:
     """(text + data of the image without .fw_inputs, text + data of the library objects)."""
-    size = cross.tool(TRIPLE, "size")
+    size = tools.tool(TRIPLE, "size")
     image = 0
     for line in _run([size, "-A", str(elf)]).splitlines():
         parts = line.split()
         if len(parts) == 3 and parts[0] in (".isr_vector", ".text", ".ARM.exidx", ".data"):
             image += int(parts[1])
-    lib = sum(sum(cross.parse_size(_run([size, str(o)]))[:2]) for o in objs.library)
+    lib = sum(sum(binutils.parse_size(_run([size, str(o)]))[:2]) for o in objs.library)
     return image, lib
 
 
 # --- one board and precision -------------------------------------------------------------------
 
 def run_image(gen: Path, model: Model, board: Board, precision: str, smp: hc.Samples,
-              count_insns: bool = True, count_rows: int = COUNT_ROWS, progress=None) -> TargetResult:
+              count_insns: bool = True, count_rows: int = COUNT_ROWS,
+              progress: Callable[[str], None] | None = None) -> TargetResult:
+    """The row of one board and precision (module docstring)."""
     specs, _ = flat_functions(model)
     lib = load_library(gen, precision, model=model)
     names = [f.name for f in lib.functions]
@@ -406,10 +403,7 @@ def run_image(gen: Path, model: Model, board: Board, precision: str, smp: hc.Sam
         # identical non-finite values are equal, not NaN apart
         both = same & ~np.isfinite(ref)
         values[both] = ref[both] = 0.0
-        typical = {n: float(np.median(v[2][rand])) for n, v in hc.per_output_errors(ref, ref, spec, None).items()}
-        with np.errstate(invalid="ignore"):
-            rel = np.concatenate([e[1] for e in hc.per_output_errors(values, ref, spec, typical).values()])
-        worst = float(np.max(np.where(np.isnan(rel), np.inf, rel))) if rel.size else 0.0
+        worst = max_rel_err(values, ref, spec, rand)
         max_rel = max(max_rel, worst)
         per_function[f.name] = {"identical": int(same.sum()), "total": int(same.size), "max_rel_err": worst,
                                 "status_differs": int((fw.status[f.index] != ref_status).sum())}
@@ -453,8 +447,9 @@ def _not_run(board: Board, precision: str, note: str) -> TargetResult:
                         functions=(), identical=0, total=0, max_rel_err=0.0, note=note, ran=False)
 
 
-def run_boards(generated: Path | None = None, model=None, samples: int = 200, near: int = 20,
-               seed: int = 0, count_insns: bool = True, progress=None) -> list[TargetResult]:
+def run_boards(generated: Path | None = None, model: Model | str | Path | None = None, samples: int = 200,
+               near: int = 20, seed: int = 0, count_insns: bool = True,
+               progress: Callable[[str], None] | None = None) -> list[TargetResult]:
     """Rows for (mps2-an386, float), (mps2-an500, double), (mps2-an500, float): the firmware
     built from ``generated`` (default: the shipped generated/) run on ``samples`` random and
     ``near`` near-singular configurations of harness.compare.make_samples (``seed``).

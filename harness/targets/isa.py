@@ -1,6 +1,6 @@
 """The generated C on other Linux ISAs under qemu-user, bit for bit against x86-64.
 
-For every target of ``cross.LINUX_TARGETS`` (armhf, aarch64, riscv64 and the big-endian
+For every target of ``linux.LINUX_TARGETS`` (armhf, aarch64, riscv64 and the big-endian
 powerpc and sparc) sct_harness is built static with Debian's cross compiler (``-O2
 -std=c99``: no contraction, and the fused multiply-add instructions of the generated code
 in the linked image are counted, which must be 0), run under the target's qemu-user on the
@@ -19,18 +19,21 @@ from __future__ import annotations
 
 import os
 import subprocess
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from sc_teleop.codegen.emit import FunctionSpec
 from sc_teleop.harness import compare as hc
 from sc_teleop.harness.build import check_generated, ensure_built
-from sc_teleop.harness.targets import cross
+from sc_teleop.harness.targets import linux, tools
 from sc_teleop.harness.targets.embedded import specs_from_harness
-from sc_teleop.harness.targets.result import TargetResult
+from sc_teleop.harness.targets.result import TargetResult, max_rel_err
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.model import Model
 
 PRECISIONS = ("double", "float")
 #: the source prefix of each precision's library objects (flash column)
@@ -56,28 +59,23 @@ def input_text(rows: np.ndarray) -> str:
 def run_harness(cmd: list[str], name: str, precision: str, text: str, n: int) -> Output:
     r = subprocess.run([*cmd, "--precision", precision, name], input=text, capture_output=True, text=True)
     if r.returncode != 0:
-        raise cross.CrossError(f"{Path(cmd[0]).name} sct_harness {name} --precision {precision} failed "
+        raise tools.CrossError(f"{Path(cmd[0]).name} sct_harness {name} --precision {precision} failed "
                                f"(exit {r.returncode}): {r.stderr.strip()[-500:]}")
     lines = [line.split() for line in r.stdout.splitlines()]
     if len(lines) != n or len({len(t) for t in lines}) != 1:
-        raise cross.CrossError(f"{Path(cmd[0]).name} sct_harness {name}: {len(lines)} output lines "
+        raise tools.CrossError(f"{Path(cmd[0]).name} sct_harness {name}: {len(lines)} output lines "
                                f"of unequal length for {n} inputs")
     tokens = np.array(lines, dtype=object)
     return Output(tokens[:, :-1].astype(str), tokens[:, -1].astype(str))
 
 
-def compare_outputs(got: Output, ref: Output, spec, random: np.ndarray) -> tuple[int, int, float]:
+def compare_outputs(got: Output, ref: Output, spec: FunctionSpec, random: np.ndarray) -> tuple[int, int, float]:
     """(identical values, all values, max relative error) of ``got`` against ``ref``."""
     same = (got.text == ref.text) & (got.status == ref.status)[:, None]
     ident, total = int(same.sum()), int(same.size)
     if ident == total:
         return ident, total, 0.0
-    a, b = got.values, ref.values
-    typical = {nm: float(np.median(v[2][random])) if random.any() else 0.0
-               for nm, v in hc.per_output_errors(b, b, spec, None).items()}
-    errs = hc.per_output_errors(a, b, spec, typical)
-    rel = max(float(np.max(e[1])) for e in errs.values())
-    return ident, total, rel
+    return ident, total, max_rel_err(got.values, ref.values, spec, random)
 
 
 def _version(cmd: list[str]) -> str:
@@ -85,29 +83,30 @@ def _version(cmd: list[str]) -> str:
     return (r.stdout or r.stderr).splitlines()[0] if r.returncode == 0 and (r.stdout or r.stderr) else "?"
 
 
-def not_run(target: cross.LinuxTarget, functions: tuple, note: str) -> list[TargetResult]:
+def not_run(target: linux.LinuxTarget, functions: tuple[str, ...], note: str) -> list[TargetResult]:
     return [TargetResult(target=target.label, isa=target.isa, endianness=target.endianness, precision=p,
                          functions=functions, identical=0, total=0, max_rel_err=0.0, note=note, ran=False,
                          extra={"why": target.why})
             for p in PRECISIONS]
 
 
-def run_target(target: cross.LinuxTarget, gen: Path, specs, inputs: dict, x86: dict, random: np.ndarray,
-               progress=None) -> list[TargetResult]:
+def run_target(target: linux.LinuxTarget, gen: Path, specs: list[FunctionSpec], inputs: dict[str, str],
+               x86: dict[tuple[str, str], Output], random: np.ndarray,
+               progress: Callable[[str], None] | None = None) -> list[TargetResult]:
     """Build ``target``'s harness, run every function in both precisions, compare with ``x86``."""
     functions = tuple(s.name for s in specs)
     missing = target.missing()
     if missing:
         return not_run(target, functions, f"not run: {', '.join(missing)} missing: apt-get install {target.apt}")
     try:
-        build = cross.build_linux_harness(target, gen, progress=progress, jobs=1)
+        build = linux.build_linux_harness(target, gen, progress=progress, jobs=1)
         cmd = [target.qemu_path(), str(build.exe)]
         listed = tuple(s.name for s in specs_from_harness(cmd))
         if listed != functions:
-            raise cross.CrossError(f"{target.name} sct_harness lists {listed}, x86-64 {functions}")
-        fused, insns = cross.fused_count(build)
+            raise tools.CrossError(f"{target.name} sct_harness lists {listed}, x86-64 {functions}")
+        fused, insns = linux.fused_count(build)
         meta = {"gcc": build.gcc_version, "qemu": _version([cmd[0], "--version"]), "fused": fused,
-                "insns_checked": insns, "flags": " ".join([*target.mflags, *cross.LINUX_CFLAGS, "-static"]),
+                "insns_checked": insns, "flags": " ".join([*target.mflags, *linux.LINUX_CFLAGS, "-static"]),
                 "why": target.why, "exe": str(build.exe)}
         rows = []
         for precision in PRECISIONS:
@@ -125,22 +124,23 @@ def run_target(target: cross.LinuxTarget, gen: Path, specs, inputs: dict, x86: d
             rows.append(TargetResult(
                 target=target.label, isa=target.isa, endianness=target.endianness, precision=precision,
                 functions=functions, identical=ident, total=total, max_rel_err=worst,
-                flash=cross.library_flash(build, PREFIX[precision]), note=note,
+                flash=linux.library_flash(build, PREFIX[precision]), note=note,
                 extra={**meta, "per_function": per_fn}))
         return rows
-    except (cross.CrossError, OSError) as e:
+    except (tools.CrossError, OSError) as e:
         return not_run(target, functions, f"failed: {str(e).splitlines()[0]}")
 
 
-def run_isas(generated=None, model=None, samples: int = 200, near: int = 20, seed: int = 0, progress=None,
-             targets=None, jobs: int | None = None) -> list[TargetResult]:
-    """Two rows (double, float) per Linux target (``targets``: names of cross.LINUX_TARGETS,
+def run_isas(generated: str | Path | None = None, model: Model | None = None, samples: int = 200, near: int = 20,
+             seed: int = 0, progress: Callable[[str], None] | None = None, targets: list[str] | None = None,
+             jobs: int | None = None) -> list[TargetResult]:
+    """Two rows (double, float) per Linux target (``targets``: names of linux.LINUX_TARGETS,
     default all) on ``samples`` random + ``near`` near-singular configurations of ``model``
     (default: the default model), which ``generated`` must be emitted from. A target whose
     compiler or qemu is missing gives rows with ran=False and the install command."""
     model = load_model() if model is None else model
     gen = check_generated(model, generated)
-    chosen = [cross.LINUX[t] for t in targets] if targets is not None else list(cross.LINUX_TARGETS)
+    chosen = [linux.LINUX[t] for t in targets] if targets is not None else list(linux.LINUX_TARGETS)
     x86_cmd = [str(ensure_built(generated=gen))]
     specs = specs_from_harness(x86_cmd)
     if progress:

@@ -18,7 +18,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 from sc_teleop.harness.build import BuildError, check_generated
 from sc_teleop.harness.paths import report_path
-from sc_teleop.harness.targets import cross, firmware, isa, wasm
+from sc_teleop.harness.targets import firmware, isa, tools, wasm
 from sc_teleop.harness.targets.result import TargetResult
 from sc_teleop.symbolic import load_model
 
@@ -42,7 +42,7 @@ def firmware_rows(generated=None, model=None, samples: int = 200, near: int = NE
 
 def isa_rows(generated=None, model=None, samples: int = 200, near: int = NEAR_MIN, seed: int = 0,
              progress=None) -> list[TargetResult]:
-    """The Linux ISAs' rows (cross.LINUX_TARGETS, both precisions)."""
+    """The Linux ISAs' rows (linux.LINUX_TARGETS, both precisions)."""
     return isa.run_isas(generated=generated, model=model, samples=samples, near=near, seed=seed, progress=progress)
 
 
@@ -168,7 +168,7 @@ def run_matrix(args, sources=ROW_SOURCES) -> int:
     try:
         rows = collect(sources, generated=gen, model=model, samples=args.samples, near=near, seed=args.seed,
                        progress=progress)
-    except (cross.CrossError, BuildError) as e:
+    except (tools.CrossError, BuildError) as e:
         print(f"sc-teleop: error: {e}", file=sys.stderr)
         return 2
     command = "sc-teleop targets" + (f" --samples {args.samples}" if args.samples != 200 else "") \

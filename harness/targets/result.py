@@ -4,6 +4,12 @@ target and precision, run on the compare's input sets, and compared with the x86
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sc_teleop.codegen.emit import FunctionSpec
+from sc_teleop.harness import compare as hc
 
 
 @dataclass
@@ -31,8 +37,20 @@ class TargetResult:
     flash: int | None = None
     note: str = ""
     ran: bool = True
-    extra: dict = field(default_factory=dict)
+    extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def bit_identical(self) -> bool:
         return self.ran and self.total > 0 and self.identical == self.total
+
+
+def max_rel_err(got: np.ndarray, ref: np.ndarray, spec: FunctionSpec, random: np.ndarray) -> float:
+    """harness.compare's error measure of a target's outputs ``got`` against the x86-64
+    ones ``ref`` (rows x out_total): the largest max|a - b| / max(max|b|, typical) over the
+    outputs, typical = the median of max|b| over the ``random`` rows (0 without any); a NaN
+    where the x86-64 value is finite counts as infinitely wrong."""
+    typical = {nm: float(np.median(v[2][random])) if random.any() else 0.0
+               for nm, v in hc.per_output_errors(ref, ref, spec, None).items()}
+    with np.errstate(invalid="ignore"):
+        rel = np.concatenate([e[1] for e in hc.per_output_errors(got, ref, spec, typical).values()])
+    return float(np.max(np.where(np.isnan(rel), np.inf, rel))) if rel.size else 0.0

@@ -16,6 +16,7 @@ from __future__ import annotations
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -26,8 +27,9 @@ from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.console.build import CLANG_FLAGS, INSTALL, ConsoleError, build_console, missing_toolchain
 from sc_teleop.harness.paths import CONSOLE_SOURCES
 from sc_teleop.harness.targets.embedded import specs_from_harness
-from sc_teleop.harness.targets.result import TargetResult
+from sc_teleop.harness.targets.result import TargetResult, max_rel_err
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.model import Model
 
 TARGET = "wasm32 (node)"
 ISA = "WebAssembly 1.0, clang wasm32-wasi"
@@ -57,8 +59,8 @@ def node_eval(page: Path, index: int, rows: np.ndarray, n_out: int, work: Path) 
     return got[:, :n_out], got[:, n_out].astype(np.intc)
 
 
-def wasm_rows(generated=None, model=None, samples: int = 200, near: int = 20, seed: int = 0,
-              progress=None) -> list[TargetResult]:
+def wasm_rows(generated: str | Path | None = None, model: Model | None = None, samples: int = 200, near: int = 20,
+              seed: int = 0, progress: Callable[[str], None] | None = None) -> list[TargetResult]:
     """The console module's row of the target matrix (module docstring)."""
     model = load_model() if model is None else model
     gen = check_generated(model, generated)
@@ -95,13 +97,9 @@ def wasm_rows(generated=None, model=None, samples: int = 200, near: int = 20, se
             got, got_st = node_eval(work / "page", info.index, rows, info.out_total, work)
             same = (got.view(np.uint64) == ref.view(np.uint64)) & (got_st == ref_st)[:, None]
             i, t = int(same.sum()), int(same.size)
-            e = 0.0
-            if i != t:
-                typical = {nm: float(np.median(v[2][random])) if random.any() else 0.0
-                           for nm, v in hc.per_output_errors(ref, ref, spec, None).items()}
-                e = max(float(np.max(v[1])) for v in hc.per_output_errors(got, ref, spec, typical).values())
-            per_fn[spec.name] = (i, t, e)
-            ident, total, worst = ident + i, total + t, max(worst, e)
+            err = max_rel_err(got, ref, spec, random) if i != t else 0.0
+            per_fn[spec.name] = (i, t, err)
+            ident, total, worst = ident + i, total + t, max(worst, err)
     node = subprocess.run(["node", "--version"], capture_output=True, text=True).stdout.strip()
     cc = subprocess.run(["clang", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     return [TargetResult(target=TARGET, isa=ISA, endianness="little", precision="double", functions=functions,
