@@ -19,7 +19,7 @@ import pytest
 from conftest import require
 
 from sc_teleop.codegen.emit import emit, tree_digest
-from sc_teleop.harness.bench import benchmark
+from sc_teleop.harness.bench import benchmark, report
 from sc_teleop.harness.build import build
 from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.compare import compare, make_samples
@@ -108,7 +108,7 @@ def test_bench_smoke(pipeline):
     res = benchmark.run_bench(1, True, progress=lambda m: None, model_file=MODELS[model.name], generated=gen)
     assert set(res.c["native"]) == set(Builder(model).functions())
     assert bool(res.pin) == has_nullspace(model.n)
-    assert "sc_" in benchmark.render(res)
+    assert "sc_" in report.render(res)
 
 
 def test_square_jacobian_sc_pinv_is_det_adj():

@@ -1,0 +1,201 @@
+"""The measurements of ``sc-teleop bench``: the benchmark inputs, the timing loops of the
+Python paths, the reading of the C programs' timings, the check of the Pinocchio baseline,
+and what a run collects (``Results``)."""
+
+from __future__ import annotations
+
+import gc
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sc_teleop.codegen.emit import FunctionSpec
+from sc_teleop.harness.bench.builds import run
+from sc_teleop.harness.bench.probe import BenchError
+from sc_teleop.harness.bench.settings import CHECK_TOL
+from sc_teleop.harness.clib import Library
+from sc_teleop.harness.configs import random_phi, random_quat
+from sc_teleop.symbolic.laws import LAW_PARAM
+from sc_teleop.symbolic.model import Model
+
+
+def make_inputs(model: Model, specs: list[FunctionSpec], n: int, seed: int) -> dict[str, np.ndarray]:
+    """Rows of every function's inputs concatenated in declared order (one shared set of
+    configurations; laws get their param)."""
+
+    rng = np.random.default_rng(seed)
+    quat, phi = random_quat(rng, n), random_phi(rng, n, model.n)
+    S = rng.standard_normal((n, 6))
+    S /= np.linalg.norm(S, axis=1, keepdims=True)
+    ell = rng.uniform(0.5, 3.0, n)
+    cols = {"quat": quat, "phi": phi, "S": S, "ell": ell[:, None]}
+    out = {}
+    for spec in specs:
+        parts = []
+        for name, size in spec.inputs:
+            parts.append(cols[name] if name != "param" else np.full((n, 1), LAW_PARAM[spec.name]))
+            assert parts[-1].shape[1] == size, (spec.name, name)
+        out[spec.name] = np.ascontiguousarray(np.hstack(parts), dtype="<f8")
+    return out
+
+
+def write_model(model: Model, path: Path) -> None:
+    """The robot in SpaceDyn notation for pin_baseline.cpp (read_model there)."""
+    f = lambda v: " ".join(repr(float(x)) for x in np.asarray(v, float).ravel())  # noqa: E731
+    lines = [f"# sc-teleop bench: model '{model.name}' (sha256 {model.sha256}), SpaceDyn notation, SI",
+             f"n {model.n}", f"m0 {model.m0!r}", f"I0 {f(model.I0)}", f"c0 {f(model.c0)}",
+             "# link: mass, inertia (3x3 row-major), cc(:,i,i), cc(:,i,i+1) (zeros on the last link), Qi"]
+    for link in model.links:
+        nxt = link.cc_next if link.cc_next is not None else np.zeros(3)
+        lines.append(f"link {link.mass!r} {f(link.inertia)} {f(link.cc_own)} {f(nxt)} {f(link.Qi)}")
+    lines += [f"ce {f(model.ce)}", f"Qe {f(model.Qe)}"]
+    path.write_text("\n".join(lines) + "\n")
+
+
+@dataclass
+class Timing:
+    """ns per call over repeats."""
+
+    samples: list[float]
+    calls: int = 0
+
+    @property
+    def median(self) -> float:
+        return statistics.median(self.samples)
+
+    @property
+    def lo(self) -> float:
+        return min(self.samples)
+
+    @property
+    def hi(self) -> float:
+        return max(self.samples)
+
+
+def parse_timings(text: str) -> dict[str, Timing]:
+    """The timing programs' output: one line per function, name, calls, ns of each repeat."""
+    out = {}
+    for line in text.splitlines():
+        if not line.strip() or line.startswith("#"):
+            continue
+        name, calls, *ns = line.split()
+        out[name] = Timing([float(x) for x in ns], int(calls))
+    return out
+
+
+def typical_error(a: np.ndarray, b: np.ndarray) -> float:
+    """max over samples of max|a - b| / max(max|b|, typical), typical = median max|b|
+    (harness/compare.py)."""
+    size = np.max(np.abs(b), axis=1)
+    typical = float(np.median(size))
+    return float(np.max(np.max(np.abs(a - b), axis=1) / np.maximum(size, typical)))
+
+
+@dataclass
+class Results:
+    info: dict[str, str]
+    quick: bool
+    n_inputs: int
+    repeats: int
+    min_ms: float
+    c: dict[str, dict[str, Timing]] = field(default_factory=dict)          # tag -> fn -> t
+    pin: dict[str, dict[str, Timing]] = field(default_factory=dict)        # tag -> {pinocchio, sc_nullspace_direct}
+    casadi: dict[str, Timing] = field(default_factory=dict)
+    numpy: dict[str, Timing] = field(default_factory=dict)
+    api: dict[str, Timing] = field(default_factory=dict)                   # fn -> batch ns per evaluation
+    api_single: dict[str, Timing] = field(default_factory=dict)            # "call", "evaluator" (sc_nullspace)
+    api_batch: int = 0
+    api_flags: str = ""
+    sx: dict[str, int] = field(default_factory=dict)
+    checks: list[str] = field(default_factory=list)
+    regen: dict[str, Any] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    command: str = ""
+    model_name: str = ""
+
+
+def check_pinocchio(exe: Path, model_file: Path, inputs: Path, ours: np.ndarray, label: str,
+                    work: Path) -> str:
+    """The baseline's phidot against the generated C's on every input; the check's line."""
+    dump = work / f"pin_{exe.parent.name}_{exe.name}.bin"
+    run([str(exe), str(model_file), str(inputs), "1", "0", "--dump", str(dump)], f"{label} check run")
+    theirs = np.fromfile(dump, dtype="<f8").reshape(-1, ours.shape[1])
+    err = typical_error(theirs, ours)
+    if not err <= CHECK_TOL:
+        raise BenchError(f"{label}: Pinocchio + Eigen phidot differs from the generated C's by {err:.3g} "
+                         f"(> {CHECK_TOL:g} of its typical size): the baseline computes something else")
+    return f"{label}: Pinocchio + Eigen phidot vs generated C sct_d_sc_nullspace, {len(ours)} inputs: " \
+           f"max error {err:.2g} (tolerance {CHECK_TOL:g})"
+
+
+def time_python(fn: Callable[..., Any], arg_rows: list[tuple[Any, ...]], calls: int, repeats: int) -> Timing:
+    """ns per call of ``fn`` over ``repeats`` of ``calls`` calls (the rows cycled), gc off."""
+    k = len(arg_rows)
+    for args in arg_rows[: min(k, 3)]:  # warm-up
+        fn(*args)
+    samples = []
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for r in range(repeats):
+            rows = [arg_rows[(r * calls + i) % k] for i in range(calls)]
+            t0 = time.perf_counter_ns()
+            for args in rows:
+                fn(*args)
+            samples.append((time.perf_counter_ns() - t0) / calls)
+    finally:
+        if enabled:
+            gc.enable()
+    return Timing(samples, calls)
+
+
+def time_api_batch(fn: Callable[..., Any], columns: dict[str, np.ndarray], n: int, repeats: int) -> Timing:
+    """ns per evaluation of one batch call ``fn(**columns)`` of n evaluations."""
+    fn(**{k: v[:8] for k, v in columns.items()})      # warm-up
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter_ns()
+        fn(**columns)
+        samples.append((time.perf_counter_ns() - t0) / n)
+    return Timing(samples, n)
+
+
+def time_api(lib: Library, specs: list[FunctionSpec], inputs: dict[str, np.ndarray], n: int, repeats: int,
+             calls: int) -> tuple[dict[str, Timing], dict[str, Timing]]:
+    """The Python API's timings: ({fn: batch Timing}, {"call", "evaluator": sc_nullspace per call})."""
+    batch = {}
+    for spec in specs:
+        rows = np.resize(inputs[spec.name], (n, spec.in_total))       # the benchmark inputs, cycled
+        cols, off = {}, 0
+        for name, size in spec.inputs:
+            cols[name] = rows[:, off] if size == 1 else np.ascontiguousarray(rows[:, off:off + size])
+            off += size
+        batch[spec.name] = time_api_batch(getattr(lib, spec.name), cols, n, repeats)
+    single = {}
+    law = "sc_nullspace" if "sc_nullspace" in inputs else "sc_pinv"
+    spec = next(s for s in specs if s.name == law)
+    args = split_args(spec, inputs[law][: max(calls, 8)])
+    single["call"] = time_python(getattr(lib, law), args, calls, repeats)
+    ev = lib.evaluator(law)
+    ev.inp[:] = inputs[law][0]
+    single["evaluator"] = time_python(ev, [()], calls, repeats)
+    return batch, single
+
+
+def split_args(spec: FunctionSpec, rows: np.ndarray) -> list[tuple[Any, ...]]:
+    """Rows of concatenated inputs as per-call arguments (a float for a scalar input)."""
+    out = []
+    for r in rows:
+        args, off = [], 0
+        for _, s in spec.inputs:
+            args.append(float(r[off]) if s == 1 else r[off:off + s].copy())
+            off += s
+        out.append(tuple(args))
+    return out
+
+
