@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 from sc_teleop.harness.bisection import bisect
+from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace
 
 #: Gauss-Newton safeguards: singular values below RCOND * sigma_max are dropped from the
@@ -45,7 +46,7 @@ def random_phi(rng: np.random.Generator, k: int, n: int) -> np.ndarray:
 class SingularSearch:
     """Gauss-Newton on the cofactor vector n(phi) = 0 (n = 7) or on the maximal minors."""
 
-    def __init__(self, builder):
+    def __init__(self, builder: Builder):
         phi = builder.sym.phi
         self.n = builder.model.n
         # the maximal minors of J vanish together exactly when rank J < 6 (any n >= 6)
@@ -69,14 +70,15 @@ class SingularSearch:
             if det <= rel * scale:
                 return phi
             phi = phi + _gn_step(Jm, m)
-        return phi if self.det(phi) <= 1e3 * rel * scale else None
+        return phi if scale is not None and self.det(phi) <= 1e3 * rel * scale else None
 
     def near_singular(self, rng: np.random.Generator, k: int, lo: float = 1e-12, hi: float = 1e-8,
                       typical: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """k configurations with det(A)/typical drawn log-uniformly in [lo, hi], and the
         k singular points they were stepped out from."""
         typical = self.typical_det(rng) if typical is None else typical
-        near, sing = [], []
+        near: list[np.ndarray] = []
+        sing: list[np.ndarray] = []
         while len(near) < k:
             ps = self.to_singular(random_phi(rng, 1, self.n)[0])
             if ps is None:
@@ -85,7 +87,10 @@ class SingularSearch:
             u = rng.standard_normal(self.n)
             u /= np.linalg.norm(u)
             # det grows quadratically away from the set: bisection on the distance t
-            t_lo, t_hi = bisect(lambda t, ps=ps, u=u, target=target: self.det(ps + t * u) < target, 0.0, 1e-2, 200)
+            def below(t: float, ps: np.ndarray = ps, u: np.ndarray = u, target: float = target) -> bool:
+                return self.det(ps + t * u) < target
+
+            t_lo, t_hi = bisect(below, 0.0, 1e-2, 200)
             p = ps + 0.5 * (t_lo + t_hi) * u
             ratio = self.det(p) / typical
             if lo / 2 <= ratio <= 2 * hi:
@@ -98,7 +103,7 @@ class AlgorithmicSearch:
     """Gauss-Newton on c(phi) = Ht_wphi n(phi) = 0 (3 equations in 7 unknowns, n = 7):
     algorithmic singularities of the nullspace law (eq. 11) where J keeps full rank."""
 
-    def __init__(self, builder):
+    def __init__(self, builder: Builder):
         if not has_nullspace(builder.model.n):
             raise ValueError(f"algorithmic singularities (c = Ht_wphi n) need n = {NULLSPACE_JOINTS}")
         phi = builder.sym.phi

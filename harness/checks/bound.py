@@ -161,7 +161,7 @@ class IpoptAscent:
         nlp = {"x": ca.vertcat(phi, u), "p": w, "f": obj}
         if cTc is not None:
             nlp["g"] = cTc(ca.DM(IDENT), phi)
-        opts = {"ipopt.max_iter": max_iter, "ipopt.tol": 1e-8, "ipopt.print_level": 0,
+        opts: dict[str, Any] = {"ipopt.max_iter": max_iter, "ipopt.tol": 1e-8, "ipopt.print_level": 0,
                 "ipopt.sb": "yes", "print_time": False,
                 "ipopt.hessian_approximation": "exact"}
         self.solver = ca.nlpsol(f"ascent_{law}", "ipopt", nlp, opts)
@@ -225,7 +225,7 @@ def singular_points(builder: Builder, rng: np.random.Generator, k_kin: int = 6,
 
     ss = SingularSearch(builder)
     typical = ss.typical_det(rng, 200)
-    pts = []
+    pts: list[tuple[str, np.ndarray, float]] = []
     while sum(1 for p in pts if p[0] == "det(A) = 0") < k_kin:
         p = ss.to_singular(random_phi(rng, 1, builder.model.n)[0])
         if p is not None:

@@ -30,6 +30,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -50,6 +51,9 @@ from sc_teleop.symbolic.kinematics import point_jacobians, skew
 from sc_teleop.symbolic.laws import LAW_PARAM, SC_LAWS, has_nullspace
 from sc_teleop.symbolic.momentum import inv3_spd
 
+#: a bin (upper edge, lower edge); a progress callback
+Bin = tuple[float, float]
+Progress = Callable[[str], None]
 EPS = LAW_PARAM["sc_nullspace"]
 ELL = 1.0
 #: det(A)/typical decade bins: (hi, lo), the first is [1, 1e-1)
@@ -93,7 +97,7 @@ class Sample:
     ctc: float
 
 
-def _f32(x):
+def _f32(x: Any) -> np.ndarray:
     return np.asarray(x, dtype=np.float32).astype(np.float64)
 
 
@@ -107,7 +111,8 @@ def _bisect_out(fdet: Callable[[np.ndarray], float], ps: np.ndarray, u: np.ndarr
     return ps + np.exp(0.5 * (lo + hi)) * u
 
 
-def make_samples(per_bin: int, seed: int, det_bins=DET_BINS, ctc_bins=CTC_BINS, progress=None):
+def make_samples(per_bin: int, seed: int, det_bins: list[Bin] = DET_BINS, ctc_bins: list[Bin] = CTC_BINS,
+                 progress: Progress | None = None) -> tuple[list[Sample], float]:
     """(samples, typical det(A)): per_bin samples in every det(A) and c^T c bin."""
 
     rng = np.random.default_rng(seed)
@@ -117,7 +122,7 @@ def make_samples(per_bin: int, seed: int, det_bins=DET_BINS, ctc_bins=CTC_BINS, 
     typical = ss.typical_det(rng, 400)
     det_of = lambda p: float(alg.f(p)[2])   # noqa: E731
     ctc_of = lambda p: float(alg.f(p)[3])   # noqa: E731
-    raw = []   # (group, bin, phi)
+    raw: list[tuple[str, int, np.ndarray]] = []   # (group, bin, phi)
     for b, (hi, lo) in enumerate(det_bins):
         got = 0
         while got < per_bin:
@@ -185,15 +190,15 @@ class Result:
     per_bin: int
     seed: int
     typical: float
-    samples: list
-    det_bins: list = field(default_factory=lambda: list(DET_BINS))
-    ctc_bins: list = field(default_factory=lambda: list(CTC_BINS))
-    errors: dict = field(default_factory=dict)   # law -> (dir[N], mag[N])
+    samples: list[Sample]
+    det_bins: list[Bin] = field(default_factory=lambda: list(DET_BINS))
+    ctc_bins: list[Bin] = field(default_factory=lambda: list(CTC_BINS))
+    errors: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)   # law -> (dir[N], mag[N])
 
     def select(self, group: str, b: int) -> np.ndarray:
         return np.array([s.group == group and s.bin == b for s in self.samples])
 
-    def stats(self, law: str, group: str, b: int):
+    def stats(self, law: str, group: str, b: int) -> tuple[int, tuple[float, float, float], tuple[float, float, float]]:
         sel = self.select(group, b)
         d, m = self.errors[law][0][sel], self.errors[law][1][sel]
         q = lambda v: (float(np.median(v)), float(np.percentile(v, 99)), float(v.max()))  # noqa: E731
@@ -224,7 +229,7 @@ class Result:
             return float("nan"), float("nan"), 0
         return float(self.errors[law][0][sel].max()), float(self.errors[law][1][sel].max()), int(sel.sum())
 
-    def check(self) -> list[tuple]:
+    def check(self) -> list[tuple[str, float, float, int, bool]]:
         """[(statement, measured dir, measured mag, N, ok)] for GUARANTEES (bins present only)."""
         rows = []
         for group, floor, laws, bd, bm in GUARANTEES:
@@ -245,7 +250,9 @@ class Result:
         return "\n".join(lines)
 
 
-def run(per_bin: int = 200, seed: int = 0, progress=None, det_bins=DET_BINS, ctc_bins=CTC_BINS) -> Result:
+def run(per_bin: int = 200, seed: int = 0, progress: Progress | None = None, det_bins: list[Bin] = DET_BINS,
+        ctc_bins: list[Bin] = CTC_BINS) -> Result:
+    """Both SC laws' float errors on ``per_bin`` samples of every bin (module docstring)."""
     samples, typical = make_samples(per_bin, seed, det_bins, ctc_bins, progress)
     c = LibraryPair.load()
     res = Result(per_bin, seed, typical, samples, list(det_bins), list(ctc_bins))
@@ -273,7 +280,7 @@ DIAG_COLUMNS = (
 )
 
 
-def alt_jacobian(builder):
+def alt_jacobian(builder: Builder) -> ca.SX:
     """J^B with the linear rows in the base-centroid form: J_v = J_Te - H_vphi / M - S(p_e - r_0g) G, J_Te[:, j] = z_j x (p_e - p_j),
     positions measured from the base centroid (|c0| = 2 m for rrc7), which cancel in float.
 
@@ -313,12 +320,15 @@ class _ProtoX:
         return self.fn(phi, Sb)
 
 
-def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
+def diagnose(per_bin: int, seed: int, progress: Progress | None = None) -> tuple[list[str], dict[str, dict[Any, tuple[float, float]]]]:
     """Where sc_pinv's float direction error comes from, and what reordering the expansion
     gains: numpy float32 evaluation of the laws' closed form
     (``closed_forms.householder_sc`` with the laws' reflections on np.float32 scalars, the
     operations in the order the generated code does them; CasADi's CSE changes no value)
-    on J from several sources, against the double C. Returns (table lines, {column: {bin: (median, max)}})."""
+    on J from several sources, against the double C. Returns (table lines, {column: {bin: (median, max)}}).
+
+    One loop over the samples evaluates every experiment (DIAG_COLUMNS) on the same
+    sample side by side, which is why it is longer than one screen."""
 
     samples, _ = make_samples(per_bin, seed, DET_BINS, [], progress)
     # CasADi's cos and sin (cosf, sinf in the float prototypes below; the float library's
@@ -334,27 +344,27 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
     proto_alt = _ProtoX(b, Jalt, "altJ", Path(tmpdir.name))
     fJalt = ca.Function("Jalt", [b.sym.phi], [Jalt])
     proto_Jalt = _ProtoX(b, Jalt, "altJ_J", Path(tmpdir.name), output="J")
-    ulps_alt = ([], [])
+    ulps_alt: tuple[list[float], list[float]] = ([], [])
 
-    def _ops(dt):
+    def _ops(dt: Any) -> tuple[Callable[..., Any], ...]:
         return (lambda v: dt(np.sqrt(v)), lambda a, b_: dt(max(a, b_)), lambda v: dt(abs(v)),
                 lambda a, b_: dt(1) if a >= b_ else dt(0))
 
-    def x_of(J, S, dt, rows=None):
+    def x_of(J: np.ndarray, S: np.ndarray, dt: Any, rows: np.ndarray | None = None) -> np.ndarray:
         if rows is not None:
             J, S = J[rows], S[rows]
         x, _, _ = cf.householder_sc(_ops(dt), [[dt(v) for v in r] for r in J], [dt(v) for v in S], False,
                                     LAW_REFLECTIONS)
         return np.array(x, np.float64)
 
-    cols = {k: [] for k, _ in DIAG_COLUMNS}
-    ulps = ([], [])   # max error of J's linear / angular rows in units of 2^-24 of the row's max
+    cols: dict[str, list[float]] = {k: [] for k, _ in DIAG_COLUMNS}
+    ulps: tuple[list[float], list[float]] = ([], [])   # max error of J's linear / angular rows in units of 2^-24 of the row's max
     for s in samples:
         R0 = np.array(R0f(s.quat))
         Sb = np.r_[R0.T @ s.S[:3], R0.T @ s.S[3:]]
         Jd = np.array(gj([1, 0, 0, 0], s.phi))
         xd = phidot(c, "d", "sc_pinv", s.quat, s.phi, s.S)
-        Jc = np.asarray(c["f"].gjacobian([1, 0, 0, 0], s.phi)["J"]).astype(np.float64)
+        Jc = np.asarray(c["f"].call("gjacobian", [1, 0, 0, 0], s.phi)["J"]).astype(np.float64)
         Jr = Jd.astype(np.float32).astype(np.float64)
         cols["C"].append(direction_deg(phidot(c, "f", "sc_pinv", s.quat, s.phi, s.S), xd))
         cols["Jc_exact"].append(direction_deg(x_of(Jc, Sb, float), xd))
@@ -381,7 +391,7 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
         ulps_alt[1].append(ua_[3:].max())
         cols["phi_ulp"].append(direction_deg(phidot(c, "d", "sc_pinv", s.quat, pp, s.S), xd))
     bins = np.array([s.bin for s in samples])
-    stats = {k: {bb: (float(np.median(np.array(v)[bins == bb])), float(np.max(np.array(v)[bins == bb])))
+    stats: dict[str, dict[Any, tuple[float, float]]] = {k: {bb: (float(np.median(np.array(v)[bins == bb])), float(np.max(np.array(v)[bins == bb])))
                  for bb in range(len(DET_BINS))} for k, v in cols.items()}
     lines = ["| det(A)/typical | N | " + " | ".join(k for k, _ in DIAG_COLUMNS) + " |",
              "|---|---:|" + "---:|" * len(DIAG_COLUMNS)]
@@ -401,7 +411,8 @@ def diagnose(per_bin: int, seed: int, progress=None) -> tuple[list[str], dict]:
     return lines, stats
 
 
-def render(res: Result, argv: list[str], elapsed: float, diag: tuple | None = None) -> str:
+def render(res: Result, argv: list[str], elapsed: float, diag: tuple[list[str], int] | None = None) -> str:
+    """The report (tables by det(A) and c^T c, the precision statement, the diagnosis)."""
     n_det = sum(s.group == "det" for s in res.samples)
     n_ctc = len(res.samples) - n_det
     out = [

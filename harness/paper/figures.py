@@ -9,6 +9,7 @@ end-effector travel (runs are compared at equal travel, harness/paper/CLAIMS.md)
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -19,7 +20,7 @@ from sc_teleop.harness.paper.simulate import Trajectory
 TRAVEL_SHOWN = 0.999
 
 
-def _plt():
+def _plt() -> Any:
     import matplotlib  # noqa: PLC0415 (backend chosen first)
 
     matplotlib.use("Agg")

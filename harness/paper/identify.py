@@ -35,9 +35,12 @@ import multiprocessing as mp
 import os
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
+import casadi as ca
 import numpy as np
 
 from sc_teleop.harness import reference as ref
@@ -45,15 +48,18 @@ from sc_teleop.harness.paper.simulate import ELL_PAPER, EPS_PAPER, PHI1, PHI2, S
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.kinematics import rot_z, rpy
+from sc_teleop.symbolic.model import Model
 
 HALF_PI = math.pi / 2
+Progress = Callable[[str], None]
 #: Qi(:,1) in multiples of pi/2 that are the 24 distinct axis-aligned rotations
 _QUARTERS = (0, 1, 2, -1)
 
 
 def axis_aligned_rpy() -> list[tuple[int, int, int]]:
     """The 24 axis-aligned rotations as (roll, pitch, yaw) in units of pi/2, first found."""
-    seen, out = [], []
+    seen: list[np.ndarray] = []
+    out: list[tuple[int, int, int]] = []
     for r, p, y in itertools.product(_QUARTERS, repeat=3):
         R = np.round(rpy(np.array([r, p, y]) * HALF_PI), 9)
         if not any(np.array_equal(R, S) for S in seen):
@@ -73,7 +79,8 @@ class Candidate:
         return self.yaws or (0,) * len(self.signs)
 
     def qi(self) -> list[tuple[float, float, float]]:
-        return [tuple(v * HALF_PI for v in self.q1)] + [(s * HALF_PI, 0.0, y * HALF_PI)
+        r, p, y = (v * HALF_PI for v in self.q1)
+        return [(r, p, y)] + [(s * HALF_PI, 0.0, y * HALF_PI)
                                                         for s, y in zip(self.signs, self.yaw(), strict=True)]
 
     def text(self) -> str:
@@ -89,7 +96,13 @@ class Candidate:
 THETA_BASE_MAX = math.radians(10.0)
 
 
-def link_gap(signs, yaws=None) -> float:
+def _c0(v: Any) -> tuple[float, float, float]:
+    """A mount vector as the candidate holds it."""
+    x, y, z = (float(c) for c in v)
+    return (x, y, z)
+
+
+def link_gap(signs: tuple[int, ...], yaws: tuple[int, ...] | None = None) -> float:
     """Angle [rad] between link n's attitude at phi1 and at phi2 relative to frame 1's mount
     (independent of Qi1, c0, ce and the masses)."""
 
@@ -108,7 +121,7 @@ def gap_bound(gap: float, n: int) -> float:
     return max(0.0, gap - THETA_BASE_MAX) / math.sqrt(n)
 
 
-def static_mismatch(base, cand: Candidate) -> tuple[float, float]:
+def static_mismatch(base: Model, cand: Candidate) -> tuple[float, float]:
     """(distance of the end effector at phi2 from the commanded line through its position at
     phi1, travel along the line), positions relative to the system centroid with the base
     attitude held at E (numpy reference kinematics). On a run-3 path the first is the base
@@ -122,20 +135,21 @@ def static_mismatch(base, cand: Candidate) -> tuple[float, float]:
     return float(np.linalg.norm(w - s * u)), s
 
 
-def candidate_model(base, cand: Candidate):
+def candidate_model(base: Model, cand: Candidate) -> Model:
     links = tuple(replace(link, Qi=np.array(q, float)) for link, q in zip(base.links, cand.qi(), strict=True))
     return replace(base, links=links, c0=np.array(cand.c0, float), sha256="candidate", path="(candidate)")
 
 
-def of_model(model) -> Candidate:
+def of_model(model: Model) -> Candidate:
     """The candidate a model file represents (its Qi must be on the search grid)."""
-    q1 = tuple(int(round(v / HALF_PI)) for v in model.links[0].Qi)
+    r, p, y = (int(round(v / HALF_PI)) for v in model.links[0].Qi)
     signs = tuple(int(np.sign(link.Qi[0])) for link in model.links[1:])
     yaws = tuple(int(round(link.Qi[2] / HALF_PI)) for link in model.links[1:])
-    return Candidate(q1, signs, tuple(float(v) for v in model.c0), yaws if any(yaws) else ())
+    return Candidate((r, p, y), signs, _c0(model.c0), yaws if any(yaws) else ())
 
 
-def run3_path(model, dt: float, horizon: float, law_fn=None):
+def run3_path(model: Model, dt: float, horizon: float,
+              law_fn: ca.Function | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Run 3 (sc_nullspace from phi1, l = 3, eps = 0.01) by RK4 as in harness.simulate:
     returns (t, phi rows, joint speed, max base rotation angle [rad])."""
     if law_fn is None:
@@ -143,7 +157,7 @@ def run3_path(model, dt: float, horizon: float, law_fn=None):
         law_fn = Builder(model).law("sc_nullspace")
     S = np.array(S_PAPER)
 
-    def rates(x):
+    def rates(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         q = x[:4] * (1.0 / math.sqrt(float(x[:4] @ x[:4])))
         pd, w0 = law_fn(q, x[4:], S, ELL_PAPER, EPS_PAPER)
         pd, w0 = np.array(pd).ravel(), np.array(w0).ravel()
@@ -167,7 +181,7 @@ def run3_path(model, dt: float, horizon: float, law_fn=None):
     return np.arange(k + 1) * dt, P, V, 2.0 * math.acos(min(1.0, qw_min))
 
 
-def score(base, cand: Candidate, dt: float, horizon: float) -> dict:
+def score(base: Model, cand: Candidate, dt: float, horizon: float) -> dict[str, Any]:
     model = candidate_model(base, cand)
     t, P, V, base_max = run3_path(model, dt, horizon)
     d = np.linalg.norm(wrap(P - np.array(PHI2)), axis=1)
@@ -178,11 +192,15 @@ def score(base, cand: Candidate, dt: float, horizon: float) -> dict:
             "early_peak": float(np.nanmax(V[:k05 + 1])), "v0": float(V[0]), "base_max": base_max}
 
 
-def _score_args(a):
+#: the arguments of one ``score``
+ScoreArgs = tuple[Model, Candidate, float, float]
+
+
+def _score_args(a: ScoreArgs) -> dict[str, Any]:
     return score(*a)
 
 
-def _pool_map(args: list, jobs: int, progress=None, label=""):
+def _pool_map(args: list[ScoreArgs], jobs: int, progress: Progress | None = None, label: str = "") -> list[dict[str, Any]]:
     out = []
     if jobs <= 1:
         for k, a in enumerate(args):
@@ -199,7 +217,7 @@ def _pool_map(args: list, jobs: int, progress=None, label=""):
     return out
 
 
-def pattern_search_c0(base, start: dict, dt: float, horizon: float, jobs: int, progress=None,
+def pattern_search_c0(base: Model, start: dict[str, Any], dt: float, horizon: float, jobs: int, progress: Progress | None = None,
                       step: float = 0.5, min_step: float = 0.05, max_evals: int = 120) -> dict:
     """Stage 3: compass search over c0 (continuous, steps +-x, +-y, +-z halved down to
     ``min_step``) from the best grid candidate: how much the mount alone can still gain."""
@@ -211,7 +229,7 @@ def pattern_search_c0(base, start: dict, dt: float, horizon: float, jobs: int, p
             for s in (1.0, -1.0):
                 v = c.copy()
                 v[ax] += s * step
-                trial.append((base, replace(cur["cand"], c0=tuple(float(x) for x in v)), dt, horizon))
+                trial.append((base, replace(cur["cand"], c0=_c0(v)), dt, horizon))
         res = _pool_map(trial, jobs)
         evals += len(res)
         bestr = min(res, key=lambda r: r["d"])
@@ -225,21 +243,21 @@ def pattern_search_c0(base, start: dict, dt: float, horizon: float, jobs: int, p
     return cur
 
 
-def c0_grid(lengths) -> list[tuple[float, float, float]]:
+def c0_grid(lengths: tuple[float, ...]) -> list[tuple[float, float, float]]:
     out = [(0.0, 0.0, 0.0)]
     for L in lengths:
         for ax in range(3):
             for s in (1.0, -1.0):
                 v = [0.0, 0.0, 0.0]
                 v[ax] = s * L
-                out.append(tuple(v))
+                out.append(_c0(v))
     return out
 
 
-def identify(base, qi1: str = "all", dt: float = 0.02, horizon: float = 5.0, top: int = 8,
-             c0_lengths=(0.5, 1.0, 2.0), final_dt: float = 0.01, jobs: int | None = None,
-             signs: list[tuple[int, ...]] | None = None, yaw_offsets=(0, 2), prune: bool = True,
-             qi1_keep: int | None = 2, refine_c0: bool = True, progress=None) -> dict:
+def identify(base: Model, qi1: str = "all", dt: float = 0.02, horizon: float = 5.0, top: int = 8,
+             c0_lengths: tuple[float, ...] = (0.5, 1.0, 2.0), final_dt: float = 0.01, jobs: int | None = None,
+             signs: list[tuple[int, ...]] | None = None, yaw_offsets: tuple[int, ...] = (0, 2), prune: bool = True,
+             qi1_keep: int | None = 2, refine_c0: bool = True, progress: Progress | None = None) -> dict[str, Any]:
     """The search of the module docstring; returns the ranked results and the winner.
 
     Sign/yaw patterns of Qi(:,2..7) whose link attitude gap gives a lower bound (``gap_bound``)
@@ -250,7 +268,7 @@ def identify(base, qi1: str = "all", dt: float = 0.02, horizon: float = 5.0, top
     q1s = axis_aligned_rpy() if qi1 == "all" else [ref.q1]
     sign_set = signs if signs is not None else list(itertools.product((1, -1), repeat=base.n - 1))
     yaw_set = list(itertools.product(tuple(yaw_offsets), repeat=base.n - 1))
-    c0 = tuple(float(v) for v in base.c0)
+    c0 = _c0(base.c0)
     ref_screen = score(base, ref, dt, horizon)
     patterns = [(sg, yw, link_gap(sg, yw)) for sg in sign_set for yw in yaw_set]
     kept = [p for p in patterns if not (prune and gap_bound(p[2], base.n) > ref_screen["d"])]
@@ -285,13 +303,13 @@ def identify(base, qi1: str = "all", dt: float = 0.02, horizon: float = 5.0, top
     # sensitivity: single sign flips, Qi1 neighbours are the other stage-1 rows, c0 length
     sens = []
     for k in range(len(best.signs)):
-        sg = list(best.signs)
-        sg[k] = -sg[k]
-        sens.append((f"flip Qi{k + 2}", (base, replace(best, signs=tuple(sg)), final_dt, horizon)))
+        flipped = list(best.signs)
+        flipped[k] = -flipped[k]
+        sens.append((f"flip Qi{k + 2}", (base, replace(best, signs=tuple(flipped)), final_dt, horizon)))
     norm_c0 = np.linalg.norm(best.c0)
     dir_c0 = np.array(best.c0) / norm_c0 if norm_c0 > 0 else np.array([1.0, 0, 0])
     for L in (0.0, 0.5 * norm_c0, 1.5 * norm_c0 if norm_c0 > 0 else 1.0):
-        sens.append((f"|c0| = {L:g} m", (base, replace(best, c0=tuple(float(v) for v in L * dir_c0)), final_dt, horizon)))
+        sens.append((f"|c0| = {L:g} m", (base, replace(best, c0=_c0(L * dir_c0)), final_dt, horizon)))
     sens.append((f"dt = {final_dt / 2:g} s", (base, best, final_dt / 2, horizon)))
     sres = _pool_map([a for _, a in sens], jobs)
     return {"stage1": r1, "stage2": r2, "best": final, "reference": reference,
@@ -303,7 +321,7 @@ def identify(base, qi1: str = "all", dt: float = 0.02, horizon: float = 5.0, top
             "base_max": max(r["base_max"] for r in r1 + r2), "refined": refined, "n": base.n}
 
 
-def report(res: dict, base_name: str) -> str:
+def report(res: dict[str, Any], base_name: str) -> str:
     b, ref = res["best"], res["reference"]
     lines = [
         f"identify: {res['n_stage1']} + {res['n_stage2']} run-3 paths in {res['elapsed']:.1f} s "

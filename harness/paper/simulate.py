@@ -70,7 +70,7 @@ CHUNK = 250
 VARIANTS = ("cofactor", "unit")
 
 
-def diag_layout(n: int) -> tuple:
+def diag_layout(n: int) -> tuple[tuple[str, int], ...]:
     """Diagnostics evaluated at every saved state of an n-joint model, in column order
     (c^T c is 0 where the cofactor vector does not exist: symbolic.laws.has_nullspace)."""
     return (("phidot", n), ("w0", 3), ("p_e", 3), ("r_0g", 3), ("det_A", 1), ("cTc", 1), ("v_e", 6))
@@ -106,7 +106,7 @@ class RunSpec:
 
 # ------------------------------------------------------------------------ quaternions
 
-def quat_mul(p, q):
+def quat_mul(p: Any, q: Any) -> list[Any]:
     """Hamilton product p (x) q of [w, x, y, z] quaternions (numpy or CasADi)."""
     pw, px, py, pz = p[0], p[1], p[2], p[3]
     qw, qx, qy, qz = q[0], q[1], q[2], q[3]
@@ -118,7 +118,7 @@ def quat_mul(p, q):
     ]
 
 
-def quat_rate(w0, q):
+def quat_rate(w0: Any, q: Any) -> list[Any]:
     """qdot = 1/2 [0; w0] (x) q, w0 the angular velocity in the inertial frame."""
     return [0.5 * v for v in quat_mul([0.0, w0[0], w0[1], w0[2]], q)]
 
@@ -135,7 +135,7 @@ def rotation_vector(q: np.ndarray) -> np.ndarray:
     return v * k[:, None]
 
 
-def wrap(a):
+def wrap(a: Any) -> np.ndarray:
     """Angles wrapped into [-pi, pi)."""
     return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
 
@@ -152,7 +152,7 @@ def rk4_step(rates: Callable[[Any], tuple[Any, ...]], x: Any, h: Any) -> tuple[A
 
 # ------------------------------------------------------------------------ back ends
 
-def unit_variant_law(builder: Builder, fns: dict) -> ca.Function:
+def unit_variant_law(builder: Builder, fns: dict[str, ca.Function]) -> ca.Function:
     """sc_nullspace with the unit null vector n/|n| (module docstring; symbolic/MATH.md section 5)."""
     s = builder.sym
     q, phi, S, ell, eps = s.quat, s.phi, s.S, s.ell, s.param
@@ -184,7 +184,7 @@ class CasadiBackend:
         x = ca.SX.sym("x", 4 + n)
         h, S, ell, par = ca.SX.sym("h"), ca.SX.sym("S", 6), ca.SX.sym("ell"), ca.SX.sym("param")
 
-        def rates(xs):
+        def rates(xs: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
             qs, ps = xs[:4], xs[4:]
             qn = qs * (1.0 / ca.sqrt(qs[0] * qs[0] + qs[1] * qs[1] + qs[2] * qs[2] + qs[3] * qs[3]))
             pd, w0 = f(qn, ps, S, ell, par)
@@ -202,9 +202,9 @@ class CasadiBackend:
         opts = {"cse": True}
         self.step = ca.Function("rk4_step", [x, h, S, ell, par], [xn, diag],
                                 ["x", "h", "S", "ell", "param"], ["x_next", "diag"], opts)
-        self._acc = {}
+        self._acc: dict[int, ca.Function] = {}
 
-    def steps(self, x0: np.ndarray, h: float, k: int, spec: RunSpec):
+    def steps(self, x0: np.ndarray, h: float, k: int, spec: RunSpec) -> tuple[np.ndarray, np.ndarray]:
         """k RK4 steps from x0: (states x_1..x_k as k x (4+n), diagnostics of x_0..x_{k-1})."""
         if k not in self._acc:
             self._acc[k] = self.step.mapaccum(f"rk4_{k}", k)
@@ -242,7 +242,7 @@ class CBackend:
         ins["ell"][0] = spec.ell
         ins["param"][0] = spec.param
 
-    def _rates(self, x: np.ndarray):
+    def _rates(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         ev = self._law
         ev.inp[:4 + self.n] = x
         if ev() != Status.SCT_OK:      # SCT_E_SINGULAR (a non-SC law at a singularity): not finite
@@ -250,7 +250,7 @@ class CBackend:
         pd, w0 = self._pd.copy(), self._w0.copy()
         return np.array(quat_rate(w0, x[:4]) + list(pd)), pd, w0
 
-    def _step(self, x: np.ndarray, h: float):
+    def _step(self, x: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         xn, (pd1, w01) = rk4_step(self._rates, x, h)
         q = xn[:4]
         xn[:4] = q * (1.0 / math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]))
@@ -264,7 +264,7 @@ class CBackend:
         J = self._gj.outputs["J"]
         return np.concatenate([pd, w0, kin["p_e"], kin["r_0g"], np.ravel(cf["det_A"]), np.ravel(self._cTc), J @ pd])
 
-    def steps(self, x0: np.ndarray, h: float, k: int, spec: RunSpec):
+    def steps(self, x0: np.ndarray, h: float, k: int, spec: RunSpec) -> tuple[np.ndarray, np.ndarray]:
         self._set_command(spec)
         X, D = np.zeros((k, 4 + self.n)), np.zeros((k, len(diag_columns(self.n))))
         x = np.array(x0, float)
@@ -280,7 +280,11 @@ class CBackend:
         return self._diag(np.asarray(x, float), pd, w0)
 
 
-def make_backend(name: str, model: Model, law: str, variant: str = "cofactor", **kw):
+#: a simulator back end (make_backend)
+Backend = CasadiBackend | CBackend
+
+
+def make_backend(name: str, model: Model, law: str, variant: str = "cofactor", **kw: Any) -> Backend:
     if name == "casadi":
         return CasadiBackend(model, law, variant, **kw)
     if name == "c":
@@ -303,7 +307,7 @@ class Trajectory:
     stop: str
     extra: dict = field(default_factory=dict)
 
-    def _col(self, name):
+    def _col(self, name: str) -> np.ndarray:
         off = 0
         for nm, size in diag_layout(self.x.shape[1] - 4):
             if nm == name:
@@ -312,69 +316,69 @@ class Trajectory:
         raise KeyError(name)
 
     @property
-    def q(self):
+    def q(self) -> np.ndarray:
         return self.x[:, :4]
 
     @property
-    def phi(self):
+    def phi(self) -> np.ndarray:
         return self.x[:, 4:]
 
     @property
-    def phidot(self):
+    def phidot(self) -> np.ndarray:
         return self._col("phidot")
 
     @property
-    def w0(self):
+    def w0(self) -> np.ndarray:
         return self._col("w0")
 
     @property
-    def det_A(self):
+    def det_A(self) -> np.ndarray:
         return self._col("det_A")
 
     @property
-    def cTc(self):
+    def cTc(self) -> np.ndarray:
         return self._col("cTc")
 
     @property
-    def joint_speed(self):
+    def joint_speed(self) -> np.ndarray:
         return np.linalg.norm(self.phidot, axis=1)
 
     @property
-    def ee_speed(self):
+    def ee_speed(self) -> np.ndarray:
         return np.linalg.norm(self._col("v_e"), axis=1)
 
     @property
-    def r_0(self):
+    def r_0(self) -> np.ndarray:
         """Base centroid: r_0 = r_g - r_0g, r_g fixed with r_0(0) = 0."""
         r = self._col("r_0g")
         return r[0] - r
 
     @property
-    def p_e(self):
+    def p_e(self) -> np.ndarray:
         """End-effector point in the inertial frame, p_e_abs = r_0 + p_e."""
         return self.r_0 + self._col("p_e")
 
     @property
-    def rotvec(self):
+    def rotvec(self) -> np.ndarray:
         return rotation_vector(self.q)
 
     @property
-    def base_angle(self):
+    def base_angle(self) -> np.ndarray:
         """Base rotation angle |log R_0| [rad]."""
         return np.linalg.norm(self.rotvec, axis=1)
 
     @property
-    def direction(self):
+    def direction(self) -> np.ndarray:
         v = np.asarray(self.spec.S[:3], float)
         return v / np.linalg.norm(v)
 
     @property
-    def travel(self):
+    def travel(self) -> np.ndarray:
         """End-effector travel along the commanded line [m]."""
         return (self.p_e - self.p_e[0]) @ self.direction
 
     @property
-    def off_line(self):
+    def off_line(self) -> np.ndarray:
         """Distance of the end effector from the commanded line [m]."""
         dp = self.p_e - self.p_e[0]
         return np.linalg.norm(dp - np.outer(dp @ self.direction, self.direction), axis=1)
@@ -412,8 +416,8 @@ def _violation(d: np.ndarray, n: int, v0: float, first: bool) -> str | None:
     return None
 
 
-def simulate(model: Model, spec: RunSpec, dt: float = DEFAULT_DT, backend="casadi",
-             chunk: int = CHUNK, progress=None) -> Trajectory:
+def simulate(model: Model, spec: RunSpec, dt: float = DEFAULT_DT, backend: str | Backend = "casadi",
+             chunk: int = CHUNK, progress: Callable[[float], None] | None = None) -> Trajectory:
     """Integrate ``spec`` with RK4 of step ``dt`` until a stop rule fires (module docstring).
 
     ``backend`` is a back-end name or an instance from ``make_backend``."""
@@ -453,18 +457,19 @@ def simulate(model: Model, spec: RunSpec, dt: float = DEFAULT_DT, backend="casad
     return Trajectory(spec=spec, dt=dt, backend=be.name, t=T, x=X, d=D, stop=stop)
 
 
-def _refine(be, spec: RunSpec, x_prev: np.ndarray, h: float, reason: str, v0: float, n: int, iters: int = 48):
+def _refine(be: Backend, spec: RunSpec, x_prev: np.ndarray, h: float, reason: str, v0: float, n: int,
+            iters: int = 48) -> tuple[np.ndarray, np.ndarray, float]:
     """Step length h* in (0, h] at which the stop rule ``reason`` is met exactly (bisection on
     log(|phidot|/UNSTABLE_SPEED) or log(|v_e|/(STALL_RATIO v0)))."""
 
-    def g(hh):
+    def g(hh: float) -> tuple[np.ndarray, np.ndarray, float]:
         xn = be.steps(x_prev, hh, 1, spec)[0][0]
         dn = be.diag(xn, spec)
         if not np.all(np.isfinite(dn)):
             return xn, dn, np.inf if reason == STOP_UNSTABLE else -np.inf
         if reason == STOP_UNSTABLE:
-            return xn, dn, math.log(max(np.linalg.norm(dn[:n]), 1e-300) / UNSTABLE_SPEED)
-        return xn, dn, math.log(STALL_RATIO * v0 / max(np.linalg.norm(dn[-6:]), 1e-300))
+            return xn, dn, math.log(max(float(np.linalg.norm(dn[:n])), 1e-300) / UNSTABLE_SPEED)
+        return xn, dn, math.log(STALL_RATIO * v0 / max(float(np.linalg.norm(dn[-6:])), 1e-300))
 
     _, hi = bisect(lambda hh: g(hh)[2] < 0, 0.0, h, iters)
     xn, dn, _ = g(hi)
