@@ -7,10 +7,34 @@ implements is ``symbolic/MATH.md``.
 
 ``load_library()`` builds (or reuses the cached build of) the generated C and returns its
 Python API (``harness/clib.py``): ``sc_teleop.load_library().sc_nullspace(quat, phi, S, ell, eps)``.
+The C library API is imported on first use (PEP 562 ``__getattr__``), so that
+``import sc_teleop.symbolic`` loads nothing of the harness.
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from sc_teleop.codegen import VERSION as __version__
-from sc_teleop.harness.clib import FunctionInfo, Library, load_library  # noqa: E402  (after the version)
 from sc_teleop.symbolic.model import Model, ModelError, load_model
 
-__all__ = ["FunctionInfo", "Library", "Model", "ModelError", "__version__", "load_library", "load_model"]
+if TYPE_CHECKING:
+    from sc_teleop.harness.clib import FunctionInfo, Library, load_library
+
+#: the names of the C library API (harness/clib.py), loaded when first asked for
+_CLIB = ("FunctionInfo", "Library", "Status", "load_library")
+
+__all__ = ["FunctionInfo", "Library", "Model", "ModelError", "Status", "__version__", "load_library", "load_model"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _CLIB:
+        value = getattr(importlib.import_module("sc_teleop.harness.clib"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'sc_teleop' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_CLIB))

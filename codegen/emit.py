@@ -13,6 +13,8 @@ Layout of the output folder (``generated/`` for the default model)::
     sct_info.c             function table (names, sizes) shared by both precisions, and the
                            model's joint limits (sct_phidot_max, sct_phi_min, sct_phi_max)
     CMakeLists.txt, Makefile, sources.txt
+    sc-teleop.manifest     the names of the files above (codegen.files: what a later
+                           generation may replace or remove)
 
 Everything here is deterministic: the same model and versions give the same bytes.
 
@@ -38,6 +40,7 @@ from __future__ import annotations
 import hashlib
 import re
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -50,6 +53,7 @@ from sc_teleop.symbolic.model import Model
 
 from . import CASADI_TESTED, VERSION
 from .api import render_api_c, render_build_files, render_header, render_info_c
+from .files import prepare_generation, write_generation
 from .schedule import schedule_file
 
 PRECISIONS = {"d": "double", "f": "float"}
@@ -221,11 +225,11 @@ def raw_entry(model: Model, spec: FunctionSpec, cname: str, p: str) -> str:
     return "\n".join(lines)
 
 
-def emit(model: Model, out_dir: str | Path, progress=None) -> list[Path]:
-    """Write the complete ``generated/`` contents for ``model`` into ``out_dir``."""
+def emit(model: Model, out_dir: str | Path, progress: Callable[[str], None] | None = None) -> list[Path]:
+    """Write the complete ``generated/`` contents for ``model`` into ``out_dir`` (and its
+    manifest, codegen.files): the folder must be new, empty or an earlier generation."""
     check_casadi()
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    prepare_generation(out_dir)         # a folder that may not be written is refused before the work
     specs, flat = flat_functions(model)
     # both precisions: the graph with cos, sin of the joint angles as inputs, behind the
     # trig loop (symbolic/trig.py's table of that precision) of raw_entry
@@ -248,16 +252,9 @@ def emit(model: Model, out_dir: str | Path, progress=None) -> list[Path]:
     files["sc_teleop.h"] = banner(model, "sc-teleop public API") + render_header(model, specs, flat)
     sources = sorted(f for f in files if f.endswith(".c"))
     files.update(render_build_files(sources))
-    written = []
-    for name in sorted(files):
-        path = out / name
-        path.write_text(files[name])
-        written.append(path)
-    # leftovers of an older generation would make the folder disagree with the model
-    for stale in out.iterdir():
-        if stale.is_file() and stale.name not in files and stale.suffix in (".c", ".h", ".txt") :
-            stale.unlink()
-    return written
+    # each file atomically, then the manifest; leftovers of the earlier generation (only
+    # those its manifest lists) would make the folder disagree with the model: removed
+    return write_generation(out_dir, files)
 
 
 def instruction_counts(model: Model) -> dict[str, int]:

@@ -1,5 +1,6 @@
 """Build the C harness (sct_harness, libsct_shared, teleop_loop) and the generated
-library it links, with CMake, in a cache folder keyed by the sources (harness.paths)."""
+library it links, with CMake, in a cache folder keyed by the sources (harness.paths), once
+however many processes ask for it at the same time (harness.paths.cached_build)."""
 
 from __future__ import annotations
 
@@ -10,11 +11,14 @@ import subprocess
 import sys
 from pathlib import Path
 
-from sc_teleop.harness.paths import C_SOURCES, SHIPPED_GENERATED, cache_dir, prune, tree_hash
+from sc_teleop.harness.paths import C_SOURCES, SHIPPED_GENERATED, cache_dir, cached_build, prune, tree_hash
+from sc_teleop.symbolic.errors import UsageError
+from sc_teleop.symbolic.model import Model
 
 
-class BuildError(RuntimeError):
-    pass
+class BuildError(UsageError, RuntimeError):
+    """A build that cannot be made from the user's sources or tools (no cmake, no generated
+    folder, a compile error): one line and exit 2 on the command line."""
 
 
 class GeneratedMismatch(BuildError):
@@ -48,13 +52,42 @@ def shared_library_path(generated: str | Path | None = None) -> Path:
 
 def build(sanitize: bool = False, generated: str | Path | None = None, quiet: bool = True,
           jobs: int | None = None) -> Path:
-    """Configure and build ``sct_harness`` against ``generated`` (default: the shipped C)."""
-    if shutil.which("cmake") is None:
-        raise BuildError("cmake not found on PATH")
+    """Configure and build ``sct_harness`` against ``generated`` (default: the shipped C),
+    also if a build of these sources is cached (CMake rebuilds what changed); one process
+    at a time per build folder (harness.paths.cached_build)."""
+    gen, bdir = _sources(sanitize, generated)
+    cached_build(bdir, lambda: _cmake(gen, bdir, sanitize, quiet, jobs), force=True)
+    prune(bdir.parent.name)
+    return _harness(bdir)
+
+
+def ensure_built(sanitize: bool = False, generated: str | Path | None = None) -> Path:
+    """The harness for these sources, built if no cached build of them exists (by this
+    process, or by one of several that ask at once while the others wait for it)."""
+    gen, bdir = _sources(sanitize, generated)
+
+    def make() -> None:
+        print(f"building {bdir / 'sct_harness'} ...", file=sys.stderr)
+        _cmake(gen, bdir, sanitize, True, None)
+        prune(bdir.parent.name)
+
+    cached_build(bdir, make)
+    return _harness(bdir)
+
+
+def _sources(sanitize: bool, generated: str | Path | None) -> tuple[Path, Path]:
+    """(the generated folder, its build folder), checked to be buildable."""
     gen = generated_dir(generated)
+    bdir = build_dir(sanitize, gen)
     if not (gen / "CMakeLists.txt").exists():
         raise BuildError(f"{gen}: no generated sources (run `sc-teleop generate --out {gen}` first)")
-    bdir = build_dir(sanitize, generated)
+    return gen, bdir
+
+
+def _cmake(gen: Path, bdir: Path, sanitize: bool, quiet: bool, jobs: int | None) -> None:
+    """Configure and build in ``bdir`` (the caller holds its build lock)."""
+    if shutil.which("cmake") is None:
+        raise BuildError("cmake not found on PATH")
     cfg = [
         "cmake", "-S", str(C_SOURCES), "-B", str(bdir),
         f"-DCMAKE_BUILD_TYPE={'RelWithDebInfo' if sanitize else 'Release'}",
@@ -67,21 +100,14 @@ def build(sanitize: bool = False, generated: str | Path | None = None, quiet: bo
         if r.returncode != 0:
             detail = (r.stdout or "")[-3000:] + (r.stderr or "")[-3000:] if quiet else ""
             raise BuildError(f"{' '.join(cmd[:3])} failed (exit {r.returncode})\n{detail}")
+    _harness(bdir)
+
+
+def _harness(bdir: Path) -> Path:
     exe = bdir / "sct_harness"
     if not exe.exists():
         raise BuildError(f"{exe} was not produced")
-    prune(bdir.parent.name)
     return exe
-
-
-def ensure_built(sanitize: bool = False, generated: str | Path | None = None) -> Path:
-    """The harness for these sources, built if no cached build of them exists."""
-    exe = harness_path(sanitize, generated)
-    if exe.exists():
-        os.utime(exe.parent)          # most recently used, for prune
-        return exe
-    print(f"building {exe} ...", file=sys.stderr)
-    return build(sanitize, generated)
 
 
 def header_model(generated: str | Path | None = None) -> tuple[str, str]:
@@ -98,7 +124,7 @@ def header_model(generated: str | Path | None = None) -> tuple[str, str]:
     return name.group(1), sha.group(1)
 
 
-def check_generated(model, generated: str | Path | None = None) -> Path:
+def check_generated(model: Model, generated: str | Path | None = None) -> Path:
     """The generated folder, checked to be emitted from ``model`` (the header's model hash):
     every command that takes --generated calls this before it reads anything else of the
     folder, so a folder of another model (another n) is one line, never a traceback."""

@@ -1,7 +1,10 @@
 """``sc-teleop``: the command-line entry point.
 
-Every user-facing error (bad model file, bad option) is one line on stderr and exit
-status 2; no traceback.
+Every command is one row of ``COMMANDS`` (its name, the module that implements it, its
+help); the module is imported only when its command runs, so ``sc-teleop info`` loads no
+module but its own and ``sc-teleop --help`` none. Every user error (bad model file, bad
+option, a path that cannot be written, a build that cannot be made) is a ``UsageError``
+raised where it is found, and ``main`` turns it into one line on stderr and exit status 2.
 """
 
 from __future__ import annotations
@@ -10,26 +13,33 @@ import argparse
 import importlib
 import sys
 import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 
 from sc_teleop.codegen.emit import emit, instruction_counts, tree_digest
-from sc_teleop.harness.build import BuildError, GeneratedMismatch, build, check_generated, ensure_built
+from sc_teleop.harness.build import build, check_generated, ensure_built
 from sc_teleop.harness.compare import main_compare
 from sc_teleop.harness.paths import SHIPPED_GENERATED, out_dir
-from sc_teleop.symbolic import build_functions, load_model  # noqa: F401  (load errors surface here)
+from sc_teleop.harness.progress import progress
+from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.errors import UsageError
 from sc_teleop.symbolic.functions import Builder
 
 EXIT_USAGE = 2
+#: the default model file, as the options' help names it
+MODEL_HELP = "TOML model file (default: models/rrc7.toml)"
 
 
-def _fail(msg: str) -> int:
-    print(f"sc-teleop: error: {msg}", file=sys.stderr)
-    return EXIT_USAGE
+def at_least(option: str, value: int, minimum: int) -> None:
+    """Refuse an option value below ``minimum`` (a ``UsageError`` naming the option)."""
+    if value < minimum:
+        raise UsageError(f"{option} must be at least {minimum}, got {value}")
 
 
-def cmd_info(args) -> int:
+def cmd_info(args: argparse.Namespace) -> int:
     model = load_model(args.model)
     if args.json:
         print(model.to_json())
@@ -62,15 +72,11 @@ def cmd_info(args) -> int:
     return 0
 
 
-def _progress(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
-
-
-def cmd_generate(args) -> int:
+def cmd_generate(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     model = load_model(args.model)
     out = out_dir("generated", args.out)
-    files = emit(model, out, progress=None if args.quiet else (lambda f: _progress(f"  emitting {f}")))
+    files = emit(model, out, progress=None if args.quiet else (lambda f: progress(f"  emitting {f}")))
     dt = time.perf_counter() - t0
     counts = instruction_counts(model)
     size = sum(f.stat().st_size for f in files)
@@ -79,125 +85,158 @@ def cmd_generate(args) -> int:
     return 0
 
 
-def cmd_build(args) -> int:
+def cmd_build(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
-    try:
-        exe = build(sanitize=args.sanitize, generated=args.generated, quiet=not args.verbose)
-    except BuildError as e:
-        return _fail(str(e))
+    exe = build(sanitize=args.sanitize, generated=args.generated, quiet=not args.verbose)
     print(f"built {exe.parent}: {exe.name}, libsct_shared.so, teleop_loop ({time.perf_counter() - t0:.1f} s)")
     return 0
 
 
-def cmd_compare(args) -> int:
-    if args.samples < 1:
-        return _fail("--samples must be at least 1")
+def cmd_compare(args: argparse.Namespace) -> int:
+    at_least("--samples", args.samples, 1)
     model = load_model(args.model)
     generated = check_generated(model, args.generated)
-    try:
-        exe = ensure_built(sanitize=args.sanitize, generated=generated)
-    except BuildError as e:
-        return _fail(str(e))
+    exe = ensure_built(sanitize=args.sanitize, generated=generated)
     precisions = ["double", "float"] if args.precision == "both" else [args.precision]
     ok = main_compare(model, exe, args.samples, precisions, seed=args.seed, quiet=args.quiet)
     return 0 if ok else 1
 
 
-def cmd_all(args) -> int:
+def cmd_all(args: argparse.Namespace) -> int:
     """The main job: regenerate into ./out/generated (and say whether it equals the shipped
-    generated/), build, compare both precisions, then the plugins' steps (reproduce)."""
+    generated/), build, compare both precisions, then the steps of the command modules that define
+    ``main_job_step`` (reproduce)."""
 
+    at_least("--samples", args.samples, 1)
     ns = argparse.Namespace
     gen = str(out_dir("generated"))
 
-    def same_as_shipped(_):
+    def same_as_shipped() -> int:
         same = tree_digest(gen) == tree_digest(SHIPPED_GENERATED)
         print(f"{gen} {'is identical to' if same else 'DIFFERS from'} the shipped {SHIPPED_GENERATED}")
         return 0
 
-    steps = [
-        ("generate", cmd_generate, ns(model=None, out=gen, quiet=True)),
-        ("generate (check)", same_as_shipped, None),
-        ("build", cmd_build, ns(sanitize=False, generated=gen, verbose=False)),
-        ("compare", cmd_compare, ns(model=None, generated=gen, samples=args.samples, precision="both",
-                                    sanitize=False, seed=0, quiet=False)),
+    steps: list[tuple[str, Callable[[], int]]] = [
+        ("generate", lambda: cmd_generate(ns(model=None, out=gen, quiet=True))),
+        ("generate (check)", same_as_shipped),
+        ("build", lambda: cmd_build(ns(sanitize=False, generated=gen, verbose=False))),
+        ("compare", lambda: cmd_compare(ns(model=None, generated=gen, samples=args.samples, precision="both",
+                                           sanitize=False, seed=0, quiet=False))),
     ]
-    for mod in _plugins():
-        if hasattr(mod, "main_job_step"):
-            steps.append((mod.__name__.split(".")[-1], lambda a, m=mod: m.main_job_step(), None))
-    for name, fn, a in steps:
-        _progress(f"== sc-teleop {name}")
-        rc = fn(a)
+    for c in COMMANDS:
+        if c.module != __name__ and hasattr(mod := c.load(), "main_job_step"):
+            steps.append((c.name, mod.main_job_step))
+    for name, step in steps:
+        progress(f"== sc-teleop {name}")
+        rc = step()
         if rc != 0:
             return rc
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sc-teleop", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True)
+def register_info(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--model", default=None, help=MODEL_HELP)
+    p.add_argument("--json", action="store_true", help="print the parsed model in SpaceDyn notation as JSON")
+    p.set_defaults(func=cmd_info)
 
-    info = sub.add_parser("info", help="summarize a model file")
-    info.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml)")
-    info.add_argument("--json", action="store_true", help="print the parsed model in SpaceDyn notation as JSON")
-    info.set_defaults(func=cmd_info)
 
-    gen = sub.add_parser("generate", help="emit C (double and float) for a model")
-    gen.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml)")
-    gen.add_argument("--out", default=None, help="output folder (default: ./out/generated)")
-    gen.add_argument("--quiet", action="store_true")
-    gen.set_defaults(func=cmd_generate)
+def register_generate(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--model", default=None, help=MODEL_HELP)
+    p.add_argument("--out", default=None, help="output folder (default: ./out/generated); new, empty or an earlier "
+                   "generation (its manifest lists what may be replaced)")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_generate)
 
-    bld = sub.add_parser("build", help="build the harness and the generated library (CMake)")
-    bld.add_argument("--sanitize", action="store_true", help="build with -fsanitize=address,undefined")
-    bld.add_argument("--generated", default=None, help="generated folder (default: the shipped generated/)")
-    bld.add_argument("--verbose", action="store_true")
-    bld.set_defaults(func=cmd_build)
 
-    cmp_ = sub.add_parser("compare", help="C vs CasADi vs numpy reference: error table")
-    cmp_.add_argument("--samples", type=int, default=2000, help="random configurations (plus 10%% near-singular)")
-    cmp_.add_argument("--precision", choices=["double", "float", "both"], default="double")
-    cmp_.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml)")
-    cmp_.add_argument("--generated", default=None, help="folder generated for --model")
-    cmp_.add_argument("--sanitize", action="store_true", help="use the ASan/UBSan build of the harness")
-    cmp_.add_argument("--seed", type=int, default=0)
-    cmp_.add_argument("--quiet", action="store_true", help="no progress messages")
-    cmp_.set_defaults(func=cmd_compare)
+def register_build(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--sanitize", action="store_true", help="build with -fsanitize=address,undefined")
+    p.add_argument("--generated", default=None, help="generated folder (default: the shipped generated/)")
+    p.add_argument("--verbose", action="store_true")
+    p.set_defaults(func=cmd_build)
 
-    al = sub.add_parser("all", help="the main job: generate, build, compare, reproduce")
-    al.add_argument("--samples", type=int, default=2000)
-    al.set_defaults(func=cmd_all)
 
-    for mod in _plugins():
-        mod.register(sub)
+def register_compare(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--samples", type=int, default=2000, help="random configurations (plus 10%% near-singular)")
+    p.add_argument("--precision", choices=["double", "float", "both"], default="double")
+    p.add_argument("--model", default=None, help=MODEL_HELP)
+    p.add_argument("--generated", default=None, help="folder generated for --model")
+    p.add_argument("--sanitize", action="store_true", help="use the ASan/UBSan build of the harness")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
+    p.set_defaults(func=cmd_compare)
+
+
+def register_all(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--samples", type=int, default=2000)
+    p.set_defaults(func=cmd_all)
+
+
+@dataclass(frozen=True)
+class Command:
+    """One subcommand: ``module.<register>(parser)`` adds its options and sets ``func``, the
+    function it runs; a module may also define ``main_job_step() -> int``, a step of
+    ``sc-teleop all`` after compare."""
+
+    name: str
+    module: str
+    help: str
+    register: str = "register"
+
+    def load(self) -> ModuleType:
+        return importlib.import_module(self.module)
+
+    def add_to(self, subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+        p = subparsers.add_parser(self.name, help=self.help, description=self.help)
+        getattr(self.load(), self.register)(p)
+
+
+_H = "sc_teleop.harness"
+#: every command, once: name, module, help (the order of ``sc-teleop --help``)
+COMMANDS = (
+    Command("info", __name__, "summarize a model file", "register_info"),
+    Command("generate", __name__, "emit C (double and float) for a model", "register_generate"),
+    Command("build", __name__, "build the harness and the generated library (CMake)", "register_build"),
+    Command("compare", __name__, "C vs CasADi vs numpy reference: error table", "register_compare"),
+    Command("all", __name__, "the main job: generate, build, compare, reproduce", "register_all"),
+    Command("reproduce", f"{_H}.paper.reproduce", "the paper's runs, Figures 1-6 and the claims table"),
+    Command("runs", f"{_H}.paper.runs", "reproduce-style runs of pinv, sc_pinv, sc_nullspace for any model"),
+    Command("identify", f"{_H}.paper.identify", "search the paper's missing model data against phi2 (claim C7)"),
+    Command("embedded", f"{_H}.targets.embedded", "Cortex-M4F build table; armhf-under-qemu equivalence"),
+    Command("targets", f"{_H}.targets.matrix", "every flight target bit for bit against x86-64: the matrix"),
+    Command("bench", f"{_H}.bench.benchmark", "time the generated C against CasADi, numpy and Pinocchio + Eigen"),
+    Command("robustness", f"{_H}.checks.robustness", "bounded SC output, no NaN/Inf, parser fuzz"),
+    Command("float-accuracy", f"{_H}.checks.float_accuracy",
+            "float vs double C of sc_pinv, sc_nullspace, binned by det(A) and c^T c"),
+    Command("import-urdf", f"{_H}.import_urdf", "a serial arm in URDF -> TOML model on a free-flying base"),
+    Command("console", f"{_H}.console.build", "the operator console: teleoperate the free-flyer in the browser"),
+)
+BY_NAME = {c.name: c for c in COMMANDS}
+
+
+def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentParser:
+    """The parser with every command listed; the options of ``commands`` (default: all)
+    added, which imports their modules, the others listed by their help only."""
+    full = set(BY_NAME) if commands is None else set(commands)
+    p = argparse.ArgumentParser(prog="sc-teleop", description=(__doc__ or "").splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for c in COMMANDS:
+        if c.name in full:
+            c.add_to(sub)
+        else:
+            sub.add_parser(c.name, help=c.help)
     return p
 
 
-#: Modules that add subcommands: each has register(subparsers); a module may also define
-#: main_job_step() -> int, run by `sc-teleop all` after compare.
-PLUGINS = ("sc_teleop.harness.paper.reproduce", "sc_teleop.harness.paper.runs", "sc_teleop.harness.paper.identify",
-           "sc_teleop.harness.targets.embedded", "sc_teleop.harness.targets.matrix", "sc_teleop.harness.bench.benchmark",
-           "sc_teleop.harness.checks.robustness", "sc_teleop.harness.checks.float_accuracy", "sc_teleop.harness.import_urdf",
-           "sc_teleop.harness.console.build")
-
-
-def _plugins():
-    mods = []
-    for name in PLUGINS:
-        try:
-            mods.append(importlib.import_module(name))
-        except ModuleNotFoundError as e:
-            if e.name != name:
-                raise
-    return mods
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # the command is the first word (the top level has no option but --help)
+    named = [argv[0]] if argv and argv[0] in BY_NAME else []
+    args = build_parser(named).parse_args(argv)
     try:
-        return args.func(args)
-    except (UsageError, GeneratedMismatch) as e:
-        return _fail(str(e))
+        return int(args.func(args))
+    except UsageError as e:
+        print(f"sc-teleop: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
     except BrokenPipeError:  # e.g. `sc-teleop info --json | head`
         sys.stderr.close()
         return 0

@@ -3,16 +3,19 @@ base (symbolic/urdf.py does the conversion; this is the command and its checks).
 
 from __future__ import annotations
 
+import argparse
 import math
 import shlex
+from collections.abc import Iterable
 from pathlib import Path
 
+from sc_teleop.harness.paths import check_file, write_atomic
 from sc_teleop.symbolic.fields import ModelError, Reader
 from sc_teleop.symbolic.model import load_model
 from sc_teleop.symbolic.urdf import import_urdf, to_toml
 
 
-def _cli_numbers(values, option: str) -> list[float]:
+def _cli_numbers(values: Iterable[str], option: str) -> list[float]:
     out = []
     for v in values:
         try:
@@ -25,7 +28,7 @@ def _cli_numbers(values, option: str) -> list[float]:
     return out
 
 
-def command_line(args) -> str:
+def command_line(args: argparse.Namespace) -> str:
     """The canonical command of ``args`` (written into the TOML; independent of how the
     program was started)."""
     argv = ["sc-teleop", "import-urdf", args.urdf, "--base-mass", args.base_mass, "--base-inertia", *args.base_inertia]
@@ -41,7 +44,7 @@ def command_line(args) -> str:
     return shlex.join(argv)
 
 
-def cmd_import_urdf(args) -> int:
+def cmd_import_urdf(args: argparse.Namespace) -> int:
     opts = "sc-teleop import-urdf"
     (m0,) = _cli_numbers([args.base_mass], "--base-mass")
     I0 = _cli_numbers(args.base_inertia, "--base-inertia")
@@ -53,22 +56,18 @@ def cmd_import_urdf(args) -> int:
         raise ModelError(opts, "--name", "expected a non-empty name")
     if args.name is not None and not all(c.isalnum() or c in "_-." for c in args.name):
         raise ModelError(opts, "--name", f"use letters, digits, '_', '-', '.' only, got {args.name!r}")
+    out = check_file(args.out)                 # before the conversion
     imp = import_urdf(args.urdf, base_mass=m0, base_inertia=I0, mount=mount, tip=args.tip,
                       freeze=args.freeze, name=args.name, opt_path=opts)
     text = to_toml(imp, command_line(args))
-    out = Path(args.out)
-    try:
-        out.write_text(text, encoding="utf-8")
-    except OSError as e:
-        raise ModelError(out, "(file)", f"cannot write: {e.strerror or e}") from None
+    write_atomic(out, text)
     model = load_model(out)                  # self-check: the file reads back
     print(f"wrote {out}: model '{model.name}', n = {model.n} joints ({', '.join(imp.joint_names)}), "
           f"tip {imp.tip}, m0 = {model.m0:.12g} kg, total mass {model.total_mass:.12g} kg")
     return 0
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("import-urdf", help="a serial arm in URDF -> TOML model on a free-flying base")
+def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("urdf", help="URDF file of the arm")
     p.add_argument("--base-mass", required=True, metavar="KG", help="satellite mass [kg]")
     p.add_argument("--base-inertia", required=True, nargs=3, metavar=("IXX", "IYY", "IZZ"),

@@ -11,20 +11,29 @@ installed wheel look the same):
 Written, never into the package:
 
 * ``out_dir(sub)``: command outputs, ``./out/<sub>`` of the current folder unless the user
-  names a folder;
+  names a folder; ``output_folder`` and ``output_file`` check (before a command's long
+  work) that it can be written, ``write_atomic`` writes a file (codegen.files): a path that
+  cannot be written is a one-line ``UsageError``;
 * ``cache_dir(kind)``: build folders, under ``$SC_TELEOP_CACHE`` (default
   ``$XDG_CACHE_HOME/sc-teleop``, else ``~/.cache/sc-teleop``), one folder per build keyed
   by the hash of what it is built from, so a build is reused until its sources change;
-  ``prune`` keeps the newest few of each kind.
+  ``prune`` keeps the newest few of each kind. ``cached_build`` makes a build folder once
+  however many processes ask for it at the same time (a lock file beside the folder, taken
+  while building), and marks it in use by this process (a second lock file, held until the
+  process ends) so that ``prune`` in another process leaves it.
 """
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import os
 import shutil
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
+
+from sc_teleop.codegen.files import check_file, make_folder, write_atomic
 
 PACKAGE = Path(str(resources.files("sc_teleop"))).resolve()
 SHIPPED_GENERATED = PACKAGE / "generated"
@@ -38,9 +47,29 @@ CACHE_ENV = "SC_TELEOP_CACHE"
 CACHE_KEEP = 6
 
 
+__all__ = ["BENCH_SOURCES", "CACHE_ENV", "CACHE_KEEP", "CONSOLE_SOURCES", "C_SOURCES", "PACKAGE", "SHIPPED_GENERATED",
+           "cache_dir", "cache_root", "cached_build", "check_file", "make_folder", "out_dir", "output_file", "output_folder", "prune", "report_path",
+           "tree_hash", "write_atomic"]
+
+#: the file a completed build leaves in its folder (cached_build)
+BUILT_STAMP = ".sc-teleop-built"
+
+
 def out_dir(sub: str, given: str | Path | None = None) -> Path:
     """``given`` if the user named a folder, else ``./out/<sub>`` of the current folder."""
     return Path(given) if given is not None else Path.cwd() / "out" / sub
+
+
+def output_folder(sub: str, given: str | Path | None = None) -> Path:
+    """``out_dir(sub, given)``, created and checked to be a folder this process can write
+    (a ``UsageError`` naming it otherwise): a command calls it before its long work."""
+    return make_folder(out_dir(sub, given))
+
+
+def output_file(name: str, given: str | Path | None = None) -> Path:
+    """``report_path(name, given)``, checked to be a file that can be written (its folder
+    made): a command calls it before its long work, and writes it with ``write_atomic``."""
+    return check_file(report_path(name, given))
 
 
 def cache_root() -> Path:
@@ -69,14 +98,78 @@ def cache_dir(kind: str, key: str) -> Path:
     return cache_root() / kind / key[:16]
 
 
+def _lock_file(folder: Path, role: str) -> Path:
+    """The lock file of ``role`` ("build" or "use") beside ``folder``."""
+    return folder.parent / f"{folder.name}.{role}.lock"
+
+
+def _lock(path: Path, op: int) -> int:
+    """An open descriptor of ``path`` holding the flock ``op``. A lock file that ``prune``
+    removed while this process waited for it is opened anew (same inode, or retry)."""
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(fd, op)
+        except BaseException:
+            os.close(fd)
+            raise
+        try:
+            if os.fstat(fd).st_ino == os.stat(path).st_ino:
+                return fd
+        except FileNotFoundError:
+            pass
+        os.close(fd)
+
+
+#: the "use" locks this process holds (folder -> descriptor), until it ends
+_IN_USE: dict[Path, int] = {}
+
+
+def _hold_in_use(folder: Path) -> None:
+    if folder not in _IN_USE:
+        _IN_USE[folder] = _lock(_lock_file(folder, "use"), fcntl.LOCK_SH)
+
+
+def cached_build(folder: Path, make: Callable[[], None], force: bool = False) -> Path:
+    """``folder``, made by ``make()`` unless an earlier ``make`` completed in it (``force``:
+    always). Concurrent callers in any number of processes: one makes it, the others wait
+    for it and reuse it. The folder is in use by this process from here until it ends:
+    ``prune`` leaves it. A ``make`` that raises leaves the folder to be made again."""
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    _hold_in_use(folder)
+    stamp = folder / BUILT_STAMP
+    if force or not stamp.exists():
+        fd = _lock(_lock_file(folder, "build"), fcntl.LOCK_EX)
+        try:
+            if force or not stamp.exists():
+                stamp.unlink(missing_ok=True)
+                make()
+                stamp.touch()
+        finally:
+            os.close(fd)
+    os.utime(folder)          # most recently used, for prune
+    return folder
+
+
 def prune(kind: str, keep: int = CACHE_KEEP) -> None:
-    """Remove all but the ``keep`` most recently used build folders of ``kind``."""
+    """Remove all but the ``keep`` most recently used build folders of ``kind``; a folder
+    that a process is building or using (``cached_build``) is left."""
     base = cache_root() / kind
     if not base.is_dir():
         return
     dirs = sorted((d for d in base.iterdir() if d.is_dir()), key=lambda d: d.stat().st_mtime, reverse=True)
     for d in dirs[keep:]:
-        shutil.rmtree(d, ignore_errors=True)
+        use = _lock_file(d, "use")
+        try:
+            fd = _lock(use, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            continue
+        try:
+            shutil.rmtree(d, ignore_errors=True)
+            _lock_file(d, "build").unlink(missing_ok=True)
+            use.unlink(missing_ok=True)
+        finally:
+            os.close(fd)
 
 
 def report_path(name: str, given: str | Path | None = None) -> Path:

@@ -40,6 +40,7 @@ iterations, the Pinocchio baseline with native flags only); it writes a report o
 
 from __future__ import annotations
 
+import argparse
 import datetime as _dt
 import gc
 import os
@@ -65,8 +66,10 @@ from sc_teleop.harness.compare import TOL_REF
 from sc_teleop.harness.configs import random_phi, random_quat
 from sc_teleop.harness.paths import BENCH_SOURCES as BENCH_SRC
 from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
-from sc_teleop.harness.paths import cache_root, report_path
+from sc_teleop.harness.paths import cache_root, output_file, write_atomic
+from sc_teleop.harness.progress import progress
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.errors import UsageError
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import LAW_PARAM, NULLSPACE_JOINTS, has_nullspace
 
@@ -746,18 +749,16 @@ def render_report(res: Results, table: str) -> str:
 # --------------------------------------------------------------------------- CLI
 
 
-def cmd_bench(args) -> int:
+def cmd_bench(args: argparse.Namespace) -> int:
     if args.repeats is not None and args.repeats < 1:
-        print("sc-teleop: error: --repeats must be at least 1", file=sys.stderr)
-        return 2
-    check_generated(load_model(args.model), args.generated)
+        raise UsageError("--repeats must be at least 1")
+    model = load_model(args.model)
+    check_generated(model, args.generated)
+    name = "bench.md" if args.model is None else f"bench_{model.name}.md"
+    out = output_file(name, args.out) if args.out or not args.quick else None    # before the timings
     t0 = time.perf_counter()
-
-    def progress(msg):
-        print(f"  {msg}", file=sys.stderr, flush=True)
-
     try:
-        res = run_bench(args.repeats, args.quick, seed=args.seed, progress=progress,
+        res = run_bench(args.repeats, args.quick, seed=args.seed, progress=lambda m: progress(f"  {m}"),
                         model_file=args.model, generated=args.generated, eigen=args.eigen)
     except BenchError as e:
         print(f"sc-teleop: bench: {e}", file=sys.stderr)
@@ -773,17 +774,13 @@ def cmd_bench(args) -> int:
         print(f"check: {c}")
     for n in res.notes:
         print(f"note: {n}")
-    name = "bench.md" if args.model is None else f"bench_{res.model_name}.md"
-    out = report_path(name, args.out) if args.out or not args.quick else None
     if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(render_report(res, table))
+        write_atomic(out, render_report(res, table))
         print(f"wrote {out} ({time.perf_counter() - t0:.0f} s)")
     return 0
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("bench", help="time the generated C against CasADi, numpy and Pinocchio + Eigen")
+def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--repeats", type=int, default=None,
                    help=f"timed repeats per measurement (default {REPEATS}, quick {REPEATS_QUICK})")
     p.add_argument("--quick", action="store_true",

@@ -24,6 +24,7 @@ singularity, so an error relative to phidot's own size is the meaningful measure
 
 from __future__ import annotations
 
+import argparse
 import ctypes
 import subprocess
 import sys
@@ -40,9 +41,11 @@ from sc_teleop.codegen.spec import Status
 from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.compare import api_normalized
 from sc_teleop.harness.configs import AlgorithmicSearch, SingularSearch, random_phi, random_quat
-from sc_teleop.harness.paths import report_path
+from sc_teleop.harness.paths import output_file, write_atomic
+from sc_teleop.harness.progress import reporter
 from sc_teleop.symbolic import closed_forms as cf
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.errors import UsageError
 from sc_teleop.symbolic.functions import LAW_REFLECTIONS, SX_OPS, Builder
 from sc_teleop.symbolic.kinematics import point_jacobians, skew
 from sc_teleop.symbolic.laws import LAW_PARAM, SC_LAWS, has_nullspace
@@ -456,12 +459,12 @@ def render(res: Result, argv: list[str], elapsed: float, diag: tuple | None = No
     return "\n".join(out)
 
 
-def cmd_float_accuracy(args) -> int:
+def cmd_float_accuracy(args: argparse.Namespace) -> int:
     if args.per_bin < 1:
-        print("sc-teleop: error: --per-bin must be at least 1", file=sys.stderr)
-        return 2
+        raise UsageError("--per-bin must be at least 1")
+    path = None if args.report is None else output_file(REPORT_NAME, args.report or None)   # before the runs
     t0 = time.perf_counter()
-    progress = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+    progress = reporter(args.quiet)
     res = run(args.per_bin, args.seed, progress)
     diag = None
     if args.diagnose:
@@ -471,16 +474,13 @@ def cmd_float_accuracy(args) -> int:
     argv += (["--diagnose"] if args.diagnose else []) + (["--report"] if args.report is not None else [])
     text = render(res, argv, time.perf_counter() - t0, diag)
     print(text)
-    if args.report is not None:
-        path = report_path(REPORT_NAME, args.report or None)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(text)
+    if path is not None:
+        write_atomic(path, text)
         print(f"wrote {path}", file=sys.stderr)
     return 0 if all(r[-1] for r in res.check()) else 1
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("float-accuracy", help="float vs double C of sc_pinv, sc_nullspace, binned by det(A) and c^T c")
+def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--per-bin", type=int, default=200, help="configurations per bin (default 200)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--report", nargs="?", const="", default=None, metavar="FILE",

@@ -34,12 +34,12 @@
 
 from __future__ import annotations
 
+import argparse
 import math
 import os
 import re
 import shutil
 import subprocess
-import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -49,22 +49,19 @@ import casadi as ca
 import numpy as np
 
 from sc_teleop.codegen.spec import QUAT_TOL, Status
-from sc_teleop.harness.build import BuildError, ensure_built
+from sc_teleop.harness.build import ensure_built
 from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.configs import AlgorithmicSearch, SingularSearch, random_phi
-from sc_teleop.harness.paper.simulate import SimulationError
-from sc_teleop.harness.paths import C_SOURCES, cache_root, report_path
+from sc_teleop.harness.paths import C_SOURCES, cache_root, output_file
+from sc_teleop.harness.progress import reporter
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.errors import UsageError
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.kinematics import rot_x, rot_y
 from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, SC_LAWS
 
 REPORT_NAME = "robustness.md"
 IDENT = (1.0, 0.0, 0.0, 0.0)
-
-
-def _progress(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
 
 
 # ============================================================================ the C through the Python API
@@ -851,19 +848,15 @@ class CLibModelName:
     name = "rrc7"
 
 
-def cmd_robustness(args) -> int:
+def cmd_robustness(args: argparse.Namespace) -> int:
     if args.samples < 1000 or args.c_samples < 1:
-        print("sc-teleop: error: --samples must be at least 1000 and --c-samples at least 1", file=sys.stderr)
-        return 2
-    progress = None if args.quiet else _progress
+        raise UsageError("--samples must be at least 1000 and --c-samples at least 1")
+    path = None if args.report is None else output_file(REPORT_NAME, args.report or None)   # before the search
+    progress = reporter(args.quiet)
     t0 = time.perf_counter()
-    try:
-        ensure_built()
-        asan = ensure_built(sanitize=True)
-        lib = CLib()
-    except (BuildError, SimulationError) as e:
-        print(f"sc-teleop: error: {e}", file=sys.stderr)
-        return 2
+    ensure_built()
+    asan = ensure_built(sanitize=True)
+    lib = CLib()
     CLibModelName.name = lib.model.name
     res = search_bound(args.samples, args.c_samples, args.seed, starts=args.starts, max_iter=args.max_iter,
                        lib=lib, progress=progress)
@@ -891,16 +884,13 @@ def cmd_robustness(args) -> int:
     print(f"NUL-byte line handled correctly: {nul['correct']} (sanitizer report: {nul['sanitizer']})")
     lf = run_libfuzzer(args.libfuzzer)
     print(f"libFuzzer: {lf}")
-    if args.report is not None:
-        path = report_path(REPORT_NAME, args.report or None)
-        path.parent.mkdir(parents=True, exist_ok=True)
+    if path is not None:
         write_report(path, res, checks, qp, fz, nul, time.perf_counter() - t0, lf)
         print(f"wrote {path}")
     return 0 if (n_fail == 0 and not qp and not fz.problems) else 1
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("robustness", help="bounded SC output, no NaN/Inf, parser fuzz")
+def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--samples", type=int, default=1_000_000, help="random configurations screened (default 1e6)")
     p.add_argument("--c-samples", type=int, default=100_000,
                    help="of those, evaluated through the C in both precisions (default 1e5)")

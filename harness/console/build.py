@@ -20,6 +20,7 @@ copied into the output folder with three written files:
 
 from __future__ import annotations
 
+import argparse
 import base64
 import functools
 import http.server
@@ -27,7 +28,6 @@ import json
 import math
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -36,8 +36,9 @@ from sc_teleop.harness.build import check_generated
 from sc_teleop.harness.paper.claims import paper_runs
 from sc_teleop.harness.paper.runs import PINV_STEP, SC_NULLSPACE_STEP, experiment
 from sc_teleop.harness.paper.simulate import DEFAULT_DT, PHI1, PHI2
-from sc_teleop.harness.paths import C_SOURCES, CONSOLE_SOURCES, out_dir
+from sc_teleop.harness.paths import C_SOURCES, CONSOLE_SOURCES, output_folder
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.errors import UsageError
 from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, NULLSPACE_LAWS, SC_LAWS, has_nullspace
 from sc_teleop.symbolic.model import Model
 
@@ -167,33 +168,29 @@ def serve(folder: Path, port: int) -> None:
             pass
 
 
-def cmd_console(args) -> int:
+def cmd_console(args: argparse.Namespace) -> int:
+    if not 0 <= args.port <= 65535:
+        raise UsageError(f"--port must be 0..65535, got {args.port}")
     model = load_model(args.model)
     gen = check_generated(model, args.generated)
-    out = out_dir("console", args.out)
-    if not 0 <= args.port <= 65535:
-        print(f"sc-teleop: error: --port must be 0..65535, got {args.port}", file=sys.stderr)
-        return 2
+    out = output_folder("console", args.out)       # before the WebAssembly build
     try:
         index = build_console(model, gen, out)
     except (ConsoleError, OSError) as e:
-        print(f"sc-teleop: error: {e}", file=sys.stderr)
-        return 2
+        raise UsageError(str(e)) from None
     print(f"wrote {index} (open it in a browser; the folder works on its own)")
     if args.serve:
         try:
             serve(out, args.port)
         except OSError as e:
-            print(f"sc-teleop: error: cannot serve on 127.0.0.1:{args.port}: {e.strerror or e}", file=sys.stderr)
-            return 2
+            raise UsageError(f"cannot serve on 127.0.0.1:{args.port}: {e.strerror or e}") from None
     return 0
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("console", help="the operator console: teleoperate the free-flyer in the browser",
-                              description="Build a static page (HTML, JS, the generated C as WebAssembly) that "
-                              "simulates the zero-momentum free-flyer in real time under the chosen law, driven by "
-                              "keyboard, gamepad or on-screen controls; optionally serve it on 127.0.0.1.")
+def register(p: argparse.ArgumentParser) -> None:
+    p.description = ("Build a static page (HTML, JS, the generated C as WebAssembly) that simulates the "
+                     "zero-momentum free-flyer in real time under the chosen law, driven by keyboard, gamepad or "
+                     "on-screen controls; optionally serve it on 127.0.0.1.")
     p.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml)")
     p.add_argument("--generated", default=None, help="folder generated for --model (default: the shipped generated/)")
     p.add_argument("--out", default=None, help="output folder (default: ./out/console)")

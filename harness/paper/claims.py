@@ -325,15 +325,27 @@ def all_quantities(claims: list[Claim]) -> dict[str, Quantity]:
     return out
 
 
+def failing(claim: Claim) -> list[Quantity]:
+    """The sub-checks of ``claim`` that fail, in the claim's order."""
+    return [q for q in claim.quantities if not q.ok]
+
+
 def table(claims: list[Claim]) -> str:
-    """The claims table as plain text (what `sc-teleop reproduce` prints)."""
+    """The claims table as plain text (what `sc-teleop reproduce` prints): a claim's first
+    line shows the sub-check that decides its verdict (for a failing claim, its first
+    failing one, with its value and bound), then the claim's other sub-checks; after the
+    table, one line per failing claim names every sub-check that fails."""
     lines = [f"{'claim':<6} {'reading':<9} {'verdict':<7}  measured (bound)", "-" * 100]
     for c in claims:
-        first = True
-        for q in c.quantities:
-            head = f"{c.id:<6} {c.variant:<9} {c.verdict:<7}" if first else " " * 24
+        bad = failing(c)
+        shown = bad + [q for q in c.quantities if q.ok]
+        for k, q in enumerate(shown):
+            head = f"{c.id:<6} {c.variant:<9} {c.verdict:<7}" if k == 0 else " " * 24
             lines.append(f"{head}  {q.text()}{'' if q.ok else '   <- fails'}")
-            first = False
         for q in c.info:
             lines.append(f"{'':<24}  {q.name} = {q.value:.4g}{(' ' + q.unit) if q.unit else ''}")
+    fails = [c for c in claims if not c.holds]
+    if fails:
+        lines += ["", f"{len(fails)} of {len(claims)} claims fail:"]
+        lines += [f"  {c.id} {c.variant} FAILS: " + "; ".join(q.text() for q in failing(c)) for c in fails]
     return "\n".join(lines)

@@ -29,6 +29,7 @@ the early-peak ratio of C3 is reported for every finalist.
 
 from __future__ import annotations
 
+import argparse
 import itertools
 import math
 import multiprocessing as mp
@@ -42,7 +43,10 @@ import numpy as np
 
 from sc_teleop.harness import reference as ref
 from sc_teleop.harness.paper.simulate import EPS_PAPER, PHI1, PHI2, S_PAPER, quat_rate, wrap
+from sc_teleop.harness.paths import check_file, write_atomic
+from sc_teleop.harness.progress import reporter
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.errors import UsageError
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.kinematics import rot_z, rpy
 
@@ -347,36 +351,30 @@ def report(res: dict, base_name: str) -> str:
     return "\n".join(lines)
 
 
-def cmd_identify(args) -> int:
+def cmd_identify(args: argparse.Namespace) -> int:
     base = load_model(args.model)
     signs = None
     if args.signs:
-        try:
-            signs = [tuple(1 if ch == "+" else -1 for ch in pat) for pat in args.signs.split(",")]
-            if any(len(s) != base.n - 1 or not set(p) <= {"+", "-"} for s, p in zip(signs, args.signs.split(","), strict=True)):
-                raise ValueError
-        except ValueError:
-            print(f"sc-teleop: error: --signs: expected patterns of {base.n - 1} '+'/'-', comma-separated",
-                  file=sys.stderr)
-            return 2
+        patterns = args.signs.split(",")
+        if any(len(p) != base.n - 1 or not set(p) <= {"+", "-"} for p in patterns):
+            raise UsageError(f"--signs: expected patterns of {base.n - 1} '+'/'-', comma-separated")
+        signs = [tuple(1 if ch == "+" else -1 for ch in pat) for pat in patterns]
     if not (args.dt > 0 and args.horizon > 0 and args.top >= 1):
-        print("sc-teleop: error: --dt, --horizon must be positive and --top >= 1", file=sys.stderr)
-        return 2
-    prog = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+        raise UsageError("--dt, --horizon must be positive and --top >= 1")
+    out = None if args.out is None else check_file(args.out)     # before the search
+    prog = reporter(args.quiet)
     res = identify(base, qi1=args.qi1, dt=args.dt, horizon=args.horizon, top=args.top,
                    c0_lengths=tuple(args.c0_lengths), jobs=args.jobs, signs=signs,
                    yaw_offsets=tuple(args.yaw_offsets), prune=not args.no_prune, qi1_keep=args.qi1_keep,
                    refine_c0=not args.no_refine_c0, progress=prog)
     text = report(res, Path(base.path).name)
     print(text)
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text("```\n$ sc-teleop identify " + " ".join(sys.argv[2:]) + "\n" + text + "\n```\n")
+    if out is not None:
+        write_atomic(out, "```\n$ sc-teleop identify " + " ".join(sys.argv[2:]) + "\n" + text + "\n```\n")
     return 0
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("identify", help="search the paper's missing model data against phi2 (claim C7)")
+def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", default=None, help="base model (masses, cc; default models/rrc7.toml)")
     p.add_argument("--qi1", choices=["all", "model"], default="all",
                    help="Qi(:,1): all 24 axis-aligned rotations, or only the base model's")

@@ -11,26 +11,22 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 import time
 from pathlib import Path
 
-from sc_teleop.harness.build import BuildError
 from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.paper import claims as cl
 from sc_teleop.harness.paper import figures
 from sc_teleop.harness.paper.simulate import DEFAULT_DT, SimulationError, Trajectory, make_backend, simulate
-from sc_teleop.harness.paths import out_dir
+from sc_teleop.harness.paths import make_folder, output_folder, write_atomic
+from sc_teleop.harness.progress import reporter
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.errors import UsageError
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace
 
 OUT_SUB = "reproduce"
 REPORT = "reproduce.md"
-
-
-def _progress(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
 
 
 def simulate_all(model, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: float = cl.T_MAX,
@@ -155,19 +151,19 @@ def write_report(path: Path, model, backend: str, dt: float, t_max: float, runs:
     lines += ["Figures 3 and 4 with the unit null vector n/|n| (symbolic/MATH.md section 5):", ""]
     for k in (3, 4):
         lines += [f"![Figure {k}, unit null vector]({figs_rel}/figure{k}_unit.png)", ""]
-    path.write_text("\n".join(lines) + "\n")
+    write_atomic(path, "\n".join(lines) + "\n")
 
 
 def reproduce(out: Path, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: float = cl.T_MAX,
               model_path=None, csv: bool = True, quiet: bool = False) -> list[cl.Claim]:
 
-    progress = None if quiet else _progress
+    progress = reporter(quiet)
     t0 = time.perf_counter()
     model = load_model(model_path)
     if progress:
         progress(f"simulating the paper's runs ({backend}, dt = {dt:g} s, t <= {t_max:g} s)")
+    make_folder(out)
     runs, unit = simulate_all(model, backend, dt, t_max, progress)
-    out.mkdir(parents=True, exist_ok=True)
     if csv:
         (out / "runs").mkdir(exist_ok=True)
         for k, tr in list(runs.items()) + [(f"{k}_unit", v) for k, v in unit.items()]:
@@ -184,29 +180,24 @@ def reproduce(out: Path, backend: str = "casadi", dt: float = DEFAULT_DT, t_max:
     return claims
 
 
-def cmd_reproduce(args) -> int:
+def cmd_reproduce(args: argparse.Namespace) -> int:
     if not (args.dt > 0) or not (args.t_max > 0):
-        print("sc-teleop: error: --dt and --t-max must be positive", file=sys.stderr)
-        return 2
-
-    model = load_model(args.model)      # a ModelError becomes one line, exit 2, in codegen.cli
+        raise UsageError("--dt and --t-max must be positive")
+    model = load_model(args.model)
     if not has_nullspace(model.n):
-        print(f"sc-teleop: error: {model.path}: links: reproduce needs n = {NULLSPACE_JOINTS} joints (the paper's runs use the "
-              f"nullspace laws); model has n = {model.n}", file=sys.stderr)
-        return 2
-
+        raise UsageError(f"{model.path}: links: reproduce needs n = {NULLSPACE_JOINTS} joints (the paper's runs use "
+                         f"the nullspace laws); model has n = {model.n}")
+    out = output_folder(OUT_SUB, args.out)     # before the runs: a folder that cannot be written is one line
+    if args.backend == "c":
+        load_library(model=model)          # built first: a build error before the runs
     try:
-        if args.backend == "c":
-            load_library(model=model)          # built here, so that a build error is one line
-        reproduce(out_dir(OUT_SUB, args.out), args.backend, args.dt, args.t_max, args.model, not args.no_csv, args.quiet)
-    except (SimulationError, BuildError) as e:
-        print(f"sc-teleop: error: {e}", file=sys.stderr)
-        return 2
+        reproduce(out, args.backend, args.dt, args.t_max, args.model, not args.no_csv, args.quiet)
+    except SimulationError as e:
+        raise UsageError(str(e)) from None
     return 0
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("reproduce", help="the paper's runs, Figures 1-6 and the claims table")
+def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=None, help=f"output folder (default: ./out/{OUT_SUB}/)")
     p.add_argument("--backend", choices=["casadi", "c"], default="casadi",
                    help="CasADi Functions or the generated C in the loop (libsct_shared of the shipped generated/)")

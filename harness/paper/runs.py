@@ -33,15 +33,15 @@ The report (``--out DIR``/runs_<model>.md and a figure) lists the runs and R1-R4
 
 from __future__ import annotations
 
+import argparse
 import math
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from sc_teleop.harness.build import BuildError, check_generated
+from sc_teleop.harness.build import check_generated
 from sc_teleop.harness.clib import Library, load_library
 from sc_teleop.harness.paper.simulate import (
     DEFAULT_DT,
@@ -55,8 +55,10 @@ from sc_teleop.harness.paper.simulate import (
     make_backend,
     simulate,
 )
-from sc_teleop.harness.paths import out_dir
+from sc_teleop.harness.paths import make_folder, output_folder, write_atomic
+from sc_teleop.harness.progress import progress
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.errors import UsageError
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace
 
@@ -247,41 +249,32 @@ def figure(res: ModelRuns, path: Path) -> None:
     plt.close(fig)
 
 
-def cmd_runs(args) -> int:
+def cmd_runs(args: argparse.Namespace) -> int:
     model = load_model(args.model)
-    lib = None
     if args.generated is not None:
         check_generated(model, args.generated)      # before building: a mismatch is one line, exit 2
-        try:
-            lib = load_library(args.generated, model=model)
-        except BuildError as e:
-            print(f"sc-teleop: runs: {e}", file=sys.stderr)
-            return 2
+    out = None if args.no_report else output_folder("reports", args.out)   # before the build and the runs
+    lib = None if args.generated is None else load_library(args.generated, model=model)
     phi0 = None if args.phi0 is None else np.array(args.phi0, float)
     t0 = time.perf_counter()
     try:
-        res = run_model(model, phi0, lib, t_max=args.t_max,
-                        progress=lambda m: print(m, file=sys.stderr, flush=True))
+        res = run_model(model, phi0, lib, t_max=args.t_max, progress=progress)
     except SimulationError as e:
-        print(f"sc-teleop: runs: {e}", file=sys.stderr)
-        return 2
+        raise UsageError(str(e)) from None
     command = "sc-teleop runs" + (f" --model {args.model}" if args.model else "") + \
         (f" --generated {args.generated}" if args.generated else "")
     text = render(res, command)
     print(text)
-    if not args.no_report:
-        out = out_dir("reports", args.out)
-        out.mkdir(parents=True, exist_ok=True)
+    if out is not None:
         stem = model.name
-        (out / f"runs_{stem}.md").write_text(text.replace("\n\n| law", f"\n\n![runs](figures/runs_{stem}.png)\n\n| law", 1))
-        (out / "figures").mkdir(exist_ok=True)
-        figure(res, out / "figures" / f"runs_{stem}.png")
+        write_atomic(out / f"runs_{stem}.md",
+                     text.replace("\n\n| law", f"\n\n![runs](figures/runs_{stem}.png)\n\n| law", 1))
+        figure(res, make_folder(out / "figures") / f"runs_{stem}.png")
         print(f"wrote {out / f'runs_{stem}.md'} ({time.perf_counter() - t0:.0f} s)")
     return 0 if res.ok else 1
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("runs", help="reproduce-style runs of pinv, sc_pinv, sc_nullspace for any model")
+def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml)")
     p.add_argument("--generated", default=None,
                    help="the model's generated folder, built by `sc-teleop build --generated DIR`: also run "

@@ -17,6 +17,7 @@ Every number is computed from whatever ``generated/`` holds.
 
 from __future__ import annotations
 
+import argparse
 import subprocess
 import sys
 import time
@@ -27,10 +28,12 @@ import numpy as np
 
 from sc_teleop.codegen.emit import FunctionSpec
 from sc_teleop.harness import compare as hc
-from sc_teleop.harness.build import BuildError, check_generated, ensure_built
-from sc_teleop.harness.paths import report_path
+from sc_teleop.harness.build import check_generated, ensure_built
+from sc_teleop.harness.paths import output_file, write_atomic
+from sc_teleop.harness.progress import reporter
 from sc_teleop.harness.targets import cross
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.errors import UsageError
 
 REPORT_NAME = "embedded.md"
 #: the embedded targets for sc_nullspace (Cortex-M4F, -O2): instructions per call, stack bytes
@@ -262,19 +265,18 @@ def cross_table(rows: list[CrossRow], meta: dict) -> str:
 
 # --- the command ------------------------------------------------------------------------------------
 
-def run(args) -> int:
-    progress = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+def run(args: argparse.Namespace) -> int:
+    progress = reporter(args.quiet)
+    if args.samples < 1:
+        raise UsageError("--samples must be at least 1")
     model = load_model(args.model)
     gen = check_generated(model, args.generated)
+    path = None if args.report is None else output_file(REPORT_NAME, args.report or None)   # before the builds
     opts = list(cross.OPT_LEVELS) if args.opt == "both" else [f"-{args.opt}"]
-    if args.samples < 1:
-        print("sc-teleop: error: --samples must be at least 1", file=sys.stderr)
-        return 2
     try:
         rep = cross.build_m4(gen, opts, progress=progress)
     except cross.CrossError as e:
-        print(f"sc-teleop: error: {e}", file=sys.stderr)
-        return 2
+        raise UsageError(str(e)) from None
     target_text, targets_ok = m4_targets(rep)
     parts = [f"## Cortex-M4F (arm-none-eabi), float library from {gen.name}/", "", m4_tables(rep),
              m4_notes(rep), "", target_text, ""]
@@ -288,18 +290,15 @@ def run(args) -> int:
         try:
             rows, meta = cross_isa(gen if args.generated else None, args.samples, max(20, args.samples // 10),
                                    args.seed, progress, model=model)
-        except (cross.CrossError, BuildError) as e:
-            print(f"sc-teleop: error: {e}", file=sys.stderr)
-            return 2
+        except cross.CrossError as e:
+            raise UsageError(str(e)) from None
         parts += ["## Cross-ISA equivalence: arm-linux-gnueabihf under qemu-arm vs x86-64", "",
                   cross_table(rows, meta), ""]
         ok &= all(r.ok for r in rows)
     text = "\n".join(parts)
     print(text)
-    if args.report is not None:
-        path = report_path(REPORT_NAME, args.report or None)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text("# Embedded targets (written by `sc-teleop embedded --report`)\n\n"
+    if path is not None:
+        write_atomic(path, "# Embedded targets (written by `sc-teleop embedded --report`)\n\n"
                         "Regenerate with `sc-teleop embedded --report` after `sc-teleop generate`; every number "
                         "below is measured from generated/.\n\n" + text)
         if progress:
@@ -311,12 +310,10 @@ def run(args) -> int:
     return 0 if ok else 1
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("embedded", help="Cortex-M4F build table; armhf-under-qemu equivalence",
-                              description="Cross-compile the float library for Cortex-M4F and tabulate instructions, "
-                              "flash, stack and libm calls (fails on any double-precision helper or malloc/stdio); "
-                              "then run the harness built for arm-linux-gnueabihf under qemu-arm against the "
-                              "x86-64 build.")
+def register(p: argparse.ArgumentParser) -> None:
+    p.description = ("Cross-compile the float library for Cortex-M4F and tabulate instructions, flash, stack and "
+                     "libm calls (fails on any double-precision helper or malloc/stdio); then run the harness built "
+                     "for arm-linux-gnueabihf under qemu-arm against the x86-64 build.")
     p.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml); the qemu "
                                                    "comparison samples it")
     p.add_argument("--generated", default=None, help="folder generated for --model (default: the shipped generated/)")

@@ -14,13 +14,16 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 
-from sc_teleop.harness.build import BuildError, check_generated
-from sc_teleop.harness.paths import report_path
+from sc_teleop.harness.build import check_generated
+from sc_teleop.harness.paths import output_file, write_atomic
+from sc_teleop.harness.progress import reporter
 from sc_teleop.harness.targets import cross, firmware, isa, wasm
 from sc_teleop.harness.targets.result import TargetResult
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.errors import UsageError
 
 REPORT_NAME = "targets.md"
 #: the function whose executed instructions per call the matrix shows
@@ -155,30 +158,27 @@ def render(rows: list[TargetResult], command: str, samples: int, near: int, seed
     return "\n".join(head)
 
 
-def run_matrix(args, sources=ROW_SOURCES) -> int:
+def run_matrix(args: argparse.Namespace, sources: tuple[Callable[..., list[TargetResult]], ...] = ROW_SOURCES) -> int:
     """The command's body over the given row sources."""
     if args.samples < 1:
-        print("sc-teleop: error: --samples must be at least 1", file=sys.stderr)
-        return 2
-    progress = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+        raise UsageError("--samples must be at least 1")
+    progress = reporter(args.quiet)
     model = load_model(args.model)
     gen = check_generated(model, args.generated)
+    path = None if args.report is None else output_file(REPORT_NAME, args.report or None)   # before the builds
     near = near_count(args.samples)
     t0 = time.perf_counter()
     try:
         rows = collect(sources, generated=gen, model=model, samples=args.samples, near=near, seed=args.seed,
                        progress=progress)
-    except (cross.CrossError, BuildError) as e:
-        print(f"sc-teleop: error: {e}", file=sys.stderr)
-        return 2
+    except cross.CrossError as e:
+        raise UsageError(str(e)) from None
     command = "sc-teleop targets" + (f" --samples {args.samples}" if args.samples != 200 else "") \
         + (f" --seed {args.seed}" if args.seed else "") + " --report" + (f" {args.report}" if args.report else "")
     text = render(rows, command, args.samples, near, args.seed, time.perf_counter() - t0)
     print(text)
-    if args.report is not None:
-        path = report_path(REPORT_NAME, args.report or None)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(text)
+    if path is not None:
+        write_atomic(path, text)
         if progress:
             progress(f"wrote {path}")
     bad = failures(rows)
@@ -187,7 +187,7 @@ def run_matrix(args, sources=ROW_SOURCES) -> int:
     return 1 if bad else 0
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     return run_matrix(args)
 
 
@@ -202,12 +202,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress messages")
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("targets", help="every flight target bit for bit against x86-64: the matrix",
-                              description="Build the generated C for the bare-metal boards (qemu-system-arm) and the "
-                              "Linux ISAs (qemu-user: armhf, aarch64, riscv64, big-endian powerpc and sparc), and the console's "
-                              "WebAssembly module (node), run "
-                              "both precisions on the compare's input sets and compare with x86-64 bit for bit. "
-                              "Exit 1 when a target is not bit-identical or could not run.")
+def register(p: argparse.ArgumentParser) -> None:
+    p.description = ("Build the generated C for the bare-metal boards (qemu-system-arm) and the Linux ISAs "
+                     "(qemu-user: armhf, aarch64, riscv64, big-endian powerpc and sparc), and the console's "
+                     "WebAssembly module (node), run both precisions on the compare's input sets and compare with "
+                     "x86-64 bit for bit. Exit 1 when a target is not bit-identical or could not run.")
     add_arguments(p)
     p.set_defaults(func=run)

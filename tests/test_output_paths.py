@@ -1,0 +1,93 @@
+"""Every command that writes checks its output path before its long work: a folder or file
+that cannot be written (under /proc, a file where a folder is wanted, a folder where a file
+is wanted, a device) is one stderr line naming it and exit status 2, no traceback. The long
+work of each command is replaced by a function that fails the test if it is reached."""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+
+import pytest
+
+from sc_teleop.harness.cli import BY_NAME, main
+from sc_teleop.harness.paths import SHIPPED_GENERATED
+
+URDF = Path(__file__).resolve().parents[1] / "models" / "urdf" / "ur5_robot.urdf"
+
+#: command -> (argv before the output option, the output option, module and function of the
+#: work that must not start)
+FOLDER_OUTPUTS = {
+    "generate": ([], "--out", "sc_teleop.codegen.emit", "flat_functions"),
+    "reproduce": ([], "--out", "sc_teleop.harness.paper.reproduce", "simulate_all"),
+    "runs": ([], "--out", "sc_teleop.harness.paper.runs", "run_model"),
+    "console": ([], "--out", "sc_teleop.harness.console.build", "build_console"),
+}
+FILE_OUTPUTS = {
+    "identify": ([], "--out", "sc_teleop.harness.paper.identify", "identify"),
+    "embedded": ([], "--report", "sc_teleop.harness.targets.cross", "build_m4"),
+    "targets": ([], "--report", "sc_teleop.harness.targets.matrix", "collect"),
+    "float-accuracy": ([], "--report", "sc_teleop.harness.checks.float_accuracy", "run"),
+    "bench": (["--generated", str(SHIPPED_GENERATED)], "--out", "sc_teleop.harness.bench.benchmark", "run_bench"),
+    "robustness": ([], "--report", "sc_teleop.harness.checks.robustness", "ensure_built"),
+    "import-urdf": ([str(URDF), "--base-mass", "100", "--base-inertia", "1", "1", "1"], "--out",
+                    "sc_teleop.harness.import_urdf", "import_urdf"),
+}
+
+
+def _bad_folders(tmp: Path) -> dict[str, Path]:
+    (tmp / "a-file").write_text("x\n")
+    return {"under /proc": Path("/proc/1/x"), "a file": tmp / "a-file", "a device": Path("/dev/null")}
+
+
+def _bad_files(tmp: Path) -> dict[str, Path]:
+    (tmp / "a-file").write_text("x\n")
+    (tmp / "a-folder").mkdir()
+    return {"under /proc": Path("/proc/1/x.md"), "a folder": tmp / "a-folder",
+            "inside a file": tmp / "a-file" / "report.md"}
+
+
+def _expect_one_line(cmd: str, argv: list[str], path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(argv)
+    err = capsys.readouterr().err.splitlines()
+    assert rc == 2, (cmd, rc, err)
+    assert len(err) == 1 and err[0].startswith("sc-teleop: error: "), err
+    assert str(path) in err[0] or str(path.parent) in err[0], err[0]
+
+
+def _forbid(monkeypatch: pytest.MonkeyPatch, module: str, func: str) -> None:
+    def reached(*_a: object, **_k: object) -> None:
+        raise AssertionError(f"{module}.{func} ran before the output path was checked")
+
+    monkeypatch.setattr(importlib.import_module(module), func, reached)
+
+
+def test_every_writing_command_is_covered():
+    """The table above names every command with an output option (a new one must join it)."""
+    writers = set()
+    for name in BY_NAME:
+        if name in ("all", "build", "compare", "info"):
+            continue
+        writers.add(name)
+    assert writers == set(FOLDER_OUTPUTS) | set(FILE_OUTPUTS)
+
+
+@pytest.mark.parametrize("cmd", sorted(FOLDER_OUTPUTS))
+@pytest.mark.parametrize("case", ["under /proc", "a file", "a device"])
+def test_output_folder_that_cannot_be_written_is_one_line_exit_2(cmd, case, tmp_path, monkeypatch, capsys):
+    pre, opt, module, func = FOLDER_OUTPUTS[cmd]
+    _forbid(monkeypatch, module, func)
+    path = _bad_folders(tmp_path)[case]
+    _expect_one_line(cmd, [cmd, *pre, opt, str(path)], path, capsys)
+    if case == "a file":
+        assert path.read_text() == "x\n"          # left as it was
+
+
+@pytest.mark.parametrize("cmd", sorted(FILE_OUTPUTS))
+@pytest.mark.parametrize("case", ["under /proc", "a folder", "inside a file"])
+def test_output_file_that_cannot_be_written_is_one_line_exit_2(cmd, case, tmp_path, monkeypatch, capsys):
+    pre, opt, module, func = FILE_OUTPUTS[cmd]
+    _forbid(monkeypatch, module, func)
+    path = _bad_files(tmp_path)[case]
+    _expect_one_line(cmd, [cmd, *pre, opt, str(path)], path, capsys)
+    assert (tmp_path / "a-file").read_text() == "x\n"
