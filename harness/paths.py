@@ -137,6 +137,7 @@ def cached_build(folder: Path, make: Callable[[], None], force: bool = False) ->
     ``prune`` leaves it. A ``make`` that raises leaves the folder to be made again."""
     folder.parent.mkdir(parents=True, exist_ok=True)
     _hold_in_use(folder)
+    folder.mkdir(exist_ok=True)
     stamp = folder / BUILT_STAMP
     if force or not stamp.exists():
         fd = _lock(_lock_file(folder, "build"), fcntl.LOCK_EX)

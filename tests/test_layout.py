@@ -1,10 +1,13 @@
 """The layout shows the data flow: symbolic <- codegen <- harness, never the other way;
 the numpy reference is independent of the symbolic code; no import cycles; imports at
-module top, except optional dependencies."""
+module top, except optional dependencies; the package root imports the harness only when
+its C library API is first used."""
 
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -155,3 +158,45 @@ def test_the_checker_sees_a_wrong_way_import(tmp_path):
     imps = _imports("symbolic.probe", p)
     assert ("harness.build", True, 1) in imps and ("numpy", False, 4) in imps
     assert _internal("harness.build") == "harness.build" and _internal("numpy") is None
+
+
+ROOT_INIT = REPO / "__init__.py"
+#: what the package root may import when it is imported; the harness's C library API
+#: (harness/clib.py) it loads on first use (PEP 562 __getattr__), for type checkers only
+#: under TYPE_CHECKING
+ROOT_EAGER = {"symbolic", "codegen"}
+
+
+def test_root_imports_symbolic_eagerly_and_the_harness_only_lazily():
+    tree = ast.parse(ROOT_INIT.read_text(), str(ROOT_INIT))
+    guarded = {id(m) for n in tree.body if isinstance(n, ast.If) and ast.unparse(n.test) == "TYPE_CHECKING"
+               for m in ast.walk(n)}
+    bad = []
+    for target, _, line in _imports("", ROOT_INIT):
+        mod = _internal(target)
+        if mod is None:
+            continue
+        node_guarded = any(isinstance(n, (ast.Import, ast.ImportFrom)) and n.lineno == line and id(n) in guarded
+                           for n in ast.walk(tree))
+        if mod.split(".")[0] not in ROOT_EAGER and not node_guarded:
+            bad.append(f"line {line}: the root imports {mod} when it is imported")
+    assert not bad, "; ".join(bad)
+
+
+def test_import_symbolic_loads_nothing_of_the_harness():
+    r = subprocess.run([sys.executable, "-X", "importtime", "-c", "import sc_teleop.symbolic"], capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    loaded = [line.rsplit("|", 1)[-1].strip() for line in r.stderr.splitlines() if "|" in line]
+    assert "sc_teleop.symbolic" in loaded
+    assert not [m for m in loaded if m.startswith("sc_teleop.harness")], loaded
+
+
+def test_root_gives_the_library_api_on_first_use():
+    code = ("import sys, sc_teleop\n"
+            "assert 'sc_teleop.harness.clib' not in sys.modules\n"
+            "from sc_teleop.harness import clib\n"
+            "assert sc_teleop.load_library is clib.load_library and sc_teleop.Library is clib.Library\n"
+            "print('ok')")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
