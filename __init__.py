@@ -17,7 +17,8 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 from sc_teleop.codegen import VERSION as __version__
-from sc_teleop.symbolic.model import Model, ModelError, load_model
+from sc_teleop.symbolic.fields import ModelError
+from sc_teleop.symbolic.model import Model, load_model
 
 if TYPE_CHECKING:
     from sc_teleop.harness.clib import FunctionInfo, Library, load_library

@@ -47,11 +47,11 @@ def command_line(args: argparse.Namespace) -> str:
 def cmd_import_urdf(args: argparse.Namespace) -> int:
     opts = "sc-teleop import-urdf"
     (m0,) = _cli_numbers([args.base_mass], "--base-mass")
-    I0 = _cli_numbers(args.base_inertia, "--base-inertia")
+    I0_diag = _cli_numbers(args.base_inertia, "--base-inertia")
     mount = None if args.mount is None else _cli_numbers(args.mount, "--mount")
     rd = Reader(Path(opts))
     m0 = rd.mass(m0, "--base-mass")
-    I0 = rd.inertia(I0, "--base-inertia")
+    I0 = rd.inertia(I0_diag, "--base-inertia")
     if args.name is not None and not args.name.strip():
         raise ModelError(opts, "--name", "expected a non-empty name")
     if args.name is not None and not all(c.isalnum() or c in "_-." for c in args.name):

@@ -23,7 +23,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from sc_teleop.harness.paper.simulate import EPS_PAPER, PHI1, PHI2, UNSTABLE_SPEED, RunSpec, Trajectory, wrap
 
@@ -105,7 +107,7 @@ class Claim:
         return "holds" if self.holds else "FAILS"
 
 
-def _q(name, value, op, threshold, unit="", label=None) -> Quantity:
+def _q(name: str, value: float, op: str, threshold: float, unit: str = "", label: str | None = None) -> Quantity:
     value = float(value)
     ok = {">=": value >= threshold, "<=": value <= threshold, "<": value < threshold,
           ">": value > threshold}[op] and math.isfinite(value)
@@ -113,7 +115,7 @@ def _q(name, value, op, threshold, unit="", label=None) -> Quantity:
                     float(threshold))
 
 
-def _info(name, value, unit="") -> Quantity:
+def _info(name: str, value: float, unit: str = "") -> Quantity:
     return Quantity(name, float(value), "reported", True, unit, None)
 
 
@@ -144,7 +146,7 @@ def early_peak(tr: Trajectory, t_end: float = EARLY_T) -> tuple[float, float]:
     return _parabolic_extremum(tr.t, js, i)
 
 
-def _parabolic_extremum(t, y, i) -> tuple[float, float]:
+def _parabolic_extremum(t: np.ndarray, y: np.ndarray, i: int) -> tuple[float, float]:
     if 0 < i < len(y) - 1 and abs((t[i + 1] - t[i]) - (t[i] - t[i - 1])) < 1e-12:
         y0, y1, y2 = y[i - 1], y[i], y[i + 1]
         den = y0 - 2 * y1 + y2
@@ -166,7 +168,7 @@ def late_rise(tr: Trajectory) -> tuple[float, float]:
     return float(rebound.max()), float(clamp_measure(tr)[late].min())
 
 
-def distance_to(tr: Trajectory, target) -> dict:
+def distance_to(tr: Trajectory, target: ArrayLike) -> dict[str, float]:
     """min over the run of |wrap(phi(t) - target)| (2-norm, parabola-refined), the max-norm
     and time there."""
     dphi = wrap(tr.phi - np.asarray(target, float))
@@ -176,10 +178,10 @@ def distance_to(tr: Trajectory, target) -> dict:
     return {"min": -dmin, "t": tmin, "maxnorm": float(np.abs(dphi[i]).max()), "index": i}
 
 
-def orientation_gap(poses, phi_a, phi_b) -> float:
+def orientation_gap(poses: ca.Function, phi_a: ArrayLike, phi_b: ArrayLike) -> float:
     """Angle [rad] between link n's attitude at phi_a and at phi_b, base frame."""
-    Ra = np.array(poses([1, 0, 0, 0], phi_a)[1])[:, -3:]
-    Rb = np.array(poses([1, 0, 0, 0], phi_b)[1])[:, -3:]
+    Ra = np.array(poses([1, 0, 0, 0], np.asarray(phi_a, float))[1])[:, -3:]
+    Rb = np.array(poses([1, 0, 0, 0], np.asarray(phi_b, float))[1])[:, -3:]
     c = (np.trace(Ra.T @ Rb) - 1.0) / 2.0
     return float(math.acos(max(-1.0, min(1.0, c))))
 
@@ -193,7 +195,7 @@ def c7_lower_bound(gap: float, base_angle_max: float, n: int = 7) -> float:
 
 # ------------------------------------------------------------------------ claims
 
-def measure(tr: dict[str, Trajectory], poses=None) -> list[Claim]:
+def measure(tr: dict[str, Trajectory], poses: ca.Function | None = None) -> list[Claim]:
     """Claims C1-C8 from the runs of ``paper_runs`` (keys run1..run5, run8)."""
     r1, r2, r3, r4, r5, r8 = (tr[k] for k in ("run1", "run2", "run3", "run4", "run5", "run8"))
     out = []

@@ -19,18 +19,22 @@ from sc_teleop.harness.paper import claims as cl
 from sc_teleop.harness.paper import figures
 from sc_teleop.harness.paper.simulate import DEFAULT_DT, SimulationError, Trajectory, make_backend, simulate
 from sc_teleop.harness.paths import make_folder, output_folder, write_atomic
-from sc_teleop.harness.progress import reporter
+from sc_teleop.harness.progress import Progress, reporter
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.errors import UsageError
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace
+from sc_teleop.symbolic.model import Model
 
 OUT_SUB = "reproduce"
 REPORT = "reproduce.md"
 
 
-def simulate_all(model, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: float = cl.T_MAX,
-                 progress=None) -> tuple[dict[str, Trajectory], dict[str, Trajectory]]:
+Runs = tuple[dict[str, Trajectory], dict[str, Trajectory]]
+
+
+def simulate_all(model: Model, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: float = cl.T_MAX,
+                 progress: Progress | None = None) -> Runs:
     """(runs of the default reading, runs 3 and 4 of the unit null-vector reading)."""
     lib = load_library(model=model) if backend == "c" else None
     out, unit = {}, {}
@@ -50,10 +54,10 @@ def simulate_all(model, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: 
     return out, unit
 
 
-_CACHE: dict = {}
+_CACHE: dict[tuple[str, str, float, float], Runs] = {}
 
 
-def cached_runs(model, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: float = cl.T_MAX):
+def cached_runs(model: Model, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: float = cl.T_MAX) -> Runs:
     """``simulate_all`` memoized per (model file, back end, step, time limit): the tests of
     the claims, the step-halving check and the back-end comparison share the same runs."""
     key = (model.sha256, backend, dt, t_max)
@@ -62,7 +66,7 @@ def cached_runs(model, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: f
     return _CACHE[key]
 
 
-def measure_all(model, runs: dict, unit: dict) -> list[cl.Claim]:
+def measure_all(model: Model, runs: dict[str, Trajectory], unit: dict[str, Trajectory]) -> list[cl.Claim]:
     """C1-C8 for the cofactor reading, then C3, C4, C8 for the unit null-vector reading."""
 
     poses = Builder(model).body_poses()
@@ -118,7 +122,8 @@ def claims_markdown(claims: list[cl.Claim]) -> list[str]:
     return lines
 
 
-def write_report(path: Path, model, backend: str, dt: float, t_max: float, runs: dict, unit: dict,
+def write_report(path: Path, model: Model, backend: str, dt: float, t_max: float, runs: dict[str, Trajectory],
+                 unit: dict[str, Trajectory],
                  claims: list[cl.Claim], elapsed: float, figs_rel: str = "figures") -> None:
     lines = [
         "# Reproduction of Nenchev & Yoshida: runs, Figures 1-6, claims C1-C8",
@@ -155,7 +160,7 @@ def write_report(path: Path, model, backend: str, dt: float, t_max: float, runs:
 
 
 def reproduce(out: Path, backend: str = "casadi", dt: float = DEFAULT_DT, t_max: float = cl.T_MAX,
-              model_path=None, csv: bool = True, quiet: bool = False) -> list[cl.Claim]:
+              model_path: str | Path | None = None, csv: bool = True, quiet: bool = False) -> list[cl.Claim]:
 
     progress = reporter(quiet)
     t0 = time.perf_counter()

@@ -23,6 +23,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -30,10 +31,11 @@ from sc_teleop.codegen.emit import FunctionSpec
 from sc_teleop.harness import compare as hc
 from sc_teleop.harness.build import check_generated, ensure_built
 from sc_teleop.harness.paths import output_file, write_atomic
-from sc_teleop.harness.progress import reporter
+from sc_teleop.harness.progress import Progress, reporter
 from sc_teleop.harness.targets import cross
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.errors import UsageError
+from sc_teleop.symbolic.model import Model
 
 REPORT_NAME = "embedded.md"
 #: the embedded targets for sc_nullspace (Cortex-M4F, -O2): instructions per call, stack bytes
@@ -137,7 +139,7 @@ class CrossRow:
     identical: int = -1        # samples bit-identical to x86-64 (-1: not applicable)
 
 
-def specs_from_harness(exe_cmd: list[str]):
+def specs_from_harness(exe_cmd: list[str]) -> list[FunctionSpec]:
     """FunctionSpecs from ``sct_harness --list`` (what the built code says about itself)."""
 
     text = subprocess.run([*exe_cmd, "--list"], capture_output=True, text=True, check=True).stdout
@@ -169,7 +171,7 @@ def _run_rows(cmd: list[str], name: str, precision: str, rows: np.ndarray) -> tu
 
 
 def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: int = 50, seed: int = 0,
-              progress=None, model=None) -> tuple[list[CrossRow], dict]:
+              progress: Progress | None = None, model: Model | None = None) -> tuple[list[CrossRow], dict[str, Any]]:
     """The armhf harness under qemu-arm vs the x86-64 harness on the same rows, sampled for
     ``model`` (default: the default model), which ``generated`` must be emitted from."""
 

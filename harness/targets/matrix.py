@@ -14,16 +14,19 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
 
 from sc_teleop.harness.build import check_generated
 from sc_teleop.harness.paths import output_file, write_atomic
-from sc_teleop.harness.progress import reporter
+from sc_teleop.harness.progress import Progress, reporter
 from sc_teleop.harness.targets import cross, firmware, isa, wasm
 from sc_teleop.harness.targets.result import TargetResult
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.errors import UsageError
+from sc_teleop.symbolic.model import Model
 
 REPORT_NAME = "targets.md"
 #: the function whose executed instructions per call the matrix shows
@@ -36,21 +39,21 @@ def near_count(samples: int) -> int:
     return max(NEAR_MIN, samples // 10)
 
 
-def firmware_rows(generated=None, model=None, samples: int = 200, near: int = NEAR_MIN, seed: int = 0,
-                  progress=None) -> list[TargetResult]:
+def firmware_rows(generated: Path | None = None, model: Model | None = None, samples: int = 200,
+                  near: int = NEAR_MIN, seed: int = 0, progress: Progress | None = None) -> list[TargetResult]:
     """The bare-metal boards' rows (Cortex-M4F float; Cortex-M7 double and float)."""
     return firmware.run_boards(generated=generated, model=model, samples=samples, near=near, seed=seed,
                                progress=progress)
 
 
-def isa_rows(generated=None, model=None, samples: int = 200, near: int = NEAR_MIN, seed: int = 0,
-             progress=None) -> list[TargetResult]:
+def isa_rows(generated: Path | None = None, model: Model | None = None, samples: int = 200,
+             near: int = NEAR_MIN, seed: int = 0, progress: Progress | None = None) -> list[TargetResult]:
     """The Linux ISAs' rows (cross.LINUX_TARGETS, both precisions)."""
     return isa.run_isas(generated=generated, model=model, samples=samples, near=near, seed=seed, progress=progress)
 
 
-def wasm_rows(generated=None, model=None, samples: int = 200, near: int = NEAR_MIN, seed: int = 0,
-              progress=None) -> list[TargetResult]:
+def wasm_rows(generated: Path | None = None, model: Model | None = None, samples: int = 200,
+              near: int = NEAR_MIN, seed: int = 0, progress: Progress | None = None) -> list[TargetResult]:
     """The operator console's WebAssembly module under node (double)."""
     return wasm.wasm_rows(generated=generated, model=model, samples=samples, near=near, seed=seed, progress=progress)
 
@@ -59,7 +62,10 @@ def wasm_rows(generated=None, model=None, samples: int = 200, near: int = NEAR_M
 ROW_SOURCES = (firmware_rows, isa_rows, wasm_rows)
 
 
-def collect(sources, **kw) -> list[TargetResult]:
+RowSource = Callable[..., list[TargetResult]]
+
+
+def collect(sources: Sequence[RowSource], **kw: Any) -> list[TargetResult]:
     """The rows of every source, the sources run in parallel (each builds in parallel too)."""
     with ThreadPoolExecutor(max_workers=max(1, len(sources))) as ex:
         futures = [ex.submit(src, **kw) for src in sources]
@@ -80,7 +86,7 @@ def failures(rows: list[TargetResult]) -> list[str]:
     return bad
 
 
-def _num(v) -> str:
+def _num(v: float | None) -> str:
     return "-" if v is None else f"{v:,}"
 
 
@@ -158,7 +164,7 @@ def render(rows: list[TargetResult], command: str, samples: int, near: int, seed
     return "\n".join(head)
 
 
-def run_matrix(args: argparse.Namespace, sources: tuple[Callable[..., list[TargetResult]], ...] = ROW_SOURCES) -> int:
+def run_matrix(args: argparse.Namespace, sources: Sequence[RowSource] = ROW_SOURCES) -> int:
     """The command's body over the given row sources."""
     if args.samples < 1:
         raise UsageError("--samples must be at least 1")
