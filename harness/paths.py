@@ -18,9 +18,9 @@ Written, never into the package:
   ``$XDG_CACHE_HOME/sc-teleop``, else ``~/.cache/sc-teleop``), one folder per build keyed
   by the hash of what it is built from, so a build is reused until its sources change;
   ``prune`` keeps the newest few of each kind. ``cached_build`` makes a build folder once
-  however many processes ask for it at the same time (a lock file beside the folder, taken
-  while building), and marks it in use by this process (a second lock file, held until the
-  process ends) so that ``prune`` in another process leaves it.
+  however many processes ask for it at the same time (``build_lock``: a lock file beside
+  the folder, taken while building), and marks it in use by this process (a second lock
+  file, held until the process ends) so that ``prune`` in another process leaves it.
 """
 
 from __future__ import annotations
@@ -29,7 +29,8 @@ import fcntl
 import hashlib
 import os
 import shutil
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from importlib import resources
 from pathlib import Path
 
@@ -47,9 +48,10 @@ CACHE_ENV = "SC_TELEOP_CACHE"
 CACHE_KEEP = 6
 
 
-__all__ = ["BENCH_SOURCES", "CACHE_ENV", "CACHE_KEEP", "CONSOLE_SOURCES", "C_SOURCES", "PACKAGE", "SHIPPED_GENERATED",
-           "cache_dir", "cache_root", "cached_build", "check_file", "make_folder", "out_dir", "output_file", "output_folder", "prune", "report_path",
-           "tree_hash", "write_atomic"]
+__all__ = ["BENCH_SOURCES", "CACHE_ENV", "CACHE_KEEP", "CONSOLE_SOURCES", "C_SOURCES", "PACKAGE",
+           "SHIPPED_GENERATED", "build_lock", "cache_dir", "cache_root", "cached_build", "check_file",
+           "make_folder", "out_dir", "output_file", "output_folder", "prune", "report_path", "tree_hash",
+           "write_atomic"]
 
 #: the file a completed build leaves in its folder (cached_build)
 BUILT_STAMP = ".sc-teleop-built"
@@ -130,24 +132,39 @@ def _hold_in_use(folder: Path) -> None:
         _IN_USE[folder] = _lock(_lock_file(folder, "use"), fcntl.LOCK_SH)
 
 
+@contextmanager
+def build_lock(*folders: Path) -> Iterator[None]:
+    """Build ``folders`` in the body, one process at a time: an exclusive lock on each
+    folder's build lock file (taken in sorted order, so two callers cannot deadlock); the
+    folders are in use by this process from here until it ends, so ``prune`` leaves them."""
+    fds = []
+    try:
+        for folder in sorted(folders):
+            folder.parent.mkdir(parents=True, exist_ok=True)
+            _hold_in_use(folder)
+            fds.append(_lock(_lock_file(folder, "build"), fcntl.LOCK_EX))
+        yield
+    finally:
+        for fd in fds:
+            os.close(fd)
+
+
 def cached_build(folder: Path, make: Callable[[], None], force: bool = False) -> Path:
     """``folder``, made by ``make()`` unless an earlier ``make`` completed in it (``force``:
     always). Concurrent callers in any number of processes: one makes it, the others wait
-    for it and reuse it. The folder is in use by this process from here until it ends:
-    ``prune`` leaves it. A ``make`` that raises leaves the folder to be made again."""
+    for it (``build_lock``) and reuse it. The folder is in use by this process from here
+    until it ends: ``prune`` leaves it. A ``make`` that raises leaves the folder to be made
+    again."""
     folder.parent.mkdir(parents=True, exist_ok=True)
     _hold_in_use(folder)
     folder.mkdir(exist_ok=True)
     stamp = folder / BUILT_STAMP
     if force or not stamp.exists():
-        fd = _lock(_lock_file(folder, "build"), fcntl.LOCK_EX)
-        try:
+        with build_lock(folder):
             if force or not stamp.exists():
                 stamp.unlink(missing_ok=True)
                 make()
                 stamp.touch()
-        finally:
-            os.close(fd)
     os.utime(folder)          # most recently used, for prune
     return folder
 

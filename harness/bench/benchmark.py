@@ -66,7 +66,7 @@ from sc_teleop.harness.compare import TOL_REF
 from sc_teleop.harness.configs import random_phi, random_quat
 from sc_teleop.harness.paths import BENCH_SOURCES as BENCH_SRC
 from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
-from sc_teleop.harness.paths import cache_root, output_file, write_atomic
+from sc_teleop.harness.paths import build_lock, cache_root, output_file, write_atomic
 from sc_teleop.harness.progress import progress
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.errors import UsageError
@@ -494,7 +494,8 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress=print,
         targets = ["sct_bench"] + (["sct_pin_bench"] if with_pin and (tag == "native" or not quick) else [])
         progress(f"building {cache_root() / ('bench-' + tag_prefix + tag)} ({flags}): {', '.join(targets)}")
         t0 = time.perf_counter()
-        builds[tag] = (build(tag, flags, targets, jobs, gen, tag_prefix, eigen), targets)
+        with build_lock(cache_root() / f"bench-{tag_prefix}{tag}", cache_root() / f"bench-pin-{tag}"):
+            builds[tag] = (build(tag, flags, targets, jobs, gen, tag_prefix, eigen), targets)
         progress(f"  ({time.perf_counter() - t0:.0f} s)")
 
     c_funcs = list_functions(builds["native"][0] / "sct_bench")

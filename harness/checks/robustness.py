@@ -52,7 +52,7 @@ from sc_teleop.codegen.spec import QUAT_TOL, Status
 from sc_teleop.harness.build import ensure_built
 from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.configs import AlgorithmicSearch, SingularSearch, random_phi
-from sc_teleop.harness.paths import C_SOURCES, cache_root, output_file
+from sc_teleop.harness.paths import C_SOURCES, build_lock, cache_root, output_file
 from sc_teleop.harness.progress import reporter
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.errors import UsageError
@@ -882,7 +882,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     for p in fz.problems:
         print("  " + p)
     print(f"NUL-byte line handled correctly: {nul['correct']} (sanitizer report: {nul['sanitizer']})")
-    lf = run_libfuzzer(args.libfuzzer)
+    with build_lock(cache_root() / "libfuzzer"):         # its build folder, one process at a time
+        lf = run_libfuzzer(args.libfuzzer)
     print(f"libFuzzer: {lf}")
     if path is not None:
         write_report(path, res, checks, qp, fz, nul, time.perf_counter() - t0, lf)
