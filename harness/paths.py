@@ -140,7 +140,7 @@ def build_lock(*folders: Path) -> Iterator[None]:
     fds = []
     try:
         for folder in sorted(folders):
-            folder.parent.mkdir(parents=True, exist_ok=True)
+            make_folder(folder.parent)          # a cache that cannot be written: one line
             _hold_in_use(folder)
             fds.append(_lock(_lock_file(folder, "build"), fcntl.LOCK_EX))
         yield
@@ -155,7 +155,7 @@ def cached_build(folder: Path, make: Callable[[], None], force: bool = False) ->
     for it (``build_lock``) and reuse it. The folder is in use by this process from here
     until it ends: ``prune`` leaves it. A ``make`` that raises leaves the folder to be made
     again."""
-    folder.parent.mkdir(parents=True, exist_ok=True)
+    make_folder(folder.parent)
     _hold_in_use(folder)
     folder.mkdir(exist_ok=True)
     stamp = folder / BUILT_STAMP

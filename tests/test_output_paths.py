@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from sc_teleop.harness.cli import BY_NAME, main
-from sc_teleop.harness.paths import SHIPPED_GENERATED
+from sc_teleop.harness.paths import CACHE_ENV, SHIPPED_GENERATED
 
 URDF = Path(__file__).resolve().parents[1] / "models" / "urdf" / "ur5_robot.urdf"
 
@@ -91,3 +91,10 @@ def test_output_file_that_cannot_be_written_is_one_line_exit_2(cmd, case, tmp_pa
     path = _bad_files(tmp_path)[case]
     _expect_one_line(cmd, [cmd, *pre, opt, str(path)], path, capsys)
     assert (tmp_path / "a-file").read_text() == "x\n"
+
+
+def test_build_cache_that_cannot_be_written_is_one_line_exit_2(monkeypatch, capsys):
+    monkeypatch.setenv(CACHE_ENV, "/proc/1/cache")
+    assert main(["build"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("sc-teleop: error: /proc/1/cache"), err
