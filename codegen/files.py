@@ -131,6 +131,8 @@ def write_generation(folder: str | Path, files: dict[str, str]) -> list[Path]:
     each atomically, then its manifest, and remove the files of the earlier generation
     that this one does not write. Returns the written paths (the manifest last)."""
     folder, earlier = prepare_generation(folder)
+    # first a manifest of both generations: a write cut short leaves no file it does not list
+    write_atomic(folder / MANIFEST, manifest_text(sorted(set(earlier) | set(files))))
     written = [write_atomic(folder / name, files[name]) for name in sorted(files)]
     written.append(write_atomic(folder / MANIFEST, manifest_text(list(files))))
     for name in earlier:

@@ -9,9 +9,11 @@ from pathlib import Path
 
 import pytest
 
+from sc_teleop.codegen import files
 from sc_teleop.codegen.files import MANIFEST, MANIFEST_MARKER, read_manifest, write_atomic, write_generation
 from sc_teleop.harness.cli import main
 from sc_teleop.harness.paths import SHIPPED_GENERATED
+from sc_teleop.symbolic.errors import UsageError
 
 
 def _generate(out: Path) -> int:
@@ -97,3 +99,25 @@ def test_write_atomic_replaces_and_leaves_no_temporary(tmp_path):
     write_atomic(target, "new\n")
     assert target.read_text() == "new\n"
     assert [p.name for p in tmp_path.iterdir()] == ["r.md"]
+
+
+def test_a_generation_cut_short_can_be_generated_again(tmp_path, monkeypatch):
+    """Every file a failed write left is listed in the manifest, so the next generate proceeds."""
+    out = tmp_path / "g"
+    real = files.write_atomic
+    count = [0]
+
+    def failing(path: Path, data: str | bytes) -> Path:
+        count[0] += 1
+        if count[0] == 4:
+            raise UsageError(f"{path}: cannot write: disk full")
+        return real(path, data)
+
+    monkeypatch.setattr(files, "write_atomic", failing)
+    with pytest.raises(UsageError):
+        write_generation(out, {f"f{k}.c": f"int f{k};\n" for k in range(6)})
+    listed = read_manifest(out)
+    assert listed is not None and {p.name for p in out.iterdir()} - {MANIFEST} <= set(listed)
+    monkeypatch.setattr(files, "write_atomic", real)
+    write_generation(out, {"f0.c": "int f0;\n"})
+    assert sorted(p.name for p in out.iterdir()) == sorted([MANIFEST, "f0.c"])
