@@ -49,7 +49,7 @@ CACHE_KEEP = 6
 
 
 __all__ = ["BENCH_SOURCES", "CACHE_ENV", "CACHE_KEEP", "CONSOLE_SOURCES", "C_SOURCES", "PACKAGE",
-           "SHIPPED_GENERATED", "build_lock", "cache_dir", "cache_root", "cached_build", "check_file",
+           "SHIPPED_GENERATED", "build_lock", "cache_dir", "cache_root", "cached_build", "check_file", "in_use",
            "make_folder", "out_dir", "output_file", "output_folder", "prune", "report_path", "tree_hash",
            "write_atomic"]
 
@@ -127,9 +127,13 @@ def _lock(path: Path, op: int) -> int:
 _IN_USE: dict[Path, int] = {}
 
 
-def _hold_in_use(folder: Path) -> None:
+def in_use(folder: Path) -> Path:
+    """Mark the cache folder ``folder`` in use by this process until it ends (a shared lock
+    on its use lock file): ``prune`` in any process leaves it."""
     if folder not in _IN_USE:
+        make_folder(folder.parent)          # a cache that cannot be written: one line
         _IN_USE[folder] = _lock(_lock_file(folder, "use"), fcntl.LOCK_SH)
+    return folder
 
 
 @contextmanager
@@ -140,8 +144,7 @@ def build_lock(*folders: Path) -> Iterator[None]:
     fds = []
     try:
         for folder in sorted(folders):
-            make_folder(folder.parent)          # a cache that cannot be written: one line
-            _hold_in_use(folder)
+            in_use(folder)
             fds.append(_lock(_lock_file(folder, "build"), fcntl.LOCK_EX))
         yield
     finally:
@@ -155,8 +158,7 @@ def cached_build(folder: Path, make: Callable[[], None], force: bool = False) ->
     for it (``build_lock``) and reuse it. The folder is in use by this process from here
     until it ends: ``prune`` leaves it. A ``make`` that raises leaves the folder to be made
     again."""
-    make_folder(folder.parent)
-    _hold_in_use(folder)
+    in_use(folder)
     folder.mkdir(exist_ok=True)
     stamp = folder / BUILT_STAMP
     if force or not stamp.exists():

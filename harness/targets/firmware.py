@@ -72,7 +72,7 @@ from sc_teleop.codegen.emit import flat_functions
 from sc_teleop.harness import compare as hc
 from sc_teleop.harness.build import check_generated, generated_dir
 from sc_teleop.harness.clib import load_library
-from sc_teleop.harness.paths import PACKAGE, cache_root, prune
+from sc_teleop.harness.paths import PACKAGE, cache_root, in_use, prune
 from sc_teleop.harness.targets import cross
 from sc_teleop.harness.targets.result import TargetResult
 from sc_teleop.symbolic.model import Model, load_model
@@ -169,7 +169,7 @@ def build_objects(gen: Path, board: Board, precision: str, count_rows: int = COU
     key = _hash(version, *flags, str(count_rows), (gen / "sc_teleop.h").read_bytes(),
                 *(s.encode() + b"\0" + (gen / s).read_bytes() for s in srcs),
                 *((FIRMWARE_SOURCES / f).read_bytes() for f in FW_FILES))
-    folder = cache_root() / "firmware" / f"{board.name}-{precision}-{key}"
+    folder = in_use(cache_root() / "firmware" / f"{board.name}-{precision}-{key}")
     objs = folder / "obj"
     done = folder / "objects.done"
     lib = [objs / (Path(s).stem + ".o") for s in srcs]
@@ -219,7 +219,7 @@ def inputs_source(rows: dict[int, np.ndarray], precision: str) -> str:
 def link_images(objs: Objects, board: Board, precision: str, source: str) -> tuple[Path, Path]:
     """The value image and the counting image for these inputs (cached by their hash)."""
     gcc = cross.tool(TRIPLE, "gcc")
-    run = objs.folder / "runs" / f"inputs-{_hash(source)}"
+    run = in_use(objs.folder / "runs" / f"inputs-{_hash(source)}")
     elf, count_elf = run / "fw.elf", run / "fw_count.elf"
     if elf.exists() and count_elf.exists():
         os.utime(run)
