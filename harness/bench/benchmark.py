@@ -49,7 +49,6 @@ import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -87,8 +86,10 @@ from sc_teleop.harness.build import GeneratedMismatch, check_generated
 from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.compare import TOL_REF
 from sc_teleop.harness.paths import SHIPPED_GENERATED as GENERATED
-from sc_teleop.harness.paths import cache_root, report_path
+from sc_teleop.harness.paths import build_lock, cache_root, output_file, write_atomic
+from sc_teleop.harness.progress import progress as show
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.errors import UsageError
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace
 from sc_teleop.symbolic.model import Model
@@ -108,7 +109,8 @@ def _build_all(gen: Path, model_file: str | Path | None, model: Model, with_pin:
         targets = ["sct_bench"] + (["sct_pin_bench"] if with_pin and (tag == "native" or not quick) else [])
         progress(f"building {cache_root() / ('bench-' + tag_prefix + tag)} ({flags}): {', '.join(targets)}")
         t0 = time.perf_counter()
-        builds[tag] = (build(tag, flags, targets, jobs, gen, tag_prefix, eigen), targets)
+        with build_lock(cache_root() / f"bench-{tag_prefix}{tag}", cache_root() / f"bench-pin-{tag}"):
+            builds[tag] = (build(tag, flags, targets, jobs, gen, tag_prefix, eigen), targets)
         progress(f"  ({time.perf_counter() - t0:.0f} s)")
     return builds
 
@@ -251,16 +253,14 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress: Progres
 
 def cmd_bench(args: argparse.Namespace) -> int:
     if args.repeats is not None and args.repeats < 1:
-        print("sc-teleop: error: --repeats must be at least 1", file=sys.stderr)
-        return 2
-    check_generated(load_model(args.model), args.generated)
+        raise UsageError("--repeats must be at least 1")
+    model = load_model(args.model)
+    check_generated(model, args.generated)
+    name = "bench.md" if args.model is None else f"bench_{model.name}.md"
+    out = output_file(name, args.out) if args.out or not args.quick else None    # before the timings
     t0 = time.perf_counter()
-
-    def progress(msg: str) -> None:
-        print(f"  {msg}", file=sys.stderr, flush=True)
-
     try:
-        res = run_bench(args.repeats, args.quick, seed=args.seed, progress=progress,
+        res = run_bench(args.repeats, args.quick, seed=args.seed, progress=lambda m: show(f"  {m}"),
                         model_file=args.model, generated=args.generated, eigen=args.eigen)
     except BenchError as e:
         print(f"sc-teleop: bench: {e}", file=sys.stderr)
@@ -276,17 +276,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(f"check: {c}")
     for n in res.notes:
         print(f"note: {n}")
-    name = "bench.md" if args.model is None else f"bench_{res.model_name}.md"
-    out = report_path(name, args.out) if args.out or not args.quick else None
     if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(render_report(res, table))
+        write_atomic(out, render_report(res, table))
         print(f"wrote {out} ({time.perf_counter() - t0:.0f} s)")
     return 0
 
 
-def register(subparsers: Any) -> None:
-    p = subparsers.add_parser("bench", help="time the generated C against CasADi, numpy and Pinocchio + Eigen")
+def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--repeats", type=int, default=None,
                    help=f"timed repeats per measurement (default {REPEATS}, quick {REPEATS_QUICK})")
     p.add_argument("--quick", action="store_true",

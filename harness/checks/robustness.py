@@ -35,13 +35,13 @@ the command and the report. ``--report`` writes ./out/reports/robustness.md (or 
 
 from __future__ import annotations
 
-import sys
+import argparse
 import time
 from pathlib import Path
 from typing import Any
 
 from sc_teleop.codegen.spec import QUAT_TOL_C
-from sc_teleop.harness.build import BuildError, ensure_built
+from sc_teleop.harness.build import ensure_built
 from sc_teleop.harness.checks.bound import BoundResult, blowup_table, bound_table, ray_table, search_bound
 from sc_teleop.harness.checks.fuzz import FuzzResult, nul_byte_check, run_fuzz, run_libfuzzer
 from sc_teleop.harness.checks.nonfinite import (
@@ -53,14 +53,11 @@ from sc_teleop.harness.checks.nonfinite import (
     scaled_tol,
 )
 from sc_teleop.harness.checks.pair import LibraryPair
-from sc_teleop.harness.paper.simulate import SimulationError
-from sc_teleop.harness.paths import report_path
+from sc_teleop.harness.paths import build_lock, cache_root, output_file, write_atomic
+from sc_teleop.harness.progress import reporter
+from sc_teleop.symbolic.errors import UsageError
 
 REPORT_NAME = "robustness.md"
-
-
-def _progress(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
 
 
 # ============================================================================ the command
@@ -127,23 +124,18 @@ def write_report(path: Path, res: BoundResult, checks: list[Check], quat_probs: 
            f"{nul['sanitizer']})."), "",
         f"libFuzzer: {libfuzzer}.", "",
     ]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines) + "\n")
+    write_atomic(path, "\n".join(lines) + "\n")
 
 
-def cmd_robustness(args) -> int:
+def cmd_robustness(args: argparse.Namespace) -> int:
     if args.samples < 1000 or args.c_samples < 1:
-        print("sc-teleop: error: --samples must be at least 1000 and --c-samples at least 1", file=sys.stderr)
-        return 2
-    progress = None if args.quiet else _progress
+        raise UsageError("--samples must be at least 1000 and --c-samples at least 1")
+    path = None if args.report is None else output_file(REPORT_NAME, args.report or None)   # before the search
+    progress = reporter(args.quiet)
     t0 = time.perf_counter()
-    try:
-        ensure_built()
-        asan = ensure_built(sanitize=True)
-        lib = LibraryPair.load()
-    except (BuildError, SimulationError) as e:
-        print(f"sc-teleop: error: {e}", file=sys.stderr)
-        return 2
+    ensure_built()
+    asan = ensure_built(sanitize=True)
+    lib = LibraryPair.load()
     res = search_bound(args.samples, args.c_samples, args.seed, starts=args.starts, max_iter=args.max_iter,
                        lib=lib, progress=progress)
     print(bound_table(res))
@@ -168,18 +160,16 @@ def cmd_robustness(args) -> int:
     for p in fz.problems:
         print("  " + p)
     print(f"NUL-byte line handled correctly: {nul['correct']} (sanitizer report: {nul['sanitizer']})")
-    lf = run_libfuzzer(args.libfuzzer)
+    with build_lock(cache_root() / "libfuzzer"):         # its build folder, one process at a time
+        lf = run_libfuzzer(args.libfuzzer)
     print(f"libFuzzer: {lf}")
-    if args.report is not None:
-        path = report_path(REPORT_NAME, args.report or None)
-        path.parent.mkdir(parents=True, exist_ok=True)
+    if path is not None:
         write_report(path, res, checks, qp, fz, nul, time.perf_counter() - t0, lf)
         print(f"wrote {path}")
     return 0 if (n_fail == 0 and not qp and not fz.problems) else 1
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("robustness", help="bounded SC output, no NaN/Inf, parser fuzz")
+def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--samples", type=int, default=1_000_000, help="random configurations screened (default 1e6)")
     p.add_argument("--c-samples", type=int, default=100_000,
                    help="of those, evaluated through the C in both precisions (default 1e5)")

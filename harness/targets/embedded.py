@@ -17,20 +17,25 @@ Every number is computed from whatever ``generated/`` holds.
 
 from __future__ import annotations
 
+import argparse
 import subprocess
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from sc_teleop.codegen.emit import FunctionSpec
 from sc_teleop.harness import compare as hc
-from sc_teleop.harness.build import BuildError, check_generated, ensure_built
-from sc_teleop.harness.paths import report_path
+from sc_teleop.harness.build import check_generated, ensure_built
+from sc_teleop.harness.paths import output_file, write_atomic
+from sc_teleop.harness.progress import Progress, reporter
 from sc_teleop.harness.targets import linux, m4f, tools
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.errors import UsageError
+from sc_teleop.symbolic.model import Model
 
 REPORT_NAME = "embedded.md"
 #: the embedded targets for sc_nullspace (Cortex-M4F, -O2): instructions per call, stack bytes
@@ -134,7 +139,7 @@ class CrossRow:
     identical: int = -1        # samples bit-identical to x86-64 (-1: not applicable)
 
 
-def specs_from_harness(exe_cmd: list[str]):
+def specs_from_harness(exe_cmd: list[str]) -> list[FunctionSpec]:
     """FunctionSpecs from ``sct_harness --list`` (what the built code says about itself)."""
 
     text = subprocess.run([*exe_cmd, "--list"], capture_output=True, text=True, check=True).stdout
@@ -166,7 +171,7 @@ def _run_rows(cmd: list[str], name: str, precision: str, rows: np.ndarray) -> tu
 
 
 def cross_isa(generated: str | Path | None = None, n_random: int = 500, n_near: int = 50, seed: int = 0,
-              progress=None, model=None) -> tuple[list[CrossRow], dict]:
+              progress: Progress | None = None, model: Model | None = None) -> tuple[list[CrossRow], dict[str, Any]]:
     """The armhf harness under qemu-arm vs the x86-64 harness on the same rows, sampled for
     ``model`` (default: the default model), which ``generated`` must be emitted from."""
 
@@ -262,19 +267,15 @@ def cross_table(rows: list[CrossRow], meta: dict) -> str:
 
 # --- the command ------------------------------------------------------------------------------------
 
-def run(args) -> int:
-    progress = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+def run(args: argparse.Namespace) -> int:
+    progress = reporter(args.quiet)
+    if args.samples < 1:
+        raise UsageError("--samples must be at least 1")
     model = load_model(args.model)
     gen = check_generated(model, args.generated)
+    path = None if args.report is None else output_file(REPORT_NAME, args.report or None)   # before the builds
     opts = list(m4f.OPT_LEVELS) if args.opt == "both" else [f"-{args.opt}"]
-    if args.samples < 1:
-        print("sc-teleop: error: --samples must be at least 1", file=sys.stderr)
-        return 2
-    try:
-        rep = m4f.build_m4(gen, opts, progress=progress)
-    except tools.CrossError as e:
-        print(f"sc-teleop: error: {e}", file=sys.stderr)
-        return 2
+    rep = m4f.build_m4(gen, opts, progress=progress)
     target_text, targets_ok = m4_targets(rep)
     parts = [f"## Cortex-M4F (arm-none-eabi), float library from {gen.name}/", "", m4_tables(rep),
              m4_notes(rep), "", target_text, ""]
@@ -285,21 +286,15 @@ def run(args) -> int:
         parts += ["## Cross-ISA equivalence", "",
                   f"skipped: arm-linux-gnueabihf-gcc or qemu-arm not found (apt-get install {linux.APT_LINUX})", ""]
     else:
-        try:
-            rows, meta = cross_isa(gen if args.generated else None, args.samples, max(20, args.samples // 10),
-                                   args.seed, progress, model=model)
-        except (tools.CrossError, BuildError) as e:
-            print(f"sc-teleop: error: {e}", file=sys.stderr)
-            return 2
+        rows, meta = cross_isa(gen if args.generated else None, args.samples, max(20, args.samples // 10),
+                               args.seed, progress, model=model)
         parts += ["## Cross-ISA equivalence: arm-linux-gnueabihf under qemu-arm vs x86-64", "",
                   cross_table(rows, meta), ""]
         ok &= all(r.ok for r in rows)
     text = "\n".join(parts)
     print(text)
-    if args.report is not None:
-        path = report_path(REPORT_NAME, args.report or None)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text("# Embedded targets (written by `sc-teleop embedded --report`)\n\n"
+    if path is not None:
+        write_atomic(path, "# Embedded targets (written by `sc-teleop embedded --report`)\n\n"
                         "Regenerate with `sc-teleop embedded --report` after `sc-teleop generate`; every number "
                         "below is measured from generated/.\n\n" + text)
         if progress:
@@ -311,12 +306,10 @@ def run(args) -> int:
     return 0 if ok else 1
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("embedded", help="Cortex-M4F build table; armhf-under-qemu equivalence",
-                              description="Cross-compile the float library for Cortex-M4F and tabulate instructions, "
-                              "flash, stack and libm calls (fails on any double-precision helper or malloc/stdio); "
-                              "then run the harness built for arm-linux-gnueabihf under qemu-arm against the "
-                              "x86-64 build.")
+def register(p: argparse.ArgumentParser) -> None:
+    p.description = ("Cross-compile the float library for Cortex-M4F and tabulate instructions, flash, stack and "
+                     "libm calls (fails on any double-precision helper or malloc/stdio); then run the harness built "
+                     "for arm-linux-gnueabihf under qemu-arm against the x86-64 build.")
     p.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml); the qemu "
                                                    "comparison samples it")
     p.add_argument("--generated", default=None, help="folder generated for --model (default: the shipped generated/)")

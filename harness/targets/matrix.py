@@ -14,13 +14,19 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
 
-from sc_teleop.harness.build import BuildError, check_generated
-from sc_teleop.harness.paths import report_path
-from sc_teleop.harness.targets import firmware, isa, tools, wasm
+from sc_teleop.harness.build import check_generated
+from sc_teleop.harness.paths import output_file, write_atomic
+from sc_teleop.harness.progress import Progress, reporter
+from sc_teleop.harness.targets import firmware, isa, wasm
 from sc_teleop.harness.targets.result import TargetResult
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.errors import UsageError
+from sc_teleop.symbolic.model import Model
 
 REPORT_NAME = "targets.md"
 #: the function whose executed instructions per call the matrix shows
@@ -33,21 +39,21 @@ def near_count(samples: int) -> int:
     return max(NEAR_MIN, samples // 10)
 
 
-def firmware_rows(generated=None, model=None, samples: int = 200, near: int = NEAR_MIN, seed: int = 0,
-                  progress=None) -> list[TargetResult]:
+def firmware_rows(generated: Path | None = None, model: Model | None = None, samples: int = 200,
+                  near: int = NEAR_MIN, seed: int = 0, progress: Progress | None = None) -> list[TargetResult]:
     """The bare-metal boards' rows (Cortex-M4F float; Cortex-M7 double and float)."""
     return firmware.run_boards(generated=generated, model=model, samples=samples, near=near, seed=seed,
                                progress=progress)
 
 
-def isa_rows(generated=None, model=None, samples: int = 200, near: int = NEAR_MIN, seed: int = 0,
-             progress=None) -> list[TargetResult]:
+def isa_rows(generated: Path | None = None, model: Model | None = None, samples: int = 200,
+             near: int = NEAR_MIN, seed: int = 0, progress: Progress | None = None) -> list[TargetResult]:
     """The Linux ISAs' rows (linux.LINUX_TARGETS, both precisions)."""
     return isa.run_isas(generated=generated, model=model, samples=samples, near=near, seed=seed, progress=progress)
 
 
-def wasm_rows(generated=None, model=None, samples: int = 200, near: int = NEAR_MIN, seed: int = 0,
-              progress=None) -> list[TargetResult]:
+def wasm_rows(generated: Path | None = None, model: Model | None = None, samples: int = 200,
+              near: int = NEAR_MIN, seed: int = 0, progress: Progress | None = None) -> list[TargetResult]:
     """The operator console's WebAssembly module under node (double)."""
     return wasm.wasm_rows(generated=generated, model=model, samples=samples, near=near, seed=seed, progress=progress)
 
@@ -56,7 +62,10 @@ def wasm_rows(generated=None, model=None, samples: int = 200, near: int = NEAR_M
 ROW_SOURCES = (firmware_rows, isa_rows, wasm_rows)
 
 
-def collect(sources, **kw) -> list[TargetResult]:
+RowSource = Callable[..., list[TargetResult]]
+
+
+def collect(sources: Sequence[RowSource], **kw: Any) -> list[TargetResult]:
     """The rows of every source, the sources run in parallel (each builds in parallel too)."""
     with ThreadPoolExecutor(max_workers=max(1, len(sources))) as ex:
         futures = [ex.submit(src, **kw) for src in sources]
@@ -77,7 +86,7 @@ def failures(rows: list[TargetResult]) -> list[str]:
     return bad
 
 
-def _num(v) -> str:
+def _num(v: float | None) -> str:
     return "-" if v is None else f"{v:,}"
 
 
@@ -155,30 +164,24 @@ def render(rows: list[TargetResult], command: str, samples: int, near: int, seed
     return "\n".join(head)
 
 
-def run_matrix(args, sources=ROW_SOURCES) -> int:
+def run_matrix(args: argparse.Namespace, sources: Sequence[RowSource] = ROW_SOURCES) -> int:
     """The command's body over the given row sources."""
     if args.samples < 1:
-        print("sc-teleop: error: --samples must be at least 1", file=sys.stderr)
-        return 2
-    progress = None if args.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+        raise UsageError("--samples must be at least 1")
+    progress = reporter(args.quiet)
     model = load_model(args.model)
     gen = check_generated(model, args.generated)
+    path = None if args.report is None else output_file(REPORT_NAME, args.report or None)   # before the builds
     near = near_count(args.samples)
     t0 = time.perf_counter()
-    try:
-        rows = collect(sources, generated=gen, model=model, samples=args.samples, near=near, seed=args.seed,
-                       progress=progress)
-    except (tools.CrossError, BuildError) as e:
-        print(f"sc-teleop: error: {e}", file=sys.stderr)
-        return 2
+    rows = collect(sources, generated=gen, model=model, samples=args.samples, near=near, seed=args.seed,
+                   progress=progress)
     command = "sc-teleop targets" + (f" --samples {args.samples}" if args.samples != 200 else "") \
         + (f" --seed {args.seed}" if args.seed else "") + " --report" + (f" {args.report}" if args.report else "")
     text = render(rows, command, args.samples, near, args.seed, time.perf_counter() - t0)
     print(text)
-    if args.report is not None:
-        path = report_path(REPORT_NAME, args.report or None)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(text)
+    if path is not None:
+        write_atomic(path, text)
         if progress:
             progress(f"wrote {path}")
     bad = failures(rows)
@@ -187,7 +190,7 @@ def run_matrix(args, sources=ROW_SOURCES) -> int:
     return 1 if bad else 0
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     return run_matrix(args)
 
 
@@ -202,12 +205,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress messages")
 
 
-def register(subparsers) -> None:
-    p = subparsers.add_parser("targets", help="every flight target bit for bit against x86-64: the matrix",
-                              description="Build the generated C for the bare-metal boards (qemu-system-arm) and the "
-                              "Linux ISAs (qemu-user: armhf, aarch64, riscv64, big-endian powerpc and sparc), and the console's "
-                              "WebAssembly module (node), run "
-                              "both precisions on the compare's input sets and compare with x86-64 bit for bit. "
-                              "Exit 1 when a target is not bit-identical or could not run.")
+def register(p: argparse.ArgumentParser) -> None:
+    p.description = ("Build the generated C for the bare-metal boards (qemu-system-arm) and the Linux ISAs "
+                     "(qemu-user: armhf, aarch64, riscv64, big-endian powerpc and sparc), and the console's "
+                     "WebAssembly module (node), run both precisions on the compare's input sets and compare with "
+                     "x86-64 bit for bit. Exit 1 when a target is not bit-identical or could not run.")
     add_arguments(p)
     p.set_defaults(func=run)

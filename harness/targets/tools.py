@@ -11,14 +11,16 @@ from pathlib import Path
 
 from sc_teleop.harness import process
 from sc_teleop.harness.header import read_header
+from sc_teleop.symbolic.errors import UsageError
 
 #: the bare-metal Arm toolchain (the Cortex-M4F analysis and the firmware)
 M4_TRIPLE = "arm-none-eabi"
 APT_M4 = "gcc-arm-none-eabi libnewlib-arm-none-eabi"
 
 
-class CrossError(RuntimeError):
-    pass
+class CrossError(UsageError, RuntimeError):
+    """A cross build or run that cannot be made with the tools here (a missing compiler or
+    emulator, a failed build): one line and exit 2 on the command line."""
 
 
 def find(program: str, apt: str) -> str:
