@@ -8,6 +8,9 @@ import math
 import casadi as ca
 
 from sc_teleop.symbolic import trig
+from sc_teleop.symbolic.defaults import DEFAULT_DT, ELL_PAPER
+from sc_teleop.symbolic.fields import START_WITHOUT_RANGE
+from sc_teleop.symbolic.laws import LAW_PARAM
 from sc_teleop.symbolic.model import Model
 
 from . import VERSION
@@ -179,6 +182,18 @@ def render_header(model: Model, specs, flat: dict[str, ca.Function]) -> str:
         f"#define SCT_N {n}              /* joint count */",
         f"#define SCT_N_FUNCTIONS {len(specs)}",
         f"#define SCT_QUAT_TOL {QUAT_TOL_C}     /* accepted | |q|^2 - 1 |; quat is normalized before use */",
+        f"#define SCT_DT_DEFAULT {c_double(DEFAULT_DT)}   /* an operator loop's default control period dt [s] */",
+        f"#define SCT_ELL_PAPER {c_double(ELL_PAPER)}    /* the paper's command magnitude l (xdot = l S) */",
+        "",
+        "/* Defaults of an operator loop (defined in sct_info.c), element k for joint k + 1 or",
+        " * function k of sct_functions:",
+        " *   sct_phi_start[k]      start angle of joint k + 1 [rad]: the model file's start, else the",
+        " *                         midpoint of the joint's angle range (inside sct_phi_min..sct_phi_max),",
+        f" *                         {START_WITHOUT_RANGE} where it has none",
+        " *   sct_param_default[k]  the param a law takes unless the caller picks one",
+        " *                         (SCT_<LAW>_PARAM below); 0 for a function without param */",
+        "extern const double sct_phi_start[SCT_N];",
+        "extern const double sct_param_default[SCT_N_FUNCTIONS];",
         "",
         "/* Joint limits of the model file (links[i].rate_limit, links[i].angle_range), element k for",
         " * joint k + 1, in double whatever the precision (defined in sct_info.c):",
@@ -214,6 +229,8 @@ def render_header(model: Model, specs, flat: dict[str, ca.Function]) -> str:
         out.append(f"#define SCT_FN_{up} {i}")
         out.append(f"#define SCT_{up}_N_IN {spec.in_total}    /* scalars in, concatenated */")
         out.append(f"#define SCT_{up}_N_OUT {spec.out_total}   /* scalars out, concatenated */")
+        if spec.name in LAW_PARAM:
+            out.append(f"#define SCT_{up}_PARAM {c_double(LAW_PARAM[spec.name])}   /* default param */")
         out.append(f"int sct_d_{spec.name}({_c_args(spec, 'sct_d_real')});")
         out.append(f"int sct_f_{spec.name}({_c_args(spec, 'sct_f_real')});")
         out.append("")
@@ -379,6 +396,15 @@ def render_api_c(model: Model, specs, p: str, precision: str) -> str:
     return "\n".join(out)
 
 
+def c_double(x: float) -> str:
+    """A finite number as a C double literal: repr, the shortest text that reads back as
+    the same double."""
+    x = float(x)
+    if not math.isfinite(x):
+        raise ValueError(f"not a finite number: {x!r}")
+    return repr(x)
+
+
 def limit_literal(x: float) -> str:
     """A joint limit as a C double: repr (the shortest text that reads back as the same
     double), HUGE_VAL / -HUGE_VAL for an infinite one (no limit)."""
@@ -387,7 +413,7 @@ def limit_literal(x: float) -> str:
         return "HUGE_VAL" if x > 0 else "-HUGE_VAL"
     if math.isnan(x):
         raise ValueError("a joint limit is NaN")
-    return repr(x)
+    return c_double(x)
 
 
 #: the header's limit arrays and the Model property each holds
@@ -399,6 +425,11 @@ def render_info_c(model: Model, specs) -> str:
     out.append("/* the model's joint limits (sc_teleop.h); HUGE_VAL: none */")
     for cname, attr in LIMIT_ARRAYS:
         out.append(f"const double {cname}[SCT_N] = {{{', '.join(limit_literal(x) for x in getattr(model, attr))}}};")
+    out.append("")
+    out.append("/* an operator loop's defaults (sc_teleop.h) */")
+    out.append(f"const double sct_phi_start[SCT_N] = {{{', '.join(c_double(x) for x in model.phi_start)}}};")
+    params = [f"SCT_{spec.name.upper()}_PARAM" if spec.name in LAW_PARAM else "0.0" for spec in specs]
+    out.append(f"const double sct_param_default[SCT_N_FUNCTIONS] = {{{', '.join(params)}}};")
     out.append("")
     for spec in specs:
         nm = spec.name

@@ -23,6 +23,9 @@ DEFAULT_MODEL = MODELS / "rrc7.toml"
 #: Minimum joint count: a 6-D end-effector task needs at least 6 joints.
 MIN_JOINTS = 6
 
+#: the start angle [rad] of a joint without an angle range when the file gives no start
+START_WITHOUT_RANGE = 0.5
+
 # section -> {key: (SpaceDyn symbol, meaning, required)}
 FIELDS: dict[str, dict[str, tuple[str, str, bool]]] = {
     "model": {
@@ -57,6 +60,8 @@ FIELDS: dict[str, dict[str, tuple[str, str, bool]]] = {
         "joint_type": ("J_type(i)", '"revolute" (about the link z axis)', True),
         "rate_limit": ("phidot_max(i)", "largest |phidot_i| the joint allows, > 0 [rad/s] (default: none)", False),
         "angle_range": ("[phi_min(i), phi_max(i)]", "range of phi_i, lower < upper [rad] (default: none)", False),
+        "start": ("phi_start(i)", "start angle of joint i, inside angle_range [rad] (default: the range's "
+                                  f"midpoint, {START_WITHOUT_RANGE} without a range)", False),
     },
     "end_effector": {
         "centroid_to_point": ("ce", "centroid of link n -> end-effector point, link-n frame [m]", True),
@@ -171,6 +176,14 @@ class Reader:
         if not lo < hi:
             raise self.fail(field, f"lower must be below upper, got [{lo!r}, {hi!r}]")
         return lo, hi
+
+    def start(self, value, field: str, lo: float, hi: float) -> float:
+        """phi_start_i: a finite angle (a number or a string like "-pi/2") inside the
+        joint's range [lo, hi] [rad]."""
+        x = self.number(value, field, angle=True)
+        if not lo <= x <= hi:
+            raise self.fail(field, f"start angle {x!r} is outside the joint's range [{lo!r}, {hi!r}]")
+        return x
 
     def table(self, doc: dict, section: str, field: str) -> dict:
         if section not in doc:

@@ -13,7 +13,8 @@ File layout (see ``models/rrc7.toml``)::
     [[links]]        mass (m_i), inertia (I_i), centroid_to_joint (cc(:,i,i)),
                      centroid_to_next_joint (cc(:,i,i+1), not on the last link),
                      joint_rpy (Qi(:,i)), joint_type ("revolute"),
-                     rate_limit (phidot_max_i), angle_range ([phi_min_i, phi_max_i]) (optional)
+                     rate_limit (phidot_max_i), angle_range ([phi_min_i, phi_max_i]),
+                     start (phi_start_i) (optional)
     [end_effector]   centroid_to_point (ce), point_rpy (Qe)
 
 A model may instead reference a URDF arm (``models/panda_urdf.toml``)::
@@ -40,10 +41,11 @@ import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from .fields import DEFAULT_MODEL, FIELDS, MIN_JOINTS, ModelError, Reader, frozen
+from .fields import DEFAULT_MODEL, FIELDS, MIN_JOINTS, START_WITHOUT_RANGE, ModelError, Reader, frozen
 from .urdf import import_urdf
 
 _REQUIRED_SECTIONS = ("model", "base", "links", "end_effector")
@@ -62,6 +64,7 @@ class Link:
     phidot_max: float = math.inf   # rate limit |phidot_i| <= phidot_max [rad/s] (inf: none)
     phi_min: float = -math.inf     # joint range phi_min <= phi_i <= phi_max [rad] (infinite: none)
     phi_max: float = math.inf
+    start: float | None = None     # the file's start angle phi_start_i [rad] (None: not given)
 
 
 @dataclass(frozen=True)
@@ -103,6 +106,15 @@ class Model:
         return frozen([link.phi_max for link in self.links])
 
     @property
+    def phi_start(self) -> np.ndarray:
+        """The start pose phi_start [rad], length n: each joint's ``start`` from the file,
+        else its range midpoint (phi_min + phi_max) / 2, START_WITHOUT_RANGE where it has no
+        range."""
+        return frozen([lk.start if lk.start is not None else
+                       (lk.phi_min + lk.phi_max) / 2.0 if math.isfinite(lk.phi_min) else START_WITHOUT_RANGE
+                       for lk in self.links])
+
+    @property
     def total_mass(self) -> float:
         """M = m0 + sum m_i."""
         return self.m0 + sum(link.mass for link in self.links)
@@ -123,6 +135,7 @@ class Model:
             "phidot_max": self.phidot_max.tolist(),
             "phi_min": self.phi_min.tolist(),
             "phi_max": self.phi_max.tolist(),
+            "phi_start": self.phi_start.tolist(),
         }
 
     def to_json(self) -> str:
@@ -137,6 +150,46 @@ def load_model(path: str | Path | None = None) -> Model:
     """Parse and validate a TOML model file (default: ``models/rrc7.toml``)."""
     path = Path(path) if path is not None else DEFAULT_MODEL
     rd = Reader(path)
+    doc, raw = _read_document(rd)
+    meta = rd.table(doc, "model", "model")
+    rd.check_keys(meta, "model", "model")
+    if not isinstance(meta["name"], str) or not meta["name"]:
+        raise rd.fail("model.name", "expected a non-empty string")
+    description = meta.get("description", "")
+    if not isinstance(description, str):
+        raise rd.fail("model.description", "expected a string")
+    reconstructed, assumed, source = _provenance(rd, doc)
+    base = rd.table(doc, "base", "base")
+    rd.check_keys(base, "base", "base")
+    m0 = rd.mass(base["mass"], "base.mass")
+    I0 = rd.inertia(base["inertia"], "base.inertia")
+    c0 = rd.vector(base["centroid_to_joint1"], "base.centroid_to_joint1")
+    links = _links(rd, doc["links"])
+    ee = rd.table(doc, "end_effector", "end_effector")
+    rd.check_keys(ee, "end_effector", "end_effector")
+    ce = rd.vector(ee["centroid_to_point"], "end_effector.centroid_to_point")
+    Qe = rd.vector(ee.get("point_rpy", [0.0, 0.0, 0.0]), "end_effector.point_rpy", angle=True)
+    return Model(
+        name=meta["name"],
+        description=description,
+        m0=m0,
+        I0=I0,
+        c0=c0,
+        links=links,
+        ce=ce,
+        Qe=Qe,
+        reconstructed=reconstructed,
+        assumed=assumed,
+        source=source,
+        path=str(path),
+        sha256=hashlib.sha256(raw).hexdigest(),
+    )
+
+
+def _read_document(rd: Reader) -> tuple[dict[str, Any], bytes]:
+    """The file's TOML document (``[urdf]`` expanded) with its sections checked, and the
+    bytes its sha256 covers."""
+    path = rd.path
     try:
         raw = path.read_bytes()
     except OSError as e:
@@ -147,10 +200,8 @@ def load_model(path: str | Path | None = None) -> Model:
         raise ModelError(path, "(file)", "not UTF-8 text") from None
     except tomllib.TOMLDecodeError as e:
         raise ModelError(path, "(toml)", f"bad TOML: {e}") from None
-
     if "urdf" in doc:
         doc, raw = _expand_urdf(doc, rd, raw)
-
     for key in doc:
         if key not in FIELDS:
             shown = key if re.fullmatch(r"[A-Za-z0-9_-]+", key) else json.dumps(key)
@@ -158,21 +209,17 @@ def load_model(path: str | Path | None = None) -> Model:
     for section in _REQUIRED_SECTIONS:
         if section not in doc:
             raise rd.fail(section, "missing section")
+    return doc, raw
 
-    meta = rd.table(doc, "model", "model")
-    rd.check_keys(meta, "model", "model")
-    if not isinstance(meta["name"], str) or not meta["name"]:
-        raise rd.fail("model.name", "expected a non-empty string")
-    description = meta.get("description", "")
-    if not isinstance(description, str):
-        raise rd.fail("model.description", "expected a string")
 
+def _provenance(rd: Reader, doc: dict[str, Any]) -> tuple[tuple[str, ...], tuple[str, ...], str]:
+    """[provenance]: (reconstructed, assumed, source); the field lists name known fields."""
     prov = doc.get("provenance", {})
     if not isinstance(prov, dict):
         raise rd.fail("provenance", "expected a table")
     rd.check_keys(prov, "provenance", "provenance")
     known = {f"{s}.{k}" for s, keys in FIELDS.items() for k in keys}
-    named = {}
+    named: dict[str, tuple[str, ...]] = {}
     for key in ("reconstructed", "assumed"):
         names = prov.get(key, [])
         if not isinstance(names, list) or not all(isinstance(s, str) for s in names):
@@ -180,72 +227,48 @@ def load_model(path: str | Path | None = None) -> Model:
         for s in names:
             if s not in known:
                 raise rd.fail(f"provenance.{key}", f"names unknown field {s!r}")
-        named[key] = names
-    reconstructed = named["reconstructed"]
+        named[key] = tuple(names)
     source = prov.get("source", "")
     if not isinstance(source, str):
         raise rd.fail("provenance.source", "expected a string")
     for key in ("source_sha256", "command"):
         if not isinstance(prov.get(key, ""), str):
             raise rd.fail(f"provenance.{key}", "expected a string")
+    return named["reconstructed"], named["assumed"], source
 
-    base = rd.table(doc, "base", "base")
-    rd.check_keys(base, "base", "base")
-    m0 = rd.mass(base["mass"], "base.mass")
-    I0 = rd.inertia(base["inertia"], "base.inertia")
-    c0 = rd.vector(base["centroid_to_joint1"], "base.centroid_to_joint1")
 
-    links_raw = doc["links"]
+def _links(rd: Reader, links_raw: Any) -> tuple[Link, ...]:
+    """The [[links]] tables, base to tip."""
     if not isinstance(links_raw, list) or not all(isinstance(t, dict) for t in links_raw):
         raise rd.fail("links", "expected an array of tables ([[links]])")
     if len(links_raw) < MIN_JOINTS:
         raise rd.fail("links", f"need at least {MIN_JOINTS} joints for a 6-D task, got {len(links_raw)}")
-    links = []
-    for i, t in enumerate(links_raw, start=1):
-        f = f"links[{i}]"
-        rd.check_keys(t, "links", f)
-        last = i == len(links_raw)
-        if last and "centroid_to_next_joint" in t:
-            raise rd.fail(f"{f}.centroid_to_next_joint", "the last link has no next joint (use end_effector)")
-        if not last and "centroid_to_next_joint" not in t:
-            raise rd.fail(f"{f}.centroid_to_next_joint", "missing required field")
-        if t["joint_type"] != "revolute":
-            raise rd.fail(f"{f}.joint_type", f"unsupported joint type {t['joint_type']!r} (only \"revolute\")")
-        rate = rd.rate_limit(t["rate_limit"], f"{f}.rate_limit") if "rate_limit" in t else math.inf
-        lo, hi = rd.angle_range(t["angle_range"], f"{f}.angle_range") if "angle_range" in t else (-math.inf, math.inf)
-        links.append(
-            Link(
-                mass=rd.mass(t["mass"], f"{f}.mass"),
-                inertia=rd.inertia(t["inertia"], f"{f}.inertia"),
-                cc_own=rd.vector(t["centroid_to_joint"], f"{f}.centroid_to_joint"),
-                cc_next=None if last else rd.vector(t["centroid_to_next_joint"], f"{f}.centroid_to_next_joint"),
-                Qi=rd.vector(t["joint_rpy"], f"{f}.joint_rpy", angle=True),
-                joint_type="revolute",
-                phidot_max=rate,
-                phi_min=lo,
-                phi_max=hi,
-            )
-        )
+    return tuple(_link(rd, t, i, i == len(links_raw)) for i, t in enumerate(links_raw, start=1))
 
-    ee = rd.table(doc, "end_effector", "end_effector")
-    rd.check_keys(ee, "end_effector", "end_effector")
-    ce = rd.vector(ee["centroid_to_point"], "end_effector.centroid_to_point")
-    Qe = rd.vector(ee.get("point_rpy", [0.0, 0.0, 0.0]), "end_effector.point_rpy", angle=True)
 
-    return Model(
-        name=meta["name"],
-        description=description,
-        m0=m0,
-        I0=I0,
-        c0=c0,
-        links=tuple(links),
-        ce=ce,
-        Qe=Qe,
-        reconstructed=tuple(reconstructed),
-        assumed=tuple(named["assumed"]),
-        source=source,
-        path=str(path),
-        sha256=hashlib.sha256(raw).hexdigest(),
+def _link(rd: Reader, t: dict[str, Any], i: int, last: bool) -> Link:
+    """Link i of the chain from its [[links]] table."""
+    f = f"links[{i}]"
+    rd.check_keys(t, "links", f)
+    if last and "centroid_to_next_joint" in t:
+        raise rd.fail(f"{f}.centroid_to_next_joint", "the last link has no next joint (use end_effector)")
+    if not last and "centroid_to_next_joint" not in t:
+        raise rd.fail(f"{f}.centroid_to_next_joint", "missing required field")
+    if t["joint_type"] != "revolute":
+        raise rd.fail(f"{f}.joint_type", f"unsupported joint type {t['joint_type']!r} (only \"revolute\")")
+    rate = rd.rate_limit(t["rate_limit"], f"{f}.rate_limit") if "rate_limit" in t else math.inf
+    lo, hi = rd.angle_range(t["angle_range"], f"{f}.angle_range") if "angle_range" in t else (-math.inf, math.inf)
+    return Link(
+        mass=rd.mass(t["mass"], f"{f}.mass"),
+        inertia=rd.inertia(t["inertia"], f"{f}.inertia"),
+        cc_own=rd.vector(t["centroid_to_joint"], f"{f}.centroid_to_joint"),
+        cc_next=None if last else rd.vector(t["centroid_to_next_joint"], f"{f}.centroid_to_next_joint"),
+        Qi=rd.vector(t["joint_rpy"], f"{f}.joint_rpy", angle=True),
+        joint_type="revolute",
+        phidot_max=rate,
+        phi_min=lo,
+        phi_max=hi,
+        start=rd.start(t["start"], f"{f}.start", lo, hi) if "start" in t else None,
     )
 
 

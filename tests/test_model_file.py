@@ -64,10 +64,11 @@ RECONSTRUCTED = {
     "end_effector.centroid_to_point",
     "end_effector.point_rpy",
 }
-JSON_KEYS = {"m0", "I0", "m", "I", "c0", "cc_own", "cc_next", "Qi", "ce", "Qe", "phidot_max", "phi_min", "phi_max"}
-#: the limits the rrc7 files assume (the paper gives none; [provenance] assumed)
-RATE_LIMIT, ANGLE_RANGE = 1.0, (-1.5 * PI, 1.5 * PI)
-ASSUMED = ("links.rate_limit", "links.angle_range")
+JSON_KEYS = {"m0", "I0", "m", "I", "c0", "cc_own", "cc_next", "Qi", "ce", "Qe", "phidot_max", "phi_min", "phi_max",
+             "phi_start"}
+#: the limits and the start pose the rrc7 files assume (the paper gives none; [provenance] assumed)
+RATE_LIMIT, ANGLE_RANGE, START = 1.0, (-1.5 * PI, 1.5 * PI), 0.5
+ASSUMED = ("links.rate_limit", "links.angle_range", "links.start")
 
 
 @pytest.fixture(scope="module")
@@ -224,6 +225,7 @@ def _check_spacedyn_json(d: dict, model=None):
     np.testing.assert_array_equal(d["Qe"], model.Qe)
     assert d["phidot_max"] == [RATE_LIMIT] * n
     assert d["phi_min"] == [ANGLE_RANGE[0]] * n and d["phi_max"] == [ANGLE_RANGE[1]] * n
+    assert d["phi_start"] == [START] * n
 
 
 def test_cli_info_json_has_spacedyn_keys_shapes_and_values(shipped):

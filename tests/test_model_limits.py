@@ -32,7 +32,7 @@ REPO = Path(__file__).resolve().parents[1]
 MODELS = REPO / "models"
 ATTRS = ("phidot_max", "phi_min", "phi_max")
 #: the limits both rrc7 files assume (the paper gives none) and say so under [provenance]
-RRC7_ASSUMED = ("links.rate_limit", "links.angle_range")
+RRC7_ASSUMED = ("links.rate_limit", "links.angle_range", "links.start")
 RRC7_RATE, RRC7_RANGE = 1.0, (-1.5 * math.pi, 1.5 * math.pi)
 
 

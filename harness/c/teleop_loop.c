@@ -16,6 +16,10 @@
  * the end effector keeps its line, slower). The state is kept in double; --precision float
  * evaluates the law in float (sct_f_*).
  *
+ * Defaults: the generated header's. The start pose is the model's (sct_phi_start, inside
+ * the angle ranges; --phi0 replaces it), dt SCT_DT_DEFAULT, a law's param
+ * sct_param_default (SCT_<LAW>_PARAM; --param replaces it).
+ *
  * Limits: the model's (sct_phidot_max, sct_phi_min, sct_phi_max of the generated code);
  * --phidot-max, --phi-min, --phi-max replace them (n comma-separated numbers each),
  * --no-limits drops them. A start angle outside its range is a usage error.
@@ -37,6 +41,7 @@
 #define _POSIX_C_SOURCE 200809L
 
 #include <errno.h>
+#include <getopt.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -182,305 +187,472 @@ static void print_timing(timings_t *t, const char *law, const char *precision, i
             (double)t->ns[n - 1] / 1e3, mean / 1e3, overruns, realtime ? "" : " (not paced)");
 }
 
-/* The options that take a value. */
-static int takes_value(const char *o)
+/* What the command line asks for (defaults: the generated header's). */
+typedef struct {
+    const char *law_name, *precision, *in_path, *out_path;
+    double dt, param;
+    int have_param, rk4, write_states, realtime, use_limits;
+    long repeat_last, every;
+    sct_loop_state x;                                     /* the start state */
+    double phidot_max[SCT_N], phi_min[SCT_N], phi_max[SCT_N];
+} options_t;
+
+enum {
+    OPT_LAW = 256, OPT_PRECISION, OPT_DT, OPT_PARAM, OPT_INTEGRATOR, OPT_PHI0, OPT_QUAT0, OPT_PHIDOT_MAX,
+    OPT_PHI_MIN, OPT_PHI_MAX, OPT_NO_LIMITS, OPT_REPEAT_LAST, OPT_EVERY, OPT_OUT, OPT_NO_STATE, OPT_REALTIME
+};
+
+static const struct option long_options[] = {
+    {"help", no_argument, NULL, 'h'},
+    {"law", required_argument, NULL, OPT_LAW},
+    {"precision", required_argument, NULL, OPT_PRECISION},
+    {"dt", required_argument, NULL, OPT_DT},
+    {"param", required_argument, NULL, OPT_PARAM},
+    {"integrator", required_argument, NULL, OPT_INTEGRATOR},
+    {"phi0", required_argument, NULL, OPT_PHI0},
+    {"quat0", required_argument, NULL, OPT_QUAT0},
+    {"phidot-max", required_argument, NULL, OPT_PHIDOT_MAX},
+    {"phi-min", required_argument, NULL, OPT_PHI_MIN},
+    {"phi-max", required_argument, NULL, OPT_PHI_MAX},
+    {"no-limits", no_argument, NULL, OPT_NO_LIMITS},
+    {"repeat-last", required_argument, NULL, OPT_REPEAT_LAST},
+    {"every", required_argument, NULL, OPT_EVERY},
+    {"out", required_argument, NULL, OPT_OUT},
+    {"no-state", no_argument, NULL, OPT_NO_STATE},
+    {"realtime", no_argument, NULL, OPT_REALTIME},
+    {NULL, 0, NULL, 0},
+};
+
+static void default_options(options_t *o)
 {
-    static const char *const with_value[] = {"--law", "--precision", "--dt", "--param", "--integrator", "--phi0",
-                                             "--quat0", "--phidot-max", "--phi-min", "--phi-max", "--repeat-last",
-                                             "--every", "--out"};
-    size_t k;
-    for (k = 0; k < sizeof with_value / sizeof with_value[0]; ++k) {
-        if (strcmp(o, with_value[k]) == 0) {
-            return 1;
+    int k;
+    memset(o, 0, sizeof *o);
+    o->law_name = "sc_nullspace";
+    o->precision = "double";
+    o->dt = SCT_DT_DEFAULT;
+    o->rk4 = 1;
+    o->write_states = 1;
+    o->use_limits = 1;
+    o->every = 1;
+    o->x.quat[0] = 1.0;
+    for (k = 0; k < SCT_N; ++k) {
+        o->x.phi[k] = sct_phi_start[k];
+        o->phidot_max[k] = sct_phidot_max[k];
+        o->phi_min[k] = sct_phi_min[k];
+        o->phi_max[k] = sct_phi_max[k];
+    }
+}
+
+/* The value of one option that takes one, into o. Returns 0, or EXIT_USAGE with the
+ * reason on stderr. */
+static int option_value(options_t *o, int c, const char *opt, const char *v)
+{
+    char *end = NULL;
+    long n;
+    double s;
+    switch (c) {
+    case OPT_LAW:
+        o->law_name = v;
+        return 0;
+    case OPT_PRECISION:
+        o->precision = v;
+        return 0;
+    case OPT_OUT:
+        o->out_path = v;
+        return 0;
+    case OPT_DT:
+        o->dt = strtod(v, &end);
+        if (*end != '\0' || !(o->dt > 0.0) || !isfinite(o->dt)) {
+            fprintf(stderr, "teleop_loop: --dt must be a positive number\n");
+            return EXIT_USAGE;
         }
+        return 0;
+    case OPT_PARAM:
+        o->param = strtod(v, &end);
+        o->have_param = 1;
+        if (*end != '\0' || !isfinite(o->param)) {
+            fprintf(stderr, "teleop_loop: --param must be a finite number\n");
+            return EXIT_USAGE;
+        }
+        return 0;
+    case OPT_INTEGRATOR:
+        if (strcmp(v, "rk4") != 0 && strcmp(v, "euler") != 0) {
+            fprintf(stderr, "teleop_loop: --integrator must be rk4 or euler\n");
+            return EXIT_USAGE;
+        }
+        o->rk4 = strcmp(v, "rk4") == 0;
+        return 0;
+    case OPT_PHI0:
+        if (sct_parse_list(v, o->x.phi, SCT_N) != 0) {
+            fprintf(stderr, "teleop_loop: --phi0 needs %d comma-separated finite numbers\n", SCT_N);
+            return EXIT_USAGE;
+        }
+        return 0;
+    case OPT_PHIDOT_MAX:
+    case OPT_PHI_MIN:
+    case OPT_PHI_MAX:
+        if (sct_parse_list(v, c == OPT_PHIDOT_MAX ? o->phidot_max : c == OPT_PHI_MIN ? o->phi_min : o->phi_max,
+                           SCT_N) != 0) {
+            fprintf(stderr, "teleop_loop: %s needs %d comma-separated finite numbers\n", opt, SCT_N);
+            return EXIT_USAGE;
+        }
+        return 0;
+    case OPT_QUAT0:
+        if (sct_parse_list(v, o->x.quat, 4) != 0) {
+            fprintf(stderr, "teleop_loop: --quat0 needs 4 comma-separated finite numbers\n");
+            return EXIT_USAGE;
+        }
+        s = o->x.quat[0] * o->x.quat[0] + o->x.quat[1] * o->x.quat[1] + o->x.quat[2] * o->x.quat[2] +
+            o->x.quat[3] * o->x.quat[3];
+        if (!(fabs(s - 1.0) <= SCT_QUAT_TOL)) {
+            fprintf(stderr, "teleop_loop: --quat0 is not a unit quaternion\n");
+            return EXIT_USAGE;
+        }
+        return 0;
+    case OPT_REPEAT_LAST:
+    case OPT_EVERY:
+        n = strtol(v, &end, 10);
+        if (*end != '\0' || n < (c == OPT_REPEAT_LAST ? 0 : 1)) {
+            fprintf(stderr, "teleop_loop: %s needs a%s integer\n", opt,
+                    c == OPT_REPEAT_LAST ? " non-negative" : " positive");
+            return EXIT_USAGE;
+        }
+        *(c == OPT_REPEAT_LAST ? &o->repeat_last : &o->every) = n;
+        return 0;
+    default:
+        return EXIT_USAGE;
+    }
+}
+
+/* "--name" of the long option whose getopt_long value is val. */
+static const char *option_name(int val, char buf[32])
+{
+    size_t k;
+    for (k = 0; long_options[k].name != NULL; ++k) {
+        if (long_options[k].val == val) {
+            snprintf(buf, 32, "--%s", long_options[k].name);
+            return buf;
+        }
+    }
+    snprintf(buf, 32, "-%c", val);
+    return buf;
+}
+
+/* The command line into o (getopt_long). Returns -1 to run, else the exit status (0 after
+ * --help, EXIT_USAGE with the reason on stderr). */
+static int parse_options(int argc, char **argv, options_t *o)
+{
+    int c, rc;
+    char name[32];
+    opterr = 0;   /* the messages below name the option */
+    while ((c = getopt_long(argc, argv, ":h", long_options, NULL)) != -1) {
+        switch (c) {
+        case 'h':
+            usage(stdout);
+            return 0;
+        case OPT_NO_LIMITS:
+            o->use_limits = 0;
+            break;
+        case OPT_NO_STATE:
+            o->write_states = 0;
+            break;
+        case OPT_REALTIME:
+            o->realtime = 1;
+            break;
+        case ':':
+            fprintf(stderr, "teleop_loop: option %s needs a value\n", option_name(optopt, name));
+            return EXIT_USAGE;
+        case '?':
+            if (optopt >= OPT_LAW) {
+                fprintf(stderr, "teleop_loop: option %s takes no value\n", option_name(optopt, name));
+            } else if (optopt != 0) {
+                fprintf(stderr, "teleop_loop: unknown option '-%c'\n", optopt);
+            } else {
+                fprintf(stderr, "teleop_loop: unknown option '%s'\n", argv[optind - 1]);
+            }
+            usage(stderr);
+            return EXIT_USAGE;
+        default:
+            rc = option_value(o, c, option_name(c, name), optarg);
+            if (rc != 0) {
+                return rc;
+            }
+        }
+    }
+    if (argc - optind > 1) {
+        fprintf(stderr, "teleop_loop: more than one command file\n");
+        return EXIT_USAGE;
+    }
+    o->in_path = optind < argc ? argv[optind] : NULL;
+    return -1;
+}
+
+/* The law's configuration from o, and the checks of the limits and the start. Returns 0,
+ * or EXIT_USAGE with the reason on stderr. */
+static int configure(options_t *o, sct_loop_config *law)
+{
+    int k;
+    law->law = sct_loop_find_law(o->law_name);
+    if (law->law < 0) {
+        fprintf(stderr, "teleop_loop: '%s' is not a law (quat, phi, S, ell, param -> phidot, w0)\n", o->law_name);
+        return EXIT_USAGE;
+    }
+    if (strcmp(o->precision, "double") != 0 && strcmp(o->precision, "float") != 0) {
+        fprintf(stderr, "teleop_loop: --precision must be double or float\n");
+        return EXIT_USAGE;
+    }
+    law->use_float = strcmp(o->precision, "float") == 0;
+    law->rk4 = o->rk4;
+    law->dt = o->dt;
+    law->param = o->have_param ? o->param : sct_param_default[law->law];
+    law->ell = 0.0;
+    for (k = 0; k < 6; ++k) {
+        law->S[k] = 0.0;
+    }
+    law->phidot_max = o->use_limits ? o->phidot_max : NULL;
+    law->phi_min = o->use_limits ? o->phi_min : NULL;
+    law->phi_max = o->use_limits ? o->phi_max : NULL;
+    for (k = 0; k < SCT_N && o->use_limits; ++k) {
+        if (!(o->phidot_max[k] > 0.0)) {
+            fprintf(stderr, "teleop_loop: rate limit of joint %d must be positive, got %g\n", k + 1, o->phidot_max[k]);
+            return EXIT_USAGE;
+        }
+        if (!(o->phi_min[k] < o->phi_max[k])) {
+            fprintf(stderr, "teleop_loop: angle range of joint %d is empty: [%g, %g]\n", k + 1, o->phi_min[k],
+                    o->phi_max[k]);
+            return EXIT_USAGE;
+        }
+        if (!(o->x.phi[k] >= o->phi_min[k] && o->x.phi[k] <= o->phi_max[k])) {
+            fprintf(stderr, "teleop_loop: start angle of joint %d, %g, is outside its range [%g, %g]\n", k + 1,
+                    o->x.phi[k], o->phi_min[k], o->phi_max[k]);
+            return EXIT_USAGE;
+        }
+    }
+    return 0;
+}
+
+/* The command and state streams. Returns 0, or EXIT_USAGE with the reason on stderr. */
+static int open_streams(const options_t *o, FILE **in, FILE **out)
+{
+    *in = stdin;
+    *out = stdout;
+    if (o->in_path != NULL && strcmp(o->in_path, "-") != 0) {
+        *in = fopen(o->in_path, "r");
+        if (*in == NULL) {
+            fprintf(stderr, "teleop_loop: cannot open '%s': %s\n", o->in_path, strerror(errno));
+            return EXIT_USAGE;
+        }
+    }
+    if (o->out_path != NULL) {
+        *out = fopen(o->out_path, "w");
+        if (*out == NULL) {
+            fprintf(stderr, "teleop_loop: cannot write '%s': %s\n", o->out_path, strerror(errno));
+            if (*in != stdin) {
+                fclose(*in);
+            }
+            return EXIT_USAGE;
+        }
+    }
+    return 0;
+}
+
+/* The loop's running state: the time, counts, the last state name, the timings. */
+typedef struct {
+    double t;
+    double phidot[SCT_N];
+    long lineno, step_no, overruns, rate_limited;
+    const char *last_state;
+    timings_t tm;
+    struct timespec next_tick;
+} run_t;
+
+/* The next command of in into law (S, ell) and *steps; 0 at the end of the commands, -1 on
+ * a malformed line (the reason in msg), 1 otherwise. Blank and '#' lines are skipped; at the
+ * end, --repeat-last holds the last command. */
+static int next_command(FILE *in, options_t *o, sct_loop_config *law, run_t *r, int *have_command, long *steps,
+                        char *msg, size_t msglen)
+{
+    static char line[MAX_LINE + 1];
+    for (;;) {
+        int got = sct_read_line(in, line, MAX_LINE);
+        const char *p = line;
+        if (got == SCT_LINE_EOF) {
+            if (ferror(in)) {
+                snprintf(msg, msglen, "read error");
+                return -1;
+            }
+            if (o->repeat_last > 0 && *have_command) {
+                *steps = o->repeat_last;
+                o->repeat_last = 0;
+                return 1;
+            }
+            return 0;
+        }
+        ++r->lineno;
+        if (got == SCT_LINE_OVERLONG) {
+            snprintf(msg, msglen, "longer than %d characters", MAX_LINE);
+            return -1;
+        }
+        if (got == SCT_LINE_NUL) {
+            snprintf(msg, msglen, "contains a NUL byte");
+            return -1;
+        }
+        while (*p != '\0' && sct_is_space(*p)) {
+            ++p;
+        }
+        if (*p == '\0' || *p == '#') {
+            continue;
+        }
+        if (parse_command(line, law->S, &law->ell, steps, msg, msglen) != 0) {
+            return -1;
+        }
+        *have_command = 1;
+        return 1;
+    }
+}
+
+/* Sleep to the next period (absolute deadlines). */
+static void wait_tick(struct timespec *next_tick, double dt)
+{
+    next_tick->tv_nsec += (long)(dt * 1e9);
+    while (next_tick->tv_nsec >= 1000000000L) {
+        next_tick->tv_nsec -= 1000000000L;
+        ++next_tick->tv_sec;
+    }
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, next_tick, NULL) == EINTR) {
+    }
+}
+
+/* steps control periods of the held command. Returns 0, or the state of a safe stop
+ * (stop_state, the reason in msg). */
+static int run_steps(const options_t *o, const sct_loop_config *law, sct_loop_state *x, run_t *r, long steps,
+                     FILE *out, const char **stop_state, char *msg, size_t msglen)
+{
+    long s;
+    for (s = 0; s < steps; ++s) {
+        struct timespec t0, t1;
+        sct_loop_result res;
+        int st;
+        clock_gettime(CLOCK_MONOTONIC, &t0);
+        st = sct_loop_step(law, x, &res);
+        clock_gettime(CLOCK_MONOTONIC, &t1);
+        memcpy(r->phidot, res.phidot, sizeof r->phidot);
+        record(&r->tm, elapsed_ns(&t0, &t1));
+        if (elapsed_ns(&t0, &t1) > (long)(o->dt * 1e9)) {
+            ++r->overruns;
+        }
+        if (st == SCT_LOOP_SAFE_STOP) {
+            snprintf(msg, msglen, "step %ld: %s returned status %d (%s)", r->step_no + 1, o->law_name,
+                     res.law_status, sct_status_string(res.law_status));
+        } else if (st == SCT_LOOP_STALLED) {
+            snprintf(msg, msglen, "step %ld: %s asks for more than %g times the rate limits (scale %.3g)",
+                     r->step_no + 1, o->law_name, 1.0 / SCT_LOOP_MIN_SCALE, res.scale);
+        } else if (st == SCT_LOOP_JOINT_LIMIT) {
+            snprintf(msg, msglen, "step %ld: joint %d would leave its range [%g, %g]", r->step_no + 1,
+                     res.joint + 1, o->phi_min[res.joint], o->phi_max[res.joint]);
+        }
+        if (st == SCT_LOOP_SAFE_STOP || st == SCT_LOOP_STALLED || st == SCT_LOOP_JOINT_LIMIT) {
+            *stop_state = sct_loop_state_name(st);
+            return st;
+        }
+        r->last_state = sct_loop_state_name(st);
+        if (st == SCT_LOOP_RATE_LIMITED) {
+            ++r->rate_limited;
+        }
+        ++r->step_no;
+        r->t = (double)r->step_no * o->dt;
+        if (o->write_states && r->step_no % o->every == 0) {
+            write_state(out, r->t, x, r->phidot, r->last_state);
+        }
+        if (o->realtime) {
+            wait_tick(&r->next_tick, o->dt);
+        }
+    }
+    return 0;
+}
+
+/* Zero joint rates, the last state line, the reason on stderr (safe stop). */
+static void safe_stop(run_t *r, const sct_loop_state *x, FILE *out, const char *stop_state, const char *msg)
+{
+    int k;
+    for (k = 0; k < SCT_N; ++k) {
+        r->phidot[k] = 0.0;   /* the commanded joint rates: stop */
+    }
+    if (r->lineno > 0 && strncmp(msg, "step ", 5) != 0) {
+        fprintf(stderr, "teleop_loop: line %ld: %s; safe stop (joint rates zero) at t = %.6f s\n", r->lineno, msg,
+                r->t);
+    } else {
+        fprintf(stderr, "teleop_loop: %s (command line %ld); safe stop (joint rates zero) at t = %.6f s\n", msg,
+                r->lineno, r->t);
+    }
+    write_state(out, r->t, x, r->phidot, stop_state);
+}
+
+/* The commands of in, each held for its steps, until the end or a safe stop. Returns 0 or
+ * EXIT_SAFE_STOP. */
+static int run_loop(options_t *o, sct_loop_config *law, FILE *in, FILE *out, run_t *r)
+{
+    sct_loop_state *x = &o->x;
+    int have_command = 0;
+    clock_gettime(CLOCK_MONOTONIC, &r->next_tick);
+    for (;;) {
+        long steps = 0;
+        char msg[160];
+        const char *stop_state = "SAFE_STOP";
+        int got = next_command(in, o, law, r, &have_command, &steps, msg, sizeof msg);
+        if (got == 0) {
+            break;
+        }
+        if (got < 0 || run_steps(o, law, x, r, steps, out, &stop_state, msg, sizeof msg) != 0) {
+            safe_stop(r, x, out, stop_state, msg);
+            return EXIT_SAFE_STOP;
+        }
+    }
+    if (o->write_states && r->step_no % o->every != 0) {
+        write_state(out, r->t, x, r->phidot, r->last_state);
     }
     return 0;
 }
 
 int main(int argc, char **argv)
 {
-    static char line[MAX_LINE + 1];
-    const char *law_name = "sc_nullspace", *precision = "double", *in_path = NULL, *out_path = NULL;
-    double dt = 0.01, param = 0.0, t = 0.0;
-    int have_param = 0, rk4 = 1, write_states = 1, realtime = 0, a, k, rc = 0;
-    long repeat_last = 0, every = 1, lineno = 0, step_no = 0, overruns = 0;
-    FILE *in = stdin, *out = stdout;
+    options_t o;
     sct_loop_config law;
-    sct_loop_state x;
-    sct_loop_result res;
-    double phidot[SCT_N], phidot_max[SCT_N], phi_min[SCT_N], phi_max[SCT_N];
-    int use_limits = 1;
-    timings_t tm = {NULL, 0, 0, 0};
-    struct timespec next_tick;
-    int have_command = 0;
-    const char *stop_state = "SAFE_STOP", *last_state = "OK";
-    long rate_limited = 0;
+    run_t r;
+    FILE *in, *out;
+    int rc;
 
-    x.quat[0] = 1.0;
-    x.quat[1] = x.quat[2] = x.quat[3] = 0.0;
-    for (k = 0; k < SCT_N; ++k) {
-        x.phi[k] = 0.5;
-        phidot[k] = 0.0;
-        phidot_max[k] = sct_phidot_max[k];
-        phi_min[k] = sct_phi_min[k];
-        phi_max[k] = sct_phi_max[k];
+    default_options(&o);
+    rc = parse_options(argc, argv, &o);
+    if (rc >= 0) {
+        return rc;
     }
-    for (a = 1; a < argc; ++a) {
-        const char *o = argv[a];
-        const char *v = a + 1 < argc ? argv[a + 1] : NULL;
-        char *end = NULL;
-        if (strcmp(o, "--help") == 0 || strcmp(o, "-h") == 0) {
-            usage(stdout);
-            return 0;
-        } else if (strcmp(o, "--no-state") == 0) {
-            write_states = 0;
-        } else if (strcmp(o, "--realtime") == 0) {
-            realtime = 1;
-        } else if (strcmp(o, "--no-limits") == 0) {
-            use_limits = 0;
-        } else if (v == NULL && takes_value(o)) {
-            fprintf(stderr, "teleop_loop: option %s needs a value\n", o);
-            return EXIT_USAGE;
-        } else if (strcmp(o, "--law") == 0) {
-            law_name = argv[++a];
-        } else if (strcmp(o, "--precision") == 0) {
-            precision = argv[++a];
-        } else if (strcmp(o, "--dt") == 0) {
-            dt = strtod(argv[++a], &end);
-            if (*end != '\0' || !(dt > 0.0) || !isfinite(dt)) {
-                fprintf(stderr, "teleop_loop: --dt must be a positive number\n");
-                return EXIT_USAGE;
-            }
-        } else if (strcmp(o, "--param") == 0) {
-            param = strtod(argv[++a], &end);
-            have_param = 1;
-            if (*end != '\0' || !isfinite(param)) {
-                fprintf(stderr, "teleop_loop: --param must be a finite number\n");
-                return EXIT_USAGE;
-            }
-        } else if (strcmp(o, "--integrator") == 0) {
-            ++a;
-            if (strcmp(argv[a], "rk4") == 0) {
-                rk4 = 1;
-            } else if (strcmp(argv[a], "euler") == 0) {
-                rk4 = 0;
-            } else {
-                fprintf(stderr, "teleop_loop: --integrator must be rk4 or euler\n");
-                return EXIT_USAGE;
-            }
-        } else if (strcmp(o, "--phi0") == 0) {
-            if (sct_parse_list(argv[++a], x.phi, SCT_N) != 0) {
-                fprintf(stderr, "teleop_loop: --phi0 needs %d comma-separated finite numbers\n", SCT_N);
-                return EXIT_USAGE;
-            }
-        } else if (strcmp(o, "--phidot-max") == 0 || strcmp(o, "--phi-min") == 0 || strcmp(o, "--phi-max") == 0) {
-            double *dst = strcmp(o, "--phidot-max") == 0 ? phidot_max : strcmp(o, "--phi-min") == 0 ? phi_min : phi_max;
-            if (sct_parse_list(argv[++a], dst, SCT_N) != 0) {
-                fprintf(stderr, "teleop_loop: %s needs %d comma-separated finite numbers\n", o, SCT_N);
-                return EXIT_USAGE;
-            }
-        } else if (strcmp(o, "--quat0") == 0) {
-            double s;
-            if (sct_parse_list(argv[++a], x.quat, 4) != 0) {
-                fprintf(stderr, "teleop_loop: --quat0 needs 4 comma-separated finite numbers\n");
-                return EXIT_USAGE;
-            }
-            s = x.quat[0] * x.quat[0] + x.quat[1] * x.quat[1] + x.quat[2] * x.quat[2] + x.quat[3] * x.quat[3];
-            if (!(fabs(s - 1.0) <= SCT_QUAT_TOL)) {
-                fprintf(stderr, "teleop_loop: --quat0 is not a unit quaternion\n");
-                return EXIT_USAGE;
-            }
-        } else if (strcmp(o, "--repeat-last") == 0 || strcmp(o, "--every") == 0) {
-            long n = strtol(argv[++a], &end, 10);
-            if (*end != '\0' || n < (o[2] == 'r' ? 0 : 1)) {
-                fprintf(stderr, "teleop_loop: %s needs a%s integer\n", o, o[2] == 'r' ? " non-negative" : " positive");
-                return EXIT_USAGE;
-            }
-            if (o[2] == 'r') {
-                repeat_last = n;
-            } else {
-                every = n;
-            }
-        } else if (strcmp(o, "--out") == 0) {
-            out_path = argv[++a];
-        } else if (o[0] == '-' && o[1] != '\0') {
-            fprintf(stderr, "teleop_loop: unknown option '%s'\n", o);
-            usage(stderr);
-            return EXIT_USAGE;
-        } else if (in_path == NULL) {
-            in_path = o;
-        } else {
-            fprintf(stderr, "teleop_loop: more than one command file\n");
-            return EXIT_USAGE;
-        }
+    rc = configure(&o, &law);
+    if (rc == 0) {
+        rc = open_streams(&o, &in, &out);
     }
-    law.law = sct_loop_find_law(law_name);
-    if (law.law < 0) {
-        fprintf(stderr, "teleop_loop: '%s' is not a law (quat, phi, S, ell, param -> phidot, w0)\n", law_name);
-        return EXIT_USAGE;
+    if (rc != 0) {
+        return rc;
     }
-    if (strcmp(precision, "double") != 0 && strcmp(precision, "float") != 0) {
-        fprintf(stderr, "teleop_loop: --precision must be double or float\n");
-        return EXIT_USAGE;
-    }
-    law.use_float = strcmp(precision, "float") == 0;
-    law.rk4 = rk4;
-    law.dt = dt;
-    law.param = have_param ? param : strcmp(law_name, "sc_nullspace") == 0 ? 0.01 : strcmp(law_name, "dls") == 0 ? 0.05 : 0.0;
-    law.ell = 0.0;
-    for (k = 0; k < 6; ++k) {
-        law.S[k] = 0.0;
-    }
-    law.phidot_max = use_limits ? phidot_max : NULL;
-    law.phi_min = use_limits ? phi_min : NULL;
-    law.phi_max = use_limits ? phi_max : NULL;
-    for (k = 0; k < SCT_N && use_limits; ++k) {
-        if (!(phidot_max[k] > 0.0)) {
-            fprintf(stderr, "teleop_loop: rate limit of joint %d must be positive, got %g\n", k + 1, phidot_max[k]);
-            return EXIT_USAGE;
-        }
-        if (!(phi_min[k] < phi_max[k])) {
-            fprintf(stderr, "teleop_loop: angle range of joint %d is empty: [%g, %g]\n", k + 1, phi_min[k], phi_max[k]);
-            return EXIT_USAGE;
-        }
-        if (!(x.phi[k] >= phi_min[k] && x.phi[k] <= phi_max[k])) {
-            fprintf(stderr, "teleop_loop: start angle of joint %d, %g, is outside its range [%g, %g]\n", k + 1,
-                    x.phi[k], phi_min[k], phi_max[k]);
-            return EXIT_USAGE;
-        }
-    }
-    if (in_path != NULL && strcmp(in_path, "-") != 0) {
-        in = fopen(in_path, "r");
-        if (in == NULL) {
-            fprintf(stderr, "teleop_loop: cannot open '%s': %s\n", in_path, strerror(errno));
-            return EXIT_USAGE;
-        }
-    }
-    if (out_path != NULL) {
-        out = fopen(out_path, "w");
-        if (out == NULL) {
-            fprintf(stderr, "teleop_loop: cannot write '%s': %s\n", out_path, strerror(errno));
-            return EXIT_USAGE;
-        }
-    }
-    if (write_states) {
+    memset(&r, 0, sizeof r);
+    r.last_state = "OK";
+    if (o.write_states) {
         fprintf(out, "# t phi[1..%d] quat[w x y z] phidot[1..%d] status  (law %s, %s, dt %g, %s)\n", SCT_N, SCT_N,
-                law_name, precision, dt, rk4 ? "rk4" : "euler");
-        write_state(out, t, &x, phidot, "START");
+                o.law_name, o.precision, o.dt, o.rk4 ? "rk4" : "euler");
+        write_state(out, r.t, &o.x, r.phidot, "START");
     }
-    clock_gettime(CLOCK_MONOTONIC, &next_tick);
-
-    for (;;) {
-        long steps = 0, s;
-        char msg[160];
-        int got = sct_read_line(in, line, MAX_LINE);
-        if (got != SCT_LINE_EOF) {
-            const char *p = line;
-            ++lineno;
-            if (got == SCT_LINE_OVERLONG) {
-                snprintf(msg, sizeof msg, "longer than %d characters", MAX_LINE);
-                goto safe_stop;
-            }
-            if (got == SCT_LINE_NUL) {
-                snprintf(msg, sizeof msg, "contains a NUL byte");
-                goto safe_stop;
-            }
-            while (*p != '\0' && sct_is_space(*p)) {
-                ++p;
-            }
-            if (*p == '\0' || *p == '#') {
-                continue;
-            }
-            if (parse_command(line, law.S, &law.ell, &steps, msg, sizeof msg) != 0) {
-                goto safe_stop;
-            }
-            have_command = 1;
-        } else if (ferror(in)) {
-            snprintf(msg, sizeof msg, "read error");
-            goto safe_stop;
-        } else if (repeat_last > 0 && have_command) {
-            steps = repeat_last;
-            repeat_last = 0;
-        } else {
-            break;
-        }
-        for (s = 0; s < steps; ++s) {
-            struct timespec t0, t1;
-            int st;
-            clock_gettime(CLOCK_MONOTONIC, &t0);
-            st = sct_loop_step(&law, &x, &res);
-            clock_gettime(CLOCK_MONOTONIC, &t1);
-            memcpy(phidot, res.phidot, sizeof phidot);
-            record(&tm, elapsed_ns(&t0, &t1));
-            if (elapsed_ns(&t0, &t1) > (long)(dt * 1e9)) {
-                ++overruns;
-            }
-            if (st == SCT_LOOP_SAFE_STOP) {
-                snprintf(msg, sizeof msg, "step %ld: %s returned status %d (%s)", step_no + 1, law_name,
-                         res.law_status, sct_status_string(res.law_status));
-                stop_state = sct_loop_state_name(st);
-                goto safe_stop;
-            }
-            if (st == SCT_LOOP_STALLED) {
-                snprintf(msg, sizeof msg, "step %ld: %s asks for more than %g times the rate limits (scale %.3g)",
-                         step_no + 1, law_name, 1.0 / SCT_LOOP_MIN_SCALE, res.scale);
-                stop_state = sct_loop_state_name(st);
-                goto safe_stop;
-            }
-            if (st == SCT_LOOP_JOINT_LIMIT) {
-                snprintf(msg, sizeof msg, "step %ld: joint %d would leave its range [%g, %g]", step_no + 1,
-                         res.joint + 1, phi_min[res.joint], phi_max[res.joint]);
-                stop_state = sct_loop_state_name(st);
-                goto safe_stop;
-            }
-            last_state = sct_loop_state_name(st);
-            if (st == SCT_LOOP_RATE_LIMITED) {
-                ++rate_limited;
-            }
-            ++step_no;
-            t = (double)step_no * dt;
-            if (write_states && step_no % every == 0) {
-                write_state(out, t, &x, phidot, last_state);
-            }
-            if (realtime) {
-                next_tick.tv_nsec += (long)(dt * 1e9);
-                while (next_tick.tv_nsec >= 1000000000L) {
-                    next_tick.tv_nsec -= 1000000000L;
-                    ++next_tick.tv_sec;
-                }
-                while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next_tick, NULL) == EINTR) {
-                }
-            }
-        }
-        continue;
-    safe_stop:
-        for (k = 0; k < SCT_N; ++k) {
-            phidot[k] = 0.0;   /* the commanded joint rates: stop */
-        }
-        if (lineno > 0 && strncmp(msg, "step ", 5) != 0) {
-            fprintf(stderr, "teleop_loop: line %ld: %s; safe stop (joint rates zero) at t = %.6f s\n", lineno, msg, t);
-        } else {
-            fprintf(stderr, "teleop_loop: %s (command line %ld); safe stop (joint rates zero) at t = %.6f s\n", msg,
-                    lineno, t);
-        }
-        write_state(out, t, &x, phidot, stop_state);
-        rc = EXIT_SAFE_STOP;
-        break;
-    }
-    if (write_states && rc == 0 && step_no % every != 0) {
-        write_state(out, t, &x, phidot, last_state);
-    }
-    if (rate_limited > 0) {
-        fprintf(stderr, "teleop_loop: %ld of %ld steps rate-limited\n", rate_limited, step_no);
+    rc = run_loop(&o, &law, in, out, &r);
+    if (r.rate_limited > 0) {
+        fprintf(stderr, "teleop_loop: %ld of %ld steps rate-limited\n", r.rate_limited, r.step_no);
     }
     if (out != stdout && fclose(out) != 0) {
-        fprintf(stderr, "teleop_loop: error writing '%s'\n", out_path);
+        fprintf(stderr, "teleop_loop: error writing '%s'\n", o.out_path);
         rc = rc ? rc : EXIT_USAGE;
     }
     if (in != stdin) {
         fclose(in);
     }
-    print_timing(&tm, law_name, precision, rk4, dt, overruns, realtime);
-    free(tm.ns);
+    print_timing(&r.tm, o.law_name, o.precision, o.rk4, o.dt, r.overruns, o.realtime);
+    free(r.tm.ns);
     return rc;
 }

@@ -11,7 +11,10 @@ copied into the output folder with three written files:
 * ``sct_module.js``: the same module as base64 text, so the page loads it with a classic
   ``<script>`` and works from file:// (no fetch, no ES modules);
 * ``model.js``: what the page needs from the model that the module does not carry: the
-  laws and their default parameters, start configurations, the replayable runs (the
+  laws and their default parameters (symbolic/laws.py LAW_PARAM), the control period
+  (symbolic/defaults.py DEFAULT_DT), start configurations (the model's start pose
+  ``Model.phi_start``, the default for any arm but the paper's, whose default is phi1),
+  the replayable runs (the
   paper's runs 1-5 for the paper's arm, the ``sc-teleop runs`` experiment for any other
   model), the base's box.
 
@@ -35,9 +38,10 @@ import numpy as np
 from sc_teleop.harness.build import check_generated
 from sc_teleop.harness.paper.claims import paper_runs
 from sc_teleop.harness.paper.runs import PINV_STEP, SC_NULLSPACE_STEP, experiment
-from sc_teleop.harness.paper.simulate import DEFAULT_DT, PHI1, PHI2
+from sc_teleop.harness.paper.simulate import PHI1, PHI2
 from sc_teleop.harness.paths import C_SOURCES, CONSOLE_SOURCES, out_dir
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.defaults import DEFAULT_DT
 from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, NULLSPACE_LAWS, SC_LAWS, has_nullspace
 from sc_teleop.symbolic.model import Model
 
@@ -101,10 +105,11 @@ def model_data(model: Model) -> dict:
     """The page's SCT_MODEL (module docstring)."""
     laws = [name for name in LAW_NAMES if has_nullspace(model.n) or name not in NULLSPACE_LAWS]
     phi0, S, ell, eps, det0 = experiment(model)
-    starts = {}
     paper = model.sha256 == load_model().sha256
+    # the first is the page's default: the paper's phi1 for its arm, else the model's start
+    starts = {"phi1": list(PHI1), "phi2": list(PHI2)} if paper else {}
+    starts["start"] = model.phi_start.tolist()
     if paper:
-        starts = {"phi1": list(PHI1), "phi2": list(PHI2)}
         specs = list(paper_runs().values())[:5]
     else:
         specs = [("pinv", ell * det0, 0.0, PINV_STEP), ("sc_pinv", ell, 0.0, 1.0)]

@@ -444,7 +444,7 @@
       o.textContent = s;
       el("start").appendChild(o);
     });
-    el("start").value = "phi1" in M.starts ? "phi1" : Object.keys(M.starts)[0];
+    el("start").value = Object.keys(M.starts)[0];   // the default start is the first (model.js)
     (M.runs || []).forEach(function (run, i) {
       var o = document.createElement("option");
       o.value = String(i);

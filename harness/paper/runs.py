@@ -44,8 +44,6 @@ import numpy as np
 from sc_teleop.harness.build import BuildError, check_generated
 from sc_teleop.harness.clib import Library, load_library
 from sc_teleop.harness.paper.simulate import (
-    DEFAULT_DT,
-    ELL_PAPER,
     EPS_PAPER,
     PHI1,
     STOP_STALLED,
@@ -57,6 +55,7 @@ from sc_teleop.harness.paper.simulate import (
 )
 from sc_teleop.harness.paths import out_dir
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.defaults import DEFAULT_DT, ELL_PAPER
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace
 

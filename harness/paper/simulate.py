@@ -48,18 +48,17 @@ import numpy as np
 
 from sc_teleop.codegen.spec import Status
 from sc_teleop.harness.clib import Library, load_library
+from sc_teleop.symbolic.defaults import DEFAULT_DT, ELL_PAPER
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import LAW_PARAM, has_nullspace
 from sc_teleop.symbolic.model import Model
 
 #: the paper's command (SIMULATION STUDY): S = [-1/sqrt2, 0, -1/sqrt2, 0, 0, 0], l = 3, eps = 0.01
 S_PAPER = (-1.0 / math.sqrt(2.0), 0.0, -1.0 / math.sqrt(2.0), 0.0, 0.0, 0.0)
-ELL_PAPER = 3.0
 EPS_PAPER = LAW_PARAM["sc_nullspace"]
 PHI1 = (0.0, -math.pi / 2, 0.0, math.pi / 2, 0.0, math.pi / 2, 0.0)
 PHI2 = (1.3328, -2.0443, -0.7994, 1.4801, -1.3123, 1.029, -0.7661)
 
-DEFAULT_DT = 0.01
 STALL_RATIO = 1e-6
 UNSTABLE_SPEED = 100.0
 #: RK4 steps per CasADi call (mapaccum); the stop rules are checked after each call
