@@ -14,42 +14,13 @@ import casadi as ca
 import numpy as np
 
 from .model import Model
+
+# rot_x, rot_y, rot_z: the harness's constructions of joint frames take them from here
+from .rotations import rot_x as rot_x
+from .rotations import rot_y as rot_y
+from .rotations import rot_z as rot_z
+from .rotations import rpy, snap
 from .trig import sincos_sx
-
-_SNAP = 4.0 * np.finfo(float).eps
-
-
-def _snap(a: np.ndarray) -> np.ndarray:
-    """Fold the rounding of cos(pi/2) etc. to exact 0 and +-1 (model constants only).
-
-    cos(pi/2) evaluates to 6.1e-17, a rounding of the angle, not a geometric offset;
-    keeping it would put dense, physically meaningless terms into the generated code.
-    The change is below 1e-15 absolute, far inside every tolerance of the project.
-    """
-    a = np.array(a, dtype=float)
-    for target in (0.0, 1.0, -1.0):
-        a[np.abs(a - target) < _SNAP] = target
-    return a
-
-
-def rot_x(t: float) -> np.ndarray:
-    c, s = np.cos(t), np.sin(t)
-    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-
-
-def rot_y(t: float) -> np.ndarray:
-    c, s = np.cos(t), np.sin(t)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def rot_z(t: float) -> np.ndarray:
-    c, s = np.cos(t), np.sin(t)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def rpy(Q) -> np.ndarray:
-    """SpaceDyn roll-pitch-yaw as an active rotation: Rx(Q1) Ry(Q2) Rz(Q3)."""
-    return rot_x(Q[0]) @ rot_y(Q[1]) @ rot_z(Q[2])
 
 
 def skew(v) -> ca.SX:
@@ -117,7 +88,7 @@ def chain(model: Model, cos_phi: list, sin_phi: list) -> Chain:
     R, r, p, z = [R_prev], [ca.SX.zeros(3, 1)], [], []
     p_i = ca.SX(model.c0.reshape(3, 1))
     for i, link in enumerate(model.links):
-        C = ca.SX(_snap(rpy(link.Qi)))
+        C = ca.SX(snap(rpy(link.Qi)))
         R_i = ca.mtimes(ca.mtimes(R_prev, C), _rz_sym(cos_phi[i], sin_phi[i]))
         r_i = p_i - ca.mtimes(R_i, ca.SX(link.cc_own.reshape(3, 1)))
         R.append(R_i)
@@ -128,7 +99,7 @@ def chain(model: Model, cos_phi: list, sin_phi: list) -> Chain:
             p_i = r_i + ca.mtimes(R_i, ca.SX(link.cc_next.reshape(3, 1)))
         R_prev = R_i
     p_e = r[-1] + ca.mtimes(R[-1], ca.SX(model.ce.reshape(3, 1)))
-    R_e = ca.mtimes(R[-1], ca.SX(_snap(rpy(model.Qe))))
+    R_e = ca.mtimes(R[-1], ca.SX(snap(rpy(model.Qe))))
     e, d = tip_vectors(model, R)
     return Chain(R=R, r=r, p=p, z=z, p_e=p_e, R_e=R_e, e=e, d=d)
 

@@ -39,14 +39,8 @@ from conftest import require
 from sc_teleop.harness import cli
 from sc_teleop.symbolic import ModelError, load_model
 from sc_teleop.symbolic.functions import Builder
-from sc_teleop.symbolic.urdf import (
-    axis_alignment,
-    import_urdf,
-    matrix_to_spacedyn_rpy,
-    spacedyn_rpy_matrix,
-    to_toml,
-    urdf_rpy,
-)
+from sc_teleop.symbolic.rotations import axis_alignment, matrix_to_rpy, rpy, urdf_rpy
+from sc_teleop.symbolic.urdf import import_urdf, to_toml
 
 REPO = Path(__file__).resolve().parents[1]
 MODELS = REPO / "models"
@@ -290,25 +284,25 @@ def test_rotation_helpers():
     for _ in range(200):
         Q = rng.uniform(-np.pi, np.pi, 3)
         R = urdf_rpy(Q)
-        assert np.allclose(R, spacedyn_rpy_matrix(matrix_to_spacedyn_rpy(R)), atol=1e-14, rtol=0)
+        assert np.allclose(R, rpy(matrix_to_rpy(R)), atol=1e-14, rtol=0)
     # gimbal lock and near it
     for b in (math.pi / 2, -math.pi / 2, math.pi / 2 - 1e-9, math.pi / 2 + 3e-11, -math.pi / 2 + 1e-6):
-        R = spacedyn_rpy_matrix([0.3, b, -1.1])
-        assert np.abs(spacedyn_rpy_matrix(matrix_to_spacedyn_rpy(R)) - R).max() < 1e-14
+        R = rpy([0.3, b, -1.1])
+        assert np.abs(rpy(matrix_to_rpy(R)) - R).max() < 1e-14
     # within 1e-12 of a multiple of pi/2: snapped (the change is below 1e-12)
-    Q = matrix_to_spacedyn_rpy(spacedyn_rpy_matrix([math.pi / 2 + 3e-13, -1e-13, 1.0]))
+    Q = matrix_to_rpy(rpy([math.pi / 2 + 3e-13, -1e-13, 1.0]))
     assert Q[0] == math.pi / 2 and Q[1] == 0.0 and abs(Q[2] - 1.0) < 1e-12
     # URDF rpy is Rz(y) Ry(p) Rx(r)
     r, p, y = 0.1, 0.2, 0.3
-    Rz = spacedyn_rpy_matrix([0, 0, y])
-    Ry = spacedyn_rpy_matrix([0, p, 0])
-    Rx = spacedyn_rpy_matrix([r, 0, 0])
+    Rz = rpy([0, 0, y])
+    Ry = rpy([0, p, 0])
+    Rx = rpy([r, 0, 0])
     assert np.allclose(urdf_rpy([r, p, y]), Rz @ Ry @ Rx, atol=1e-15)
     for a in [(0, 0, 1), (0, 0, -1), (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0), _unit([1, 2, -3]), _unit([-1, 0, 1e-9])]:
         A = axis_alignment(np.asarray(a, float))
         assert np.allclose(A @ [0, 0, 1], a, atol=1e-15) and np.allclose(A.T @ A, np.eye(3), atol=1e-15)
         assert np.linalg.det(A) == pytest.approx(1.0)
-    assert np.array_equal(axis_alignment(np.array([0.0, 1.0, 0.0])), spacedyn_rpy_matrix([-math.pi / 2, 0, 0]).round(15) + 0.0)
+    assert np.array_equal(axis_alignment(np.array([0.0, 1.0, 0.0])), rpy([-math.pi / 2, 0, 0]).round(15) + 0.0)
 
 
 # ----------------------------------------------------------------------------- hand computations
@@ -328,9 +322,9 @@ def test_non_z_axis_joint(tmp_path):
     assert np.allclose(lk["cc_own"], [-0.1, 0.3, -0.2], atol=1e-17)
     assert np.allclose(imp.ce, np.array([0.0, 0.0, 0.5]) - [0.1, -0.3, 0.2], atol=1e-16)
     # joint 6 at phi = 0 is Rx(-pi/2) relative to link 5 (whose own z axis is the URDF z)
-    assert np.allclose(spacedyn_rpy_matrix(lk["Qi"]), spacedyn_rpy_matrix([-math.pi / 2, 0, 0]), atol=1e-15)
+    assert np.allclose(rpy(lk["Qi"]), rpy([-math.pi / 2, 0, 0]), atol=1e-15)
     assert lk["Qi"][0] == -math.pi / 2                                      # snapped
-    assert np.allclose(spacedyn_rpy_matrix(imp.Qe), spacedyn_rpy_matrix([math.pi / 2, 0, 0]), atol=1e-15)
+    assert np.allclose(rpy(imp.Qe), rpy([math.pi / 2, 0, 0]), atol=1e-15)
     # negative axis -z: A = Rx(pi)
     parts[-3] = joint_xml("j6", "revolute", "l5", "l6", xyz=(0, 0, 0.2), rpy=(0, 0, 0), axis=(0, 0, -1))
     parts = [p for p in parts if 'name="j6"' not in p or "-1.0" in p]
@@ -358,11 +352,11 @@ def test_inertial_rpy(tmp_path):
     parts[-2] = link_xml("l6", inertial_xml(1.0, (0, 0, 0), (0, 0, math.pi / 2), I=(1.0, 0, 0, 2.0, 0, 3.0)))
     imp = import_urdf(write(tmp_path, robot_xml(parts)), **BASE)
     assert np.allclose(imp.links[5]["inertia"], np.diag([2.0, 1.0, 3.0]), atol=1e-15)
-    rpy = (0.3, -0.4, 1.2)
-    parts[-2] = link_xml("l6", inertial_xml(1.0, (0, 0, 0), rpy, I=(1.0, 0.1, 0, 2.0, 0.2, 2.5)))
+    angles = (0.3, -0.4, 1.2)
+    parts[-2] = link_xml("l6", inertial_xml(1.0, (0, 0, 0), angles, I=(1.0, 0.1, 0, 2.0, 0.2, 2.5)))
     imp = import_urdf(write(tmp_path, robot_xml(parts), "b.urdf"), **BASE)
     I = np.array([[1.0, 0.1, 0], [0.1, 2.0, 0.2], [0, 0.2, 2.5]])
-    Rz, Ry, Rx = (spacedyn_rpy_matrix(v) for v in ([0, 0, rpy[2]], [0, rpy[1], 0], [rpy[0], 0, 0]))
+    Rz, Ry, Rx = (rpy(v) for v in ([0, 0, angles[2]], [0, angles[1], 0], [angles[0], 0, 0]))
     R = Rz @ Ry @ Rx
     assert np.allclose(imp.links[5]["inertia"], R @ I @ R.T, atol=1e-15)
 
