@@ -50,7 +50,7 @@ from sc_teleop.symbolic.model import Model
 
 from . import CASADI_TESTED, VERSION
 from .api import render_api_c, render_build_files, render_header, render_info_c
-from .schedule import schedule_file
+from .schedule import CASADI_BODY, schedule_file
 
 PRECISIONS = {"d": "double", "f": "float"}
 
@@ -118,8 +118,6 @@ def flat_functions(model: Model, trig: str = "sx") -> tuple[list[FunctionSpec], 
 
 _LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+)(?![\w.])")
 _MATH = re.compile(r"(?<![\w.])(sin|cos|sqrt|fabs|fmax|fmin|exp|log|tan|atan2|pow|floor|ceil)\(")
-_STATIC_BODY = re.compile(r"(static int casadi_f\d+\(const casadi_real\*\* arg, casadi_real\*\* res, "
-                          r"casadi_int\* iw, casadi_real\* w, int mem\) \{\n)")
 _RELEASE = re.compile(r"(CASADI_SYMBOL_EXPORT void \w+_release\(int mem\) \{\n)")
 
 
@@ -150,7 +148,7 @@ def _code_lines(text: str) -> list[tuple[bool, str]]:
 
 
 def postprocess(text: str, precision: str) -> str:
-    text = _STATIC_BODY.sub(r"\1  (void)iw; (void)w; (void)mem;\n", text)
+    text = CASADI_BODY.sub(lambda m: m[0] + "\n  (void)iw; (void)w; (void)mem;", text)
     text = _RELEASE.sub(r"\1  (void)mem;\n", text)
     if precision == "float":
         lines = []

@@ -42,9 +42,18 @@ def _latency(rhs: str) -> int:
 
 
 def schedule_body(lines: list[str], real: str = "casadi_real") -> list[str]:
-    """The statements of one ``casadi_f<k>`` body (without its braces), re-ordered."""
-    # -- parse into a DAG (SSA) --
-    text, ops, is_mem = [], [], []
+    """The statements of one ``casadi_f<k>`` body (without its braces), re-ordered: parsed
+    into a DAG (SSA), list-scheduled, emitted with one variable per statement."""
+    text, ops, is_mem = _parse(lines)
+    return _emit(text, ops, _order(text, ops, is_mem), real)
+
+
+def _parse(lines: list[str]) -> tuple[list[str], list[list[int]], list[bool]]:
+    """(statement text with %s for its operands, operand statements, reads or writes
+    memory) of each statement, in CasADi's order."""
+    text: list[str] = []
+    ops: list[list[int]] = []
+    is_mem: list[bool] = []
     current: dict[str, int] = {}
     for line in lines:
         s = line.strip()
@@ -70,18 +79,31 @@ def schedule_body(lines: list[str], real: str = "casadi_real") -> list[str]:
         text.append(_VAR.sub("%s", rhs.replace("%", "%%")))
         is_mem.append("arg[" in rhs)
         current[lhs] = len(text) - 1
-    n = len(text)
+    return text, ops, is_mem
+
+
+def _dependencies(text: list[str], ops: list[list[int]], is_mem: list[bool]) -> list[set[int]]:
+    """The statements each must follow: its operands; a write after every read before it,
+    a read after every write before it (writes of distinct output elements need no order
+    among themselves)."""
     deps = [set(o) for o in ops]
-    # a write after every read before it, a read after every write before it (writes of
-    # distinct output elements need no order among themselves)
-    loads, stores = [], []
-    for i in range(n):
+    loads: list[int] = []
+    stores: list[int] = []
+    for i in range(len(text)):
         if text[i].startswith("if (res["):
             deps[i].update(loads)
             stores.append(i)
         elif is_mem[i]:
             deps[i].update(stores)
             loads.append(i)
+    return deps
+
+
+def _order(text: list[str], ops: list[list[int]], is_mem: list[bool]) -> list[int]:
+    """The list-scheduling order (module docstring): fewest live values, then the longest
+    remaining path, then CasADi's order."""
+    n = len(text)
+    deps = _dependencies(text, ops, is_mem)
     users: list[list[int]] = [[] for _ in range(n)]
     for i, d in enumerate(deps):
         for o in d:
@@ -94,17 +116,17 @@ def schedule_body(lines: list[str], real: str = "casadi_real") -> list[str]:
     for i in reversed(range(n)):
         height[i] = _latency(text[i]) + max((height[u] for u in users[i]), default=0)
 
-    # -- list scheduling --
     def frees(i: int) -> int:
         return sum(1 for o in set(ops[i]) if value_users[o] == 1)
 
     waiting = [len(d) for d in deps]
-    heap: list[tuple] = []
-    key = [None] * n
+    heap: list[tuple[int, int, int]] = []
+    key: list[tuple[int, int, int] | None] = [None] * n
 
     def push(i: int) -> None:
-        key[i] = (-frees(i), -height[i], i)
-        heapq.heappush(heap, key[i])
+        k = (-frees(i), -height[i], i)
+        key[i] = k
+        heapq.heappush(heap, k)
 
     for i in range(n):
         if waiting[i] == 0:
@@ -130,9 +152,13 @@ def schedule_body(lines: list[str], real: str = "casadi_real") -> list[str]:
                 push(u)
     if len(order) != n:  # pragma: no cover - a DAG always schedules completely
         raise ScheduleError("cyclic statement dependencies")
+    return order
 
-    # -- emit: one variable per statement, numbered in the new order, each assigned once --
-    name = [None] * n
+
+def _emit(text: list[str], ops: list[list[int]], order: list[int], real: str) -> list[str]:
+    """The statements in ``order``, one variable per statement, numbered in that order and
+    each assigned once, declared first."""
+    name: list[str] = [""] * len(text)
     body = []
     count = 0
     for i in order:
@@ -148,17 +174,20 @@ def schedule_body(lines: list[str], real: str = "casadi_real") -> list[str]:
     return out + body
 
 
-_FUNC = re.compile(r"^static int (casadi_f\d+)\(const casadi_real\*\* arg, casadi_real\*\* res, "
-                   r"casadi_int\* iw, casadi_real\* w, int mem\) \{$")
+#: the first line of a ``casadi_f<k>`` body in CasADi's C: the one scanner of its
+#: evaluation signature (codegen.emit's postprocess finds the bodies with it too)
+CASADI_BODY = re.compile(r"^static int (casadi_f\d+)\(const casadi_real\*\* arg, casadi_real\*\* res, "
+                         r"casadi_int\* iw, casadi_real\* w, int mem\) \{$", re.M)
 
 
 def schedule_file(text: str) -> str:
     """``schedule_body`` applied to every ``casadi_f<k>`` of a generated file."""
     lines = text.split("\n")
-    out, i, done = [], 0, 0
+    out: list[str] = []
+    i, done = 0, 0
     while i < len(lines):
         out.append(lines[i])
-        if _FUNC.match(lines[i]):
+        if CASADI_BODY.match(lines[i]):
             j = i + 1
             while lines[j] != "}":
                 j += 1

@@ -26,31 +26,23 @@ int sct_shared_n_functions(void)
 
 /* n evaluations of function `index` (table order): row i of `in` (in_total scalars) gives
  * row i of `out` (out_total scalars) and status[i]. Returns SCT_E_INDEX (nothing written)
- * for an unknown index, else SCT_OK; the evaluations' statuses are in status[]. */
-int sct_shared_batch_d(int index, long n, const double *in, double *out, int *status)
-{
-    long i, n_in, n_out;
-    if (index < 0 || index >= SCT_N_FUNCTIONS) {
-        return SCT_E_INDEX;
+ * for an unknown index, else SCT_OK; the evaluations' statuses are in status[].
+ * SCT_SHARED_BATCH(p, real) defines sct_shared_batch_<p> over sct_<p>_call: one body for
+ * both precisions. */
+#define SCT_SHARED_BATCH(p, real)                                                          \
+    int sct_shared_batch_##p(int index, long n, const real *in, real *out, int *status)   \
+    {                                                                                      \
+        long i, n_in, n_out;                                                               \
+        if (index < 0 || index >= SCT_N_FUNCTIONS) {                                       \
+            return SCT_E_INDEX;                                                            \
+        }                                                                                  \
+        n_in = sct_functions[index].in_total;                                              \
+        n_out = sct_functions[index].out_total;                                            \
+        for (i = 0; i < n; ++i) {                                                          \
+            status[i] = sct_##p##_call(index, in + i * n_in, out + i * n_out);             \
+        }                                                                                  \
+        return SCT_OK;                                                                     \
     }
-    n_in = sct_functions[index].in_total;
-    n_out = sct_functions[index].out_total;
-    for (i = 0; i < n; ++i) {
-        status[i] = sct_d_call(index, in + i * n_in, out + i * n_out);
-    }
-    return SCT_OK;
-}
 
-int sct_shared_batch_f(int index, long n, const float *in, float *out, int *status)
-{
-    long i, n_in, n_out;
-    if (index < 0 || index >= SCT_N_FUNCTIONS) {
-        return SCT_E_INDEX;
-    }
-    n_in = sct_functions[index].in_total;
-    n_out = sct_functions[index].out_total;
-    for (i = 0; i < n; ++i) {
-        status[i] = sct_f_call(index, in + i * n_in, out + i * n_out);
-    }
-    return SCT_OK;
-}
+SCT_SHARED_BATCH(d, double)
+SCT_SHARED_BATCH(f, float)
