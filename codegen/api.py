@@ -14,7 +14,7 @@ from sc_teleop.symbolic.laws import LAW_PARAM
 from sc_teleop.symbolic.model import Model
 
 from . import VERSION
-from .spec import FUNCTION_DOC, INPUT_DOC, OUTPUT_DOC, QUAT_TOL_C, STATUS
+from .spec import FUNCTION_DOC, INPUT_DOC, OUTPUT_DOC, QUAT_TOL_C, STATUS, FunctionSpec
 
 #: lanes of one block of the trig loops (sct_d_trig, sct_f_trig)
 TRIG_BLOCK = 4
@@ -152,8 +152,9 @@ def _doc_block(spec, n: int) -> str:
     return "\n".join(lines)
 
 
-def render_header(model: Model, specs, flat: dict[str, ca.Function]) -> str:
-    n = model.n
+def render_header(model: Model, specs: list[FunctionSpec], flat: dict[str, ca.Function]) -> str:
+    """sc_teleop.h: conventions, the model's constants and defaults, status codes, each
+    function's declaration and documentation, the function table."""
     out = [
         "#ifndef SC_TELEOP_H",
         "#define SC_TELEOP_H",
@@ -175,36 +176,7 @@ def render_header(model: Model, specs, flat: dict[str, ca.Function]) -> str:
         'extern "C" {',
         "#endif",
         "",
-        f'#define SCT_VERSION "{VERSION}"',
-        f'#define SCT_CASADI_VERSION "{ca.__version__}"',
-        f'#define SCT_MODEL_NAME "{model.name}"',
-        f'#define SCT_MODEL_SHA256 "{model.sha256}"',
-        f"#define SCT_N {n}              /* joint count */",
-        f"#define SCT_N_FUNCTIONS {len(specs)}",
-        f"#define SCT_QUAT_TOL {QUAT_TOL_C}     /* accepted | |q|^2 - 1 |; quat is normalized before use */",
-        f"#define SCT_DT_DEFAULT {c_double(DEFAULT_DT)}   /* an operator loop's default control period dt [s] */",
-        f"#define SCT_ELL_PAPER {c_double(ELL_PAPER)}    /* the paper's command magnitude l (xdot = l S) */",
-        "",
-        "/* Defaults of an operator loop (defined in sct_info.c), element k for joint k + 1 or",
-        " * function k of sct_functions:",
-        " *   sct_phi_start[k]      start angle of joint k + 1 [rad]: the model file's start, else the",
-        " *                         midpoint of the joint's angle range (inside sct_phi_min..sct_phi_max),",
-        f" *                         {START_WITHOUT_RANGE} where it has none",
-        " *   sct_param_default[k]  the param a law takes unless the caller picks one",
-        " *                         (SCT_<LAW>_PARAM below); 0 for a function without param */",
-        "extern const double sct_phi_start[SCT_N];",
-        "extern const double sct_param_default[SCT_N_FUNCTIONS];",
-        "",
-        "/* Joint limits of the model file (links[i].rate_limit, links[i].angle_range), element k for",
-        " * joint k + 1, in double whatever the precision (defined in sct_info.c):",
-        " *   sct_phidot_max[k]  rate limit: |phidot_(k+1)| <= sct_phidot_max[k] [rad/s]; HUGE_VAL where the model gives none",
-        " *   sct_phi_min[k]     lower angle limit: phi_(k+1) >= sct_phi_min[k] [rad]; -HUGE_VAL where none",
-        " *   sct_phi_max[k]     upper angle limit: phi_(k+1) <= sct_phi_max[k] [rad]; HUGE_VAL where none",
-        " * The functions below do not apply them (an operator loop does). */",
-        "extern const double sct_phidot_max[SCT_N];",
-        "extern const double sct_phi_min[SCT_N];",
-        "extern const double sct_phi_max[SCT_N];",
-        "",
+        *_header_constants(model, specs),
         "/* Status codes */",
     ]
     for name, value, doc in STATUS:
@@ -224,16 +196,7 @@ def render_header(model: Model, specs, flat: dict[str, ca.Function]) -> str:
         "",
     ]
     for i, spec in enumerate(specs):
-        up = spec.name.upper()
-        out.append(_doc_block(spec, n))
-        out.append(f"#define SCT_FN_{up} {i}")
-        out.append(f"#define SCT_{up}_N_IN {spec.in_total}    /* scalars in, concatenated */")
-        out.append(f"#define SCT_{up}_N_OUT {spec.out_total}   /* scalars out, concatenated */")
-        if spec.name in LAW_PARAM:
-            out.append(f"#define SCT_{up}_PARAM {c_double(LAW_PARAM[spec.name])}   /* default param */")
-        out.append(f"int sct_d_{spec.name}({_c_args(spec, 'sct_d_real')});")
-        out.append(f"int sct_f_{spec.name}({_c_args(spec, 'sct_f_real')});")
-        out.append("")
+        out += _header_function(spec, i, model.n)
     out += [
         "/* Function table: names and sizes of inputs and outputs, in declared order. */",
         "typedef struct {",
@@ -268,7 +231,63 @@ def render_header(model: Model, specs, flat: dict[str, ca.Function]) -> str:
     return "\n".join(out)
 
 
-def render_api_c(model: Model, specs, p: str, precision: str) -> str:
+def _header_constants(model: Model, specs: list[FunctionSpec]) -> list[str]:
+    """The header's version, model, size and tolerance constants, the loop's defaults
+    and the joint limits."""
+    n = model.n
+    return [
+        f'#define SCT_VERSION "{VERSION}"',
+        f'#define SCT_CASADI_VERSION "{ca.__version__}"',
+        f'#define SCT_MODEL_NAME "{model.name}"',
+        f'#define SCT_MODEL_SHA256 "{model.sha256}"',
+        f"#define SCT_N {n}              /* joint count */",
+        f"#define SCT_N_FUNCTIONS {len(specs)}",
+        f"#define SCT_QUAT_TOL {QUAT_TOL_C}     /* accepted | |q|^2 - 1 |; quat is normalized before use */",
+        f"#define SCT_DT_DEFAULT {c_double(DEFAULT_DT)}   /* an operator loop's default control period dt [s] */",
+        f"#define SCT_ELL_PAPER {c_double(ELL_PAPER)}    /* the paper's command magnitude l (xdot = l S) */",
+        "",
+        "/* Defaults of an operator loop (defined in sct_info.c), element k for joint k + 1 or",
+        " * function k of sct_functions:",
+        " *   sct_phi_start[k]      start angle of joint k + 1 [rad]: the model file's start, else the",
+        " *                         midpoint of the joint's angle range (inside sct_phi_min..sct_phi_max),",
+        f" *                         {START_WITHOUT_RANGE} where it has none",
+        " *   sct_param_default[k]  the param a law takes unless the caller picks one",
+        " *                         (SCT_<LAW>_PARAM below); 0 for a function without param */",
+        "extern const double sct_phi_start[SCT_N];",
+        "extern const double sct_param_default[SCT_N_FUNCTIONS];",
+        "",
+        "/* Joint limits of the model file (links[i].rate_limit, links[i].angle_range), element k for",
+        " * joint k + 1, in double whatever the precision (defined in sct_info.c):",
+        " *   sct_phidot_max[k]  rate limit: |phidot_(k+1)| <= sct_phidot_max[k] [rad/s]; HUGE_VAL where the model gives none",
+        " *   sct_phi_min[k]     lower angle limit: phi_(k+1) >= sct_phi_min[k] [rad]; -HUGE_VAL where none",
+        " *   sct_phi_max[k]     upper angle limit: phi_(k+1) <= sct_phi_max[k] [rad]; HUGE_VAL where none",
+        " * The functions below do not apply them (an operator loop does). */",
+        "extern const double sct_phidot_max[SCT_N];",
+        "extern const double sct_phi_min[SCT_N];",
+        "extern const double sct_phi_max[SCT_N];",
+        "",
+    ]
+
+
+def _header_function(spec: FunctionSpec, i: int, n: int) -> list[str]:
+    """The documentation, table index, sizes, default param and both precisions'
+    declarations of function ``i``."""
+    up = spec.name.upper()
+    out = [_doc_block(spec, n)]
+    out.append(f"#define SCT_FN_{up} {i}")
+    out.append(f"#define SCT_{up}_N_IN {spec.in_total}    /* scalars in, concatenated */")
+    out.append(f"#define SCT_{up}_N_OUT {spec.out_total}   /* scalars out, concatenated */")
+    if spec.name in LAW_PARAM:
+        out.append(f"#define SCT_{up}_PARAM {c_double(LAW_PARAM[spec.name])}   /* default param */")
+    out.append(f"int sct_d_{spec.name}({_c_args(spec, 'sct_d_real')});")
+    out.append(f"int sct_f_{spec.name}({_c_args(spec, 'sct_f_real')});")
+    out.append("")
+    return out
+
+
+def render_api_c(model: Model, specs: list[FunctionSpec], p: str, precision: str) -> str:
+    """sct_<p>_api.c: the trig loop, the checks' helpers, the checked wrapper of each
+    function and the generic call."""
     R = f"sct_{p}_real"
     fs = "f" if precision == "float" else ""        # math suffix
     lit = "f" if precision == "float" else ""       # literal suffix
@@ -284,7 +303,16 @@ def render_api_c(model: Model, specs, p: str, precision: str) -> str:
         out.append(f"int sct_{p}_{spec.name}_raw(const {R} **arg, {R} **res, int *iw, {R} *w, int mem);")
     out += [""]
     out += _trig_c(model, R, precision)
-    out += [
+    out += _check_helpers(R, fs, lit)
+    for spec in specs:
+        out += _wrapper(spec, p, R, lit)
+    out += _generic_call(specs, p, R)
+    return "\n".join(out)
+
+
+def _check_helpers(R: str, fs: str, lit: str) -> list[str]:
+    """sum_of, each_finite, zero and unit_quat of the wrappers' input and output checks."""
+    return [
         "/* the sum of x[0..k-1] (the fast path of the finiteness tests, see the wrappers) */",
         f"static {R} sum_of(const {R} *x, int k)",
         "{",
@@ -334,46 +362,57 @@ def render_api_c(model: Model, specs, p: str, precision: str) -> str:
         "}",
         "",
     ]
-    for spec in specs:
-        out.append(f"int sct_{p}_{spec.name}({_c_args(spec, R)})")
-        out.append("{")
-        out.append(f"    {R} q[4];")
-        out.append(f"    const {R} *arg[{len(spec.inputs)}];")
-        out.append(f"    {R} *res[{len(spec.outputs)}];")
-        out.append("    int st;")
-        arrays = [(name, size, size == 1) for name, size in spec.inputs]
-        out.append(f"    if (!({_finite_expr(arrays, lit)})) {{")
-        out.append("        st = SCT_E_NONFINITE;")
-        out.append("    } else {")
-        out.append("        st = unit_quat(quat, q);")
+
+
+def _wrapper(spec: FunctionSpec, p: str, R: str, lit: str) -> list[str]:
+    """sct_<p>_<fn>: the input checks, CasADi's raw entry, the output check, zero outputs
+    unless SCT_OK."""
+    out: list[str] = []
+    out.append(f"int sct_{p}_{spec.name}({_c_args(spec, R)})")
+    out.append("{")
+    out.append(f"    {R} q[4];")
+    out.append(f"    const {R} *arg[{len(spec.inputs)}];")
+    out.append(f"    {R} *res[{len(spec.outputs)}];")
+    out.append("    int st;")
+    arrays = [(name, size, size == 1) for name, size in spec.inputs]
+    out.append(f"    if (!({_finite_expr(arrays, lit)})) {{")
+    out.append("        st = SCT_E_NONFINITE;")
+    out.append("    } else {")
+    out.append("        st = unit_quat(quat, q);")
+    out.append("    }")
+    if spec.name == "sc_nullspace":
+        out.append(f"    if (st == SCT_OK && !(param > 0.0{lit})) {{   /* eps > 0: sbar <= 1/eps */")
+        out.append("        st = SCT_E_PARAM;")
         out.append("    }")
-        if spec.name == "sc_nullspace":
-            out.append(f"    if (st == SCT_OK && !(param > 0.0{lit})) {{   /* eps > 0: sbar <= 1/eps */")
-            out.append("        st = SCT_E_PARAM;")
-            out.append("    }")
-        if spec.name == "dls":
-            out.append(f"    if (st == SCT_OK && param == 0.0{lit}) {{   /* lambda != 0: pivots >= lambda^2 */")
-            out.append("        st = SCT_E_PARAM;")
-            out.append("    }")
-        out.append("    if (st == SCT_OK) {")
-        for i, (name, size) in enumerate(spec.inputs):
-            src = "q" if name == "quat" else (f"&{name}" if size == 1 else name)
-            out.append(f"        arg[{i}] = {src};")
-        for i, (name, _, _) in enumerate(spec.outputs):
-            out.append(f"        res[{i}] = {name};")
-        out.append(f"        (void)sct_{p}_{spec.name}_raw(arg, res, 0, 0, 0);")
-        arrays = [(name, r * c, False) for name, r, c in spec.outputs]       # arrays, also 1 x 1
-        out.append(f"        if (!({_finite_expr(arrays, lit)})) {{")
-        out.append("            st = SCT_E_SINGULAR;")
-        out.append("        }")
+    if spec.name == "dls":
+        out.append(f"    if (st == SCT_OK && param == 0.0{lit}) {{   /* lambda != 0: pivots >= lambda^2 */")
+        out.append("        st = SCT_E_PARAM;")
         out.append("    }")
-        out.append("    if (st != SCT_OK) {")
-        for name, r, c in spec.outputs:
-            out.append(f"        zero({name}, {r * c});")
-        out.append("    }")
-        out.append("    return st;")
-        out.append("}")
-        out.append("")
+    out.append("    if (st == SCT_OK) {")
+    for i, (name, size) in enumerate(spec.inputs):
+        src = "q" if name == "quat" else (f"&{name}" if size == 1 else name)
+        out.append(f"        arg[{i}] = {src};")
+    for i, (name, _, _) in enumerate(spec.outputs):
+        out.append(f"        res[{i}] = {name};")
+    out.append(f"        (void)sct_{p}_{spec.name}_raw(arg, res, 0, 0, 0);")
+    arrays = [(name, r * c, False) for name, r, c in spec.outputs]       # arrays, also 1 x 1
+    out.append(f"        if (!({_finite_expr(arrays, lit)})) {{")
+    out.append("            st = SCT_E_SINGULAR;")
+    out.append("        }")
+    out.append("    }")
+    out.append("    if (st != SCT_OK) {")
+    for name, r, c in spec.outputs:
+        out.append(f"        zero({name}, {r * c});")
+    out.append("    }")
+    out.append("    return st;")
+    out.append("}")
+    out.append("")
+    return out
+
+
+def _generic_call(specs: list[FunctionSpec], p: str, R: str) -> list[str]:
+    """sct_<p>_call: the checked wrapper of table index ``index`` on concatenated arrays."""
+    out: list[str] = []
     out.append(f"int sct_{p}_call(int index, const {R} *in, {R} *out)")
     out.append("{")
     out.append("    switch (index) {")
@@ -393,7 +432,7 @@ def render_api_c(model: Model, specs, p: str, precision: str) -> str:
     out.append("    }")
     out.append("}")
     out.append("")
-    return "\n".join(out)
+    return out
 
 
 def c_double(x: float) -> str:
@@ -461,6 +500,8 @@ def render_info_c(model: Model, specs) -> str:
 
 
 def render_build_files(sources: list[str]) -> dict[str, str]:
+    """CMakeLists.txt, Makefile and sources.txt of the generated folder. Longer than the
+    other steps only by the text of its two build-file templates, which read best whole."""
     d = [s for s in sources if s.startswith("sct_d_")]
     f = [s for s in sources if s.startswith("sct_f_")]
     common = [s for s in sources if s not in d and s not in f]

@@ -38,7 +38,6 @@ from __future__ import annotations
 import hashlib
 import re
 import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
@@ -51,6 +50,7 @@ from sc_teleop.symbolic.model import Model
 from . import CASADI_TESTED, VERSION
 from .api import render_api_c, render_build_files, render_header, render_info_c
 from .schedule import CASADI_BODY, schedule_file
+from .spec import FunctionSpec as FunctionSpec  # the harness takes it from here too
 
 PRECISIONS = {"d": "double", "f": "float"}
 
@@ -73,27 +73,6 @@ def check_casadi(version: str | None = None) -> None:
 def _next_minor(release: str) -> str:
     major, minor = release.split(".")
     return f"{major}.{int(minor) + 1}"
-
-
-@dataclass(frozen=True)
-class FunctionSpec:
-    """One generated function: input sizes and output shapes, in declared order."""
-
-    name: str
-    inputs: tuple[tuple[str, int], ...]
-    outputs: tuple[tuple[str, int, int], ...]   # name, rows, cols (row-major in C)
-
-    @property
-    def in_total(self) -> int:
-        return sum(s for _, s in self.inputs)
-
-    @property
-    def out_total(self) -> int:
-        return sum(r * c for _, r, c in self.outputs)
-
-    @property
-    def is_law(self) -> bool:
-        return len(self.inputs) == 5
 
 
 def flat_functions(model: Model, trig: str = "sx") -> tuple[list[FunctionSpec], dict[str, ca.Function]]:

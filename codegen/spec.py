@@ -4,6 +4,7 @@ harness and the docs (one name means one thing everywhere)."""
 from __future__ import annotations
 
 import enum
+from dataclasses import dataclass
 
 #: accepted | |q|^2 - 1 | of the quaternion input (SCT_QUAT_TOL): within it quat is
 #: normalized, beyond it the call returns SCT_E_QUAT; the C text is this literal
@@ -64,3 +65,24 @@ FUNCTION_DOC = {
     "sc_nullspace": "SC null-space law, phidot = l (E - sbar n c^T Ht_wphi) J^T adj(A) S, sbar = 1/max(c^T c, eps) (eq. 13).",
     "dls": "Damped least squares, phidot = J^T (A + lambda^2 E)^-1 (l S) (refs [8, 9]).",
 }
+
+
+@dataclass(frozen=True)
+class FunctionSpec:
+    """One generated function: input sizes and output shapes, in declared order."""
+
+    name: str
+    inputs: tuple[tuple[str, int], ...]
+    outputs: tuple[tuple[str, int, int], ...]   # name, rows, cols (row-major in C)
+
+    @property
+    def in_total(self) -> int:
+        return sum(s for _, s in self.inputs)
+
+    @property
+    def out_total(self) -> int:
+        return sum(r * c for _, r, c in self.outputs)
+
+    @property
+    def is_law(self) -> bool:
+        return len(self.inputs) == 5
