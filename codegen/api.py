@@ -13,7 +13,7 @@ from sc_teleop.symbolic.fields import START_WITHOUT_RANGE
 from sc_teleop.symbolic.laws import LAW_PARAM
 from sc_teleop.symbolic.model import Model
 
-from . import VERSION
+from . import VERSION, casadi_version
 from .spec import FUNCTION_DOC, INPUT_DOC, OUTPUT_DOC, QUAT_TOL_C, STATUS, FunctionSpec
 
 #: lanes of one block of the trig loops (sct_d_trig, sct_f_trig)
@@ -125,8 +125,8 @@ def _trig_c(model: Model, R: str, precision: str = "double") -> list[str]:
     out += ["        }", "    }", "}", ""]
     return out
 
-def _c_args(spec, R: str) -> str:
-    parts = []
+def _c_args(spec: FunctionSpec, R: str) -> str:
+    parts: list[str] = []
     for name, size in spec.inputs:
         parts.append(f"{R} {name}" if size == 1 else f"const {R} {name}[{size}]")
     for name, r, c in spec.outputs:
@@ -134,7 +134,7 @@ def _c_args(spec, R: str) -> str:
     return ", ".join(parts)
 
 
-def _doc_block(spec, n: int) -> str:
+def _doc_block(spec: FunctionSpec, n: int) -> str:
     lines = [f"/* {spec.name}: {FUNCTION_DOC[spec.name]}", " *"]
     lines.append(" * Inputs:")
     for name, size in spec.inputs:
@@ -237,7 +237,7 @@ def _header_constants(model: Model, specs: list[FunctionSpec]) -> list[str]:
     n = model.n
     return [
         f'#define SCT_VERSION "{VERSION}"',
-        f'#define SCT_CASADI_VERSION "{ca.__version__}"',
+        f'#define SCT_CASADI_VERSION "{casadi_version()}"',
         f'#define SCT_MODEL_NAME "{model.name}"',
         f'#define SCT_MODEL_SHA256 "{model.sha256}"',
         f"#define SCT_N {n}              /* joint count */",
@@ -459,7 +459,7 @@ def limit_literal(x: float) -> str:
 LIMIT_ARRAYS = (("sct_phidot_max", "phidot_max"), ("sct_phi_min", "phi_min"), ("sct_phi_max", "phi_max"))
 
 
-def render_info_c(model: Model, specs) -> str:
+def render_info_c(model: Model, specs: list[FunctionSpec]) -> str:
     out = ["#include <math.h>", "", '#include "sc_teleop.h"', ""]
     out.append("/* the model's joint limits (sc_teleop.h); HUGE_VAL: none */")
     for cname, attr in LIMIT_ARRAYS:

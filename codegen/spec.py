@@ -22,7 +22,7 @@ STATUS = (
     ("SCT_E_INDEX", 5, "no function with that index (generic call)"),
 )
 #: the status codes by their C names: Status.SCT_E_SINGULAR == 4
-Status = enum.IntEnum("Status", [(name, value) for name, value, _ in STATUS])
+Status = enum.IntEnum("Status", [(name, value) for name, value, _ in STATUS])   # type: ignore[misc]  # members: STATUS
 
 INPUT_DOC = {
     "quat": ("base attitude, unit quaternion [w, x, y, z], base -> inertial (normalized by the API; "

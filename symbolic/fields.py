@@ -11,8 +11,10 @@ import re
 import tomllib
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from .errors import UsageError
 
@@ -86,7 +88,7 @@ _ANGLE = re.compile(
 )
 
 
-def frozen(a: np.ndarray) -> np.ndarray:
+def frozen(a: ArrayLike) -> NDArray[np.float64]:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
     return a
@@ -101,7 +103,7 @@ class Reader:
     def fail(self, field: str, message: str) -> ModelError:
         return ModelError(self.path, field, message)
 
-    def number(self, value, field: str, angle: bool = False) -> float:
+    def number(self, value: object, field: str, angle: bool = False) -> float:
         if isinstance(value, bool):
             raise self.fail(field, f"expected a number, got boolean {value!r}")
         if isinstance(value, (int, float)):
@@ -123,20 +125,20 @@ class Reader:
             raise self.fail(field, f"must be finite, got {x!r}")
         return x
 
-    def vector(self, value, field: str, length: int = 3, angle: bool = False) -> np.ndarray:
+    def vector(self, value: object, field: str, length: int = 3, angle: bool = False) -> np.ndarray:
         if not isinstance(value, list):
             raise self.fail(field, f"expected a list of {length} numbers, got {type(value).__name__}")
         if len(value) != length:
             raise self.fail(field, f"expected {length} numbers, got {len(value)}")
         return frozen([self.number(v, f"{field}[{k}]", angle) for k, v in enumerate(value)])
 
-    def mass(self, value, field: str) -> float:
+    def mass(self, value: object, field: str) -> float:
         x = self.number(value, field)
         if x <= 0.0:
             raise self.fail(field, f"mass must be positive, got {x!r}")
         return x
 
-    def inertia(self, value, field: str) -> np.ndarray:
+    def inertia(self, value: object, field: str) -> np.ndarray:
         """Diagonal [Ixx, Iyy, Izz] or full 3x3; symmetric, positive definite, physical."""
         if isinstance(value, list) and len(value) == 3 and all(isinstance(r, list) for r in value):
             rows = [self.vector(r, f"{field}[{k}]") for k, r in enumerate(value)]
@@ -158,14 +160,14 @@ class Reader:
             )
         return frozen(I)
 
-    def rate_limit(self, value, field: str) -> float:
+    def rate_limit(self, value: object, field: str) -> float:
         """phidot_max_i: a positive finite joint rate [rad/s]."""
         x = self.number(value, field)
         if x <= 0.0:
             raise self.fail(field, f"rate limit must be positive, got {x!r}")
         return x
 
-    def angle_range(self, value, field: str) -> tuple[float, float]:
+    def angle_range(self, value: object, field: str) -> tuple[float, float]:
         """[phi_min_i, phi_max_i]: two finite angles (numbers or strings like "-pi/2"),
         lower < upper [rad]."""
         if not isinstance(value, list):
@@ -177,7 +179,7 @@ class Reader:
             raise self.fail(field, f"lower must be below upper, got [{lo!r}, {hi!r}]")
         return lo, hi
 
-    def start(self, value, field: str, lo: float, hi: float) -> float:
+    def start(self, value: object, field: str, lo: float, hi: float) -> float:
         """phi_start_i: a finite angle (a number or a string like "-pi/2") inside the
         joint's range [lo, hi] [rad]."""
         x = self.number(value, field, angle=True)
@@ -185,7 +187,7 @@ class Reader:
             raise self.fail(field, f"start angle {x!r} is outside the joint's range [{lo!r}, {hi!r}]")
         return x
 
-    def table(self, doc: dict, section: str, field: str) -> dict:
+    def table(self, doc: dict[str, Any], section: str, field: str) -> dict[str, Any]:
         if section not in doc:
             raise self.fail(field, "missing section")
         t = doc[section]
@@ -193,7 +195,7 @@ class Reader:
             raise self.fail(field, f"expected a table, got {type(t).__name__}")
         return t
 
-    def check_keys(self, t: dict, section: str, field: str) -> None:
+    def check_keys(self, t: dict[str, Any], section: str, field: str) -> None:
         spec = FIELDS[section]
         for key in t:
             if key not in spec:

@@ -45,7 +45,9 @@ from typing import Any
 
 import numpy as np
 
-from .fields import DEFAULT_MODEL, FIELDS, MIN_JOINTS, START_WITHOUT_RANGE, ModelError, Reader, frozen
+from .fields import DEFAULT_MODEL as DEFAULT_MODEL
+from .fields import FIELDS, MIN_JOINTS, START_WITHOUT_RANGE, Reader, frozen
+from .fields import ModelError as ModelError
 from .urdf import import_urdf
 
 _REQUIRED_SECTIONS = ("model", "base", "links", "end_effector")
@@ -119,7 +121,7 @@ class Model:
         """M = m0 + sum m_i."""
         return self.m0 + sum(link.mass for link in self.links)
 
-    def to_spacedyn(self) -> dict:
+    def to_spacedyn(self) -> dict[str, Any]:
         """The model as plain lists in SpaceDyn notation (the ``info --json`` keys)."""
         return {
             "m0": self.m0,
@@ -128,7 +130,7 @@ class Model:
             "I": [link.inertia.tolist() for link in self.links],
             "c0": self.c0.tolist(),
             "cc_own": [link.cc_own.tolist() for link in self.links],
-            "cc_next": [link.cc_next.tolist() for link in self.links[:-1]],
+            "cc_next": [link.cc_next.tolist() for link in self.links if link.cc_next is not None],
             "Qi": [link.Qi.tolist() for link in self.links],
             "ce": self.ce.tolist(),
             "Qe": self.Qe.tolist(),
@@ -272,7 +274,7 @@ def _link(rd: Reader, t: dict[str, Any], i: int, last: bool) -> Link:
     )
 
 
-def _expand_urdf(doc: dict, rd: Reader, raw: bytes) -> tuple[dict, bytes]:
+def _expand_urdf(doc: dict[str, Any], rd: Reader, raw: bytes) -> tuple[dict[str, Any], bytes]:
     """A document with ``[urdf]``: build [base], [[links]], [end_effector] from the URDF
     (symbolic/urdf.py). Returns the expanded document and the bytes to hash (TOML + URDF)."""
 

@@ -31,7 +31,7 @@ def snap(R: ArrayLike) -> Matrix:
     a = np.array(R, dtype=float)
     for target in (0.0, 1.0, -1.0):
         a[np.abs(a - target) < ENTRY_SNAP] = target
-    return a + 0.0                                  # -0.0 -> 0.0
+    return np.asarray(a + 0.0, dtype=np.float64)     # -0.0 -> 0.0
 
 
 def rot_x(t: float) -> Matrix:
@@ -86,7 +86,7 @@ def matrix_to_rpy(R: ArrayLike) -> Matrix:
     a, b = snap_angle(a), snap_angle(b)
     M = rot_y(b).T @ rot_x(a).T @ R
     c = snap_angle(math.atan2(M[1, 0], M[0, 0]))
-    return np.array([a, b, c])
+    return np.array([a, b, c], dtype=np.float64)
 
 
 def axis_alignment(axis: ArrayLike) -> Matrix:
@@ -96,7 +96,7 @@ def axis_alignment(axis: ArrayLike) -> Matrix:
 
     def smallest(u: Matrix) -> Matrix:               # e_z -> u, u_z >= 0 (Rodrigues)
         K = np.array([[0.0, 0.0, u[0]], [0.0, 0.0, u[1]], [-u[0], -u[1], 0.0]])  # S(e_z x u)
-        return np.eye(3) + K + (K @ K) / (1.0 + u[2])
+        return np.asarray(np.eye(3) + K + (K @ K) / (1.0 + u[2]), dtype=np.float64)
 
     if a[2] >= 0.0:
         return snap(smallest(a))

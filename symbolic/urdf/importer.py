@@ -236,8 +236,9 @@ def _mass_properties(u: Urdf, b: Body) -> tuple[float, Matrix, Matrix]:
     M = sum(m for m, _, _ in parts)
     if M == 0.0:
         return 0.0, np.zeros(3), np.zeros((3, 3))
-    c = sum(m * x for m, x, _ in parts) / M if len(parts) > 1 else parts[0][1]
-    I = sum(Ik + _pa(m, x - c) for m, x, Ik in parts) if len(parts) > 1 else parts[0][2]
+    c: Matrix = sum(m * x for m, x, _ in parts) / M if len(parts) > 1 else parts[0][1]   # type: ignore[assignment]
+    I: Matrix = (sum(Ik + _pa(m, x - c) for m, x, Ik in parts)   # type: ignore[assignment]
+                 if len(parts) > 1 else parts[0][2])
     return float(M), c + 0.0, 0.5 * (I + I.T) + 0.0
 
 

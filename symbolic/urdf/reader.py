@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..fields import ModelError, Reader
-from ..rotations import urdf_rpy
+from ..rotations import Matrix, urdf_rpy
 
 KNOWN_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 
@@ -70,7 +70,7 @@ class Urdf:
     def fail(self, field_: str, message: str) -> ModelError:
         return ModelError(self.path, field_, message)
 
-    def floats(self, text: str | None, field_: str, n: int, default=None) -> np.ndarray:
+    def floats(self, text: str | None, field_: str, n: int, default: list[float] | None = None) -> Matrix:
         if text is None:
             if default is None:
                 raise self.fail(field_, "missing")
@@ -84,9 +84,9 @@ class Urdf:
             raise self.fail(field_, f"expected {n} number(s), got {len(vals)} in {text.strip()[:40]!r}")
         if not all(math.isfinite(v) for v in vals):
             raise self.fail(field_, f"numbers must be finite, got {text.strip()[:40]!r}")
-        return np.array(vals, dtype=float) + 0.0
+        return np.asarray(np.array(vals, dtype=float) + 0.0, dtype=np.float64)
 
-    def origin(self, el, field_: str) -> tuple[np.ndarray, np.ndarray]:
+    def origin(self, el: ET.Element, field_: str) -> tuple[np.ndarray, np.ndarray]:
         o = el.find("origin")
         if o is None:
             return np.eye(3), np.zeros(3)
@@ -94,7 +94,7 @@ class Urdf:
         rpy = self.floats(o.get("rpy"), f"{field_}.origin.rpy", 3, default=[0.0, 0.0, 0.0])
         return urdf_rpy(rpy), xyz
 
-    def _inertial(self, link, field_: str) -> Inertial | None:
+    def _inertial(self, link: ET.Element, field_: str) -> Inertial | None:
         el = link.find("inertial")
         if el is None:
             return None
@@ -116,7 +116,7 @@ class Urdf:
         R, p = self.origin(el, f)
         return Inertial(mass, p, R @ I @ R.T)
 
-    def _joint(self, el) -> Joint:
+    def _joint(self, el: ET.Element) -> Joint:
         name = el.get("name")
         if not name:
             raise self.fail("joint", "a <joint> has no name")
@@ -126,14 +126,14 @@ class Urdf:
             raise self.fail(f"{f}.type", "missing")
         if jtype not in KNOWN_TYPES:
             raise self.fail(f"{f}.type", f"unknown joint type {jtype!r} (URDF: {', '.join(KNOWN_TYPES)})")
-        ends = {}
+        ends: dict[str, str] = {}
         for tag in ("parent", "child"):
             e = el.find(tag)
             if e is None or not e.get("link"):
                 raise self.fail(f"{f}.{tag}", f"missing <{tag} link=...>")
             if e.get("link") not in self.links:
                 raise self.fail(f"{f}.{tag}", f"unknown link {e.get('link')!r}")
-            ends[tag] = e.get("link")
+            ends[tag] = str(e.get("link"))
         R, p = self.origin(el, f)
         a_el = el.find("axis")
         axis = self.floats(None if a_el is None else a_el.get("xyz"), f"{f}.axis.xyz", 3,

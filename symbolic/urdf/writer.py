@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -24,7 +25,7 @@ def _angle(x: float) -> str:
     return _num(x)
 
 
-def _vec(v, angle: bool = False) -> str:
+def _vec(v: Iterable[float], angle: bool = False) -> str:
     f = _angle if angle else _num
     return "[" + ", ".join(f(x) for x in v) + "]"
 
@@ -35,7 +36,7 @@ def _inertia(I: np.ndarray) -> str:
     return "[\n" + "".join(f"  {_vec(row)},\n" for row in I) + "]"
 
 
-def _axis_text(a) -> str:
+def _axis_text(a: Iterable[float]) -> str:
     return "[" + ", ".join(f"{x:g}" for x in a) + "]"
 
 
