@@ -22,21 +22,30 @@ the same construction is proven identically in ``tests/test_closed_forms_sympy.p
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from itertools import combinations
+from typing import Any
+
+#: a matrix of scalars (CasADi SX entries, floats or sympy expressions) as rows
+Rows = Sequence[Sequence[Any]]
+#: minors by their sorted column tuple
+Minors = dict[tuple[int, ...], Any]
+#: (sqrt, fmax, fabs, ge) of the scalar type
+Ops = tuple[Callable[..., Any], Callable[..., Any], Callable[..., Any], Callable[..., Any]]
 
 
 def _sgn(k: int) -> int:
     return -1 if k % 2 else 1
 
 
-def top_minors(M: list[list], k_max: int) -> list[dict]:
+def top_minors(M: Rows, k_max: int) -> list[Minors]:
     """levels[k][C] = det(M[0:k, C]) for every sorted column tuple C with |C| = k <= k_max.
 
     Laplace expansion along the last row of each k x k minor:
     det(M[0:k, C]) = sum_idx (-1)^(k-1+idx) M[k-1][C_idx] det(M[0:k-1, C without C_idx]).
     """
     ncols = len(M[0])
-    levels: list[dict] = [{(): 1}]
+    levels: list[Minors] = [{(): 1}]
     for k in range(1, k_max + 1):
         row = M[k - 1]
         cur = {}
@@ -51,10 +60,10 @@ def top_minors(M: list[list], k_max: int) -> list[dict]:
     return levels
 
 
-def bottom_minors(M: list[list], k_max: int) -> list[dict]:
+def bottom_minors(M: Rows, k_max: int) -> list[Minors]:
     """levels[k][C] = det(M[m-k:m, C]) (the last k rows), expanding along the first row."""
     m, ncols = len(M), len(M[0])
-    levels: list[dict] = [{(): 1}]
+    levels: list[Minors] = [{(): 1}]
     for k in range(1, k_max + 1):
         row = M[m - k]
         cur = {}
@@ -68,13 +77,13 @@ def bottom_minors(M: list[list], k_max: int) -> list[dict]:
     return levels
 
 
-def maximal_minors(M: list[list]) -> dict:
+def maximal_minors(M: Rows) -> Minors:
     """{C: det(M[:, C])} over all m-column subsets C of the m x n matrix M."""
     m = len(M)
     return top_minors(M, m)[m]
 
 
-def cofactor_vector(M: list[list]) -> list:
+def cofactor_vector(M: Rows) -> list[Any]:
     """n_k = (-1)^(k+1) det(M without column k), k = 1..m+1, for an m x (m+1) matrix.
 
     M n = 0 identically (each row i of M n is the determinant of M with row i repeated),
@@ -91,7 +100,7 @@ def cofactor_vector(M: list[list]) -> list:
     return out
 
 
-def det_gram(M: list[list], minors: dict | None = None):
+def det_gram(M: Rows, minors: Minors | None = None) -> Any:
     """det(M M^T) = sum_C det(M[:, C])^2 (Cauchy-Binet)."""
     minors = maximal_minors(M) if minors is None else minors
     acc = 0
@@ -100,7 +109,7 @@ def det_gram(M: list[list], minors: dict | None = None):
     return acc
 
 
-def deleted_row_minors(M: list[list]) -> list[dict]:
+def deleted_row_minors(M: Rows) -> list[Minors]:
     """W[j][K] = (-1)^j det(M with row j deleted, columns K), |K| = m-1, j = 0..m-1.
 
     Complementary-minor Laplace expansion along the j rows above the deleted row:
@@ -127,7 +136,7 @@ def deleted_row_minors(M: list[list]) -> list[dict]:
     return W
 
 
-def adj_gram(M: list[list], W: list[dict] | None = None) -> list[list]:
+def adj_gram(M: Rows, W: list[Minors] | None = None) -> list[list[Any]]:
     """adj(M M^T) = W W^T (generalized Cauchy-Binet; see the module docstring)."""
     W = deleted_row_minors(M) if W is None else W
     m = len(M)
@@ -145,7 +154,7 @@ def adj_gram(M: list[list], W: list[dict] | None = None) -> list[list]:
 
 
 
-def cramer_null_and_sc(M: list[list], b: list) -> tuple[list, list]:
+def cramer_null_and_sc(M: Rows, b: Sequence[Any]) -> tuple[list[Any], list[Any]]:
     """For an m x (m+1) matrix J (= M) and a vector b (m): the cofactor vector n and
     x = J^T adj(J J^T) b, from the m x m minors of the augmented matrix [b | J] only.
 
@@ -193,7 +202,7 @@ def cramer_null_and_sc(M: list[list], b: list) -> tuple[list, list]:
 HOUSEHOLDER_FLOOR = 1e-18
 
 
-def tree_sum(terms: list):
+def tree_sum(terms: Sequence[Any]) -> Any:
     """sum(terms) as a balanced binary tree: the same value up to rounding, with a
     dependency chain of log2(len) additions instead of len - 1 (latency in the C)."""
     terms = list(terms)
@@ -207,7 +216,7 @@ def tree_sum(terms: list):
     return terms[0]
 
 
-def householder_steps(ops, M: list[list], k_max: int) -> tuple:
+def householder_steps(ops: Ops, M: Rows, k_max: int) -> tuple[list[list[Any]], list[list[Any]], list[Any]]:
     """k_max Householder reflections of J^T (M = rows of J, m x nc, nc >= m):
     J^T = Q' [R11 R12; 0 B], Q' = H_0 ... H_{k_max-1}.
 
@@ -254,7 +263,7 @@ def householder_steps(ops, M: list[list], k_max: int) -> tuple:
     return R, cols, refl
 
 
-def apply_reflections(refl: list, y: list) -> list:
+def apply_reflections(refl: Sequence[Any], y: Sequence[Any]) -> list[Any]:
     """Q' y = H_0 H_1 ... y for the reflectors of ``householder_steps``."""
     y = list(y)
     for k, v, beta in reversed(refl):
@@ -264,13 +273,14 @@ def apply_reflections(refl: list, y: list) -> list:
     return y
 
 
-def adj_lower_times(R: list[list], k: int, b: list) -> tuple:
+def adj_lower_times(R: Rows, k: int, b: Sequence[Any]) -> tuple[list[Any], Any]:
     """(adj(L) b, det(L)) for L = R[0:k][0:k]^T (lower triangular, L_ij = R_ji).
 
     Forward substitution L y = b carried with the running product of the pivots instead
     of dividing by them: t_j = (prod_{l <= i} L_ll) y_j after step i, so at the end
     t = det(L) L^{-1} b = adj(L) b. Products and sums only."""
-    t, P = [], 1
+    t: list[Any] = []
+    P: Any = 1
     for i in range(k):
         z = P * b[i]
         if i:
@@ -280,7 +290,8 @@ def adj_lower_times(R: list[list], k: int, b: list) -> tuple:
     return t, P
 
 
-def householder_sc(ops, M: list[list], b: list, with_null: bool, k_refl: int | None = None) -> tuple:
+def householder_sc(ops: Ops, M: Rows, b: Sequence[Any], with_null: bool,
+                   k_refl: int | None = None) -> tuple[list[Any], Any, list[Any] | None]:
     """x = J^T adj(J J^T) b, det(J J^T) and (for an m x (m+1) J) the cofactor vector n, by
     k Householder reflections of J^T (``householder_steps``) and, for the rest, the
     division-free minors of ``cramer_null_and_sc``.

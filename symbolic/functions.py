@@ -9,7 +9,9 @@ inside CasADi; the C API of ``codegen`` presents them row-major).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import cast
 
 import casadi as ca
 
@@ -42,15 +44,16 @@ class _Sym:
     S: ca.SX
     ell: ca.SX
     param: ca.SX
-    cphi: ca.SX = None    # trig="core": cos(phi_i), sin(phi_i) as inputs
-    sphi: ca.SX = None
+    cphi: ca.SX | None = None    # trig="core": cos(phi_i), sin(phi_i) as inputs
+    sphi: ca.SX | None = None
 
 #: Builder(trig=...): "sx" (default) sin and cos of the joint angles by the arithmetic of
 #: symbolic/trig.py, "libm" by CasADi's sin and cos, "core" as inputs cphi, sphi
 TRIG_MODES = ("sx", "libm", "core")
 
 
-def _function(name, inputs, outputs, names_in, names_out) -> ca.Function:
+def _function(name: str, inputs: list[ca.SX], outputs: Iterable[ca.SX], names_in: Iterable[str],
+              names_out: Iterable[str]) -> ca.Function:
     """casadi.Function with common subexpressions merged (ca.cse): expressions that are
     built twice (e.g. Ht_w^{-1} in J and in w0) are evaluated once. CSE merges only
     identical operations on identical operands, so every value is bit-for-bit unchanged."""
@@ -62,7 +65,7 @@ def _blockdiag_rot(R0: ca.SX) -> ca.SX:
     return ca.vertcat(ca.horzcat(R0, Z), ca.horzcat(Z, R0))
 
 
-def _as_rows(X: ca.SX) -> list[list]:
+def _as_rows(X: ca.SX) -> list[list[ca.SX]]:
     return [[X[i, j] for j in range(X.shape[1])] for i in range(X.shape[0])]
 
 
@@ -117,7 +120,7 @@ class Builder:
             k_refl=LAW_REFLECTIONS if laws.has_nullspace(n) else None)
         self.x_sc = ca.vertcat(*x_list)
         if laws.has_nullspace(n):
-            self.n_law = ca.vertcat(*n_law)
+            self.n_law = ca.vertcat(*cast(list[ca.SX], n_law))
             self.c_law = ca.mtimes(self.mom.Ht_wphi, self.n_law)
             self.cTc_law = ca.dot(self.c_law, self.c_law)
             # closed_forms (and the configuration searches, which differentiate them): the
@@ -131,7 +134,7 @@ class Builder:
             self.det_A = cf.det_gram(rows, self.minors6)           # Cauchy-Binet
 
     @property
-    def minors6(self) -> dict:
+    def minors6(self) -> cf.Minors:
         """The maximal (6 x 6) minors of J^B, by column subset."""
         if not hasattr(self, "_minors6"):
             self._minors6 = cf.maximal_minors(self._rows)
@@ -144,7 +147,7 @@ class Builder:
             Wd = cf.deleted_row_minors(self._rows)
             keys = list(Wd[0])
             self._W_b = ca.vertcat(*[ca.horzcat(*[Wd[i][K] for K in keys]) for i in range(6)])
-        return self._W_b
+        return cast(ca.SX, self._W_b)
 
     # -- helpers ---------------------------------------------------------------------
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import casadi as ca
 
 from .kinematics import Chain
@@ -31,7 +33,7 @@ def generalized_jacobian(model: Model, ch: Chain, mom: Momentum) -> ca.SX:
     e = ch.e
     # -G = Ht_w^{-1} Ht_wphi and p_e - r_0g = -u, written without negations
     minus_G = ca.mtimes(inv3_spd(mom.Ht_w), mom.Ht_wphi)
-    cols = [None] * n
+    cols: list[Any] = [None] * n
     for j in range(n):
         w = e[j] * (1.0 - t.M_j[j] / M) - t.s_j[j] * (1.0 / M)
         cols[j] = ca.cross(ch.z[j], w) - ca.cross(t.u, minus_G[:, j])

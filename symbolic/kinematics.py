@@ -8,10 +8,12 @@ by the base: for a body k, r_k - r_0 = R_0 (r_k - r_0)|_{R_0=E} and R_k = R_0 R_
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any, cast
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .model import Model
 
@@ -23,31 +25,36 @@ from .rotations import rpy, snap
 from .trig import sincos_sx
 
 
-def skew(v) -> ca.SX:
+def _sx(x: object) -> ca.SX:
+    """x as the SX it is (CasADi's stubs type some results as Any or a union)."""
+    return cast(ca.SX, x)
+
+
+def skew(v: Any) -> ca.SX:
     """S(v): S(v) w = v x w."""
-    return ca.vertcat(
+    return _sx(ca.vertcat(
         ca.horzcat(0, -v[2], v[1]),
         ca.horzcat(v[2], 0, -v[0]),
         ca.horzcat(-v[1], v[0], 0),
-    )
+    ))
 
 
-def quat_to_R(quat) -> ca.SX:
+def quat_to_R(quat: Any) -> ca.SX:
     """R_0 from the unit quaternion quat = [w, x, y, z] (base -> inertial, active)."""
     w, x, y, z = quat[0], quat[1], quat[2], quat[3]
-    return ca.vertcat(
+    return _sx(ca.vertcat(
         ca.horzcat(1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
         ca.horzcat(2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
         ca.horzcat(2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
-    )
+    ))
 
 
-def _rz_sym(c, s) -> ca.SX:
+def _rz_sym(c: ca.SX, s: ca.SX) -> ca.SX:
     """Rz(phi) from c = cos(phi), s = sin(phi)."""
-    return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+    return _sx(ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1)))
 
 
-def joint_trig(phi: ca.SX, trig: str) -> tuple[list, list]:
+def joint_trig(phi: ca.SX, trig: str) -> tuple[list[ca.SX], list[ca.SX]]:
     """(cos phi_i, sin phi_i) for every joint: ``trig`` = "sx", the arithmetic of
     symbolic/trig.py (what the double-precision C evaluates, bit for bit), or "libm",
     CasADi's cos and sin (cos, sin or cosf, sinf in C emitted from the graph)."""
@@ -68,17 +75,17 @@ class Chain:
     and axis of joint i+1 (0-based list index i for joint i+1); p_e, R_e: end effector.
     """
 
-    R: list
-    r: list
-    p: list
-    z: list
+    R: list[ca.SX]
+    r: list[ca.SX]
+    p: list[ca.SX]
+    z: list[ca.SX]
     p_e: ca.SX
     R_e: ca.SX
-    e: list = None   # e[j] = p_e - p_j, accumulated from the tip (tip_vectors)
-    d: list = None   # d[i] = r_{i+1} - p_e, link centroid relative to the end effector
+    e: list[ca.SX] = field(default_factory=list)   # e[j] = p_e - p_j, accumulated from the tip (tip_vectors)
+    d: list[ca.SX] = field(default_factory=list)   # d[i] = r_{i+1} - p_e, link centroid relative to the end effector
 
 
-def chain(model: Model, cos_phi: list, sin_phi: list) -> Chain:
+def chain(model: Model, cos_phi: list[ca.SX], sin_phi: list[ca.SX]) -> Chain:
     """Recursive kinematics, symbolic/MATH.md section 1:
     R_i = R_{i-1} Rx(Qi_1) Ry(Qi_2) Rz(Qi_3 + phi_i), p_1 = c0, r_i = p_i - R_i cc(:,i,i),
     p_{i+1} = r_i + R_i cc(:,i,i+1), p_e = r_n + R_n ce, z_i = R_i e_z,
@@ -104,7 +111,7 @@ def chain(model: Model, cos_phi: list, sin_phi: list) -> Chain:
     return Chain(R=R, r=r, p=p, z=z, p_e=p_e, R_e=R_e, e=e, d=d)
 
 
-def tip_vectors(model: Model, R: list) -> tuple[list, list]:
+def tip_vectors(model: Model, R: list[ca.SX]) -> tuple[list[ca.SX], list[ca.SX]]:
     """Positions relative to the end effector, from the tip over the constant link vectors
     l_i = cc(:,i,i+1) - cc(:,i,i) (ce - cc(:,n,n) for the last):
         e_n = R_n l_n,  e_j = e_{j+1} + R_j l_j      (e_j = p_e - p_j),
@@ -114,15 +121,15 @@ def tip_vectors(model: Model, R: list) -> tuple[list, list]:
     the laws are built from these alone (momentum._about_centroid, jacobian)."""
     n = model.n
     ell = [(lk.cc_next if lk.cc_next is not None else model.ce) - lk.cc_own for lk in model.links]
-    e = [None] * n
-    e[n - 1] = ca.mtimes(R[n], _const_col(ell[n - 1]))
+    e: list[ca.SX] = [ca.mtimes(R[n], _const_col(ell[n - 1]))]      # built from the tip, then reversed
     for j in range(n - 2, -1, -1):
-        e[j] = e[j + 1] + ca.mtimes(R[j + 1], _const_col(ell[j]))
+        e.append(e[-1] + ca.mtimes(R[j + 1], _const_col(ell[j])))
+    e.reverse()
     d = [-e[i] - ca.mtimes(R[i + 1], _const_col(model.links[i].cc_own)) for i in range(n)]
     return e, d
 
 
-def _const_col(v) -> ca.SX:
+def _const_col(v: ArrayLike) -> ca.SX:
     return ca.SX(np.asarray(v, dtype=float).reshape(3, 1))
 
 

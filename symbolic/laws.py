@@ -20,6 +20,8 @@ pivots of A + lambda^2 E, which are >= lambda^2 > 0 for lambda != 0.
 
 from __future__ import annotations
 
+from typing import Any, cast
+
 import casadi as ca
 
 LAW_NAMES = ("pinv", "nullspace", "sc_pinv", "sc_nullspace", "dls")
@@ -49,8 +51,8 @@ def ldl_solve_spd(A: ca.SX, b: ca.SX) -> ca.SX:
     eigenvalue >= lambda^2, so no pivot vanishes for lambda != 0.
     """
     m = A.shape[0]
-    L = [[None] * m for _ in range(m)]
-    d = [None] * m
+    L: list[list[Any]] = [[None] * m for _ in range(m)]
+    d: list[Any] = [None] * m
     for j in range(m):
         s = A[j, j]
         for k in range(j):
@@ -61,33 +63,33 @@ def ldl_solve_spd(A: ca.SX, b: ca.SX) -> ca.SX:
             for k in range(j):
                 t = t - L[i][k] * L[j][k] * d[k]
             L[i][j] = t / d[j]
-    y = [None] * m
+    y: list[Any] = [None] * m
     for i in range(m):
         t = b[i]
         for k in range(i):
             t = t - L[i][k] * y[k]
         y[i] = t
-    x = [None] * m
+    x: list[Any] = [None] * m
     for i in reversed(range(m)):
         t = y[i] / d[i]
         for k in range(i + 1, m):
             t = t - L[k][i] * x[k]
         x[i] = t
-    return ca.vertcat(*x)
+    return cast(ca.SX, ca.vertcat(*x))
 
 
-def pinv(x, det_A, ell):
+def pinv(x: ca.SX, det_A: ca.SX, ell: ca.SX) -> ca.SX:
     """Eqs. (6) with gamma = 0, (10): phidot = J^T A^{-1} (ell S) = ell x / det(A),
     x = J^T adj(A) S (eq. 12: A^{-1} = adj(A) / det(A))."""
     return x * (ell / det_A)
 
 
-def sc_pinv(x, ell):
+def sc_pinv(x: ca.SX, ell: ca.SX) -> ca.SX:
     """Eq. (14) (typo fixed, symbolic/MATH.md section 5): phidot = ell J^T adj(J J^T) S = ell x."""
     return ell * x
 
 
-def project(v, n_cof, c, Ht_wphi, sigma):
+def project(v: ca.SX, n_cof: ca.SX, c: ca.SX, Ht_wphi: ca.SX, sigma: ca.SX | float) -> tuple[ca.SX, ca.SX]:
     """(E - sigma n c^T Ht_wphi) v = v - n (sigma c^T (Ht_wphi v)), eqs. (9), (13).
 
     Returns (phidot, Ht_wphi phidot); the second, the coupling momentum of the result
@@ -98,20 +100,22 @@ def project(v, n_cof, c, Ht_wphi, sigma):
     return v - n_cof * k, h - c * k
 
 
-def nullspace(x, det_A, n_cof, c, cTc, Ht_wphi, ell):
+def nullspace(x: ca.SX, det_A: ca.SX, n_cof: ca.SX, c: ca.SX, cTc: ca.SX, Ht_wphi: ca.SX,
+              ell: ca.SX) -> tuple[ca.SX, ca.SX]:
     """Eqs. (9), (11): phidot = (E - n c^T Ht_wphi / (c^T c)) J^T A^{-1} (ell S).
     Returns (phidot, Ht_wphi phidot)."""
     return project(pinv(x, det_A, ell), n_cof, c, Ht_wphi, 1.0 / cTc)
 
 
-def sc_nullspace(x, n_cof, c, cTc, Ht_wphi, ell, eps):
+def sc_nullspace(x: ca.SX, n_cof: ca.SX, c: ca.SX, cTc: ca.SX, Ht_wphi: ca.SX, ell: ca.SX,
+                 eps: ca.SX) -> tuple[ca.SX, ca.SX]:
     """Eq. (13): phidot = ell (E - sbar n c^T Ht_wphi) J^T adj(A) S, sbar = 1/max(c^T c, eps).
     Returns (phidot, Ht_wphi phidot)."""
     sbar = 1.0 / ca.fmax(cTc, eps)
     return project(sc_pinv(x, ell), n_cof, c, Ht_wphi, sbar)
 
 
-def dls(J, A, S_b, ell, lam):
+def dls(J: ca.SX, A: ca.SX, S_b: ca.SX, ell: ca.SX, lam: ca.SX) -> ca.SX:
     """Damped least squares (refs [8, 9]): phidot = J^T (A + lambda^2 E)^{-1} (ell S)."""
     m = A.shape[0]
     return ca.mtimes(J.T, ldl_solve_spd(A + lam * lam * ca.SX.eye(m), ell * S_b))

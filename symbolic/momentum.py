@@ -9,6 +9,7 @@ body contributions).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, cast
 
 import casadi as ca
 import numpy as np
@@ -30,9 +31,9 @@ class Momentum:
     H_wphi: ca.SX    # sum (I_i' J_Ri + m_i S(r_0i) J_Ti)
     Ht_w: ca.SX      # eq. (2), summed about the system centroid (_about_centroid)
     Ht_wphi: ca.SX   # eq. (2), likewise
-    Ht_w_b: ca.SX = None     # the same Ht_w as H_w + M S(r_0g)^2 (from the base-centroid sums)
-    Ht_wphi_b: ca.SX = None  # the same Ht_wphi as H_wphi - S(r_0g) H_vphi
-    terms: CentroidTerms = None   # tip-relative sums of Ht_w, Ht_wphi, reused by the Jacobian
+    Ht_w_b: ca.SX     # the same Ht_w as H_w + M S(r_0g)^2 (from the base-centroid sums)
+    Ht_wphi_b: ca.SX  # the same Ht_wphi as H_wphi - S(r_0g) H_vphi
+    terms: CentroidTerms   # tip-relative sums of Ht_w, Ht_wphi, reused by the Jacobian
 
     @property
     def H_b(self) -> ca.SX:
@@ -44,12 +45,12 @@ class Momentum:
         return ca.vertcat(self.H_vphi, self.H_wphi)
 
 
-def _sym3(entries: dict) -> ca.SX:
+def _sym3(entries: dict[tuple[int, int], Any]) -> ca.SX:
     """Symmetric 3x3 from its upper triangle {(a, b): value}, each entry one SX node."""
     rows = []
     for a in range(3):
         rows.append(ca.horzcat(*[entries[(min(a, b), max(a, b))] for b in range(3)]))
-    return ca.vertcat(*rows)
+    return cast(ca.SX, ca.vertcat(*rows))
 
 
 _UPPER = [(a, b) for a in range(3) for b in range(a, 3)]
@@ -66,7 +67,7 @@ def _rotated_inertia(R: ca.SX, I: np.ndarray) -> ca.SX:
         return ca.mtimes(ca.mtimes(R, ca.SX(I)), R.T)
     d = [float(I[k, k]) for k in range(3)]
     base = max(d, key=d.count)
-    entries = {ab: (base if ab[0] == ab[1] else 0.0) for ab in _UPPER}
+    entries: dict[tuple[int, int], Any] = {ab: (base if ab[0] == ab[1] else 0.0) for ab in _UPPER}
     for k in range(3):
         w = d[k] - base
         if w != 0.0:
@@ -105,8 +106,11 @@ def momentum(model: Model, ch: Chain) -> Momentum:
     """
     n = model.n
     M = model.total_mass
-    M_j, c_j, K_j = 0.0, None, None
-    cols_v, cols_w = [None] * n, [None] * n
+    M_j = 0.0
+    c_j: Any = None
+    K_j: Any = None
+    cols_v: list[Any] = [None] * n
+    cols_w: list[Any] = [None] * n
     for j in reversed(range(n)):
         link = model.links[j]
         R_i, r_i = ch.R[j + 1], ch.r[j + 1]
@@ -145,8 +149,8 @@ class CentroidTerms:
     (``_about_centroid``; e_j = p_e - p_j, d_i = r_i - p_e from kinematics.tip_vectors):
     M_j = sum_{i>=j} m_i, s_j = sum_{i>=j} m_i d_i, u = r_g - p_e."""
 
-    M_j: list
-    s_j: list
+    M_j: list[float]
+    s_j: list[ca.SX]
     u: ca.SX
 
 
@@ -166,8 +170,10 @@ def _about_centroid(model: Model, ch: Chain) -> tuple[ca.SX, ca.SX, CentroidTerm
     """
     n = model.n
     M = model.total_mass
-    M_j, s_j = [0.0] * n, [None] * n
-    acc_m, acc_s = 0.0, None
+    M_j: list[float] = [0.0] * n
+    s_j: list[Any] = [None] * n
+    acc_m = 0.0
+    acc_s: Any = None
     for j in reversed(range(n)):
         m = model.links[j].mass
         acc_m += m
@@ -175,8 +181,9 @@ def _about_centroid(model: Model, ch: Chain) -> tuple[ca.SX, ca.SX, CentroidTerm
         M_j[j], s_j[j] = acc_m, acc_s
     pe = ca.SX(np.asarray(model.c0, dtype=float).reshape(3, 1)) + ch.e[0]     # p_e - r_0
     u = (s_j[0] - model.m0 * pe) * (1.0 / M)
-    cg, Kg = None, None
-    cols = [None] * n
+    cg: Any = None
+    Kg: Any = None
+    cols: list[Any] = [None] * n
     for j in reversed(range(n)):
         link = model.links[j]
         rho = ch.d[j] - u
@@ -205,5 +212,5 @@ def inv3_spd(A: ca.SX) -> ca.SX:
     C22 = a * d - b * b
     det = a * C00 + b * C01 + c * C02
     inv_det = 1.0 / det
-    e = [C00 * inv_det, C01 * inv_det, C02 * inv_det, C11 * inv_det, C12 * inv_det, C22 * inv_det]
-    return ca.vertcat(ca.horzcat(e[0], e[1], e[2]), ca.horzcat(e[1], e[3], e[4]), ca.horzcat(e[2], e[4], e[5]))
+    v = [C00 * inv_det, C01 * inv_det, C02 * inv_det, C11 * inv_det, C12 * inv_det, C22 * inv_det]
+    return ca.vertcat(ca.horzcat(v[0], v[1], v[2]), ca.horzcat(v[1], v[3], v[4]), ca.horzcat(v[2], v[4], v[5]))

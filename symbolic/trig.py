@@ -72,10 +72,13 @@ comparison or select outside the clamps and the guard.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 #: 1.5 * 2^52: y + MAGIC - MAGIC rounds y to an integer (round to nearest even, |y| < 2^51)
 MAGIC = 6755399441055744.0
@@ -92,9 +95,13 @@ S = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.984126982985794
 C = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
      -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
 
+#: one step (name, op, a, b) of a table's program
+Step = tuple[str, str, Any, Any]
+Steps = tuple[Step, ...]
+
 #: (name, op, a, b): op in add, sub, mul, round (to an integer), min, max, guard (0 if a
 #: is finite, else NaN); operands are earlier names, "x", or float constants. Outputs "s", "c".
-STEPS = (
+STEPS: Steps = (
     ("xc0", "min", "x", X_CLAMP),
     ("xc", "max", "xc0", -X_CLAMP),
     ("t", "mul", "xc", TWO_OVER_PI),
@@ -169,7 +176,7 @@ R_CLAMP_F = 0.7900000214576721            # float(0.79)
 S_F = (-0.1666666716337204, 0.008333329111337662, -0.00019839334709104151, 2.7183114070794545e-06)
 C_F = (0.04166662320494652, -0.0013886763481423259, 2.439044874336105e-05)
 
-STEPS_F = (
+STEPS_F: Steps = (
     ("xc0", "min", "x", X_CLAMP_F),
     ("xc", "max", "xc0", -X_CLAMP_F),
     ("t", "mul", "xc", TWO_OVER_PI_F),
@@ -208,14 +215,14 @@ class Table:
     """One precision's steps and the constants their interpreters need."""
 
     precision: str          # "double" or "float" (the C type)
-    steps: tuple
+    steps: Steps
     magic: float            # 1.5 * 2^(mantissa bits): the rounding constant
     real_max: float         # the largest finite value (the guard)
     fast_limit: float       # |x| up to which the clamps are exact no-ops
-    clamp_steps: tuple      # the clamps' names
+    clamp_steps: tuple[str, ...]      # the clamps' names
 
     @property
-    def dtype(self):
+    def dtype(self) -> type[np.floating[Any]]:
         return np.float64 if self.precision == "double" else np.float32
 
     def literal(self, v: float) -> str:
@@ -229,12 +236,12 @@ class Table:
         s = f"{float(f):.9g}"
         return (s if ("e" in s or "." in s) else s + ".0") + "f"
 
-    def fast_steps(self) -> tuple:
+    def fast_steps(self) -> Steps:
         """The steps without the clamps, each use of a clamp's result reading its operand
         instead: the same values for |x| <= fast_limit (the fast path of codegen's trig loop)."""
         passes = {name: a for name, _, a, _ in self.steps if name in self.clamp_steps}
 
-        def resolve(a):
+        def resolve(a: Any) -> Any:
             while isinstance(a, str) and a in passes:
                 a = passes[a]
             return a
@@ -248,7 +255,7 @@ SINGLE = Table("float", STEPS_F, MAGIC_F, FLT_MAX, FAST_LIMIT_F, ("xc0", "xc", "
 TABLES = {"double": DOUBLE, "float": SINGLE}
 
 
-def fast_steps() -> tuple:
+def fast_steps() -> Steps:
     """STEPS without the clamps (``DOUBLE.fast_steps()``)."""
     return DOUBLE.fast_steps()
 
@@ -257,7 +264,7 @@ def fast_steps() -> tuple:
 #: if_else_zero(!c, NaN), the C ternary the same value. round: (u + M) + (-M), not (u + M) - M,
 #: which CasADi simplifies to u; in the graph floor() of that integer, which is the integer,
 #: with derivative 0; the C has no floor.
-_SX_OPS = {
+_SX_OPS: dict[str, Callable[[Any, Any], Any]] = {
     "add": lambda u, v: u + v,
     "sub": lambda u, v: u - v,
     "mul": lambda u, v: u * v,
@@ -290,7 +297,7 @@ def _c_ops(table: Table) -> dict[str, str]:
 
 def sincos_sx(x: ca.SX) -> tuple[ca.SX, ca.SX]:
     """(sin x, cos x) of a scalar SX by ``STEPS`` (double)."""
-    env = {"x": x}
+    env: dict[str, Any] = {"x": x}
     for name, op, a, b in STEPS:
         u = env[a] if isinstance(a, str) else a
         v = None if b is None else (env[b] if isinstance(b, str) else b)
@@ -298,18 +305,21 @@ def sincos_sx(x: ca.SX) -> tuple[ca.SX, ca.SX]:
     return env["s"], env["c"]
 
 
-def evaluate_np(env: dict, table: Table = SINGLE, steps=None) -> dict:
+def evaluate_np(env: dict[str, Any], table: Table = SINGLE,
+                steps: Steps | None = None) -> dict[str, Any]:
     """Evaluate ``steps`` (default all of the table's) on numpy arrays, every operation in
     the table's numpy type: IEEE binary32 (binary64) arithmetic, each operation rounded once,
     as the C loop on an IEEE machine without contraction. ``env`` maps the names the steps
     read ("x", or the results of earlier steps) to arrays; returns it with every result."""
     dt = table.dtype
     env = {k: np.asarray(v, dt) for k, v in env.items()}
-    const = lambda a: env[a] if isinstance(a, str) else dt(a)   # noqa: E731
+
+    def const(a: Any) -> Any:
+        return env[a] if isinstance(a, str) else dt(a)
     with np.errstate(invalid="ignore", over="ignore"):
         for name, op, a, b in (table.steps if steps is None else steps):
             u = const(a)
-            v = None if b is None else const(b)
+            v: Any = None if b is None else const(b)
             if op == "add":
                 r = u + v
             elif op == "sub":
@@ -330,13 +340,13 @@ def evaluate_np(env: dict, table: Table = SINGLE, steps=None) -> dict:
     return env
 
 
-def sincos_np(x, table: Table = SINGLE, steps=None) -> tuple[np.ndarray, np.ndarray]:
+def sincos_np(x: ArrayLike, table: Table = SINGLE, steps: Steps | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(sin x, cos x) of an array by the table's steps (``evaluate_np``)."""
     env = evaluate_np({"x": x}, table, steps)
     return env["s"], env["c"]
 
 
-def c_loop(real: str, indent: str = "        ", steps=None, table: Table = DOUBLE) -> list[str]:
+def c_loop(real: str, indent: str = "        ", steps: Steps | None = None, table: Table = DOUBLE) -> list[str]:
     """The body of the C loop over joints ``i``: the same operations as the table's
     interpretation on ``phi[i]`` (``steps``, default all of the table's), written to ``s[i]``
     and ``c[i]``."""
