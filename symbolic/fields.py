@@ -11,8 +11,10 @@ import re
 import tomllib
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from .errors import UsageError
 
@@ -22,6 +24,9 @@ DEFAULT_MODEL = MODELS / "rrc7.toml"
 
 #: Minimum joint count: a 6-D end-effector task needs at least 6 joints.
 MIN_JOINTS = 6
+
+#: the start angle [rad] of a joint without an angle range when the file gives no start
+START_WITHOUT_RANGE = 0.5
 
 # section -> {key: (SpaceDyn symbol, meaning, required)}
 FIELDS: dict[str, dict[str, tuple[str, str, bool]]] = {
@@ -57,6 +62,8 @@ FIELDS: dict[str, dict[str, tuple[str, str, bool]]] = {
         "joint_type": ("J_type(i)", '"revolute" (about the link z axis)', True),
         "rate_limit": ("phidot_max(i)", "largest |phidot_i| the joint allows, > 0 [rad/s] (default: none)", False),
         "angle_range": ("[phi_min(i), phi_max(i)]", "range of phi_i, lower < upper [rad] (default: none)", False),
+        "start": ("phi_start(i)", "start angle of joint i, inside angle_range [rad] (default: the range's "
+                                  f"midpoint, {START_WITHOUT_RANGE} without a range)", False),
     },
     "end_effector": {
         "centroid_to_point": ("ce", "centroid of link n -> end-effector point, link-n frame [m]", True),
@@ -81,7 +88,7 @@ _ANGLE = re.compile(
 )
 
 
-def frozen(a: np.ndarray) -> np.ndarray:
+def frozen(a: ArrayLike) -> NDArray[np.float64]:
     a = np.array(a, dtype=float)
     a.setflags(write=False)
     return a
@@ -96,7 +103,7 @@ class Reader:
     def fail(self, field: str, message: str) -> ModelError:
         return ModelError(self.path, field, message)
 
-    def number(self, value, field: str, angle: bool = False) -> float:
+    def number(self, value: object, field: str, angle: bool = False) -> float:
         if isinstance(value, bool):
             raise self.fail(field, f"expected a number, got boolean {value!r}")
         if isinstance(value, (int, float)):
@@ -118,20 +125,20 @@ class Reader:
             raise self.fail(field, f"must be finite, got {x!r}")
         return x
 
-    def vector(self, value, field: str, length: int = 3, angle: bool = False) -> np.ndarray:
+    def vector(self, value: object, field: str, length: int = 3, angle: bool = False) -> np.ndarray:
         if not isinstance(value, list):
             raise self.fail(field, f"expected a list of {length} numbers, got {type(value).__name__}")
         if len(value) != length:
             raise self.fail(field, f"expected {length} numbers, got {len(value)}")
         return frozen([self.number(v, f"{field}[{k}]", angle) for k, v in enumerate(value)])
 
-    def mass(self, value, field: str) -> float:
+    def mass(self, value: object, field: str) -> float:
         x = self.number(value, field)
         if x <= 0.0:
             raise self.fail(field, f"mass must be positive, got {x!r}")
         return x
 
-    def inertia(self, value, field: str) -> np.ndarray:
+    def inertia(self, value: object, field: str) -> np.ndarray:
         """Diagonal [Ixx, Iyy, Izz] or full 3x3; symmetric, positive definite, physical."""
         if isinstance(value, list) and len(value) == 3 and all(isinstance(r, list) for r in value):
             rows = [self.vector(r, f"{field}[{k}]") for k, r in enumerate(value)]
@@ -153,14 +160,14 @@ class Reader:
             )
         return frozen(I)
 
-    def rate_limit(self, value, field: str) -> float:
+    def rate_limit(self, value: object, field: str) -> float:
         """phidot_max_i: a positive finite joint rate [rad/s]."""
         x = self.number(value, field)
         if x <= 0.0:
             raise self.fail(field, f"rate limit must be positive, got {x!r}")
         return x
 
-    def angle_range(self, value, field: str) -> tuple[float, float]:
+    def angle_range(self, value: object, field: str) -> tuple[float, float]:
         """[phi_min_i, phi_max_i]: two finite angles (numbers or strings like "-pi/2"),
         lower < upper [rad]."""
         if not isinstance(value, list):
@@ -172,7 +179,15 @@ class Reader:
             raise self.fail(field, f"lower must be below upper, got [{lo!r}, {hi!r}]")
         return lo, hi
 
-    def table(self, doc: dict, section: str, field: str) -> dict:
+    def start(self, value: object, field: str, lo: float, hi: float) -> float:
+        """phi_start_i: a finite angle (a number or a string like "-pi/2") inside the
+        joint's range [lo, hi] [rad]."""
+        x = self.number(value, field, angle=True)
+        if not lo <= x <= hi:
+            raise self.fail(field, f"start angle {x!r} is outside the joint's range [{lo!r}, {hi!r}]")
+        return x
+
+    def table(self, doc: dict[str, Any], section: str, field: str) -> dict[str, Any]:
         if section not in doc:
             raise self.fail(field, "missing section")
         t = doc[section]
@@ -180,7 +195,7 @@ class Reader:
             raise self.fail(field, f"expected a table, got {type(t).__name__}")
         return t
 
-    def check_keys(self, t: dict, section: str, field: str) -> None:
+    def check_keys(self, t: dict[str, Any], section: str, field: str) -> None:
         spec = FIELDS[section]
         for key in t:
             if key not in spec:

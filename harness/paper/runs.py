@@ -44,8 +44,6 @@ import numpy as np
 from sc_teleop.harness.build import check_generated
 from sc_teleop.harness.clib import Library, load_library
 from sc_teleop.harness.paper.simulate import (
-    DEFAULT_DT,
-    ELL_PAPER,
     EPS_PAPER,
     PHI1,
     STOP_STALLED,
@@ -58,6 +56,7 @@ from sc_teleop.harness.paper.simulate import (
 from sc_teleop.harness.paths import make_folder, output_folder, write_atomic
 from sc_teleop.harness.progress import progress
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.defaults import DEFAULT_DT, ELL_PAPER
 from sc_teleop.symbolic.errors import UsageError
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace
