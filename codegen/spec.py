@@ -11,18 +11,33 @@ from dataclasses import dataclass
 QUAT_TOL_C = "1e-5"
 QUAT_TOL = float(QUAT_TOL_C)
 
-#: the C API's status codes (C name, value, meaning): the header's #defines and
-#: sct_status_string(), and ``Status`` for the harness
-STATUS = (
-    ("SCT_OK", 0, "success"),
-    ("SCT_E_NONFINITE", 1, "an input is NaN or infinite"),
-    ("SCT_E_QUAT", 2, "quat is not a unit quaternion (| |q|^2 - 1 | > SCT_QUAT_TOL)"),
-    ("SCT_E_PARAM", 3, "param out of range (eps <= 0 for sc_nullspace, lambda == 0 for dls)"),
-    ("SCT_E_SINGULAR", 4, "the result is not finite (a non-SC law at a singularity)"),
-    ("SCT_E_INDEX", 5, "no function with that index (generic call)"),
-)
-#: the status codes by their C names: Status.SCT_E_SINGULAR == 4
-Status = enum.IntEnum("Status", [(name, value) for name, value, _ in STATUS])   # type: ignore[misc]  # members: STATUS
+class Status(enum.IntEnum):
+    """The C API's status codes by their C names (Status.SCT_E_SINGULAR == 4): the header's
+    #defines and sct_status_string() are written from this one list (``STATUS``)."""
+
+    SCT_OK = 0
+    SCT_E_NONFINITE = 1
+    SCT_E_QUAT = 2
+    SCT_E_PARAM = 3
+    SCT_E_SINGULAR = 4
+    SCT_E_INDEX = 5
+
+    @property
+    def meaning(self) -> str:
+        """What the code means, as sct_status_string() answers."""
+        return _MEANING[self]
+
+
+_MEANING = {
+    Status.SCT_OK: "success",
+    Status.SCT_E_NONFINITE: "an input is NaN or infinite",
+    Status.SCT_E_QUAT: "quat is not a unit quaternion (| |q|^2 - 1 | > SCT_QUAT_TOL)",
+    Status.SCT_E_PARAM: "param out of range (eps <= 0 for sc_nullspace, lambda == 0 for dls)",
+    Status.SCT_E_SINGULAR: "the result is not finite (a non-SC law at a singularity)",
+    Status.SCT_E_INDEX: "no function with that index (generic call)",
+}
+#: (C name, value, meaning) of every status code, in value order
+STATUS = tuple((s.name, int(s), s.meaning) for s in Status)
 
 INPUT_DOC = {
     "quat": ("base attitude, unit quaternion [w, x, y, z], base -> inertial (normalized by the API; "

@@ -16,11 +16,6 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .model import Model
-
-# rot_x, rot_y, rot_z: the harness's constructions of joint frames take them from here
-from .rotations import rot_x as rot_x
-from .rotations import rot_y as rot_y
-from .rotations import rot_z as rot_z
 from .rotations import rpy, snap
 from .trig import sincos_sx
 

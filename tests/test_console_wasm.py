@@ -20,9 +20,10 @@ from conftest import REPORTS
 from sc_teleop.harness.build import build
 from sc_teleop.harness.console.build import STATIC, WASM
 from sc_teleop.harness.paper.claims import paper_runs
-from sc_teleop.harness.paper.simulate import DEFAULT_DT, simulate
+from sc_teleop.harness.paper.simulate import simulate
 from sc_teleop.harness.paths import CONSOLE_SOURCES
 from sc_teleop.harness.targets.wasm import wasm_rows
+from sc_teleop.symbolic.defaults import DEFAULT_DT
 
 pytestmark = pytest.mark.requires("clang-wasm", "node")
 

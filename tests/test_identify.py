@@ -11,7 +11,7 @@ from sc_teleop.harness.paper import identify as idf
 from sc_teleop.harness.paper.simulate import PHI1, PHI2, wrap
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.fields import MODELS
-from sc_teleop.symbolic.kinematics import rpy
+from sc_teleop.symbolic.rotations import rpy
 
 _B = MODELS / "rrc7_reading_b.toml"
 #: symbolic/MODEL.md reading B: models/rrc7_reading_b.toml once identify has replaced the default

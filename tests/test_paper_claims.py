@@ -14,7 +14,8 @@ import pytest
 
 from sc_teleop.harness.paper import claims as cl
 from sc_teleop.harness.paper.reproduce import cached_runs, measure_all
-from sc_teleop.harness.paper.simulate import DEFAULT_DT, STOP_STALLED, STOP_UNSTABLE, UNSTABLE_SPEED
+from sc_teleop.harness.paper.simulate import STOP_STALLED, STOP_UNSTABLE, UNSTABLE_SPEED
+from sc_teleop.symbolic.defaults import DEFAULT_DT
 
 
 @pytest.fixture(scope="session")

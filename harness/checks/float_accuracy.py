@@ -349,7 +349,7 @@ def diagnose(per_bin: int, seed: int, progress: Progress | None = None) -> tuple
     proto_Jalt = _ProtoX(b, Jalt, "altJ_J", Path(tmpdir.name), output="J")
     ulps_alt: tuple[list[float], list[float]] = ([], [])
 
-    def _ops(dt: Any) -> tuple[Callable[..., Any], ...]:
+    def _ops(dt: Any) -> cf.Ops:
         return (lambda v: dt(np.sqrt(v)), lambda a, b_: dt(max(a, b_)), lambda v: dt(abs(v)),
                 lambda a, b_: dt(1) if a >= b_ else dt(0))
 

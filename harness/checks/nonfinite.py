@@ -20,9 +20,9 @@ from sc_teleop.harness.checks.bound import IDENT, singular_points
 from sc_teleop.harness.checks.pair import PRECISION, LibraryPair
 from sc_teleop.harness.paper.simulate import PHI1, S_PAPER
 from sc_teleop.symbolic.functions import Builder
-from sc_teleop.symbolic.kinematics import rot_x, rot_y, rot_z
 from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, SC_LAWS
 from sc_teleop.symbolic.model import Link, Model
+from sc_teleop.symbolic.rotations import rot_x, rot_y, rot_z
 
 #: the quaternion rule is checked at these multiples of SCT_QUAT_TOL on both sides of
 #: |q|^2 = 1 (inside, outside); float keeps clear of the rounding of |q|^2 (ulp(1) = 1.2e-7)
@@ -89,7 +89,7 @@ class Check:
     detail: str = ""
 
 
-def _expect_ok(law: str, ell_sane: bool = True) -> set[int]:
+def _expect_ok(law: str, ell_sane: bool = True) -> set[Status]:
     return {Status.SCT_OK} if law in SC_LAWS + ("dls",) and ell_sane else {Status.SCT_OK, Status.SCT_E_SINGULAR}
 
 
@@ -101,7 +101,7 @@ class _Checker:
         self.rows: list[Check] = []
 
     def add(self, config: str, law: str, prec: str, case: str, q: Any, phi: Any, S: Any, ell: float,
-            param: float, allowed: set[int]) -> None:
+            param: float, allowed: set[Status]) -> None:
         if prec == "f":     # a finite double beyond float's range is inf once converted
             vals = np.abs(np.r_[np.ravel(q), np.ravel(phi), np.ravel(S), ell, param])
             if np.any(vals[np.isfinite(vals)] > np.finfo(np.float32).max):
@@ -181,7 +181,7 @@ def exact_singular_checks(lib: LibraryPair, seed: int = 1, k_kin: int = 3, k_alg
     return checker.rows
 
 
-def quat_cases(prec: str) -> list[tuple[str, np.ndarray, int]]:
+def quat_cases(prec: str) -> list[tuple[str, np.ndarray, Status]]:
     """(case, q, expected status): both sides of | |q|^2 - 1 | = SCT_QUAT_TOL, q = 0, and others."""
     # |q|^2 = s^2; s = sqrt(1 +- d)
     inside, outside = (k * QUAT_TOL for k in QUAT_SIDES[prec])

@@ -32,6 +32,7 @@ import math
 import shutil
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -75,9 +76,10 @@ def missing_toolchain() -> bool:
 
 
 def clang() -> str:
-    if missing_toolchain():
+    path = shutil.which("clang")
+    if path is None or missing_toolchain():
         raise ConsoleError(f"the console needs clang, wasm-ld and wasi-libc for wasm32: {INSTALL}")
-    return shutil.which("clang")
+    return path
 
 
 def compile_wasm(generated: Path, out: Path) -> Path:
@@ -102,7 +104,7 @@ def base_box(model: Model) -> list[float]:
     return [math.sqrt(max(6.0 * (b + c - a) / model.m0, 0.0)) for a, b, c in ((Ix, Iy, Iz), (Iy, Iz, Ix), (Iz, Ix, Iy))]
 
 
-def model_data(model: Model) -> dict:
+def model_data(model: Model) -> dict[str, Any]:
     """The page's SCT_MODEL (module docstring)."""
     laws = [name for name in LAW_NAMES if has_nullspace(model.n) or name not in NULLSPACE_LAWS]
     phi0, S, ell, eps, det0 = experiment(model)
@@ -110,20 +112,17 @@ def model_data(model: Model) -> dict:
     # the first is the page's default: the paper's phi1 for its arm, else the model's start
     starts = {"phi1": list(PHI1), "phi2": list(PHI2)} if paper else {}
     starts["start"] = model.phi_start.tolist()
-    if paper:
-        specs = list(paper_runs().values())[:5]
-    else:
-        specs = [("pinv", ell * det0, 0.0, PINV_STEP), ("sc_pinv", ell, 0.0, 1.0)]
-        if has_nullspace(model.n):
-            specs.append(("sc_nullspace", ell, eps, SC_NULLSPACE_STEP))
     starts["max_det"] = [float(v) for v in phi0]
-    runs = []
+    runs: list[dict[str, Any]] = []
     if paper:
-        for s in specs:
+        for s in list(paper_runs().values())[:5]:
             runs.append({"name": s.name, "title": s.title, "law": s.law, "phi0": list(s.phi0), "S": list(s.S),
                          "ell": s.ell, "param": s.param, "dt": DEFAULT_DT * s.step_scale})
     else:
-        for law, l_, param, scale in specs:
+        own = [("pinv", ell * det0, 0.0, PINV_STEP), ("sc_pinv", ell, 0.0, 1.0)]
+        if has_nullspace(model.n):
+            own.append(("sc_nullspace", ell, eps, SC_NULLSPACE_STEP))
+        for law, l_, param, scale in own:
             runs.append({"name": law, "title": f"{model.name}: {law} from the largest-det(A) start (sc-teleop runs)",
                          "law": law, "phi0": starts["max_det"], "S": list(S), "ell": l_, "param": param,
                          "dt": DEFAULT_DT * scale})
@@ -161,10 +160,15 @@ def build_console(model: Model, generated: Path, out: Path) -> Path:
     return out / "index.html"
 
 
+class _Handler(http.server.SimpleHTTPRequestHandler):
+    """Static files, the module as application/wasm (WebAssembly.instantiateStreaming)."""
+
+    extensions_map = {**http.server.SimpleHTTPRequestHandler.extensions_map, ".wasm": "application/wasm"}
+
+
 def serve(folder: Path, port: int) -> None:
     """Serve ``folder`` on 127.0.0.1:port until interrupted."""
-    handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(folder))
-    handler.extensions_map = {**http.server.SimpleHTTPRequestHandler.extensions_map, ".wasm": "application/wasm"}
+    handler = functools.partial(_Handler, directory=str(folder))
     with http.server.ThreadingHTTPServer(("127.0.0.1", port), handler) as httpd:
         print(f"serving {folder} at http://127.0.0.1:{httpd.server_address[1]}/ (Ctrl-C stops)", flush=True)
         try:

@@ -45,14 +45,15 @@ import casadi as ca
 import numpy as np
 
 from sc_teleop.harness import reference as ref
-from sc_teleop.harness.paper.simulate import ELL_PAPER, EPS_PAPER, PHI1, PHI2, S_PAPER, quat_rate, rk4_step, wrap
+from sc_teleop.harness.paper.simulate import EPS_PAPER, PHI1, PHI2, S_PAPER, quat_rate, rk4_step, wrap
 from sc_teleop.harness.paths import check_file, write_atomic
 from sc_teleop.harness.progress import reporter
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.defaults import ELL_PAPER
 from sc_teleop.symbolic.errors import UsageError
 from sc_teleop.symbolic.functions import Builder
-from sc_teleop.symbolic.kinematics import rot_z, rpy
 from sc_teleop.symbolic.model import Model
+from sc_teleop.symbolic.rotations import rot_z, rpy
 
 HALF_PI = math.pi / 2
 Progress = Callable[[str], None]

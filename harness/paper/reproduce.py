@@ -17,10 +17,11 @@ from pathlib import Path
 from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.paper import claims as cl
 from sc_teleop.harness.paper import figures
-from sc_teleop.harness.paper.simulate import DEFAULT_DT, SimulationError, Trajectory, make_backend, simulate
+from sc_teleop.harness.paper.simulate import SimulationError, Trajectory, make_backend, simulate
 from sc_teleop.harness.paths import make_folder, output_folder, write_atomic
 from sc_teleop.harness.progress import Progress, reporter
 from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.defaults import DEFAULT_DT
 from sc_teleop.symbolic.errors import UsageError
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace

@@ -36,10 +36,12 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from sc_teleop.harness.build import check_generated
 from sc_teleop.harness.clib import Library, load_library
@@ -54,12 +56,13 @@ from sc_teleop.harness.paper.simulate import (
     simulate,
 )
 from sc_teleop.harness.paths import make_folder, output_folder, write_atomic
-from sc_teleop.harness.progress import progress
+from sc_teleop.harness.progress import Progress, progress
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.defaults import DEFAULT_DT, ELL_PAPER
 from sc_teleop.symbolic.errors import UsageError
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace
+from sc_teleop.symbolic.model import Model
 
 START_SAMPLES = 400
 START_SEED = 0
@@ -109,19 +112,19 @@ class ModelRuns:
         return all(c.ok for c in self.checks)
 
 
-def _closed_forms_at(builder):
+def _closed_forms_at(builder: Builder) -> Callable[[np.ndarray], tuple[float, float]]:
     """phi -> (det(A), c^T c) (c^T c nan without the null-space vector), one CasADi Function
     for all calls."""
     f = builder.closed_forms()
     with_null = has_nullspace(builder.model.n)
 
-    def at(phi) -> tuple[float, float]:
+    def at(phi: np.ndarray) -> tuple[float, float]:
         out = f([1, 0, 0, 0], phi)
         return float(out[0]), (float(out[4]) if with_null else float("nan"))
     return at
 
 
-def experiment(model, phi0=None) -> tuple[np.ndarray, tuple, float, float, float]:
+def experiment(model: Model, phi0: ArrayLike | None = None) -> tuple[np.ndarray, tuple[float, ...], float, float, float]:
     """(phi0, S, l, eps, det(A(phi0))) for ``model`` (module docstring)."""
 
     b = Builder(model)
@@ -145,8 +148,8 @@ def experiment(model, phi0=None) -> tuple[np.ndarray, tuple, float, float, float
     return phi0, S, ell, eps, det0
 
 
-def run_model(model, phi0=None, lib: Library | None = None, dt: float = DEFAULT_DT, t_max: float = T_MAX,
-              progress=None) -> ModelRuns:
+def run_model(model: Model, phi0: ArrayLike | None = None, lib: Library | None = None, dt: float = DEFAULT_DT,
+              t_max: float = T_MAX, progress: Progress | None = None) -> ModelRuns:
     phi0, S, ell, eps, det0 = experiment(model, phi0)
     res = ModelRuns(model.name, model.n, phi0, S, ell, eps, det0)
     laws = ["pinv", "sc_pinv"] + (["sc_nullspace"] if has_nullspace(model.n) else [])
