@@ -17,6 +17,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 from sc_teleop.codegen import VERSION as __version__
+from sc_teleop.codegen.spec import Status
 from sc_teleop.symbolic.fields import ModelError
 from sc_teleop.symbolic.model import Model, load_model
 
@@ -24,7 +25,7 @@ if TYPE_CHECKING:
     from sc_teleop.harness.clib import FunctionInfo, Library, load_library
 
 #: the names of the C library API (harness/clib.py), loaded when first asked for
-_CLIB = ("FunctionInfo", "Library", "Status", "load_library")
+_CLIB = ("FunctionInfo", "Library", "load_library")
 
 __all__ = ["FunctionInfo", "Library", "Model", "ModelError", "Status", "__version__", "load_library", "load_model"]
 

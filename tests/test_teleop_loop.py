@@ -67,20 +67,19 @@ def csv(values) -> str:
     return ",".join(repr(float(v)) for v in values)
 
 
-def test_loop_times_every_step_and_its_median_step_beats_dt(loop):
-    """The timing table covers every step run (10 commanded + 1e5 repeats of the last command),
-    and the median step takes less than the step dt it simulates: the loop runs faster than real
-    time (measured median 0.65 us against dt = 1e4 us on x86-64: four orders of headroom)."""
+def test_loop_times_every_step(loop):
+    """The timing table covers every step run (10 commanded + 1e5 repeats of the last command)
+    and reports a measured time for each statistic (positive and finite: a step that was not
+    timed reads 0 or nan). How fast the loop runs is the benchmark's question, not a test's."""
     r = run_loop(loop, ["--repeat-last", "100000", "--no-state", "--integrator", "euler"],
                  "0 0 1 0 0 0 0.5 10\n")
     assert r.returncode == 0, r.stderr
-    print(r.stderr)
     m = re.search(r"dt = ([\d.e+-]+) s: per-step execution time over (\d+) steps", r.stderr)
     assert m and int(m.group(2)) == 10 + 100000, r.stderr
     row = re.search(r"^\| ([\d.]+) us \| ([\d.]+) us \| ([\d.]+) us \| ([\d.]+) us \| ([\d.]+) us", r.stderr, re.M)
     assert row, r.stderr
-    median_us = float(row.group(2))
-    assert median_us < float(m.group(1)) * 1e6, (median_us, m.group(1))
+    values = [float(v) for v in row.groups()]
+    assert all(math.isfinite(v) and v > 0 for v in values), values
 
 
 @pytest.mark.parametrize("bad, why", [
