@@ -25,7 +25,7 @@ FOLDER_OUTPUTS = {
 }
 FILE_OUTPUTS = {
     "identify": ([], "--out", "sc_teleop.harness.paper.identify", "identify"),
-    "embedded": ([], "--report", "sc_teleop.harness.targets.cross", "build_m4"),
+    "embedded": ([], "--report", "sc_teleop.harness.targets.m4f", "build_m4"),
     "targets": ([], "--report", "sc_teleop.harness.targets.matrix", "collect"),
     "float-accuracy": ([], "--report", "sc_teleop.harness.checks.float_accuracy", "run"),
     "bench": (["--generated", str(SHIPPED_GENERATED)], "--out", "sc_teleop.harness.bench.benchmark", "run_bench"),

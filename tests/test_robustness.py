@@ -77,16 +77,16 @@ def test_c_matches_casadi_on_the_worst_sample(bound, lib, builder):
     reported phi is wrapped into [-pi, pi): the angle rounds, the gain moves by ~cond 1e-16)."""
     for law in SC_LAWS:
         best = bound.best["d", law]
-        M_c, st = lib.gain_matrix("d", law, best["phi2"])
+        M_c, st = bd.gain_matrix(lib, "d", law, best["phi2"])
         f = builder.law(law)
-        M_cas = np.column_stack([np.array(f(rb.IDENT, best["phi2"], np.eye(6)[k], 1.0, LAW_PARAM[law])[0]).ravel()
+        M_cas = np.column_stack([np.array(f(bd.IDENT, best["phi2"], np.eye(6)[k], 1.0, LAW_PARAM[law])[0]).ravel()
                                  for k in range(6)])
         assert st == Status.SCT_OK and M_c.shape == M_cas.shape == (lib.n, 6), (law, st)
         if platform.machine() in ("x86_64", "AMD64"):
             assert np.array_equal(M_c.view(np.uint64), M_cas.view(np.uint64)), (law, np.abs(M_c - M_cas).max())
         else:
             assert np.abs(M_c - M_cas).max() <= TOL_C_CASADI * np.abs(M_cas).max(), law
-        g_cas = rb.gains(M_cas)[0]
+        g_cas = bd.gains(M_cas)[0]
         assert abs(g_cas - best["g2"]) <= 1e-9 * best["g2"], (law, g_cas, best["g2"])
         assert bound.screen[law][0] <= best["g2"] * (1 + 1e-12)     # the ascent never loses the best sample
 

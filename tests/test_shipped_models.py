@@ -3,7 +3,7 @@ Panda (n = 7) and the UR5 (n = 6) from example-robot-data, on the paper's base.
 
 For each: generate (deterministic), build the harness, compare C == CasADi == reference
 in both precisions with the default model's tolerances, the reproduce-style runs of
-harness/model_runs.py (CasADi and the C in the loop), and a bench smoke run. For n = 6:
+harness/paper/runs.py (CasADi and the C in the loop), and a bench smoke run. For n = 6:
 the square-Jacobian identity of sc_pinv, and the nullspace laws refused with a clear
 error for those laws only.
 """

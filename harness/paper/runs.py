@@ -5,7 +5,9 @@ with its command S; for another arm they mean nothing. This command builds the s
 experiment for any model, from the model alone:
 
 * start phi0: the configuration of largest det(J J^T) among START_SAMPLES uniformly random
-  ones (fixed seed), i.e. well away from every kinematic singularity (``--phi0`` overrides);
+  ones (fixed seed) within the joints' angle ranges (each intersected with [-pi, pi]), i.e.
+  well away from every kinematic singularity and inside the model's limits (``--phi0``
+  overrides);
 * command S: the pure translation from joint 1 towards the end effector at phi0 (base
   attitude E): the arm stretches out until it reaches the boundary of its workspace, a
   kinematic singularity, as the paper's runs do;
@@ -66,7 +68,9 @@ from sc_teleop.symbolic.model import Model
 
 START_SAMPLES = 400
 START_SEED = 0
-T_MAX = 500.0
+#: time limit of a run [s]: the SC laws slow down exponentially near the singularity, so the
+#: stall (|v_e| < STALL_RATIO v0) can take several hundred seconds (Panda: sc_nullspace at 691 s)
+T_MAX = 1000.0
 #: pinv's step relative to the SC laws': its joint rates grow like 1/det(A) towards the stop
 #: (rrc7: travel at the stop 0.28847 m at 0.1 dt, 0.276778 m at 0.03 dt and 0.01 dt)
 PINV_STEP = 0.03
@@ -131,7 +135,8 @@ def experiment(model: Model, phi0: ArrayLike | None = None) -> tuple[np.ndarray,
     cf_at = _closed_forms_at(b)
     if phi0 is None:
         rng = np.random.default_rng(START_SEED)
-        P = rng.uniform(-np.pi, np.pi, (START_SAMPLES, model.n))
+        lo, hi = np.maximum(model.phi_min, -np.pi), np.minimum(model.phi_max, np.pi)
+        P = rng.uniform(lo, hi, (START_SAMPLES, model.n))
         dets = [cf_at(p)[0] for p in P]
         phi0 = P[int(np.argmax(dets))]
     phi0 = np.asarray(phi0, float)
@@ -209,10 +214,10 @@ def measure(res: ModelRuns) -> list[Check]:
 
 def render(res: ModelRuns, command: str) -> str:
     lines = [f"# Reproduce-style runs: model {res.model_name} (n = {res.n})", "",
-             f"Written by `{command}` (harness/model_runs.py); regenerate with that command, do not edit.", "",
-             "Experiment (module docstring of harness/model_runs.py):", "",
+             f"Written by `{command}` (harness/paper/runs.py); regenerate with that command, do not edit.", "",
+             "Experiment (module docstring of harness/paper/runs.py):", "",
              f"- phi0 = [{', '.join(f'{v:.4f}' for v in res.phi0)}] rad (largest det(A) of {START_SAMPLES} "
-             f"random configurations, seed {START_SEED}), det(A(phi0)) = {res.det0:.4g}",
+             f"random configurations within the angle ranges, seed {START_SEED}), det(A(phi0)) = {res.det0:.4g}",
              f"- S = [{', '.join(f'{v:.4f}' for v in res.S)}] (joint 1 -> end effector), l = {res.ell:.4g}, "
              f"eps = {res.eps:.4g}" + ("" if has_nullspace(res.n) else f" (no sc_nullspace: n != {NULLSPACE_JOINTS})"), "",
              "| law | stop | t [s] | travel [m] | peak joint speed [rad/s] | det(A) stop / initial | "
