@@ -209,6 +209,7 @@ COMMANDS = (
             "float vs double C of sc_pinv, sc_nullspace, binned by det(A) and c^T c"),
     Command("import-urdf", f"{_H}.import_urdf", "a serial arm in URDF -> TOML model on a free-flying base"),
     Command("console", f"{_H}.console.build", "the operator console: teleoperate the free-flyer in the browser"),
+    Command("mjcf", f"{_H}.dynamics.mjcf", "the model as MJCF for MuJoCo (free-floating, exact inertias)"),
 )
 BY_NAME = {c.name: c for c in COMMANDS}
 

@@ -28,7 +28,6 @@ import base64
 import functools
 import http.server
 import json
-import math
 import shutil
 import subprocess
 from pathlib import Path
@@ -37,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from sc_teleop.harness.build import check_generated
+from sc_teleop.harness.dynamics.mjcf import base_box
 from sc_teleop.harness.paper.claims import paper_runs
 from sc_teleop.harness.paper.runs import PINV_STEP, SC_NULLSPACE_STEP, experiment
 from sc_teleop.harness.paper.simulate import PHI1, PHI2
@@ -94,14 +94,6 @@ def compile_wasm(generated: Path, out: Path) -> Path:
             first += f" (wasi-libc: {INSTALL})"
         raise ConsoleError(f"clang for wasm32 failed: {first}")
     return out / WASM
-
-
-def base_box(model: Model) -> list[float]:
-    """Edge lengths along the base axes of the uniform box with the base's mass and the
-    diagonal of its inertia: I_x = m0 (b^2 + c^2) / 12 and so on, a^2 = 6 (I_y + I_z - I_x) / m0
-    (a drawing of the base; zero where the moments violate the box's triangle inequality)."""
-    Ix, Iy, Iz = (float(v) for v in np.diag(model.I0))
-    return [math.sqrt(max(6.0 * (b + c - a) / model.m0, 0.0)) for a, b, c in ((Ix, Iy, Iz), (Iy, Iz, Ix), (Iz, Ix, Iy))]
 
 
 def model_data(model: Model) -> dict[str, Any]:
