@@ -13,6 +13,7 @@ import pytest
 from sc_teleop.harness.bench.probe import EIGEN_INSTALL, BenchError, eigen_include
 from sc_teleop.harness.configs import SingularSearch, random_phi, random_quat
 from sc_teleop.harness.console import build as console_wasm
+from sc_teleop.harness.dynamics.backend import MUJOCO_INSTALL
 from sc_teleop.harness.targets import linux, tools
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.functions import Builder
@@ -51,6 +52,7 @@ TOOLS = {
     "sc-teleop": (lambda: shutil.which("sc-teleop") is not None, "pip install -e ."),
     "ruff": (lambda: find_spec("ruff") is not None, "pip install ruff"),
     "mypy": (lambda: find_spec("mypy") is not None, "pip install mypy"),
+    "mujoco": (lambda: find_spec("mujoco") is not None, MUJOCO_INSTALL),
     # the operator console: its WebAssembly module (clang, lld, wasi-libc), node, a headless browser
     "clang-wasm": (lambda: not console_wasm.missing_toolchain(), f"apt-get install {console_wasm.WASM_APT}"),
     "node": (lambda: shutil.which("node") is not None, "apt-get install nodejs"),
