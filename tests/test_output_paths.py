@@ -30,6 +30,7 @@ FILE_OUTPUTS = {
     "float-accuracy": ([], "--report", "sc_teleop.harness.checks.float_accuracy", "run"),
     "bench": (["--generated", str(SHIPPED_GENERATED)], "--out", "sc_teleop.harness.bench.benchmark", "run_bench"),
     "robustness": ([], "--report", "sc_teleop.harness.checks.robustness", "ensure_built"),
+    "mjcf": ([], "--out", "sc_teleop.harness.dynamics.mjcf", "mjcf"),
     "import-urdf": ([str(URDF), "--base-mass", "100", "--base-inertia", "1", "1", "1"], "--out",
                     "sc_teleop.harness.import_urdf", "import_urdf"),
 }

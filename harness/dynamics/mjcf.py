@@ -175,11 +175,11 @@ def mjcf(model: Model, actuators: str = "velocity", kv: float = KV_DEFAULT, time
 
 def cmd_mjcf(args: argparse.Namespace) -> int:
     model = load_model(args.model)
+    out = None if args.out is None else check_file(Path(args.out))      # before the work
     text = mjcf(model, args.actuators, args.kv)
-    if args.out is None:
+    if out is None:
         print(text, end="")
         return 0
-    out = check_file(Path(args.out))
     write_atomic(out, text)
     print(f"wrote {out} (model '{model.name}', {model.n} hinges, actuators {args.actuators})")
     return 0
