@@ -63,6 +63,7 @@ def cmd_info(args: argparse.Namespace) -> int:
     print(f"at phi = 0  system centroid r_0g = {fmt(r_0g)} m, end effector p_e = {fmt(p_e)} m (base frame)")
     lim = lambda v: "[" + ", ".join(f"{x: .5f}" if np.isfinite(x) else "none" for x in v) + "]"  # noqa: E731
     print(f"limits      phidot_max = {lim(model.phidot_max)} rad/s")
+    print(f"            effort_max = {lim(model.effort_max)} N m")
     print(f"            phi_min    = {lim(model.phi_min)} rad")
     print(f"            phi_max    = {lim(model.phi_max)} rad")
     if model.reconstructed:

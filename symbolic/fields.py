@@ -61,6 +61,8 @@ FIELDS: dict[str, dict[str, tuple[str, str, bool]]] = {
         "joint_rpy": ("Qi(:,i)", "roll-pitch-yaw of frame i in frame i-1 at phi_i = 0 [rad]", True),
         "joint_type": ("J_type(i)", '"revolute" (about the link z axis)', True),
         "rate_limit": ("phidot_max(i)", "largest |phidot_i| the joint allows, > 0 [rad/s] (default: none)", False),
+        "effort_limit": ("tau_max(i)", "largest |joint torque| the joint's actuator gives, > 0 [N m] "
+                                       "(default: none)", False),
         "angle_range": ("[phi_min(i), phi_max(i)]", "range of phi_i, lower < upper [rad] (default: none)", False),
         "start": ("phi_start(i)", "start angle of joint i, inside angle_range [rad] (default: the range's "
                                   f"midpoint, {START_WITHOUT_RANGE} without a range)", False),
@@ -162,9 +164,16 @@ class Reader:
 
     def rate_limit(self, value: object, field: str) -> float:
         """phidot_max_i: a positive finite joint rate [rad/s]."""
+        return self._positive(value, field, "rate limit")
+
+    def effort_limit(self, value: object, field: str) -> float:
+        """tau_max_i: a positive finite joint torque [N m]."""
+        return self._positive(value, field, "effort limit")
+
+    def _positive(self, value: object, field: str, what: str) -> float:
         x = self.number(value, field)
         if x <= 0.0:
-            raise self.fail(field, f"rate limit must be positive, got {x!r}")
+            raise self.fail(field, f"{what} must be positive, got {x!r}")
         return x
 
     def angle_range(self, value: object, field: str) -> tuple[float, float]:

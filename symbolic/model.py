@@ -13,8 +13,8 @@ File layout (see ``models/rrc7.toml``)::
     [[links]]        mass (m_i), inertia (I_i), centroid_to_joint (cc(:,i,i)),
                      centroid_to_next_joint (cc(:,i,i+1), not on the last link),
                      joint_rpy (Qi(:,i)), joint_type ("revolute"),
-                     rate_limit (phidot_max_i), angle_range ([phi_min_i, phi_max_i]),
-                     start (phi_start_i) (optional)
+                     rate_limit (phidot_max_i), effort_limit (tau_max_i),
+                     angle_range ([phi_min_i, phi_max_i]), start (phi_start_i) (optional)
     [end_effector]   centroid_to_point (ce), point_rpy (Qe)
 
 A model may instead reference a URDF arm (``models/panda_urdf.toml``)::
@@ -67,6 +67,7 @@ class Link:
     phi_min: float = -math.inf     # joint range phi_min <= phi_i <= phi_max [rad] (infinite: none)
     phi_max: float = math.inf
     start: float | None = None     # the file's start angle phi_start_i [rad] (None: not given)
+    effort_limit: float = math.inf  # joint torque |tau_i| <= tau_max [N m] (inf: none)
 
 
 @dataclass(frozen=True)
@@ -96,6 +97,11 @@ class Model:
     def phidot_max(self) -> np.ndarray:
         """Joint rate limits phidot_max_i [rad/s], length n; +inf where the file gives none."""
         return frozen([link.phidot_max for link in self.links])
+
+    @property
+    def effort_max(self) -> np.ndarray:
+        """Joint torque limits tau_max_i [N m], length n; +inf where the file gives none."""
+        return frozen([link.effort_limit for link in self.links])
 
     @property
     def phi_min(self) -> np.ndarray:
@@ -135,6 +141,7 @@ class Model:
             "ce": self.ce.tolist(),
             "Qe": self.Qe.tolist(),
             "phidot_max": self.phidot_max.tolist(),
+            "effort_max": self.effort_max.tolist(),
             "phi_min": self.phi_min.tolist(),
             "phi_max": self.phi_max.tolist(),
             "phi_start": self.phi_start.tolist(),
@@ -143,7 +150,7 @@ class Model:
     def to_json(self) -> str:
         """``to_spacedyn`` as strict JSON: a limit the file does not give (infinite) is null."""
         d = self.to_spacedyn()
-        for key in ("phidot_max", "phi_min", "phi_max"):
+        for key in ("phidot_max", "effort_max", "phi_min", "phi_max"):
             d[key] = [x if math.isfinite(x) else None for x in d[key]]
         return json.dumps(d, indent=2, allow_nan=False)
 
@@ -259,6 +266,7 @@ def _link(rd: Reader, t: dict[str, Any], i: int, last: bool) -> Link:
     if t["joint_type"] != "revolute":
         raise rd.fail(f"{f}.joint_type", f"unsupported joint type {t['joint_type']!r} (only \"revolute\")")
     rate = rd.rate_limit(t["rate_limit"], f"{f}.rate_limit") if "rate_limit" in t else math.inf
+    effort = rd.effort_limit(t["effort_limit"], f"{f}.effort_limit") if "effort_limit" in t else math.inf
     lo, hi = rd.angle_range(t["angle_range"], f"{f}.angle_range") if "angle_range" in t else (-math.inf, math.inf)
     return Link(
         mass=rd.mass(t["mass"], f"{f}.mass"),
@@ -271,6 +279,7 @@ def _link(rd: Reader, t: dict[str, Any], i: int, last: bool) -> Link:
         phi_min=lo,
         phi_max=hi,
         start=rd.start(t["start"], f"{f}.start", lo, hi) if "start" in t else None,
+        effort_limit=effort,
     )
 
 

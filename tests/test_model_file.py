@@ -64,7 +64,7 @@ RECONSTRUCTED = {
     "end_effector.centroid_to_point",
     "end_effector.point_rpy",
 }
-JSON_KEYS = {"m0", "I0", "m", "I", "c0", "cc_own", "cc_next", "Qi", "ce", "Qe", "phidot_max", "phi_min", "phi_max",
+JSON_KEYS = {"m0", "I0", "m", "I", "c0", "cc_own", "cc_next", "Qi", "ce", "Qe", "phidot_max", "effort_max", "phi_min", "phi_max",
              "phi_start"}
 #: the limits and the start pose the rrc7 files assume (the paper gives none; [provenance] assumed)
 RATE_LIMIT, ANGLE_RANGE, START = 1.0, (-1.5 * PI, 1.5 * PI), 0.5
@@ -444,6 +444,11 @@ BAD = [
     _bad("rate-limit-inf", lambda t: edit(t, ("links", 4), "rate_limit", "inf"), "links[4].rate_limit"),
     _bad("rate-limit-nan", lambda t: edit(t, ("links", 4), "rate_limit", "nan"), "links[4].rate_limit"),
     _bad("rate-limit-angle-string", lambda t: edit(t, ("links", 4), "rate_limit", '"pi"'), "links[4].rate_limit"),
+    _bad("effort-limit-string", lambda t: edit(t, ("links", 2), "effort_limit", '"strong"'), "links[2].effort_limit"),
+    _bad("effort-limit-zero", lambda t: edit(t, ("links", 3), "effort_limit", "0.0"), "links[3].effort_limit"),
+    _bad("effort-limit-negative", lambda t: edit(t, ("links", 3), "effort_limit", "-5"), "links[3].effort_limit"),
+    _bad("effort-limit-inf", lambda t: edit(t, ("links", 4), "effort_limit", "inf"), "links[4].effort_limit"),
+    _bad("effort-limit-nan", lambda t: edit(t, ("links", 4), "effort_limit", "nan"), "links[4].effort_limit"),
     _bad("angle-range-not-a-list", lambda t: edit(t, ("links", 5), "angle_range", "3.14"), "links[5].angle_range"),
     _bad("angle-range-one-number", lambda t: edit(t, ("links", 5), "angle_range", "[1.0]"), "links[5].angle_range"),
     _bad("angle-range-three-numbers", lambda t: edit(t, ("links", 5), "angle_range", "[-1.0, 0.0, 1.0]"),

@@ -31,6 +31,8 @@ from sc_teleop.symbolic.urdf import import_urdf, to_toml
 REPO = Path(__file__).resolve().parents[1]
 MODELS = REPO / "models"
 ATTRS = ("phidot_max", "phi_min", "phi_max")
+#: every limit array of the model, with effort_max, which the generated C does not carry
+ALL_LIMITS = (*ATTRS, "effort_max")
 #: the limits both rrc7 files assume (the paper gives none) and say so under [provenance]
 RRC7_ASSUMED = ("links.rate_limit", "links.angle_range", "links.start")
 RRC7_RATE, RRC7_RANGE = 1.0, (-1.5 * math.pi, 1.5 * math.pi)
@@ -53,7 +55,7 @@ def test_rrc7_files_carry_the_assumed_limits_and_say_so(stem):
 
 
 def test_limit_arrays_are_read_only_and_of_length_n(model):
-    for attr in ATTRS:
+    for attr in ALL_LIMITS:
         a = getattr(model, attr)
         assert a.shape == (model.n,) and a.dtype == float
         with pytest.raises(ValueError, match="read-only"):
@@ -81,6 +83,16 @@ def test_angle_range_reads_angle_strings_and_numbers(tmp_path):
     assert (m.phi_min[0], m.phi_max[0], m.phidot_max[0]) == (-math.pi / 2, 2.0, 3.0)
 
 
+def test_effort_limit_is_read_where_given_and_inf_elsewhere(tmp_path):
+    segs = (MODELS / "rrc7.toml").read_text().split("\n[[links]]\n")
+    segs[2] = "effort_limit = 50\n" + segs[2]                  # link 2
+    p = tmp_path / "m.toml"
+    p.write_text("\n[[links]]\n".join(segs))
+    m = load_model(p)
+    assert m.effort_max.tolist() == [math.inf, 50.0] + [math.inf] * 5
+    assert m.sha256 != load_model().sha256
+
+
 def test_limits_enter_the_model_hash(tmp_path):
     p = tmp_path / "m.toml"
     p.write_text((MODELS / "rrc7.toml").read_text().replace("rate_limit = 1.0", "rate_limit = 1.5", 1))
@@ -95,6 +107,7 @@ def test_info_json_gives_the_limits_and_null_for_none(tmp_path):
                            capture_output=True, text=True, timeout=60)
         assert r.returncode == 0, r.stderr
         d = json.loads(r.stdout)
+        assert d["effort_max"] == [None] * 7, path       # the rrc7 file gives no effort limits
         for attr in ATTRS:
             assert d[attr] == (getattr(expect, attr).tolist() if expect else [None] * 7), (path, attr)
         assert "Infinity" not in r.stdout and "NaN" not in r.stdout
@@ -104,14 +117,14 @@ def test_info_json_gives_the_limits_and_null_for_none(tmp_path):
 
 
 def _urdf_limits(urdf: Path, joints) -> dict:
-    """{joint: (type, velocity, lower, upper)} read straight from the URDF text."""
+    """{joint: (type, velocity, lower, upper, effort)} read straight from the URDF text."""
     root = ET.parse(urdf).getroot()
     out = {}
     for el in root.findall("joint"):
         if el.get("name") in joints:
             lim = el.find("limit")
             out[el.get("name")] = (el.get("type"), float(lim.get("velocity")),
-                                   float(lim.get("lower", 0)), float(lim.get("upper", 0)))
+                                   float(lim.get("lower", 0)), float(lim.get("upper", 0)), float(lim.get("effort")))
     return out
 
 
@@ -123,26 +136,26 @@ def _urdf_limits(urdf: Path, joints) -> dict:
 ])
 def test_urdf_models_carry_the_urdf_joint_limits(stem, urdf, joints):
     """models/panda.toml (import-urdf), models/panda_urdf.toml ([urdf] at load time) and
-    models/ur5.toml hold each joint's <limit velocity lower upper> exactly."""
+    models/ur5.toml hold each joint's <limit velocity lower upper effort> exactly."""
     lim = _urdf_limits(MODELS / "urdf" / urdf, joints)
     m = load_model(MODELS / f"{stem}.toml")
     assert m.n == len(joints)
     for i, j in enumerate(joints):
-        jtype, vel, lo, hi = lim[j]
-        assert jtype == "revolute" and vel > 0.0 and lo < hi
-        assert (m.phidot_max[i], m.phi_min[i], m.phi_max[i]) == (vel, lo, hi), j
+        jtype, vel, lo, hi, effort = lim[j]
+        assert jtype == "revolute" and vel > 0.0 and lo < hi and effort > 0.0
+        assert (m.phidot_max[i], m.phi_min[i], m.phi_max[i], m.effort_max[i]) == (vel, lo, hi, effort), j
 
 
 def test_urdf_limit_rules_continuous_frozen_and_degenerate(tmp_path):
-    """revolute: velocity if > 0, [lower, upper] if lower < upper; continuous: the rate only;
-    a frozen joint contributes nothing (it is no joint of the model)."""
+    """revolute: velocity and effort if > 0, [lower, upper] if lower < upper; continuous: the
+    rate and effort only; a frozen joint contributes nothing (it is no joint of the model)."""
     parts = chain_parts(7, types=["revolute", "continuous", "revolute", "revolute", "revolute", "revolute",
                                   "revolute"])
     limits = ['<limit lower="-1.5" upper="2.5" effort="1" velocity="0.75"/>',
               '<limit lower="-1" upper="1" effort="1" velocity="4"/>',          # continuous: no range
               '<limit lower="0.5" upper="0.5" effort="1" velocity="2"/>',       # empty range
-              '<limit lower="-1" upper="1" effort="1" velocity="0"/>',          # zero velocity
-              '<limit effort="1" velocity="3"/>',                               # lower = upper = 0
+              '<limit lower="-1" upper="1" effort="0" velocity="0"/>',          # zero velocity and effort
+              '<limit effort="2.5" velocity="3"/>',                             # lower = upper = 0
               "",                                                               # no <limit>
               '<limit lower="-3" upper="-2" effort="1" velocity="1.25"/>']      # frozen below
     for i, extra in enumerate(limits, start=1):
@@ -157,6 +170,7 @@ def test_urdf_limit_rules_continuous_frozen_and_degenerate(tmp_path):
     assert m.phidot_max.tolist() == [0.75, 4.0, 2.0, inf, 3.0, inf]
     assert m.phi_min.tolist() == [-1.5, -inf, -inf, -1.0, -inf, -inf]
     assert m.phi_max.tolist() == [2.5, inf, inf, 1.0, inf, inf]
+    assert m.effort_max.tolist() == [1.0, 1.0, 1.0, inf, 2.5, inf]
 
 
 def test_urdf_limit_that_is_not_a_number_is_a_one_line_error(tmp_path):

@@ -29,8 +29,9 @@ Parsed with ``xml.etree.ElementTree`` only (no meshes, no ROS). Conventions:
   the movable tree); ce and Qe relative to the last moving body's centroid and frame.
 * **Limits.** Our joint angle is the URDF joint position (``Rot(axis, q) = A Rz(q) A^T``),
   so ``<limit>`` carries over unchanged: a revolute joint's ``velocity`` (if > 0) becomes
-  ``rate_limit`` and ``lower``, ``upper`` (if lower < upper) ``angle_range``; a continuous
-  joint has no range, only ``rate_limit``; frozen and fixed joints contribute nothing.
+  ``rate_limit``, its ``effort`` (if > 0) ``effort_limit`` and ``lower``, ``upper`` (if
+  lower < upper) ``angle_range``; a continuous joint has no range, only ``rate_limit`` and
+  ``effort_limit``; frozen and fixed joints contribute nothing.
 
 Every error is a :class:`symbolic.model.ModelError`, one line naming the file and the
 URDF element (``joint[NAME]``, ``link[NAME]``) or the option.

@@ -31,13 +31,14 @@ def _pa(m: float, d: Matrix) -> Matrix:
 
 
 def joint_limits(j: Joint) -> dict[str, Any]:
-    """rate_limit and angle_range of a movable joint from its <limit> (None: not given):
-    velocity if > 0; lower, upper if lower < upper and the joint is revolute (a continuous
-    joint has no range)."""
+    """rate_limit, effort_limit and angle_range of a movable joint from its <limit> (None:
+    not given): velocity, effort if > 0; lower, upper if lower < upper and the joint is
+    revolute (a continuous joint has no range)."""
     rate = j.velocity if j.velocity is not None and j.velocity > 0.0 else None
+    effort = j.effort if j.effort is not None and j.effort > 0.0 else None
     lo, hi = (0.0 if j.lower is None else j.lower), (0.0 if j.upper is None else j.upper)
     rng = (lo, hi) if j.type == "revolute" and lo < hi else None
-    return {"rate_limit": rate, "angle_range": rng}
+    return {"rate_limit": rate, "effort_limit": effort, "angle_range": rng}
 
 
 @dataclass
@@ -51,7 +52,8 @@ class Imported:
     m0: float
     I0: Matrix
     c0: Matrix
-    links: list[dict[str, Any]]   # mass, inertia, cc_own, cc_next (None last), Qi, rate_limit, angle_range
+    links: list[dict[str, Any]]   # mass, inertia, cc_own, cc_next (None last), Qi, rate_limit, effort_limit,
+    #                               angle_range
     ce: Matrix
     Qe: Matrix
     joint_names: list[str]
@@ -83,6 +85,7 @@ class Imported:
                  "joint_rpy": lk["Qi"].tolist(), "joint_type": "revolute",
                  **({} if lk["cc_next"] is None else {"centroid_to_next_joint": lk["cc_next"].tolist()}),
                  **({} if lk["rate_limit"] is None else {"rate_limit": lk["rate_limit"]}),
+                 **({} if lk["effort_limit"] is None else {"effort_limit": lk["effort_limit"]}),
                  **({} if lk["angle_range"] is None else {"angle_range": list(lk["angle_range"])})}
                 for lk in self.links
             ],

@@ -35,6 +35,7 @@ class Joint:
     axis: np.ndarray
     mimic: str | None
     velocity: float | None = None     # <limit velocity>, rad/s
+    effort: float | None = None       # <limit effort>, N m
     lower: float | None = None        # <limit lower upper>, rad
     upper: float | None = None
 
@@ -149,7 +150,7 @@ class Urdf:
         lim = el.find("limit")
         limit = {}
         if lim is not None:
-            for key in ("velocity", "lower", "upper"):
+            for key in ("velocity", "effort", "lower", "upper"):
                 if lim.get(key) is not None:
                     limit[key] = float(self.floats(lim.get(key), f"{f}.limit.{key}", 1)[0])
         return Joint(name, jtype, ends["parent"], ends["child"], R, p, axis,

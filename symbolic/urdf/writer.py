@@ -79,8 +79,8 @@ def to_toml(imp: Imported, command: str) -> str:
     L.append("")
     L.append("# One [[links]] table per moving URDF link (with the links fixed to it), base to tip; fields as in")
     L.append("# models/rrc7.toml: mass, inertia about the centroid (link frame), centroid_to_joint cc(:,i,i),")
-    L.append("# centroid_to_next_joint cc(:,i,i+1), joint_rpy Qi, joint_type; rate_limit and angle_range from the")
-    L.append("# URDF <limit> (the joint angle is the URDF joint position).")
+    L.append("# centroid_to_next_joint cc(:,i,i+1), joint_rpy Qi, joint_type; rate_limit, effort_limit and angle_range")
+    L.append("# from the URDF <limit> (the joint angle is the URDF joint position).")
     for i, lk in enumerate(imp.links):
         L.append("")
         folded = imp.body_links[i][1:]
@@ -97,6 +97,8 @@ def to_toml(imp: Imported, command: str) -> str:
         L.append('joint_type = "revolute"')
         if lk["rate_limit"] is not None:
             L.append(f"rate_limit = {_num(lk['rate_limit'])}  # phidot_max [rad/s]: URDF <limit velocity>")
+        if lk["effort_limit"] is not None:
+            L.append(f"effort_limit = {_num(lk['effort_limit'])}  # tau_max [N m]: URDF <limit effort>")
         if lk["angle_range"] is not None:
             L.append(f"angle_range = {_vec(lk['angle_range'])}  # [phi_min, phi_max] [rad]: URDF <limit lower upper>")
     L.append("")
