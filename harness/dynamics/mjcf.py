@@ -4,21 +4,26 @@ The bodies are the model's frames in SpaceDyn notation (symbolic/MATH.md section
 
 * the base: a body with a free joint whose frame is the base's (origin at the base
   centroid, so MuJoCo's free-joint position is r_0 and its quaternion is the API's
-  ``quat``), inertial at the origin with mass m0 and inertia I0;
-* link i: a child of link i-1 (the base for i = 1) at p_i, the joint point, rotated by
-  Rx(Qi_1) Ry(Qi_2) Rz(Qi_3) in its parent's frame (the same snapped matrix as
+  ``quat``; ``align="false"``: MuJoCo must not turn the frame onto the principal axes of a
+  full I0), inertial at the origin with mass m0 and inertia I0;
+* link i: a child of link i-1 (the base for i = 1) whose origin is the joint point p_i,
+  rotated by Rx(Qi_1) Ry(Qi_2) Rz(Qi_3) in its parent's frame (the same snapped matrix as
   symbolic/kinematics.py), with a hinge about its z axis: R_i = R_{i-1} Rx Ry Rz(Qi_3 + phi_i).
-  Its position in the parent is c0 (i = 1) or cc(:,i-1,i-1+1) - cc(:,i-1,i-1) (the parent's
-  joint -> the next joint, parent frame); its centroid at -cc(:,i,i) with mass m_i and the
-  full inertia tensor I_i of the model file (``fullinertia``, never inertia from geometry);
-* the end effector: a site on link n at ce - cc(:,n,n), rotated by Rx Ry Rz(Qe).
+  Its position in the parent is c0 (i = 1: base centroid -> joint 1) or
+  cc(:,i-1,i) - cc(:,i-1,i-1) (joint i-1 -> joint i, frame i-1); its centroid at
+  -cc(:,i,i) (r_i = p_i - R_i cc(:,i,i)) with mass m_i and the full inertia tensor I_i of
+  the model file (``fullinertia``, never inertia from geometry);
+* the end effector: a site on link n at ce - cc(:,n,n) (p_e = r_n + R_n ce), rotated by
+  Rx Ry Rz(Qe).
 
 Free-floating: zero gravity, contacts off, no armature, damping or friction. The geoms (a
 box for the base with its mass and inertia diagonal, capsules between the joints, a sphere
 at the end effector) are for viewing only: they collide with nothing and, with
-``inertiafromgeom="false"``, add no mass. Joint ranges where the model has them; the
-actuators (``velocity``: servo on the joint rate with gain kv; ``torque``: a motor, the
-torque as control; ``none``) take the model's rate limits as control ranges.
+``inertiafromgeom="false"``, add no mass. Joint ranges where the model has them. The
+actuators: ``velocity``, a servo on the joint rate with gain kv (control: the rate,
+within the model's rate limit; force within its effort limit); ``torque``, a motor whose
+control is the joint torque, within the effort limit; ``none``. A limit the model does not
+give is no limit in MuJoCo either.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from __future__ import annotations
 import argparse
 import math
 from pathlib import Path
+from xml.sax.saxutils import escape
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -37,6 +43,8 @@ from sc_teleop.symbolic.model import Model
 from sc_teleop.symbolic.rotations import rpy, snap
 
 ACTUATORS = ("velocity", "torque", "none")
+#: MuJoCo's integrators (``<option integrator>``)
+INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
 #: the velocity servos' default gain kv [N m s / rad]
 KV_DEFAULT = 2000.0
 #: names of the elements the engine and the tests look up
@@ -62,12 +70,24 @@ def _num(x: float) -> str:
     return repr(v + 0.0)          # -0.0 -> 0.0
 
 
+def _attr(text: str) -> str:
+    """``text`` inside a double-quoted XML attribute."""
+    return escape(text, {'"': "&quot;"})
+
+
+def _comment(text: str) -> str:
+    """``text`` as an XML comment (which may not contain "--" nor end in "-")."""
+    body = text.replace("--", "- -")
+    return f"<!-- {body}{' ' if body.endswith('-') else ''} -->"
+
+
 def _vec(v: ArrayLike) -> str:
     return " ".join(_num(x) for x in np.asarray(v, dtype=float).ravel())
 
 
 def _frame(R: np.ndarray) -> str:
-    """``xyaxes`` of a rotation: its first two columns (exact, no quaternion rounding)."""
+    """``xyaxes`` of a rotation: its first two columns (MuJoCo makes its quaternion from
+    them; no Euler-angle convention to agree on)."""
     return _vec(np.concatenate([R[:, 0], R[:, 1]]))
 
 
@@ -117,18 +137,26 @@ def _link_lines(model: Model, indent: str) -> tuple[list[str], list[str]]:
     return opening, closing
 
 
+def _range(name: str, limit: float) -> str:
+    """`` {name}limited="true" {name}range="-limit limit"`` for a finite limit, else nothing."""
+    if not math.isfinite(limit):
+        return ""
+    return f' {name}limited="true" {name}range="{_num(-limit)} {_num(limit)}"'
+
+
 def _actuator_lines(model: Model, actuators: str, kv: float) -> list[str]:
+    """One actuator per hinge: a velocity servo (control range: the rate limit, force range:
+    the effort limit) or a torque motor (control range: the effort limit)."""
     if actuators == "none":
         return []
     lines = ["  <actuator>"]
     for i, link in enumerate(model.links, start=1):
-        ctrl = ""
         if actuators == "velocity":
-            if math.isfinite(link.phidot_max):
-                ctrl = f' ctrllimited="true" ctrlrange="{_num(-link.phidot_max)} {_num(link.phidot_max)}"'
-            lines.append(f'    <velocity name="servo{i}" joint="{joint_name(i)}" kv="{_num(kv)}"{ctrl}/>')
+            lines.append(f'    <velocity name="servo{i}" joint="{joint_name(i)}" kv="{_num(kv)}"'
+                         f'{_range("ctrl", link.phidot_max)}{_range("force", link.effort_limit)}/>')
         else:
-            lines.append(f'    <motor name="motor{i}" joint="{joint_name(i)}" gear="1"{ctrl}/>')
+            lines.append(f'    <motor name="motor{i}" joint="{joint_name(i)}" gear="1"'
+                         f'{_range("ctrl", link.effort_limit)}/>')
     lines.append("  </actuator>")
     return lines
 
@@ -142,12 +170,15 @@ def mjcf(model: Model, actuators: str = "velocity", kv: float = KV_DEFAULT, time
         raise UsageError(f"--kv must be a positive number, got {kv}")
     if not (math.isfinite(timestep) and timestep > 0):
         raise UsageError(f"the physics step must be a positive number, got {timestep}")
+    if integrator not in INTEGRATORS:
+        raise UsageError(f"the integrator must be one of {', '.join(INTEGRATORS)}, got {integrator!r}")
     box = base_box(model)
     opening, closing = _link_lines(model, "      ")
     lines = [
-        f"<!-- {model.name}: {model.description} -->",
-        f"<!-- written by sc-teleop mjcf from model file sha256 {model.sha256}; SpaceDyn frames (harness/dynamics/mjcf.py) -->",
-        f'<mujoco model="{model.name}">',
+        _comment(f"{model.name}: {model.description}"),
+        _comment(f"written by sc-teleop mjcf from model file sha256 {model.sha256}; SpaceDyn frames "
+                 "(harness/dynamics/mjcf.py)"),
+        f'<mujoco model="{_attr(model.name)}">',
         '  <compiler angle="radian" inertiafromgeom="false" balanceinertia="false" boundmass="0" boundinertia="0"/>',
         f'  <option timestep="{_num(timestep)}" integrator="{integrator}" gravity="0 0 0">',
         '    <flag contact="disable"/>',
@@ -158,7 +189,7 @@ def mjcf(model: Model, actuators: str = "velocity", kv: float = KV_DEFAULT, time
         "  </default>",
         "  <worldbody>",
         f'    <body name="{BASE_BODY}" pos="0 0 0">',
-        f'      <freejoint name="{BASE_JOINT}"/>',
+        f'      <freejoint name="{BASE_JOINT}" align="false"/>',
         f'      <inertial pos="0 0 0" mass="{_num(model.m0)}" fullinertia="{_full_inertia(model.I0)}"/>',
         f'      <geom name="base_geom" type="box" size="{_vec([max(b, 1e-3) / 2 for b in box])}" rgba="0.6 0.65 0.7 1"/>',
         *opening,
@@ -174,12 +205,12 @@ def mjcf(model: Model, actuators: str = "velocity", kv: float = KV_DEFAULT, time
 # --- the command ------------------------------------------------------------------------------------
 
 def cmd_mjcf(args: argparse.Namespace) -> int:
+    out = None if args.out is None else check_file(Path(args.out))
     model = load_model(args.model)
     text = mjcf(model, args.actuators, args.kv)
-    if args.out is None:
+    if out is None:
         print(text, end="")
         return 0
-    out = check_file(Path(args.out))
     write_atomic(out, text)
     print(f"wrote {out} (model '{model.name}', {model.n} hinges, actuators {args.actuators})")
     return 0
