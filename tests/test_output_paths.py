@@ -32,6 +32,7 @@ FILE_OUTPUTS = {
     "robustness": ([], "--report", "sc_teleop.harness.checks.robustness", "ensure_built"),
     "import-urdf": ([str(URDF), "--base-mass", "100", "--base-inertia", "1", "1", "1"], "--out",
                     "sc_teleop.harness.import_urdf", "import_urdf"),
+    "mjcf": ([], "--out", "sc_teleop.harness.dynamics.mjcf", "load_model"),
 }
 
 
