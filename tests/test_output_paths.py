@@ -33,6 +33,7 @@ FILE_OUTPUTS = {
     "mjcf": ([], "--out", "sc_teleop.harness.dynamics.mjcf", "mjcf"),
     "import-urdf": ([str(URDF), "--base-mass", "100", "--base-inertia", "1", "1", "1"], "--out",
                     "sc_teleop.harness.import_urdf", "import_urdf"),
+    "mjcf": ([], "--out", "sc_teleop.harness.dynamics.mjcf", "load_model"),
 }
 
 
