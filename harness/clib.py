@@ -41,7 +41,9 @@ rounded to float32 and returns float32 arrays.
 
 For loops that call one function many times with one row at a time (the simulator's RK4),
 ``Library.evaluator(name)`` gives preallocated input and output buffers and a call with
-no conversion (``Evaluator``).
+no conversion (``Evaluator``). ``Library.loop_step(law, ...)`` binds the operator loop's
+step ``sct_loop_step`` (harness/c/sct_loop.h: law, rate scaling, joint-limit safe stop, RK4
+over one control period), the same C that teleop_loop and the console run (``LoopStep``).
 """
 
 from __future__ import annotations
@@ -157,6 +159,91 @@ class Evaluator:
         return status
 
 
+#: sct_loop_step's states (harness/c/sct_loop.h SCT_LOOP_*), by value
+LOOP_STATES = ("OK", "RATE_LIMITED", "JOINT_LIMIT", "SAFE_STOP", "STALLED")
+LOOP_OK, LOOP_RATE_LIMITED, LOOP_JOINT_LIMIT, LOOP_SAFE_STOP, LOOP_STALLED = range(len(LOOP_STATES))
+
+
+def _loop_structs(n: int) -> tuple[type[ctypes.Structure], type[ctypes.Structure], type[ctypes.Structure]]:
+    """ctypes mirrors of sct_loop_config, sct_loop_state, sct_loop_result for n joints."""
+    D, P = ctypes.c_double, ctypes.POINTER(ctypes.c_double)
+
+    class Config(ctypes.Structure):
+        _fields_ = [("law", ctypes.c_int), ("use_float", ctypes.c_int), ("rk4", ctypes.c_int), ("dt", D),
+                    ("S", D * 6), ("ell", D), ("param", D), ("phidot_max", P), ("phi_min", P), ("phi_max", P)]
+
+    class State(ctypes.Structure):
+        _fields_ = [("quat", D * 4), ("phi", D * n)]
+
+    class Result(ctypes.Structure):
+        _fields_ = [("phidot", D * n), ("w0", D * 3), ("scale", D), ("law_status", ctypes.c_int),
+                    ("joint", ctypes.c_int)]
+
+    return Config, State, Result
+
+
+class LoopStep:
+    """``sct_loop_step`` of the library for one law and command, with preallocated structs.
+
+    ``step(quat, phi)`` runs one control period of length ``dt`` from (quat, phi) and returns
+    the loop state (``LOOP_STATES``); then ``phidot`` holds the (rate-scaled) law's rates at
+    the start of the period, ``w0`` the base angular velocity there, ``quat_next`` and
+    ``phi_next`` the RK4 prediction of the zero-momentum state at the period's end (equal to
+    the start where the step was not taken), ``scale`` the rate-limit factor and
+    ``law_status`` the law's status. Limits: arrays of n (None: none), as sct_loop_config."""
+
+    def __init__(self, lib: Library, law: str, dt: float, S: ArrayLike, ell: float, param: float = 0.0,
+                 phidot_max: ArrayLike | None = None, phi_min: ArrayLike | None = None,
+                 phi_max: ArrayLike | None = None, rk4: bool = True):
+        dll, n = lib._dll, lib.n
+        Config, State, Result = _loop_structs(n)
+        fn = dll.sct_loop_step
+        fn.argtypes = [ctypes.POINTER(Config), ctypes.POINTER(State), ctypes.POINTER(Result)]
+        fn.restype = ctypes.c_int
+        dll.sct_loop_find_law.argtypes = [ctypes.c_char_p]
+        dll.sct_loop_find_law.restype = ctypes.c_int
+        index = dll.sct_loop_find_law(law.encode())
+        if index < 0:
+            raise ValueError(f"no law {law!r} for the loop step (a function quat, phi, S, ell, param -> phidot, w0)")
+        self.n = n
+        # the limit arrays live as long as the step (the config holds pointers into them)
+        self._limits = [None if v is None else np.ascontiguousarray(v, np.float64) for v in (phidot_max, phi_min,
+                                                                                             phi_max)]
+        for v in self._limits:
+            if v is not None and v.shape != (n,):
+                raise ValueError(f"a limit needs {n} values, got shape {v.shape}")
+        ptr = lambda v: None if v is None else v.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
+        S6 = np.asarray(S, np.float64)
+        if S6.shape != (6,):
+            raise ValueError(f"S needs 6 values, got shape {S6.shape}")
+        self._cfg = Config(law=index, use_float=0, rk4=int(rk4), dt=float(dt), S=(ctypes.c_double * 6)(*S6),
+                           ell=float(ell), param=float(param), phidot_max=ptr(self._limits[0]),
+                           phi_min=ptr(self._limits[1]), phi_max=ptr(self._limits[2]))
+        self._x, self._r = State(), Result()
+        self._args = (ctypes.byref(self._cfg), ctypes.byref(self._x), ctypes.byref(self._r))
+        self._fn = fn
+        # numpy views of the structs' arrays (no copy per call)
+        self._quat = np.ctypeslib.as_array(self._x.quat)
+        self._phi = np.ctypeslib.as_array(self._x.phi)
+        self.phidot = np.ctypeslib.as_array(self._r.phidot)
+        self.w0 = np.ctypeslib.as_array(self._r.w0)
+        self.quat_next, self.phi_next = self._quat, self._phi
+
+    @property
+    def scale(self) -> float:
+        return float(self._r.scale)
+
+    @property
+    def law_status(self) -> int:
+        return int(self._r.law_status)
+
+    def step(self, quat: ArrayLike, phi: ArrayLike) -> int:
+        self._quat[:] = quat
+        self._phi[:] = phi
+        state: int = self._fn(*self._args)
+        return state
+
+
 class Function:
     """A function of the library, called with its inputs by position or by name (see the
     module docstring for shapes); returns the outputs and ``"status"``."""
@@ -253,6 +340,11 @@ class Library:
     def evaluator(self, name: str) -> Evaluator:
         """Preallocated buffers and a conversion-free call of ``name`` (see Evaluator)."""
         return Evaluator(self, self.info(name))
+
+    def loop_step(self, law: str, dt: float, S: ArrayLike, ell: float, param: float = 0.0, **limits: Any) -> LoopStep:
+        """The operator loop's step over ``law`` (see LoopStep; ``limits``: phidot_max,
+        phi_min, phi_max, rk4)."""
+        return LoopStep(self, law, dt, S, ell, param, **limits)
 
     def call_rows(self, name: str, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """N evaluations of ``name`` from ``rows`` (N, in_total), the inputs concatenated in

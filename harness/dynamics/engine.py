@@ -1,0 +1,334 @@
+"""The generated laws in a closed loop around MuJoCo's free-floating multibody dynamics.
+
+MuJoCo integrates the robot of ``mjcf`` (free base, no gravity, no contact); the operator
+loop's step of the generated C (``sct_loop_step``, harness/c/sct_loop.h, through
+``clib.LoopStep``: the law, rate scaling to the model's limits, the joint-limit and
+singular-law safe stops, the same C as teleop_loop and the console) runs at the control
+rate on MuJoCo's sensed state; a joint servo makes the joints follow its rates.
+
+One control period T (default DEFAULT_DT = 0.01 s, 100 Hz; a run's ``step_scale`` shortens
+it as for the kinematic simulator, never below one physics step):
+
+1. sense: base quaternion qpos[3:7] (base -> inertial, w first, the API's quat) and the
+   joint angles qpos[7:], plus optional Gaussian noise on the angles (fixed seed);
+2. command: the loop step from the sensed state predicts, by RK4 of the zero-momentum
+   model (symbolic/MATH.md section 6), the joint angles phi_next at the period's end; the
+   servo is commanded the period's mean rate (phi_next - phi) / T (``command="predicted"``)
+   or the law's rate at the sample instant (``command="sampled"``); with ``delay=1`` the
+   command of the previous sample is applied (a one-period delay);
+3. act: over the period, at every physics step, the servo's joint torques.
+
+The servo (``servo="torque"``, the default) is computed torque: the joint torques tau that
+give joint accelerations a = K_v (phidot_cmd - phidot) with the base free. From MuJoCo's
+dense inertia M = [[M_bb, M_bm], [M_mb, M_mm]] and bias forces c = [c_b; c_m] (symbolic/
+MATH.md section 2 for the partition), the base rows M_bb a_b + M_bm a + c_b = 0 give
+tau = (M_mm - M_mb M_bb^-1 M_bm) a + c_m - M_mb M_bb^-1 c_b, applied by ``<motor>``
+actuators and held over the physics step (a digital drive at the physics rate). Optional
+torque limits clip tau. ``servo="velocity"`` uses MuJoCo's ``<velocity kv>`` actuators
+instead (``kv`` in N m s/rad): the first, naive set-up.
+
+Choices, from ``sc-teleop mujoco-report`` (harness/reports/mujoco.md, rrc7, run 2):
+joint torques are internal, so the exact flow conserves linear and angular momentum; what
+drifts is the integrator's error. Velocity servos are stiff (kv / link inertia ~ 1e4 1/s)
+and stable only under MuJoCo's implicit integrators, which are first order: linear momentum
+drifts to a few 1e-3 kg m/s and the servo's lag keeps the hand a few mm off its line.
+Computed torque with a gain K_v of DEFAULT_GAIN 1/s is not stiff, so explicit RK4 at the
+1 ms physics step integrates it with a drift below 1e-9 of (total mass x peak hand speed),
+and commanding the predicted mean rate, not the sampled one, keeps the hand within a
+fraction of a millimetre of its line (the report's tables give the numbers).
+
+The result is a ``LoopTrajectory``: a ``simulate.Trajectory`` sampled at the control
+instants (so claims and figures read it like the kinematic simulator's) whose diagnostics
+hold MuJoCo's achieved joint rates, base angular velocity (inertial frame), hand position
+and velocity, with det(A) and c^T c of the generated C at the true state, and besides them
+the commanded rates, the base position and the system's linear momentum and angular
+momentum about its centroid. Stop rules as the kinematic simulator's (CLAIMS.md): the
+commanded hand speed |J phidot_cmd| below STALL_RATIO of its first value ("stalled"), a
+commanded joint speed above UNSTABLE_SPEED or not finite ("unstable"), the time limit; and
+the loop step's own stops (a law error: "safe stop"; a joint leaving its range: "joint
+limit"; rates beyond 1/SCT_LOOP_MIN_SCALE of the limits: "rate stall").
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sc_teleop.codegen.spec import Status
+from sc_teleop.harness.clib import (
+    LOOP_JOINT_LIMIT,
+    LOOP_SAFE_STOP,
+    LOOP_STALLED,
+    Library,
+    LoopStep,
+    load_library,
+)
+from sc_teleop.harness.dynamics.backend import load_mjcf, mujoco
+from sc_teleop.harness.dynamics.mjcf import BASE_BODY, EE_SITE, KV_DEFAULT, mjcf
+from sc_teleop.harness.paper.simulate import (
+    STALL_RATIO,
+    STOP_STALLED,
+    STOP_TIME,
+    STOP_UNSTABLE,
+    UNSTABLE_SPEED,
+    RunSpec,
+    Trajectory,
+    diag_columns,
+)
+from sc_teleop.symbolic.defaults import DEFAULT_DT
+from sc_teleop.symbolic.errors import UsageError
+from sc_teleop.symbolic.laws import has_nullspace
+from sc_teleop.symbolic.model import Model
+
+#: the engines a run can use: the zero-momentum kinematic simulator or this closed loop
+ENGINES = ("kinematic", "mujoco")
+#: the joint servos (module docstring)
+SERVOS = ("torque", "velocity")
+#: what the servo is commanded: the loop step's predicted mean rate over the period, or the law's sampled rate
+COMMANDS = ("predicted", "sampled")
+#: MuJoCo's integrators
+INTEGRATORS = ("RK4", "implicitfast", "implicit", "Euler")
+#: MuJoCo's physics step [s]
+PHYSICS_STEP = 0.001
+#: the computed-torque servo's gain K_v [1/s] (a = K_v (phidot_cmd - phidot))
+DEFAULT_GAIN = 300.0
+#: the loop step's stops, as a run's stop reason
+STOP_SAFE, STOP_JOINT_LIMIT, STOP_RATE_STALL = "safe stop", "joint limit", "rate stall"
+_LOOP_STOPS = {LOOP_SAFE_STOP: STOP_SAFE, LOOP_JOINT_LIMIT: STOP_JOINT_LIMIT, LOOP_STALLED: STOP_RATE_STALL}
+
+
+@dataclass(frozen=True)
+class LoopSetup:
+    """How the closed loop runs (module docstring)."""
+
+    control_rate: float = 1.0 / DEFAULT_DT
+    physics_step: float = PHYSICS_STEP
+    integrator: str = "RK4"
+    servo: str = "torque"
+    gain: float = DEFAULT_GAIN           # computed torque's K_v [1/s]
+    kv: float = KV_DEFAULT               # velocity actuators' kv [N m s/rad]
+    command: str = "predicted"
+    delay: int = 0                       # control periods
+    noise: float = 0.0                   # std of the sensed joint angles [rad]
+    seed: int = 0
+    limits: bool = False                 # the model's rate and angle limits in the loop step
+    torque_limit: float = math.inf       # |tau_i| clip [N m]
+
+    def check(self) -> None:
+        """A ``UsageError`` naming the first option that cannot be run."""
+        positive = {"--control-rate": self.control_rate, "--physics-step": self.physics_step,
+                    "--servo-gain": self.gain, "--kv": self.kv, "--torque-limit": self.torque_limit}
+        for name, v in positive.items():
+            if not (v > 0) or (math.isinf(v) and name != "--torque-limit") or math.isnan(v):
+                raise UsageError(f"{name} must be a positive number, got {v}")
+        for name, v, known in (("--servo", self.servo, SERVOS), ("--command", self.command, COMMANDS),
+                               ("--integrator", self.integrator, INTEGRATORS)):
+            if v not in known:
+                raise UsageError(f"{name} must be one of {', '.join(known)}, got {v!r}")
+        if self.delay not in (0, 1):
+            raise UsageError(f"--delay is 0 or 1 control period, got {self.delay}")
+        if not (self.noise >= 0 and math.isfinite(self.noise)):
+            raise UsageError(f"--noise must be a standard deviation >= 0 [rad], got {self.noise}")
+        if 1.0 / self.control_rate < self.physics_step * (1 - 1e-9):
+            raise UsageError(f"the control period 1/{self.control_rate:g} s is shorter than the physics step "
+                             f"{self.physics_step:g} s")
+
+    def substeps(self, step_scale: float = 1.0) -> int:
+        """Physics steps per control period (the run's step_scale shortens the period)."""
+        return max(1, round(step_scale / (self.control_rate * self.physics_step)))
+
+    def describe(self) -> str:
+        servo = (f"computed torque K_v {self.gain:g} 1/s" if self.servo == "torque"
+                 else f"velocity actuators kv {self.kv:g} N m s/rad")
+        extra = [f"delay {self.delay} period" if self.delay else "", f"noise {self.noise:g} rad" if self.noise else "",
+                 "model limits" if self.limits else "",
+                 f"torque limit {self.torque_limit:g} N m" if math.isfinite(self.torque_limit) else ""]
+        return (f"MuJoCo {self.integrator} {self.physics_step:g} s, control {self.control_rate:g} Hz ({self.command} "
+                f"rate), {servo}" + "".join(f", {e}" for e in extra if e))
+
+
+@dataclass
+class LoopTrajectory(Trajectory):
+    """A closed-loop run (module docstring): the Trajectory's rows at the control instants
+    with MuJoCo's base position, commanded rates and momentum beside them."""
+
+    base: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))          # r_0, inertial [m]
+    phidot_cmd: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))    # applied over [t_k, t_k+1)
+    linear_momentum: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))   # [kg m/s]
+    angular_momentum: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # about the centroid [kg m^2/s]
+    total_mass: float = 0.0
+    law_calls: int = 0
+    wall: float = 0.0
+
+    @property
+    def r_0(self) -> np.ndarray:
+        """Base centroid as MuJoCo integrates it (r_0(0) = 0)."""
+        return self.base - self.base[0]
+
+    @property
+    def hand_speed(self) -> np.ndarray:
+        return np.linalg.norm(self._col("v_e")[:, :3], axis=1)
+
+    @property
+    def momentum_drift(self) -> float:
+        """max_t |P(t) - P(0)| / (total mass x peak hand speed): the linear momentum the
+        integrator made, relative to the run's scale."""
+        dp = np.linalg.norm(self.linear_momentum - self.linear_momentum[0], axis=1).max()
+        return float(dp / max(self.total_mass * self.hand_speed.max(), 1e-300))
+
+
+class _Plant:
+    """MuJoCo's model and data of one run, with the servo's torque computation."""
+
+    def __init__(self, model: Model, setup: LoopSetup):
+        mj = mujoco()
+        self.mj = mj
+        acts = "torque" if setup.servo == "torque" else "velocity"
+        self.m = load_mjcf(mjcf(model, acts, setup.kv, setup.physics_step, setup.integrator), model.name)
+        self.d = mj.MjData(self.m)
+        self.n = n = model.n
+        self.nv = self.m.nv
+        self.M = np.zeros((self.nv, self.nv))
+        self.setup = setup
+        self.base_id = mj.mj_name2id(self.m, mj.mjtObj.mjOBJ_BODY, BASE_BODY)
+        self.site_id = mj.mj_name2id(self.m, mj.mjtObj.mjOBJ_SITE, EE_SITE)
+        self._v6 = np.zeros(6)
+        self.total_mass = float(self.m.body_subtreemass[self.base_id])
+        assert self.nv == 6 + n
+
+    def reset(self, phi0: np.ndarray) -> None:
+        self.d.qpos[:] = np.concatenate([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], phi0])
+        self.d.qvel[:] = 0.0
+        self.mj.mj_forward(self.m, self.d)
+
+    def torque(self, cmd: np.ndarray) -> np.ndarray:
+        """Computed torque for joint accelerations K_v (cmd - phidot), base free (module docstring)."""
+        mj, m, d, M = self.mj, self.m, self.d, self.M
+        mj.mj_forward(m, d)
+        mj.mj_fullM(m, d, M)
+        c = d.qfrc_bias
+        a = self.setup.gain * (cmd - d.qvel[6:])
+        X = np.linalg.solve(M[:6, :6], M[:6, 6:] @ a + c[:6])
+        tau = M[6:, 6:] @ a + c[6:] - M[6:, :6] @ X
+        lim = self.setup.torque_limit
+        return np.clip(tau, -lim, lim) if math.isfinite(lim) else tau
+
+    def advance(self, cmd: np.ndarray, k: int) -> None:
+        """k physics steps with the servo commanded ``cmd``."""
+        mj, m, d = self.mj, self.m, self.d
+        for _ in range(k):
+            d.ctrl[:] = self.torque(cmd) if self.setup.servo == "torque" else cmd
+            mj.mj_step(m, d)
+
+    def sense(self) -> dict[str, np.ndarray]:
+        """The true state and what the diagnostics need (momentum about the centroid)."""
+        mj, m, d = self.mj, self.m, self.d
+        mj.mj_forward(m, d)
+        mj.mj_subtreeVel(m, d)
+        mj.mj_objectVelocity(m, d, mj.mjtObj.mjOBJ_SITE, self.site_id, self._v6, 0)
+        R = d.xmat[self.base_id].reshape(3, 3)
+        b = self.base_id
+        return {"quat": d.qpos[3:7].copy(), "phi": d.qpos[7:].copy(), "phidot": d.qvel[6:].copy(),
+                "w0": R @ d.qvel[3:6], "base": d.qpos[:3].copy(), "hand": d.site_xpos[self.site_id].copy(),
+                "com": d.subtree_com[b].copy(), "v_e": np.concatenate([self._v6[3:], self._v6[:3]]),
+                "P": self.total_mass * d.subtree_linvel[b], "L": d.subtree_angmom[b].copy()}
+
+
+class _Diagnostics:
+    """det(A), c^T c and J of the generated C at a state, through preallocated Evaluators."""
+
+    def __init__(self, lib: Library, n: int):
+        self._cf, self._gj = lib.evaluator("closed_forms"), lib.evaluator("gjacobian")
+        self._with_null = has_nullspace(n)
+        self.n = n
+
+    def at(self, quat: np.ndarray, phi: np.ndarray) -> tuple[float, float, np.ndarray]:
+        for ev in (self._cf, self._gj):
+            ev.inp[:4] = quat
+            ev.inp[4:4 + self.n] = phi
+            ev()
+        cf = self._cf.outputs
+        cTc = float(cf["cTc"]) if self._with_null else 0.0
+        return float(cf["det_A"]), cTc, self._gj.outputs["J"]
+
+
+def _loop_step(lib: Library, model: Model, spec: RunSpec, period: float, limits: bool) -> LoopStep:
+    lim: dict[str, Any] = {}
+    if limits:
+        lim = {"phidot_max": np.where(np.isfinite(model.phidot_max), model.phidot_max, 1e300),
+               "phi_min": model.phi_min, "phi_max": model.phi_max}
+    return lib.loop_step(spec.law, period, spec.S, spec.ell, spec.param, **lim)
+
+
+def closed_loop(model: Model, spec: RunSpec, setup: LoopSetup | None = None, lib: Library | None = None,
+                progress: Callable[[float], None] | None = None) -> LoopTrajectory:
+    """Run ``spec`` in the closed loop (module docstring) until a stop rule fires."""
+    setup = setup if setup is not None else LoopSetup()
+    setup.check()
+    if spec.variant != "cofactor":
+        raise UsageError(f"variant {spec.variant!r} is not in the generated C: the MuJoCo engine runs the C")
+    lib = lib if lib is not None else load_library(model=model)
+    t_start = time.perf_counter()
+    plant = _Plant(model, setup)
+    k_sub = setup.substeps(spec.step_scale)
+    period = k_sub * setup.physics_step
+    step = _loop_step(lib, model, spec, period, setup.limits)
+    diag = _Diagnostics(lib, model.n)
+    rng = np.random.default_rng(setup.seed)
+    n = model.n
+    phi0 = np.asarray(spec.phi0, float)
+    plant.reset(phi0)
+    n_total = max(1, int(math.ceil(spec.t_max / period - 1e-9)))
+    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("x", "d", "base", "cmd", "P", "L")}
+    held = np.zeros(n)          # the command applied in the present period (delay: the previous sample's)
+    v0, stop, calls = None, STOP_TIME, 0
+    for k in range(n_total + 1):
+        s = plant.sense()
+        det_A, cTc, _ = diag.at(s["quat"], s["phi"])
+        rows["x"].append(np.concatenate([s["quat"], s["phi"]]))
+        rows["d"].append(np.concatenate([s["phidot"], s["w0"], s["hand"] - s["base"], s["com"] - s["base"],
+                                         [det_A, cTc], s["v_e"]]))
+        rows["base"].append(s["base"])
+        rows["P"].append(s["P"])
+        rows["L"].append(s["L"])
+        if k == n_total:
+            rows["cmd"].append(np.zeros(n))
+            break
+        phi_sensed = s["phi"] + (rng.normal(0.0, setup.noise, n) if setup.noise > 0 else 0.0)
+        state = step.step(s["quat"], phi_sensed)
+        calls += 1
+        if state in _LOOP_STOPS:
+            stop = STOP_UNSTABLE if step.law_status == Status.SCT_E_SINGULAR else _LOOP_STOPS[state]
+            rows["cmd"].append(np.zeros(n))
+            break
+        cmd = (step.phi_next - phi_sensed) / period if setup.command == "predicted" else step.phidot.copy()
+        _, _, J = diag.at(s["quat"], phi_sensed)
+        v_cmd = float(np.linalg.norm(J @ cmd))
+        if not np.all(np.isfinite(cmd)) or np.linalg.norm(cmd) > UNSTABLE_SPEED:
+            stop = STOP_UNSTABLE
+            rows["cmd"].append(cmd)
+            break
+        if v0 is None:
+            v0 = v_cmd
+        elif v_cmd < STALL_RATIO * v0:
+            stop = STOP_STALLED
+            rows["cmd"].append(cmd)
+            break
+        applied, held = (held, cmd) if setup.delay else (cmd, cmd)
+        rows["cmd"].append(applied)
+        plant.advance(applied, k_sub)
+        if progress and k % 1000 == 0:
+            progress((k + 1) * period)
+    t = period * np.arange(len(rows["x"]))
+    tr = LoopTrajectory(spec=spec, dt=period, backend="mujoco", t=t, x=np.array(rows["x"]), d=np.array(rows["d"]),
+                        stop=stop, base=np.array(rows["base"]), phidot_cmd=np.array(rows["cmd"]),
+                        linear_momentum=np.array(rows["P"]), angular_momentum=np.array(rows["L"]),
+                        total_mass=plant.total_mass, law_calls=calls)
+    assert tr.d.shape[1] == len(diag_columns(n))
+    tr.wall = time.perf_counter() - t_start
+    return tr
