@@ -9,6 +9,9 @@ rate on MuJoCo's sensed state; a joint servo makes the joints follow its rates.
 One control period T (default DEFAULT_DT = 0.01 s, 100 Hz; a run's ``step_scale`` shortens
 it as for the kinematic simulator, never below one physics step):
 
+0. start: phi0, base at the origin with attitude E; the joints at the law's rate at phi0 and
+   the base at the velocity of zero momentum (``start="moving"``, the kinematic simulator's
+   initial state, so a comparison isolates dynamics, sampling and servo), or all at rest;
 1. sense: base quaternion qpos[3:7] (base -> inertial, w first, the API's quat) and the
    joint angles qpos[7:], plus optional Gaussian noise on the angles (fixed seed);
 2. command: the loop step from the sensed state predicts, by RK4 of the zero-momentum
@@ -91,12 +94,17 @@ ENGINES = ("kinematic", "mujoco")
 SERVOS = ("torque", "velocity")
 #: what the servo is commanded: the loop step's predicted mean rate over the period, or the law's sampled rate
 COMMANDS = ("predicted", "sampled")
+#: how a run starts: moving as the law commands at phi0 (the kinematic simulator's start), or at rest
+STARTS = ("moving", "rest")
 #: MuJoCo's integrators
 INTEGRATORS = ("RK4", "implicitfast", "implicit", "Euler")
 #: MuJoCo's physics step [s]
 PHYSICS_STEP = 0.001
-#: the computed-torque servo's gain K_v [1/s] (a = K_v (phidot_cmd - phidot))
-DEFAULT_GAIN = 300.0
+#: the computed-torque servo's gain K_v [1/s] (a = K_v (phidot_cmd - phidot)); with the torque
+#: held over the physics step h the joint rate error is multiplied by 1 - K_v h per step, so
+#: K_v h < SERVO_STABLE is the servo's stability bound (1/h: the error is gone after one step)
+DEFAULT_GAIN = 1000.0
+SERVO_STABLE = 2.0
 #: the loop step's stops, as a run's stop reason
 STOP_SAFE, STOP_JOINT_LIMIT, STOP_RATE_STALL = "safe stop", "joint limit", "rate stall"
 _LOOP_STOPS = {LOOP_SAFE_STOP: STOP_SAFE, LOOP_JOINT_LIMIT: STOP_JOINT_LIMIT, LOOP_STALLED: STOP_RATE_STALL}
@@ -117,6 +125,7 @@ class LoopSetup:
     noise: float = 0.0                   # std of the sensed joint angles [rad]
     seed: int = 0
     limits: bool = False                 # the model's rate and angle limits in the loop step
+    start: str = "moving"                # the joints at the law's first rate (zero momentum), or at rest
     torque_limit: float = math.inf       # |tau_i| clip [N m]
 
     def check(self) -> None:
@@ -127,9 +136,13 @@ class LoopSetup:
             if not (v > 0) or (math.isinf(v) and name != "--torque-limit") or math.isnan(v):
                 raise UsageError(f"{name} must be a positive number, got {v}")
         for name, v, known in (("--servo", self.servo, SERVOS), ("--command", self.command, COMMANDS),
+                               ("--start", self.start, STARTS),
                                ("--integrator", self.integrator, INTEGRATORS)):
             if v not in known:
                 raise UsageError(f"{name} must be one of {', '.join(known)}, got {v!r}")
+        if self.servo == "torque" and not (self.gain * self.physics_step < SERVO_STABLE):
+            raise UsageError(f"--servo-gain x --physics-step must be below {SERVO_STABLE:g} (the held torque's "
+                             f"servo is unstable beyond), got {self.gain:g} x {self.physics_step:g}")
         if self.delay not in (0, 1):
             raise UsageError(f"--delay is 0 or 1 control period, got {self.delay}")
         if not (self.noise >= 0 and math.isfinite(self.noise)):
@@ -146,7 +159,7 @@ class LoopSetup:
         servo = (f"computed torque K_v {self.gain:g} 1/s" if self.servo == "torque"
                  else f"velocity actuators kv {self.kv:g} N m s/rad")
         extra = [f"delay {self.delay} period" if self.delay else "", f"noise {self.noise:g} rad" if self.noise else "",
-                 "model limits" if self.limits else "",
+                 "model limits" if self.limits else "", "start at rest" if self.start == "rest" else "",
                  f"torque limit {self.torque_limit:g} N m" if math.isfinite(self.torque_limit) else ""]
         return (f"MuJoCo {self.integrator} {self.physics_step:g} s, control {self.control_rate:g} Hz ({self.command} "
                 f"rate), {servo}" + "".join(f", {e}" for e in extra if e))
@@ -161,6 +174,7 @@ class LoopTrajectory(Trajectory):
     phidot_cmd: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))    # applied over [t_k, t_k+1)
     linear_momentum: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))   # [kg m/s]
     angular_momentum: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # about the centroid [kg m^2/s]
+    rate_peak: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))   # max |phidot_i| over [t_k, t_k+1)
     total_mass: float = 0.0
     law_calls: int = 0
     wall: float = 0.0
@@ -169,6 +183,16 @@ class LoopTrajectory(Trajectory):
     def r_0(self) -> np.ndarray:
         """Base centroid as MuJoCo integrates it (r_0(0) = 0)."""
         return self.base - self.base[0]
+
+    def columns(self) -> tuple[list[str], np.ndarray]:
+        """The kinematic simulator's columns (phidot: MuJoCo's achieved rates), then the
+        commanded rates, the base position and the momentum."""
+        names, data = super().columns()
+        n = self.phi.shape[1]
+        names = names + [f"phidot_cmd{i + 1}" for i in range(n)] + ["r_0_x", "r_0_y", "r_0_z", "P_x", "P_y", "P_z",
+                                                                   "L_x", "L_y", "L_z"]
+        return names, np.column_stack([data, self.phidot_cmd, self.r_0, self.linear_momentum,
+                                       self.angular_momentum])
 
     @property
     def hand_speed(self) -> np.ndarray:
@@ -201,10 +225,18 @@ class _Plant:
         self.total_mass = float(self.m.body_subtreemass[self.base_id])
         assert self.nv == 6 + n
 
-    def reset(self, phi0: np.ndarray) -> None:
-        self.d.qpos[:] = np.concatenate([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], phi0])
-        self.d.qvel[:] = 0.0
-        self.mj.mj_forward(self.m, self.d)
+    def reset(self, phi0: np.ndarray, phidot0: np.ndarray) -> None:
+        """At phi0, base at the origin with attitude E, joints at phidot0 and the base at the
+        velocity of zero momentum: M_bb v_b + M_bm phidot0 = 0 (the base rows of M qvel are the
+        system's linear momentum and its angular momentum about the base origin)."""
+        mj, m, d = self.mj, self.m, self.d
+        d.qpos[:] = np.concatenate([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0], phi0])
+        d.qvel[:] = 0.0
+        mj.mj_forward(m, d)
+        mj.mj_fullM(m, d, self.M)
+        d.qvel[6:] = phidot0
+        d.qvel[:6] = -np.linalg.solve(self.M[:6, :6], self.M[:6, 6:] @ phidot0)
+        mj.mj_forward(m, d)
 
     def torque(self, cmd: np.ndarray) -> np.ndarray:
         """Computed torque for joint accelerations K_v (cmd - phidot), base free (module docstring)."""
@@ -218,12 +250,15 @@ class _Plant:
         lim = self.setup.torque_limit
         return np.clip(tau, -lim, lim) if math.isfinite(lim) else tau
 
-    def advance(self, cmd: np.ndarray, k: int) -> None:
-        """k physics steps with the servo commanded ``cmd``."""
+    def advance(self, cmd: np.ndarray, k: int) -> np.ndarray:
+        """k physics steps with the servo commanded ``cmd``; the largest |phidot_i| after each."""
         mj, m, d = self.mj, self.m, self.d
+        peak = np.zeros(self.n)
         for _ in range(k):
             d.ctrl[:] = self.torque(cmd) if self.setup.servo == "torque" else cmd
             mj.mj_step(m, d)
+            np.maximum(peak, np.abs(d.qvel[6:]), out=peak)
+        return peak
 
     def sense(self) -> dict[str, np.ndarray]:
         """The true state and what the diagnostics need (momentum about the centroid)."""
@@ -282,9 +317,11 @@ def closed_loop(model: Model, spec: RunSpec, setup: LoopSetup | None = None, lib
     rng = np.random.default_rng(setup.seed)
     n = model.n
     phi0 = np.asarray(spec.phi0, float)
-    plant.reset(phi0)
+    step.step([1.0, 0.0, 0.0, 0.0], phi0)
+    plant.reset(phi0, step.phidot.copy() if setup.start == "moving" and np.all(np.isfinite(step.phidot))
+                else np.zeros(n))
     n_total = max(1, int(math.ceil(spec.t_max / period - 1e-9)))
-    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("x", "d", "base", "cmd", "P", "L")}
+    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("x", "d", "base", "cmd", "P", "L", "peak")}
     held = np.zeros(n)          # the command applied in the present period (delay: the previous sample's)
     v0, stop, calls = None, STOP_TIME, 0
     for k in range(n_total + 1):
@@ -321,14 +358,61 @@ def closed_loop(model: Model, spec: RunSpec, setup: LoopSetup | None = None, lib
             break
         applied, held = (held, cmd) if setup.delay else (cmd, cmd)
         rows["cmd"].append(applied)
-        plant.advance(applied, k_sub)
+        rows["peak"].append(plant.advance(applied, k_sub))
         if progress and k % 1000 == 0:
             progress((k + 1) * period)
     t = period * np.arange(len(rows["x"]))
     tr = LoopTrajectory(spec=spec, dt=period, backend="mujoco", t=t, x=np.array(rows["x"]), d=np.array(rows["d"]),
                         stop=stop, base=np.array(rows["base"]), phidot_cmd=np.array(rows["cmd"]),
                         linear_momentum=np.array(rows["P"]), angular_momentum=np.array(rows["L"]),
-                        total_mass=plant.total_mass, law_calls=calls)
+                        total_mass=plant.total_mass, law_calls=calls,
+                        rate_peak=np.array(rows["peak"]).reshape(-1, n))
     assert tr.d.shape[1] == len(diag_columns(n))
     tr.wall = time.perf_counter() - t_start
     return tr
+
+
+# --- the options of the commands that run an engine (reproduce, runs) --------------------------------
+
+def add_options(p: Any) -> None:
+    """``--engine`` and the closed loop's options (an argparse parser)."""
+    d = LoopSetup()
+    p.add_argument("--engine", choices=ENGINES, default="kinematic",
+                   help="the zero-momentum kinematic simulator, or the generated C in a closed loop around MuJoCo's "
+                        "free-floating dynamics (harness/dynamics/engine.py)")
+    p.add_argument("--control-rate", type=float, default=d.control_rate,
+                   help=f"mujoco: the loop step's rate [Hz] (default {d.control_rate:g})")
+    p.add_argument("--physics-step", type=float, default=d.physics_step,
+                   help=f"mujoco: MuJoCo's step [s] (default {d.physics_step:g})")
+    p.add_argument("--integrator", choices=INTEGRATORS, default=d.integrator,
+                   help=f"mujoco: MuJoCo's integrator (default {d.integrator})")
+    p.add_argument("--servo", choices=SERVOS, default=d.servo,
+                   help="mujoco: computed torque with the base free, or MuJoCo's velocity actuators (default torque)")
+    p.add_argument("--servo-gain", type=float, default=d.gain,
+                   help=f"mujoco: computed torque's K_v [1/s] (default {d.gain:g})")
+    p.add_argument("--kv", type=float, default=d.kv,
+                   help=f"mujoco: the velocity actuators' kv [N m s/rad] (default {d.kv:g})")
+    p.add_argument("--command", choices=COMMANDS, default=d.command,
+                   help="mujoco: the servo follows the loop step's predicted mean rate or the law's sampled rate "
+                        "(default predicted)")
+    p.add_argument("--delay", type=int, default=0, help="mujoco: control periods between sample and command (0 or 1)")
+    p.add_argument("--noise", type=float, default=0.0, help="mujoco: std of the sensed joint angles [rad]")
+    p.add_argument("--limits", action="store_true", help="mujoco: the model's rate and angle limits in the loop step")
+    p.add_argument("--start", choices=STARTS, default=d.start,
+                   help="mujoco: the joints start at the law's rate at phi0 with zero momentum (the kinematic "
+                        "engine's start) or at rest (default moving)")
+    p.add_argument("--torque-limit", type=float, default=math.inf, help="mujoco: joint torque clip [N m]")
+
+
+def setup_from(args: Any) -> LoopSetup | None:
+    """The LoopSetup of parsed ``add_options`` options (checked; MuJoCo's presence too), or
+    None for the kinematic engine."""
+    if args.engine != "mujoco":
+        return None
+    setup = LoopSetup(control_rate=args.control_rate, physics_step=args.physics_step, integrator=args.integrator,
+                      servo=args.servo, gain=args.servo_gain, kv=args.kv, command=args.command, delay=args.delay,
+                      noise=args.noise, limits=args.limits, torque_limit=args.torque_limit,
+                      start=args.start)
+    setup.check()
+    mujoco()
+    return setup

@@ -4,6 +4,8 @@ Figures 1-5: joint velocities over time (and the joint speed on a log scale, whe
 rise stays visible after the fast initial phase) and the end-effector path in the x-z plane.
 Figure 6: base attitude reaction, (a) runs 2 vs 3, (b) runs 5 vs 4, plotted against the
 end-effector travel (runs are compared at equal travel, harness/paper/CLAIMS.md) and over time.
+With an ``overlay`` (the kinematic engine's runs beside closed-loop runs, harness/dynamics/
+engine.py), its curves are drawn thin and dashed in the same colours.
 """
 
 from __future__ import annotations
@@ -37,14 +39,23 @@ def t_shown(tr: Trajectory) -> float:
     return float(tr.t[min(k, len(tr.t) - 1)])
 
 
-def motion_figure(tr: Trajectory, number: int, path: Path) -> Path:
-    """Figure ``number``: joint velocities (one legend entry per joint) and x-z path."""
+def motion_figure(tr: Trajectory, number: int, path: Path, overlay: Trajectory | None = None) -> Path:
+    """Figure ``number``: joint velocities (one legend entry per joint) and x-z path
+    (``overlay``'s dashed)."""
     plt = _plt()
     fig, (ax1, ax3, ax2) = plt.subplots(1, 3, figsize=(15, 4.2), gridspec_kw={"width_ratios": [1.5, 1, 1]})
     te = t_shown(tr)
     k = int(np.searchsorted(tr.t, te)) + 1
     for i in range(tr.phidot.shape[1]):
         ax1.plot(tr.t[:k], tr.phidot[:k, i], label=f"joint {i + 1}", lw=1.2)
+    if overlay is not None:
+        ko = int(np.searchsorted(overlay.t, te)) + 1
+        for i in range(overlay.phidot.shape[1]):
+            ax1.plot(overlay.t[:ko], overlay.phidot[:ko, i], "--", color=f"C{i}", lw=0.7)
+        ax3.semilogy(overlay.t[:ko], np.maximum(overlay.joint_speed[:ko], 1e-300), "--", color="0.5", lw=0.9,
+                     label=f"|phidot| {overlay.backend} (kinematic)")
+        po = overlay.p_e
+        ax2.plot(po[:, 0], po[:, 2], "--", color="C1", lw=1.0, label="end-effector path, kinematic")
     ax1.set_xlabel("time t [s]")
     ax1.set_ylabel("joint velocity [rad/s]")
     ax1.set_xlim(0, te)
@@ -80,8 +91,10 @@ def motion_figure(tr: Trajectory, number: int, path: Path) -> Path:
     return path
 
 
-def attitude_figure(pairs: list[tuple[str, Trajectory, Trajectory]], path: Path) -> Path:
-    """Figure 6: base rotation angle |log R_0| against travel (top) and time (bottom)."""
+def attitude_figure(pairs: list[tuple[str, Trajectory, Trajectory]], path: Path,
+                    overlay: list[tuple[str, Trajectory, Trajectory]] | None = None) -> Path:
+    """Figure 6: base rotation angle |log R_0| against travel (top) and time (bottom)
+    (``overlay``'s pairs thin, dotted)."""
     plt = _plt()
     fig, axes = plt.subplots(2, len(pairs), figsize=(11, 7), squeeze=False)
     for col, (tag, pin, nul) in enumerate(pairs):
@@ -90,6 +103,10 @@ def attitude_figure(pairs: list[tuple[str, Trajectory, Trajectory]], path: Path)
             lab = f"{tr.spec.name} {tr.spec.law}"
             ax.plot(tr.travel, np.degrees(tr.base_angle), style, lw=1.6, label=lab)
             axt.plot(tr.t, np.degrees(tr.base_angle), style, lw=1.6, label=lab)
+        for tr, color in zip(overlay[col][1:] if overlay else (), ("C0", "C1"), strict=False):
+            lab = f"{tr.spec.name} {tr.spec.law} (kinematic)"
+            ax.plot(tr.travel, np.degrees(tr.base_angle), ":", color=color, lw=1.0, label=lab)
+            axt.plot(tr.t, np.degrees(tr.base_angle), ":", color=color, lw=1.0, label=lab)
         s = min(pin.travel[-1], nul.travel[-1])
         ax.axvline(s, color="0.6", lw=0.8, ls=":")
         ax.set_xlabel("end-effector travel along the commanded line [m]")
@@ -111,13 +128,17 @@ def attitude_figure(pairs: list[tuple[str, Trajectory, Trajectory]], path: Path)
     return path
 
 
-def all_figures(runs: dict[str, Trajectory], out: Path, unit: dict[str, Trajectory] | None = None) -> list[Path]:
-    """Figures 1-6, and Figures 3 and 4 again for the unit null-vector reading (``unit``)."""
+def all_figures(runs: dict[str, Trajectory], out: Path, unit: dict[str, Trajectory] | None = None,
+                overlay: dict[str, Trajectory] | None = None) -> list[Path]:
+    """Figures 1-6, and Figures 3 and 4 again for the unit null-vector reading (``unit``);
+    ``overlay``: the kinematic engine's runs drawn beside ``runs``."""
     out.mkdir(parents=True, exist_ok=True)
-    files = [motion_figure(runs[f"run{k}"], k, out / f"figure{k}.png") for k in range(1, 6)]
+    ov = overlay or {}
+    files = [motion_figure(runs[f"run{k}"], k, out / f"figure{k}.png", ov.get(f"run{k}")) for k in range(1, 6)]
     for k in (3, 4):
         if unit and f"run{k}" in unit:
             files.append(motion_figure(unit[f"run{k}"], k, out / f"figure{k}_unit.png"))
-    files.append(attitude_figure([("a", runs["run2"], runs["run3"]), ("b", runs["run5"], runs["run4"])],
-                                 out / "figure6.png"))
+    pairs = [("a", "run2", "run3"), ("b", "run5", "run4")]
+    files.append(attitude_figure([(t, runs[a], runs[b]) for t, a, b in pairs], out / "figure6.png",
+                                 [(t, ov[a], ov[b]) for t, a, b in pairs] if overlay else None))
     return files

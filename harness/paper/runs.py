@@ -31,6 +31,11 @@ is printed with its value and bound, the tests hold them):
   CasADi back end's trajectory: joint angles within 1e-9 rad over the whole run.
 
 The report (``--out DIR``/runs_<model>.md and a figure) lists the runs and R1-R4.
+
+``--engine mujoco`` runs the three laws in the closed loop around MuJoCo's free-floating
+dynamics (harness/dynamics/engine.py) and holds R1-R3 on those runs (R4 compares two
+kinematic back ends and is not measured); the report puts each run beside its kinematic
+twin and the figure overlays the kinematic runs, dashed.
 """
 
 from __future__ import annotations
@@ -47,6 +52,7 @@ from numpy.typing import ArrayLike
 
 from sc_teleop.harness.build import check_generated
 from sc_teleop.harness.clib import Library, load_library
+from sc_teleop.harness.dynamics import engine as eng
 from sc_teleop.harness.paper.simulate import (
     EPS_PAPER,
     PHI1,
@@ -107,7 +113,8 @@ class ModelRuns:
     ell: float
     eps: float
     det0: float
-    runs: dict = field(default_factory=dict)        # law -> Trajectory (CasADi back end)
+    runs: dict = field(default_factory=dict)        # law -> Trajectory (CasADi back end, or the closed loop)
+    kin_runs: dict = field(default_factory=dict)    # law -> Trajectory of the kinematic engine (with --engine mujoco)
     c_runs: dict = field(default_factory=dict)      # law -> Trajectory (C back end)
     checks: list = field(default_factory=list)
 
@@ -154,7 +161,9 @@ def experiment(model: Model, phi0: ArrayLike | None = None) -> tuple[np.ndarray,
 
 
 def run_model(model: Model, phi0: ArrayLike | None = None, lib: Library | None = None, dt: float = DEFAULT_DT,
-              t_max: float = T_MAX, progress: Progress | None = None) -> ModelRuns:
+              t_max: float = T_MAX, progress: Progress | None = None, setup: eng.LoopSetup | None = None) -> ModelRuns:
+    """The experiment's runs of every law; with ``setup`` the closed loop around MuJoCo
+    through ``lib`` (default: the shipped generated C), the kinematic runs beside them."""
     phi0, S, ell, eps, det0 = experiment(model, phi0)
     res = ModelRuns(model.name, model.n, phi0, S, ell, eps, det0)
     laws = ["pinv", "sc_pinv"] + (["sc_nullspace"] if has_nullspace(model.n) else [])
@@ -171,7 +180,13 @@ def run_model(model: Model, phi0: ArrayLike | None = None, lib: Library | None =
         if progress:
             progress(f"  {law:<12} casadi stop: {tr.stop:<10} t = {tr.t[-1]:8.3f} s  travel {tr.travel[-1]:.5f} m  "
                      f"({time.perf_counter() - t0:.1f} s)")
-        if lib is not None:
+        if setup is not None:
+            res.kin_runs[law] = tr
+            res.runs[law] = tm = eng.closed_loop(model, spec, setup, lib)
+            if progress:
+                progress(f"  {law:<12} mujoco stop: {tm.stop:<10} t = {tm.t[-1]:8.3f} s  travel {tm.travel[-1]:.5f} m  "
+                         f"({tm.wall:.1f} s)")
+        elif lib is not None:
             t0 = time.perf_counter()
             res.c_runs[law] = tc = simulate(model, spec, dt, make_backend("c", model, law, lib=lib))
             if progress:
@@ -226,6 +241,15 @@ def render(res: ModelRuns, command: str) -> str:
     for law, tr in res.runs.items():
         lines.append(f"| {law} | {tr.stop} | {tr.t[-1]:.3f} | {tr.travel[-1]:.5f} | {tr.joint_speed.max():.4g} | "
                      f"{tr.det_A[-1] / tr.det_A[0]:.3g} | {math.degrees(tr.base_angle[-1]):.4f} |")
+    if res.kin_runs:
+        lines += ["", "Each run in the closed loop around MuJoCo beside the kinematic engine's (harness/dynamics/engine.py):",
+                  "", "| law | stop mujoco / kinematic | travel [m] mujoco / kinematic | max distance from the line [mm] "
+                  "mujoco / kinematic | linear momentum drift / (M x peak hand speed) |", "|---|---|---:|---:|---:|"]
+        for law, tr in res.runs.items():
+            kt = res.kin_runs[law]
+            drift = tr.momentum_drift if isinstance(tr, eng.LoopTrajectory) else float("nan")
+            lines.append(f"| {law} | {tr.stop} / {kt.stop} | {tr.travel[-1]:.5f} / {kt.travel[-1]:.5f} | "
+                         f"{1e3 * tr.off_line.max():.4g} / {1e3 * kt.off_line.max():.3g} | {drift:.3g} |")
     lines += ["", "| id | measured | value | bound | |", "|---|---|---:|---|---|"]
     lines += [c.line() for c in res.checks]
     lines += ["", f"{sum(c.ok for c in res.checks)} of {len(res.checks)} hold."]
@@ -239,9 +263,12 @@ def figure(res: ModelRuns, path: Path) -> None:
     import matplotlib.pyplot as plt  # noqa: PLC0415 (backend chosen first)
 
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
-    for law, tr in res.runs.items():
-        ax[0].plot(tr.travel, tr.joint_speed, label=law)
-        ax[1].semilogy(tr.travel, np.maximum(tr.det_A / tr.det_A[0], 1e-300), label=law)
+    for k, (law, tr) in enumerate(res.runs.items()):
+        ax[0].plot(tr.travel, tr.joint_speed, color=f"C{k}", label=law + (" (mujoco)" if res.kin_runs else ""))
+        ax[1].semilogy(tr.travel, np.maximum(tr.det_A / tr.det_A[0], 1e-300), color=f"C{k}", label=law)
+        if law in res.kin_runs:
+            kt = res.kin_runs[law]
+            ax[0].plot(kt.travel, kt.joint_speed, "--", color=f"C{k}", lw=0.8, label=f"{law} (kinematic)")
     ax[0].set_ylim(0, 2.5 * max(tr.joint_speed.max() for law, tr in res.runs.items() if law != "pinv"))
     ax[0].set_xlabel("end-effector travel [m]")
     ax[0].set_ylabel("|phidot| [rad/s]")
@@ -260,20 +287,22 @@ def cmd_runs(args: argparse.Namespace) -> int:
     model = load_model(args.model)
     if args.generated is not None:
         check_generated(model, args.generated)      # before building: a mismatch is one line, exit 2
+    setup = eng.setup_from(args)          # options and MuJoCo's presence checked before the runs
     out = None if args.no_report else output_folder("reports", args.out)   # before the build and the runs
-    lib = None if args.generated is None else load_library(args.generated, model=model)
+    lib = None if args.generated is None and setup is None else load_library(args.generated, model=model)
     phi0 = None if args.phi0 is None else np.array(args.phi0, float)
     t0 = time.perf_counter()
     try:
-        res = run_model(model, phi0, lib, t_max=args.t_max, progress=progress)
+        res = run_model(model, phi0, lib, t_max=args.t_max, progress=progress, setup=setup)
     except SimulationError as e:
         raise UsageError(str(e)) from None
     command = "sc-teleop runs" + (f" --model {args.model}" if args.model else "") + \
-        (f" --generated {args.generated}" if args.generated else "")
+        (f" --generated {args.generated}" if args.generated else "") + \
+        (" --engine mujoco" if setup is not None else "")
     text = render(res, command)
     print(text)
     if out is not None:
-        stem = model.name
+        stem = model.name + ("_mujoco" if setup is not None else "")
         write_atomic(out / f"runs_{stem}.md",
                      text.replace("\n\n| law", f"\n\n![runs](figures/runs_{stem}.png)\n\n| law", 1))
         figure(res, make_folder(out / "figures") / f"runs_{stem}.png")
@@ -290,4 +319,5 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--t-max", type=float, default=T_MAX, help=f"time limit per run [s] (default {T_MAX:g})")
     p.add_argument("--out", default=None, help="report folder (default ./out/reports): runs_<model>.md, figures/")
     p.add_argument("--no-report", action="store_true", help="print only")
+    eng.add_options(p)
     p.set_defaults(func=cmd_runs)

@@ -1,0 +1,124 @@
+"""The generated laws in the closed loop around MuJoCo (harness/dynamics/engine.py): the
+paper's run 2 conserves momentum and keeps the hand on its line, the rate limits hold up to
+the servo's overshoot, the SC laws stay bounded towards the singularity where pinv fails,
+the law is called through the loop step (not the per-call API), runs are deterministic, and
+``--engine mujoco`` without MuJoCo is one line, exit 2."""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+import pytest
+from conftest import require
+
+from sc_teleop.harness import cli
+from sc_teleop.harness.clib import Library, LoopStep, load_library
+from sc_teleop.harness.dynamics import backend
+from sc_teleop.harness.dynamics.engine import LoopSetup, LoopTrajectory, closed_loop
+from sc_teleop.harness.paper import claims as cl
+from sc_teleop.harness.paper.simulate import STOP_STALLED, STOP_TIME, STOP_UNSTABLE, UNSTABLE_SPEED
+
+#: linear momentum drift / (total mass x peak hand speed) over run 2
+MOMENTUM_DRIFT = 1e-6
+#: the hand's largest distance from the commanded line over run 2 [m]
+OFF_LINE = 1e-3
+#: the servo's overshoot of a joint rate limit, as a share of the limit (measured: harness/reports/mujoco.md)
+RATE_OVERSHOOT = 0.01
+#: how far the SC runs 3 and 5 go towards the singularity: det(A) at the end / initial
+NEAR_SINGULAR = 0.02
+#: the SC runs' time limit here [s] (det(A) falls below NEAR_SINGULAR of its initial value before)
+T_SC = 40.0
+
+
+@pytest.fixture(scope="module")
+def lib(model) -> Library:
+    require("mujoco")
+    return load_library(model=model)
+
+
+@pytest.fixture(scope="module")
+def run2(model, lib) -> LoopTrajectory:
+    return closed_loop(model, cl.paper_runs()["run2"], LoopSetup(), lib)
+
+
+def test_run2_conserves_momentum_within_1e6_of_mass_times_peak_hand_speed(run2):
+    assert run2.stop == STOP_STALLED
+    assert run2.momentum_drift <= MOMENTUM_DRIFT, run2.momentum_drift
+    # angular momentum about the centroid, on the scale M x peak hand speed x the hand's largest distance from it
+    dL = np.linalg.norm(run2.angular_momentum - run2.angular_momentum[0], axis=1).max()
+    reach = np.linalg.norm(run2._col("p_e") - run2._col("r_0g"), axis=1).max()
+    assert dL <= MOMENTUM_DRIFT * run2.total_mass * run2.hand_speed.max() * reach, dL
+
+
+def test_run2_keeps_the_hand_within_1mm_of_the_commanded_line(run2):
+    assert run2.off_line.max() <= OFF_LINE, run2.off_line.max()
+    assert run2.travel[-1] > 0.49          # it went the way (the kinematic run: 0.4975 m)
+
+
+def test_rate_limits_hold_up_to_the_servo_overshoot(model, lib):
+    spec = cl.paper_runs(2.0)["run3"]         # the fast start of run 3: the law asks for 3 rad/s
+    tr = closed_loop(model, spec, LoopSetup(limits=True), lib)
+    free = closed_loop(model, spec, LoopSetup(), lib)
+    limit = np.asarray(model.phidot_max)
+    assert (free.rate_peak > limit).any(), "without the limits the run exceeds them"
+    assert np.all(np.abs(tr.phidot_cmd) <= limit * (1 + 1e-12)), "the loop step scales the command to the limits"
+    overshoot = float((tr.rate_peak / limit).max() - 1.0)
+    assert overshoot <= RATE_OVERSHOOT, overshoot
+
+
+@pytest.mark.parametrize("run", ["run3", "run5"])
+def test_sc_laws_stay_bounded_towards_the_singularity(model, lib, run):
+    tr = closed_loop(model, cl.paper_runs(T_SC)[run], LoopSetup(), lib)
+    assert tr.stop == STOP_TIME
+    assert tr.det_A[-1] / tr.det_A[0] <= NEAR_SINGULAR
+    early = tr.joint_speed[tr.t <= 1.0].max()
+    late = tr.joint_speed[tr.det_A <= 0.5 * tr.det_A[0]]
+    assert late.size and late.max() <= early, (late.max(), early)
+
+
+def test_pinv_fails_at_the_singularity(model, lib):
+    tr = closed_loop(model, cl.paper_runs()["run1"], LoopSetup(), lib)
+    assert tr.stop == STOP_UNSTABLE
+    assert np.linalg.norm(tr.phidot_cmd[-1]) > UNSTABLE_SPEED or not np.all(np.isfinite(tr.phidot_cmd[-1]))
+    assert tr.det_A[-1] / tr.det_A[0] <= 0.02
+
+
+def test_the_law_runs_through_the_loop_step_not_the_per_call_api(model, lib, monkeypatch):
+    calls = []
+    step = LoopStep.step
+    monkeypatch.setattr(LoopStep, "step", lambda self, q, p: calls.append(1) or step(self, q, p))
+
+    def refuse(*a, **k):
+        raise AssertionError("the per-call API is not for the loop")
+
+    monkeypatch.setattr(Library, "call", refuse)
+    monkeypatch.setattr(Library, "_run", refuse)
+    tr = closed_loop(model, cl.paper_runs(0.5)["run2"], LoopSetup(), lib)
+    assert tr.law_calls == len(tr.t) - 1 == 50
+    assert len(calls) == tr.law_calls + 1          # and once for the start's rates
+
+
+def test_runs_are_deterministic_bit_for_bit(model, lib):
+    setup = LoopSetup(noise=1e-4, delay=1)
+    spec = cl.paper_runs(5.0)["run3"]
+    a, b = (closed_loop(model, spec, setup, lib) for _ in range(2))
+    for name in ("x", "d", "phidot_cmd", "base", "linear_momentum", "angular_momentum", "rate_peak"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+
+
+@pytest.mark.parametrize("command", ["reproduce", "runs"])
+def test_engine_mujoco_without_mujoco_is_one_line_exit_2(monkeypatch, capsys, tmp_path, command):
+    real = importlib.import_module
+
+    def no_mujoco(name, *a, **k):
+        if name == "mujoco":
+            raise ImportError("No module named 'mujoco'")
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(backend.importlib, "import_module", no_mujoco)
+    rc = cli.main([command, "--engine", "mujoco", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == cli.EXIT_USAGE
+    assert len(err) == 1 and backend.MUJOCO_INSTALL in err[0], err
+    assert not (tmp_path / "out").exists(), "refused before any output"
