@@ -210,6 +210,8 @@ COMMANDS = (
     Command("import-urdf", f"{_H}.import_urdf", "a serial arm in URDF -> TOML model on a free-flying base"),
     Command("console", f"{_H}.console.build", "the operator console: teleoperate the free-flyer in the browser"),
     Command("mjcf", f"{_H}.dynamics.mjcf", "the model as MJCF for MuJoCo (free-floating, exact inertias)"),
+    Command("mujoco-report", f"{_H}.dynamics.report",
+            "the generated laws in a closed loop around MuJoCo: runs, momentum drift, sensitivity"),
 )
 BY_NAME = {c.name: c for c in COMMANDS}
 

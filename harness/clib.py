@@ -182,6 +182,11 @@ def _loop_structs(n: int) -> tuple[type[ctypes.Structure], type[ctypes.Structure
     return Config, State, Result
 
 
+def _double_ptr(v: np.ndarray | None) -> Any:
+    """A double* into ``v`` (NULL for None)."""
+    return None if v is None else v.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+
 class LoopStep:
     """``sct_loop_step`` of the library for one law and command, with preallocated structs.
 
@@ -212,13 +217,12 @@ class LoopStep:
         for v in self._limits:
             if v is not None and v.shape != (n,):
                 raise ValueError(f"a limit needs {n} values, got shape {v.shape}")
-        ptr = lambda v: None if v is None else v.ctypes.data_as(ctypes.POINTER(ctypes.c_double))  # noqa: E731
         S6 = np.asarray(S, np.float64)
         if S6.shape != (6,):
             raise ValueError(f"S needs 6 values, got shape {S6.shape}")
         self._cfg = Config(law=index, use_float=0, rk4=int(rk4), dt=float(dt), S=(ctypes.c_double * 6)(*S6),
-                           ell=float(ell), param=float(param), phidot_max=ptr(self._limits[0]),
-                           phi_min=ptr(self._limits[1]), phi_max=ptr(self._limits[2]))
+                           ell=float(ell), param=float(param), phidot_max=_double_ptr(self._limits[0]),
+                           phi_min=_double_ptr(self._limits[1]), phi_max=_double_ptr(self._limits[2]))
         self._x, self._r = State(), Result()
         self._args = (ctypes.byref(self._cfg), ctypes.byref(self._x), ctypes.byref(self._r))
         self._fn = fn

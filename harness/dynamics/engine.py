@@ -135,11 +135,10 @@ class LoopSetup:
         for name, v in positive.items():
             if not (v > 0) or (math.isinf(v) and name != "--torque-limit") or math.isnan(v):
                 raise UsageError(f"{name} must be a positive number, got {v}")
-        for name, v, known in (("--servo", self.servo, SERVOS), ("--command", self.command, COMMANDS),
-                               ("--start", self.start, STARTS),
-                               ("--integrator", self.integrator, INTEGRATORS)):
-            if v not in known:
-                raise UsageError(f"{name} must be one of {', '.join(known)}, got {v!r}")
+        for option, choice, known in (("--servo", self.servo, SERVOS), ("--command", self.command, COMMANDS),
+                                      ("--start", self.start, STARTS), ("--integrator", self.integrator, INTEGRATORS)):
+            if choice not in known:
+                raise UsageError(f"{option} must be one of {', '.join(known)}, got {choice!r}")
         if self.servo == "torque" and not (self.gain * self.physics_step < SERVO_STABLE):
             raise UsageError(f"--servo-gain x --physics-step must be below {SERVO_STABLE:g} (the held torque's "
                              f"servo is unstable beyond), got {self.gain:g} x {self.physics_step:g}")
@@ -175,6 +174,7 @@ class LoopTrajectory(Trajectory):
     linear_momentum: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))   # [kg m/s]
     angular_momentum: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # about the centroid [kg m^2/s]
     rate_peak: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))   # max |phidot_i| over [t_k, t_k+1)
+    torque_peak: np.ndarray = field(default_factory=lambda: np.zeros(0))      # max |tau_i| over the run [N m]
     total_mass: float = 0.0
     law_calls: int = 0
     wall: float = 0.0
@@ -223,6 +223,7 @@ class _Plant:
         self.site_id = mj.mj_name2id(self.m, mj.mjtObj.mjOBJ_SITE, EE_SITE)
         self._v6 = np.zeros(6)
         self.total_mass = float(self.m.body_subtreemass[self.base_id])
+        self.torque_peak = np.zeros(n)
         assert self.nv == 6 + n
 
     def reset(self, phi0: np.ndarray, phidot0: np.ndarray) -> None:
@@ -258,6 +259,7 @@ class _Plant:
             d.ctrl[:] = self.torque(cmd) if self.setup.servo == "torque" else cmd
             mj.mj_step(m, d)
             np.maximum(peak, np.abs(d.qvel[6:]), out=peak)
+            np.maximum(self.torque_peak, np.abs(d.actuator_force), out=self.torque_peak)
         return peak
 
     def sense(self) -> dict[str, np.ndarray]:
@@ -366,7 +368,7 @@ def closed_loop(model: Model, spec: RunSpec, setup: LoopSetup | None = None, lib
                         stop=stop, base=np.array(rows["base"]), phidot_cmd=np.array(rows["cmd"]),
                         linear_momentum=np.array(rows["P"]), angular_momentum=np.array(rows["L"]),
                         total_mass=plant.total_mass, law_calls=calls,
-                        rate_peak=np.array(rows["peak"]).reshape(-1, n))
+                        rate_peak=np.array(rows["peak"]).reshape(-1, n), torque_peak=plant.torque_peak.copy())
     assert tr.d.shape[1] == len(diag_columns(n))
     tr.wall = time.perf_counter() - t_start
     return tr

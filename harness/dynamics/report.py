@@ -1,0 +1,206 @@
+"""``sc-teleop mujoco-report``: the closed loop around MuJoCo measured (harness/reports/mujoco.md).
+
+Every number of the report is measured by this command (harness/dynamics/engine.py runs
+them; the kinematic engine, harness/paper/simulate.py, gives the runs beside them):
+
+1. the paper's runs 1-5 (and C8's run 8) in the default closed loop beside the kinematic
+   engine: the hand's largest distance from the commanded line, travel, base rotation,
+   peak joint speed, stop;
+2. the linear momentum drift of run 2 (first SWEEP_T seconds) for each servo, integrator
+   and physics step tried, relative to (total mass x peak hand speed);
+3. the sensitivity of runs 2 and 3 (first SWEEP_T seconds) to the servo gain, the control
+   rate, the command (predicted mean rate or sampled rate), a one-period delay, sensor
+   noise, torque limits, the model's rate limits and a start at rest;
+4. the real-time factor of a REALTIME_T seconds run at 1 kHz physics / 100 Hz control.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from sc_teleop.harness.clib import Library, load_library
+from sc_teleop.harness.dynamics.backend import mujoco
+from sc_teleop.harness.dynamics.engine import LoopSetup, LoopTrajectory, closed_loop
+from sc_teleop.harness.paper import claims as cl
+from sc_teleop.harness.paper.simulate import Trajectory, simulate
+from sc_teleop.harness.paths import output_file, write_atomic
+from sc_teleop.harness.progress import progress
+from sc_teleop.symbolic import load_model
+from sc_teleop.symbolic.defaults import DEFAULT_DT
+from sc_teleop.symbolic.model import Model
+
+REPORT_NAME = "mujoco.md"
+#: the sweeps' run length [s] (run 2 has covered 99.5 % of its travel by then)
+SWEEP_T = 20.0
+#: the real-time factor's run length [s]
+REALTIME_T = 50.0
+#: the first, naive set-up: MuJoCo's velocity actuators, implicitfast, the law's sampled rate
+NAIVE = LoopSetup(servo="velocity", integrator="implicitfast", command="sampled")
+
+#: (what, set-up) of the momentum table: servos, integrators, physics steps
+INTEGRATION = (
+    ("velocity actuators kv 2000, implicitfast 1 ms, sampled rate (the first set-up)", NAIVE),
+    ("velocity actuators kv 20000, implicitfast 1 ms, sampled rate", replace(NAIVE, kv=20000.0)),
+    ("velocity actuators kv 2000, implicit 1 ms", replace(NAIVE, integrator="implicit", command="predicted")),
+    ("velocity actuators kv 2000, implicitfast 0.25 ms", replace(NAIVE, physics_step=0.00025, command="predicted")),
+    ("computed torque K_v 1000, RK4 1 ms (default)", LoopSetup()),
+    ("computed torque K_v 1000, RK4 0.5 ms", LoopSetup(physics_step=0.0005)),
+    ("computed torque K_v 500, RK4 2 ms", LoopSetup(physics_step=0.002, gain=500.0)),
+    ("computed torque K_v 1000, Euler 1 ms", LoopSetup(integrator="Euler")),
+    ("computed torque K_v 1000, implicitfast 1 ms", LoopSetup(integrator="implicitfast")),
+    ("computed torque K_v 1000, RK4 1 ms, start at rest", LoopSetup(start="rest")),
+)
+
+#: (what, set-up) of the sensitivity table
+SENSITIVITY = (
+    ("default: K_v 1000 1/s, 100 Hz, predicted rate", LoopSetup()),
+    ("K_v 100 1/s", LoopSetup(gain=100.0)),
+    ("K_v 300 1/s", LoopSetup(gain=300.0)),
+    ("K_v 1500 1/s", LoopSetup(gain=1500.0)),
+    ("sampled rate (the law's at the sample instant)", LoopSetup(command="sampled")),
+    ("control 1 kHz", LoopSetup(control_rate=1000.0)),
+    ("control 1 kHz, sampled rate", LoopSetup(control_rate=1000.0, command="sampled")),
+    ("one-period delay", LoopSetup(delay=1)),
+    ("sensor noise 1e-4 rad", LoopSetup(noise=1e-4)),
+    ("torque limit 200 N m", LoopSetup(torque_limit=200.0)),
+    ("torque limit 50 N m", LoopSetup(torque_limit=50.0)),
+    ("the model's rate and angle limits", LoopSetup(limits=True)),
+    ("start at rest", LoopSetup(start="rest")),
+    ("the first set-up (velocity actuators kv 2000, implicitfast, sampled rate)", NAIVE),
+)
+
+
+def _angular_drift(tr: LoopTrajectory) -> float:
+    return float(np.linalg.norm(tr.angular_momentum - tr.angular_momentum[0], axis=1).max())
+
+
+def runs_section(model: Model, lib: Library) -> tuple[list[str], dict[str, LoopTrajectory]]:
+    lines = ["## The paper's runs: closed loop (default set-up) beside the kinematic engine", "",
+             f"Closed loop: {LoopSetup().describe()}. Kinematic: the zero-momentum simulator, C back end, RK4 "
+             f"step {DEFAULT_DT:g} s times the run's step scale. Each cell: mujoco / kinematic.", "",
+             "| run | law | stop | t end [s] | travel [m] | max distance from the line [mm] | base rotation end [deg] | "
+             "peak joint speed [rad/s] | det(A) end / initial | P drift / (M x peak hand speed) | wall [s] |",
+             "|---|---|---|---|---|---|---|---|---|---:|---:|"]
+    out = {}
+    for key, spec in cl.paper_runs().items():
+        kt: Trajectory = simulate(model, spec, DEFAULT_DT, "c")
+        tr = out[key] = closed_loop(model, spec, LoopSetup(), lib)
+        progress(f"  {key} {spec.law:<12} mujoco {tr.stop} t = {tr.t[-1]:.2f} s ({tr.wall:.1f} s)")
+        lines.append(f"| {key} | {spec.law} | {tr.stop} / {kt.stop} | {tr.t[-1]:.3f} / {kt.t[-1]:.3f} | "
+                     f"{tr.travel[-1]:.5f} / {kt.travel[-1]:.5f} | {1e3 * tr.off_line.max():.4g} / "
+                     f"{1e3 * kt.off_line.max():.3g} | {math.degrees(tr.base_angle[-1]):.4f} / "
+                     f"{math.degrees(kt.base_angle[-1]):.4f} | {tr.joint_speed.max():.4g} / "
+                     f"{kt.joint_speed.max():.4g} | {tr.det_A[-1] / tr.det_A[0]:.3g} / "
+                     f"{kt.det_A[-1] / kt.det_A[0]:.3g} | {tr.momentum_drift:.3g} | {tr.wall:.1f} |")
+    return lines, out
+
+
+def integration_section(model: Model, lib: Library) -> list[str]:
+    spec = cl.paper_runs(SWEEP_T)["run2"]
+    lines = [f"## Momentum drift by servo, integrator and physics step (run 2, first {SWEEP_T:g} s)", "",
+             "Joint torques are internal: the exact flow keeps the momentum at its initial value (zero); what is "
+             "measured is the integrator's.", "",
+             "| set-up | max |P| [kg m/s] | / (M x peak hand speed) | max |L - L(0)| about the centroid [kg m^2/s] | "
+             "max distance from the line [mm] | wall [s] |", "|---|---:|---:|---:|---:|---:|"]
+    for what, setup in INTEGRATION:
+        tr = closed_loop(model, spec, setup, lib)
+        P = float(np.linalg.norm(tr.linear_momentum, axis=1).max())
+        lines.append(f"| {what} | {P:.3g} | {tr.momentum_drift:.3g} | {_angular_drift(tr):.3g} | "
+                     f"{1e3 * tr.off_line.max():.4g} | {tr.wall:.2f} |")
+    progress("  momentum table done")
+    return lines
+
+
+def sensitivity_section(model: Model, lib: Library) -> list[str]:
+    specs = {k: cl.paper_runs(SWEEP_T)[k] for k in ("run2", "run3")}
+    lim = np.asarray(model.phidot_max)
+    lines = [f"## Sensitivity (runs 2 and 3, first {SWEEP_T:g} s)", "",
+             "Each cell: run 2 / run 3. Rate overshoot: the largest achieved |phidot_i| over all physics steps "
+             "divided by the joint's rate limit, minus 1 (negative: below the limit).", "",
+             "| set-up | max distance from the line [mm] | travel [m] | P drift / (M x peak hand speed) | "
+             "peak joint speed [rad/s] | peak |tau| [N m] | rate overshoot |", "|---|---|---|---|---|---|---|"]
+    for what, setup in SENSITIVITY:
+        a, b = (closed_loop(model, s, setup, lib) for s in specs.values())
+        over = [float((t.rate_peak / lim).max() - 1.0) for t in (a, b)]
+        lines.append(f"| {what} | {1e3 * a.off_line.max():.4g} / {1e3 * b.off_line.max():.4g} | "
+                     f"{a.travel[-1]:.5f} / {b.travel[-1]:.5f} | {a.momentum_drift:.3g} / {b.momentum_drift:.3g} | "
+                     f"{a.joint_speed.max():.4g} / {b.joint_speed.max():.4g} | "
+                     f"{a.torque_peak.max():.4g} / {b.torque_peak.max():.4g} | {over[0]:.3g} / {over[1]:.3g} |")
+    progress("  sensitivity table done")
+    return lines
+
+
+def realtime_section(model: Model, lib: Library) -> list[str]:
+    tr = closed_loop(model, cl.paper_runs(REALTIME_T)["run2"], LoopSetup(), lib)
+    per_step = tr.wall / (tr.t[-1] / LoopSetup().physics_step)
+    return ["## Real-time factor", "",
+            f"Run 2 for {tr.t[-1]:g} s at 1 kHz physics and 100 Hz control (default set-up): {tr.wall:.2f} s of wall "
+            f"time, {tr.t[-1] / tr.wall:.1f}x real time ({1e6 * per_step:.1f} us per physics step, the servo's torque "
+            f"computed in Python each step; {tr.law_calls} loop steps). Measured on this machine, shared with other "
+            "work: a ratio of one run, not a bound."]
+
+
+def explanation(naive: LoopTrajectory, best: LoopTrajectory) -> list[str]:
+    return ["## Why the first set-up is off the line and drifts, and what reduces it", "",
+            f"The first set-up (MuJoCo's `<velocity kv=2000>` actuators, implicitfast, the law's sampled rate) keeps "
+            f"the hand of run 2 within {1e3 * naive.off_line.max():.3g} mm of its line and ends with "
+            f"{np.linalg.norm(naive.linear_momentum, axis=1).max():.3g} kg m/s of linear momentum; the default "
+            f"set-up: {1e3 * best.off_line.max():.3g} mm and {np.linalg.norm(best.linear_momentum, axis=1).max():.3g} "
+            "kg m/s (same run, same length).", "",
+            "- The hand error is the servo's lag and the command's hold. The velocity law gives no position feedback: "
+            "every deviation of the achieved joint rates from the ones the law's zero-momentum path asks for stays "
+            "in the hand's position. A first-order servo lags by 1/gain (kv / link inertia); the law's rate sampled at "
+            "the period's start and held for 10 ms is not the mean rate of the path over the period. Commanding the "
+            "loop step's RK4 prediction (phi_next - phi) / T removes the hold's error, a stiffer servo the lag "
+            "(tables above: K_v and the command); a faster control rate helps only the sampled command.",
+            "- The momentum drift is the integrator's: internal torques cannot change it. The velocity servos are "
+            "stiff, so only MuJoCo's implicit integrators keep them stable, and those are first order in the step. "
+            "Computed torque has a gain K_v that explicit RK4 integrates at 1 ms (K_v h = 1 < 2, the held torque's "
+            "bound), and RK4's error in the momentum is orders of magnitude below the test's 1e-6 of "
+            "(total mass x peak hand speed).",
+            "- Starting the joints at the law's rate with zero momentum (the kinematic engine's start) removes the "
+            "start-up transient; from rest the servo's first periods dominate the torques and the drift."]
+
+
+def mujoco_report(model: Model) -> str:
+    lib = load_library(model=model)
+    t0 = time.perf_counter()
+    progress("the paper's runs, closed loop and kinematic")
+    runs, _ = runs_section(model, lib)
+    progress("momentum drift by integrator")
+    integ = integration_section(model, lib)
+    progress("sensitivity")
+    sens = sensitivity_section(model, lib)
+    rt = realtime_section(model, lib)
+    spec = cl.paper_runs(SWEEP_T)["run2"]
+    expl = explanation(closed_loop(model, spec, NAIVE, lib), closed_loop(model, spec, LoopSetup(), lib))
+    mj = mujoco()
+    head = ["# The generated laws in a closed loop around MuJoCo", "",
+            f"Written by `sc-teleop mujoco-report` (harness/dynamics/report.py; model `{model.name}`, file sha256 "
+            f"`{model.sha256[:16]}`, MuJoCo {mj.__version__}, {time.perf_counter() - t0:.0f} s); regenerate with that "
+            "command, do not edit. The loop: harness/dynamics/engine.py (its docstring says what each option means).",
+            ""]
+    return "\n".join(head + runs + [""] + integ + [""] + sens + [""] + rt + [""] + expl) + "\n"
+
+
+def cmd_mujoco_report(args: argparse.Namespace) -> int:
+    mujoco()                                   # one line naming the install command, before anything else
+    model = load_model(args.model)
+    out = output_file(REPORT_NAME, args.out)   # before the runs
+    text = mujoco_report(model)
+    write_atomic(out, text)
+    print(text)
+    print(f"wrote {out}")
+    return 0
+
+
+def register(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--model", default=None, help="TOML model file (default: models/rrc7.toml)")
+    p.add_argument("--out", default=None, help=f"report file (default: ./out/reports/{REPORT_NAME}; the checkout's "
+                   f"is harness/reports/{REPORT_NAME})")
+    p.set_defaults(func=cmd_mujoco_report)
