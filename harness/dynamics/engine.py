@@ -30,15 +30,19 @@ actuators and held over the physics step (a digital drive at the physics rate). 
 torque limits clip tau. ``servo="velocity"`` uses MuJoCo's ``<velocity kv>`` actuators
 instead (``kv`` in N m s/rad): the first, naive set-up.
 
-Choices, from ``sc-teleop mujoco-report`` (harness/reports/mujoco.md, rrc7, run 2):
-joint torques are internal, so the exact flow conserves linear and angular momentum; what
-drifts is the integrator's error. Velocity servos are stiff (kv / link inertia ~ 1e4 1/s)
-and stable only under MuJoCo's implicit integrators, which are first order: linear momentum
-drifts to a few 1e-3 kg m/s and the servo's lag keeps the hand a few mm off its line.
-Computed torque with a gain K_v of DEFAULT_GAIN 1/s is not stiff, so explicit RK4 at the
-1 ms physics step integrates it with a drift below 1e-9 of (total mass x peak hand speed),
-and commanding the predicted mean rate, not the sampled one, keeps the hand within a
-fraction of a millimetre of its line (the report's tables give the numbers).
+Choices, measured by ``sc-teleop mujoco-report`` (harness/reports/mujoco.md, rrc7, run 2's
+first 20 s unless said): joint torques are internal, so the exact flow conserves linear and
+angular momentum; what drifts is the integrator's error. MuJoCo's first-order integrators
+(Euler, implicitfast, implicit) leave 2.78e-3 kg m/s of linear momentum with either servo;
+the velocity servos are stiff (kv / link inertia) and diverge under explicit RK4 within the
+first period, so they need those integrators, and with them the hand ends 3.26 mm off its
+line (the first set-up). Computed torque is not stiff: explicit RK4 at the 1 ms physics step
+leaves 1.15e-13 kg m/s. The hand's distance from its line then falls with the servo's lag,
+about 1/K_v (0.94, 0.28, 0.050, 0.017 mm at K_v = 100, 300, 1000, 1500 1/s); DEFAULT_GAIN =
+1000 1/s is K_v h = 1, half the held torque's stability bound SERVO_STABLE. Commanding the
+loop step's predicted mean rate instead of the sampled rate takes it from 0.55 to 0.050 mm
+(run 3, whose fast start has 3 rad/s: 3.97 to 0.36 mm); a 1 kHz control rate helps only the
+sampled command.
 
 The result is a ``LoopTrajectory``: a ``simulate.Trajectory`` sampled at the control
 instants (so claims and figures read it like the kinematic simulator's) whose diagnostics
@@ -47,7 +51,8 @@ and velocity, with det(A) and c^T c of the generated C at the true state, and be
 the commanded rates, the base position and the system's linear momentum and angular
 momentum about its centroid. Stop rules as the kinematic simulator's (CLAIMS.md): the
 commanded hand speed |J phidot_cmd| below STALL_RATIO of its first value ("stalled"), a
-commanded joint speed above UNSTABLE_SPEED or not finite ("unstable"), the time limit; and
+commanded joint speed above UNSTABLE_SPEED or not finite, or MuJoCo's integration diverging
+("unstable"), the time limit; and
 the loop step's own stops (a law error: "safe stop"; a joint leaving its range: "joint
 limit"; rates beyond 1/SCT_LOOP_MIN_SCALE of the limits: "rate stall").
 """
@@ -262,6 +267,11 @@ class _Plant:
             np.maximum(self.torque_peak, np.abs(d.actuator_force), out=self.torque_peak)
         return peak
 
+    def diverged(self) -> bool:
+        """MuJoCo met a non-finite or huge acceleration (and reset its state): the integration
+        is unstable, as a stiff velocity servo under explicit RK4 is."""
+        return int(self.d.warning[self.mj.mjtWarning.mjWARN_BADQACC].number) > 0
+
     def sense(self) -> dict[str, np.ndarray]:
         """The true state and what the diagnostics need (momentum about the centroid)."""
         mj, m, d = self.mj, self.m, self.d
@@ -320,11 +330,12 @@ def closed_loop(model: Model, spec: RunSpec, setup: LoopSetup | None = None, lib
     n = model.n
     phi0 = np.asarray(spec.phi0, float)
     step.step([1.0, 0.0, 0.0, 0.0], phi0)
-    plant.reset(phi0, step.phidot.copy() if setup.start == "moving" and np.all(np.isfinite(step.phidot))
-                else np.zeros(n))
+    moving = setup.start == "moving" and bool(np.all(np.isfinite(step.phidot)))
+    phidot0 = step.phidot.copy() if moving else np.zeros(n)
+    plant.reset(phi0, phidot0)
     n_total = max(1, int(math.ceil(spec.t_max / period - 1e-9)))
     rows: dict[str, list[np.ndarray]] = {k: [] for k in ("x", "d", "base", "cmd", "P", "L", "peak")}
-    held = np.zeros(n)          # the command applied in the present period (delay: the previous sample's)
+    held = phidot0              # with a delay, the command before the first sample: the start's rates
     v0, stop, calls = None, STOP_TIME, 0
     for k in range(n_total + 1):
         s = plant.sense()
@@ -361,6 +372,9 @@ def closed_loop(model: Model, spec: RunSpec, setup: LoopSetup | None = None, lib
         applied, held = (held, cmd) if setup.delay else (cmd, cmd)
         rows["cmd"].append(applied)
         rows["peak"].append(plant.advance(applied, k_sub))
+        if plant.diverged():
+            stop = STOP_UNSTABLE
+            break
         if progress and k % 1000 == 0:
             progress((k + 1) * period)
     t = period * np.arange(len(rows["x"]))

@@ -48,6 +48,7 @@ INTEGRATION = (
     ("velocity actuators kv 20000, implicitfast 1 ms, sampled rate", replace(NAIVE, kv=20000.0)),
     ("velocity actuators kv 2000, implicit 1 ms", replace(NAIVE, integrator="implicit", command="predicted")),
     ("velocity actuators kv 2000, implicitfast 0.25 ms", replace(NAIVE, physics_step=0.00025, command="predicted")),
+    ("velocity actuators kv 2000, RK4 1 ms", replace(NAIVE, integrator="RK4", command="predicted")),
     ("computed torque K_v 1000, RK4 1 ms (default)", LoopSetup()),
     ("computed torque K_v 1000, RK4 0.5 ms", LoopSetup(physics_step=0.0005)),
     ("computed torque K_v 500, RK4 2 ms", LoopSetup(physics_step=0.002, gain=500.0)),
@@ -105,12 +106,12 @@ def integration_section(model: Model, lib: Library) -> list[str]:
     lines = [f"## Momentum drift by servo, integrator and physics step (run 2, first {SWEEP_T:g} s)", "",
              "Joint torques are internal: the exact flow keeps the momentum at its initial value (zero); what is "
              "measured is the integrator's.", "",
-             "| set-up | max |P| [kg m/s] | / (M x peak hand speed) | max |L - L(0)| about the centroid [kg m^2/s] | "
-             "max distance from the line [mm] | wall [s] |", "|---|---:|---:|---:|---:|---:|"]
+             "| set-up | stop | max |P| [kg m/s] | / (M x peak hand speed) | max |L - L(0)| about the centroid "
+             "[kg m^2/s] | max distance from the line [mm] | wall [s] |", "|---|---|---:|---:|---:|---:|---:|"]
     for what, setup in INTEGRATION:
         tr = closed_loop(model, spec, setup, lib)
         P = float(np.linalg.norm(tr.linear_momentum, axis=1).max())
-        lines.append(f"| {what} | {P:.3g} | {tr.momentum_drift:.3g} | {_angular_drift(tr):.3g} | "
+        lines.append(f"| {what} | {tr.stop} at {tr.t[-1]:.3g} s | {P:.3g} | {tr.momentum_drift:.3g} | {_angular_drift(tr):.3g} | "
                      f"{1e3 * tr.off_line.max():.4g} | {tr.wall:.2f} |")
     progress("  momentum table done")
     return lines
@@ -158,11 +159,12 @@ def explanation(naive: LoopTrajectory, best: LoopTrajectory) -> list[str]:
             "the period's start and held for 10 ms is not the mean rate of the path over the period. Commanding the "
             "loop step's RK4 prediction (phi_next - phi) / T removes the hold's error, a stiffer servo the lag "
             "(tables above: K_v and the command); a faster control rate helps only the sampled command.",
-            "- The momentum drift is the integrator's: internal torques cannot change it. The velocity servos are "
-            "stiff, so only MuJoCo's implicit integrators keep them stable, and those are first order in the step. "
-            "Computed torque has a gain K_v that explicit RK4 integrates at 1 ms (K_v h = 1 < 2, the held torque's "
-            "bound), and RK4's error in the momentum is orders of magnitude below the test's 1e-6 of "
-            "(total mass x peak hand speed).",
+            "- The momentum drift is the integrator's: internal torques cannot change the momentum. MuJoCo's "
+            "first-order integrators (Euler, implicitfast, implicit) leave the same few 1e-3 kg m/s with either "
+            "servo (table above), shrinking with the step; the velocity servos are stiff (kv / link inertia), so "
+            "under explicit RK4 they diverge within the first period (table: unstable). Computed torque is not "
+            "stiff (K_v h = 1 < 2, the held torque's bound): explicit RK4 at 1 ms integrates it, and its momentum "
+            "error is orders of magnitude below the test's 1e-6 of (total mass x peak hand speed).",
             "- Starting the joints at the law's rate with zero momentum (the kinematic engine's start) removes the "
             "start-up transient; from rest the servo's first periods dominate the torques and the drift."]
 
