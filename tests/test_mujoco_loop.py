@@ -123,3 +123,15 @@ def test_engine_mujoco_without_mujoco_is_one_line_exit_2(monkeypatch, capsys, tm
     assert rc == cli.EXIT_USAGE
     assert len(err) == 1 and backend.MUJOCO_INSTALL in err[0], err
     assert not (tmp_path / "out").exists(), "refused before any output"
+
+
+def test_reproduce_engine_mujoco_writes_the_runs_figures_and_claims(lib, tmp_path, capsys):
+    out = tmp_path / "rep"
+    rc = cli.main(["reproduce", "--engine", "mujoco", "--t-max", "1", "--quiet", "--out", str(out)])
+    assert rc == 0
+    text = (out / "reproduce.md").read_text()
+    assert "## Engine: closed loop around MuJoCo" in text and "| run2 | sc_pinv |" in text
+    assert all((out / "figures" / f"figure{k}.png").exists() for k in range(1, 7))
+    header = (out / "runs" / "run2.csv").read_text().splitlines()[1].split(",")
+    assert "phidot_cmd1" in header and "P_x" in header and "L_z" in header
+    assert "C8" in capsys.readouterr().out
