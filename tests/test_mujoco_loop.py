@@ -78,9 +78,11 @@ def test_sc_laws_stay_bounded_towards_the_singularity(model, lib, run):
     assert late.size and late.max() <= early, (late.max(), early)
 
 
-def test_pinv_fails_at_the_singularity(model, lib):
+def test_pinv_fails_at_the_singularity(model, lib, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     tr = closed_loop(model, cl.paper_runs()["run1"], LoopSetup(), lib)
     assert tr.stop == STOP_UNSTABLE
+    assert not list(tmp_path.iterdir()), "MuJoCo's warning wrote no log file into the working folder"
     assert np.linalg.norm(tr.phidot_cmd[-1]) > UNSTABLE_SPEED or not np.all(np.isfinite(tr.phidot_cmd[-1]))
     assert tr.det_A[-1] / tr.det_A[0] <= 0.02
 

@@ -9,6 +9,7 @@ import importlib
 from pathlib import Path
 
 import pytest
+from conftest import require
 
 from sc_teleop.harness.cli import BY_NAME, main
 from sc_teleop.harness.paths import CACHE_ENV, SHIPPED_GENERATED
@@ -30,11 +31,13 @@ FILE_OUTPUTS = {
     "float-accuracy": ([], "--report", "sc_teleop.harness.checks.float_accuracy", "run"),
     "bench": (["--generated", str(SHIPPED_GENERATED)], "--out", "sc_teleop.harness.bench.benchmark", "run_bench"),
     "robustness": ([], "--report", "sc_teleop.harness.checks.robustness", "ensure_built"),
-    "mjcf": ([], "--out", "sc_teleop.harness.dynamics.mjcf", "mjcf"),
     "import-urdf": ([str(URDF), "--base-mass", "100", "--base-inertia", "1", "1", "1"], "--out",
                     "sc_teleop.harness.import_urdf", "import_urdf"),
     "mjcf": ([], "--out", "sc_teleop.harness.dynamics.mjcf", "load_model"),
+    "mujoco-report": ([], "--out", "sc_teleop.harness.dynamics.report", "mujoco_report"),
 }
+#: commands that check for MuJoCo before their output (one line naming the install command)
+NEEDS_MUJOCO = {"mujoco-report"}
 
 
 def _bad_folders(tmp: Path) -> dict[str, Path]:
@@ -89,6 +92,8 @@ def test_output_folder_that_cannot_be_written_is_one_line_exit_2(cmd, case, tmp_
 @pytest.mark.parametrize("case", ["under /proc", "a folder", "inside a file"])
 def test_output_file_that_cannot_be_written_is_one_line_exit_2(cmd, case, tmp_path, monkeypatch, capsys):
     pre, opt, module, func = FILE_OUTPUTS[cmd]
+    if cmd in NEEDS_MUJOCO:
+        require("mujoco")
     _forbid(monkeypatch, module, func)
     path = _bad_files(tmp_path)[case]
     _expect_one_line(cmd, [cmd, *pre, opt, str(path)], path, capsys)

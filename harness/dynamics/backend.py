@@ -1,7 +1,12 @@
 """MuJoCo, the optional dependency: imported here only, when a command or test needs it.
 
 Without it, a command that needs it is one line (``UsageError``) naming the install command;
-a model that MuJoCo rejects is the model's error with MuJoCo's own message."""
+a model that MuJoCo rejects is the model's error with MuJoCo's own message.
+
+MuJoCo's own warning handler prints and appends to ``MUJOCO_LOG.TXT`` in the working
+folder, a file the user did not ask for: ``mujoco()`` installs a handler that drops the
+text. The warnings stay counted in ``MjData.warning``, which is how the closed loop reads
+them (harness/dynamics/engine.py: an unstable stop)."""
 
 from __future__ import annotations
 
@@ -26,9 +31,16 @@ class MujocoRejects(UsageError):
 def mujoco() -> ModuleType:
     """The ``mujoco`` module, or ``MujocoMissing`` naming the install command."""
     try:
-        return importlib.import_module("mujoco")
+        mj = importlib.import_module("mujoco")
     except ImportError:
         raise MujocoMissing(f"MuJoCo is not installed: {MUJOCO_INSTALL}") from None
+    if mj.get_mju_user_warning() is None:
+        mj.set_mju_user_warning(_drop_warning)
+    return mj
+
+
+def _drop_warning(text: str) -> None:
+    """MuJoCo's warning text, dropped (module docstring): ``MjData.warning`` counts it."""
 
 
 def load_mjcf(text: str, name: str) -> Any:

@@ -11,7 +11,10 @@ them; the kinematic engine, harness/paper/simulate.py, gives the runs beside the
 3. the sensitivity of runs 2 and 3 (first SWEEP_T seconds) to the servo gain, the control
    rate, the command (predicted mean rate or sampled rate), a one-period delay, sensor
    noise, torque limits, the model's rate limits and a start at rest;
-4. the real-time factor of a REALTIME_T seconds run at 1 kHz physics / 100 Hz control.
+4. the real-time factor of a REALTIME_T seconds run at 1 kHz physics / 100 Hz control;
+
+and beside the report, ``figures/FIGURE_NAME``: run 3 in the closed loop with its kinematic
+twin dashed (harness/paper/figures.py motion_figure).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import argparse
 import math
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
@@ -27,6 +31,7 @@ from sc_teleop.harness.clib import Library, load_library
 from sc_teleop.harness.dynamics.backend import mujoco
 from sc_teleop.harness.dynamics.engine import LoopSetup, LoopTrajectory, closed_loop
 from sc_teleop.harness.paper import claims as cl
+from sc_teleop.harness.paper.figures import motion_figure
 from sc_teleop.harness.paper.simulate import Trajectory, simulate
 from sc_teleop.harness.paths import output_file, write_atomic
 from sc_teleop.harness.progress import progress
@@ -35,6 +40,8 @@ from sc_teleop.symbolic.defaults import DEFAULT_DT
 from sc_teleop.symbolic.model import Model
 
 REPORT_NAME = "mujoco.md"
+#: run 3 closed loop vs kinematic, in ``figures/`` beside the report
+FIGURE_NAME = "mujoco_run3.png"
 #: the sweeps' run length [s] (run 2 has covered 99.5 % of its travel by then)
 SWEEP_T = 20.0
 #: the real-time factor's run length [s]
@@ -80,7 +87,8 @@ def _angular_drift(tr: LoopTrajectory) -> float:
     return float(np.linalg.norm(tr.angular_momentum - tr.angular_momentum[0], axis=1).max())
 
 
-def runs_section(model: Model, lib: Library) -> tuple[list[str], dict[str, LoopTrajectory]]:
+def runs_section(model: Model, lib: Library) -> tuple[list[str], dict[str, tuple[LoopTrajectory, Trajectory]]]:
+    """The runs table, and each run's (closed loop, kinematic) trajectories."""
     lines = ["## The paper's runs: closed loop (default set-up) beside the kinematic engine", "",
              f"Closed loop: {LoopSetup().describe()}. Kinematic: the zero-momentum simulator, C back end, RK4 "
              f"step {DEFAULT_DT:g} s times the run's step scale. Each cell: mujoco / kinematic.", "",
@@ -90,7 +98,8 @@ def runs_section(model: Model, lib: Library) -> tuple[list[str], dict[str, LoopT
     out = {}
     for key, spec in cl.paper_runs().items():
         kt: Trajectory = simulate(model, spec, DEFAULT_DT, "c")
-        tr = out[key] = closed_loop(model, spec, LoopSetup(), lib)
+        tr = closed_loop(model, spec, LoopSetup(), lib)
+        out[key] = (tr, kt)
         progress(f"  {key} {spec.law:<12} mujoco {tr.stop} t = {tr.t[-1]:.2f} s ({tr.wall:.1f} s)")
         lines.append(f"| {key} | {spec.law} | {tr.stop} / {kt.stop} | {tr.t[-1]:.3f} / {kt.t[-1]:.3f} | "
                      f"{tr.travel[-1]:.5f} / {kt.travel[-1]:.5f} | {1e3 * tr.off_line.max():.4g} / "
@@ -169,11 +178,14 @@ def explanation(naive: LoopTrajectory, best: LoopTrajectory) -> list[str]:
             "start-up transient; from rest the servo's first periods dominate the torques and the drift."]
 
 
-def mujoco_report(model: Model) -> str:
+def mujoco_report(model: Model, figure: Path) -> str:
+    """The report's text; ``figure`` gets run 3, closed loop vs kinematic."""
     lib = load_library(model=model)
     t0 = time.perf_counter()
     progress("the paper's runs, closed loop and kinematic")
-    runs, _ = runs_section(model, lib)
+    runs, trs = runs_section(model, lib)
+    mj3, kin3 = trs["run3"]
+    motion_figure(mj3, 3, figure, overlay=kin3)
     progress("momentum drift by integrator")
     integ = integration_section(model, lib)
     progress("sensitivity")
@@ -194,10 +206,11 @@ def cmd_mujoco_report(args: argparse.Namespace) -> int:
     mujoco()                                   # one line naming the install command, before anything else
     model = load_model(args.model)
     out = output_file(REPORT_NAME, args.out)   # before the runs
-    text = mujoco_report(model)
+    figure = output_file(FIGURE_NAME, out.parent / "figures" / FIGURE_NAME)
+    text = mujoco_report(model, figure)
     write_atomic(out, text)
     print(text)
-    print(f"wrote {out}")
+    print(f"wrote {out} and {figure}")
     return 0
 
 

@@ -10,12 +10,14 @@ engine.py), its curves are drawn thin and dashed in the same colours.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from sc_teleop.harness.paper.simulate import Trajectory
+from sc_teleop.harness.paths import write_atomic
 
 #: the time axis of Figures 1-5 ends where the run has covered this share of its travel
 #: (the SC runs creep towards their stall for minutes; the CSV holds the whole run)
@@ -29,6 +31,14 @@ def _plt() -> Any:
     import matplotlib.pyplot as plt  # noqa: PLC0415 (backend chosen first)
 
     return plt
+
+
+def save_figure(fig: Any, path: Path) -> Path:
+    """Write ``fig`` as PNG to ``path`` atomically (write_atomic) and close it."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    _plt().close(fig)
+    return write_atomic(path, buf.getvalue())
 
 
 def t_shown(tr: Trajectory) -> float:
@@ -86,9 +96,7 @@ def motion_figure(tr: Trajectory, number: int, path: Path, overlay: Trajectory |
     fig.suptitle(f"{tr.spec.title} [{tr.spec.law}" + (f", {tr.spec.variant} n" if tr.spec.law == "sc_nullspace" else "")
                  + f", dt = {tr.dt:g} s, {tr.backend}]", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def attitude_figure(pairs: list[tuple[str, Trajectory, Trajectory]], path: Path,
@@ -123,9 +131,7 @@ def attitude_figure(pairs: list[tuple[str, Trajectory, Trajectory]], path: Path,
         axt.legend(fontsize=8, loc="best")
     fig.suptitle("Figure 6: base attitude reaction under SC pseudoinverse and SC null-space control", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def all_figures(runs: dict[str, Trajectory], out: Path, unit: dict[str, Trajectory] | None = None,

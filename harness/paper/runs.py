@@ -53,6 +53,7 @@ from numpy.typing import ArrayLike
 from sc_teleop.harness.build import check_generated
 from sc_teleop.harness.clib import Library, load_library
 from sc_teleop.harness.dynamics import engine as eng
+from sc_teleop.harness.paper.figures import save_figure
 from sc_teleop.harness.paper.simulate import (
     EPS_PAPER,
     PHI1,
@@ -279,8 +280,7 @@ def figure(res: ModelRuns, path: Path) -> None:
         a.legend()
     fig.suptitle(f"{res.model_name}: stretching out to the workspace boundary")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def cmd_runs(args: argparse.Namespace) -> int:
