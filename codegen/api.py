@@ -14,7 +14,8 @@ from sc_teleop.symbolic.laws import LAW_PARAM
 from sc_teleop.symbolic.model import Model
 
 from . import VERSION, casadi_version
-from .spec import FUNCTION_DOC, INPUT_DOC, OUTPUT_DOC, QUAT_TOL_C, STATUS, FunctionSpec
+from .batch import BATCH_LANES, batch_args, lanes_macro, work_macro
+from .spec import FUNCTION_DOC, INPUT_DOC, OUTPUT_DOC, PARAM_REJECT, QUAT_TOL_C, STATUS, FunctionSpec
 
 #: lanes of one block of the trig loops (sct_d_trig, sct_f_trig)
 TRIG_BLOCK = 4
@@ -146,15 +147,18 @@ def _doc_block(spec: FunctionSpec, n: int) -> str:
         shape = f"{r * c}" if c == 1 else f"{r}*{c}"
         lines.append(f" *   {name}[{shape}]  {doc} [{unit}]")
     lines.append(" * Returns SCT_OK, SCT_E_NONFINITE, SCT_E_QUAT"
-                 + (", SCT_E_PARAM" if spec.name in ("sc_nullspace", "dls") else "")
+                 + (", SCT_E_PARAM" if spec.name in PARAM_REJECT else "")
                  + ", or SCT_E_SINGULAR.")
     lines.append(" */")
     return "\n".join(lines)
 
 
-def render_header(model: Model, specs: list[FunctionSpec], flat: dict[str, ca.Function]) -> str:
+def render_header(model: Model, specs: list[FunctionSpec], flat: dict[str, ca.Function],
+                  work: dict[tuple[str, str], int]) -> str:
     """sc_teleop.h: conventions, the model's constants and defaults, status codes, each
-    function's declaration and documentation, the function table."""
+    function's declaration and documentation (per-call and batch entries), the function
+    table. ``work``: the blocks of each batch entry's work buffer by (precision prefix,
+    function) (codegen.batch)."""
     out = [
         "#ifndef SC_TELEOP_H",
         "#define SC_TELEOP_H",
@@ -194,9 +198,10 @@ def render_header(model: Model, specs: list[FunctionSpec], flat: dict[str, ca.Fu
         "#define SCT_FN(name) sct_d_##name",
         "#endif",
         "",
+        *_header_batch_intro(),
     ]
     for i, spec in enumerate(specs):
-        out += _header_function(spec, i, model.n)
+        out += _header_function(spec, i, model.n, work)
     out += [
         "/* Function table: names and sizes of inputs and outputs, in declared order. */",
         "typedef struct {",
@@ -217,6 +222,18 @@ def render_header(model: Model, specs: list[FunctionSpec], flat: dict[str, ca.Fu
         "/* Generic call by table index: inputs and outputs concatenated in declared order. */",
         "int sct_d_call(int index, const sct_d_real *in, sct_d_real *out);",
         "int sct_f_call(int index, const sct_f_real *in, sct_f_real *out);",
+        "",
+        "/* Generic batch call by table index: in[k] is input k's array (n rows), out[k] output",
+        " * k's, in declared order, as the function's sct_<p>_<fn>_batch takes them. Returns",
+        " * SCT_E_INDEX for an unknown index, else what the function's batch entry returns.",
+        " * sct_<p>_batch_work(index): the elements of work it needs (SCT_<P>_<FN>_BATCH_WORK),",
+        " * -1 for an unknown index. */",
+        "int sct_d_call_batch(int index, long n, const sct_d_real *const *in, sct_d_real *const *out, int *status,",
+        "                     sct_d_real *work, long work_size);",
+        "int sct_f_call_batch(int index, long n, const sct_f_real *const *in, sct_f_real *const *out, int *status,",
+        "                     sct_f_real *work, long work_size);",
+        "long sct_d_batch_work(int index);",
+        "long sct_f_batch_work(int index);",
         "",
         "/* A short English description of a status code. */",
         "const char *sct_status_string(int status);",
@@ -269,9 +286,31 @@ def _header_constants(model: Model, specs: list[FunctionSpec]) -> list[str]:
     ]
 
 
-def _header_function(spec: FunctionSpec, i: int, n: int) -> list[str]:
+def _header_batch_intro() -> list[str]:
+    """The batch entries' conventions and block sizes (codegen.batch)."""
+    out = [
+        "/* Batch entries: sct_<p>_<fn>_batch(n, inputs..., outputs..., status, work, work_size)",
+        " * evaluates n configurations: input k is an array of n rows of its size (row-major; a scalar",
+        " * input n values), output k likewise, status[i] the status of row i; row i of every output",
+        " * and status[i] are bit for bit what sct_<p>_<fn> gives for row i of the inputs. The rows",
+        " * are evaluated in blocks of SCT_<P>_BATCH_LANES, the configurations of a block in the lanes",
+        " * of loops that compilers vectorize (codegen/batch.py); work is the caller's buffer for one",
+        " * block, at least SCT_<P>_<FN>_BATCH_WORK elements (work_size: its elements). No allocation,",
+        " * no static state: calls on disjoint rows with their own work buffers may run in parallel.",
+        " * Outputs must not overlap inputs. Returns SCT_OK (also for n = 0, nothing read or",
+        " * written), or SCT_E_BATCH (nothing written) for n < 0, a NULL array or a work buffer",
+        " * smaller than SCT_<P>_<FN>_BATCH_WORK. Define SCT_<P>_BATCH_LANES (a positive integer)",
+        " * when compiling the library and its callers to change the block size. */",
+    ]
+    for p, precision in (("d", "double"), ("f", "float")):
+        out += [f"#ifndef {lanes_macro(p)}", f"#define {lanes_macro(p)} {BATCH_LANES[precision]}   "
+                f"/* configurations per block of the {precision} batch entries */", "#endif"]
+    return out + [""]
+
+
+def _header_function(spec: FunctionSpec, i: int, n: int, work: dict[tuple[str, str], int]) -> list[str]:
     """The documentation, table index, sizes, default param and both precisions'
-    declarations of function ``i``."""
+    declarations of function ``i`` and of its batch entries."""
     up = spec.name.upper()
     out = [_doc_block(spec, n)]
     out.append(f"#define SCT_FN_{up} {i}")
@@ -281,6 +320,12 @@ def _header_function(spec: FunctionSpec, i: int, n: int) -> list[str]:
         out.append(f"#define SCT_{up}_PARAM {c_double(LAW_PARAM[spec.name])}   /* default param */")
     out.append(f"int sct_d_{spec.name}({_c_args(spec, 'sct_d_real')});")
     out.append(f"int sct_f_{spec.name}({_c_args(spec, 'sct_f_real')});")
+    out.append(f"/* {spec.name} on n rows, in blocks of SCT_<P>_BATCH_LANES lanes (see Batch entries above);")
+    out.append(" * work: SCT_<P>_" + f"{spec.name.upper()}_BATCH_WORK elements */")
+    for p in ("d", "f"):
+        out.append(f"#define {work_macro(spec, p)} ({work[p, spec.name]}L * {lanes_macro(p)})")
+    for p in ("d", "f"):
+        out.append(f"int sct_{p}_{spec.name}_batch({batch_args(spec, f'sct_{p}_real')});")
     out.append("")
     return out
 
@@ -307,6 +352,7 @@ def render_api_c(model: Model, specs: list[FunctionSpec], p: str, precision: str
     for spec in specs:
         out += _wrapper(spec, p, R, lit)
     out += _generic_call(specs, p, R)
+    out += _generic_batch(specs, p, R)
     return "\n".join(out)
 
 
@@ -380,12 +426,9 @@ def _wrapper(spec: FunctionSpec, p: str, R: str, lit: str) -> list[str]:
     out.append("    } else {")
     out.append("        st = unit_quat(quat, q);")
     out.append("    }")
-    if spec.name == "sc_nullspace":
-        out.append(f"    if (st == SCT_OK && !(param > 0.0{lit})) {{   /* eps > 0: sbar <= 1/eps */")
-        out.append("        st = SCT_E_PARAM;")
-        out.append("    }")
-    if spec.name == "dls":
-        out.append(f"    if (st == SCT_OK && param == 0.0{lit}) {{   /* lambda != 0: pivots >= lambda^2 */")
+    if spec.name in PARAM_REJECT:
+        cond, why = PARAM_REJECT[spec.name]
+        out.append(f"    if (st == SCT_OK && {cond.format(param='param', lit=lit)}) {{   /* {why} */")
         out.append("        st = SCT_E_PARAM;")
         out.append("    }")
     out.append("    if (st == SCT_OK) {")
@@ -432,6 +475,25 @@ def _generic_call(specs: list[FunctionSpec], p: str, R: str) -> list[str]:
     out.append("    }")
     out.append("}")
     out.append("")
+    return out
+
+
+def _generic_batch(specs: list[FunctionSpec], p: str, R: str) -> list[str]:
+    """sct_<p>_call_batch and sct_<p>_batch_work: the batch entry of table index ``index``."""
+    out = [f"int sct_{p}_call_batch(int index, long n, const {R} *const *in, {R} *const *out, int *status,",
+           f"                     {R} *work, long work_size)", "{",
+           "    if (index < 0 || index >= SCT_N_FUNCTIONS) {", "        return SCT_E_INDEX;", "    }",
+           "    if (n == 0) {", "        return SCT_OK;", "    }",
+           "    if (in == 0 || out == 0) {", "        return SCT_E_BATCH;", "    }",
+           "    switch (index) {"]
+    for i, spec in enumerate(specs):
+        args = [f"in[{k}]" for k in range(len(spec.inputs))] + [f"out[{k}]" for k in range(len(spec.outputs))]
+        out += [f"    case {i}:", f"        return sct_{p}_{spec.name}_batch(n, {', '.join(args)}, status, work, work_size);"]
+    out += ["    default:", "        return SCT_E_INDEX;", "    }", "}", "",
+            f"long sct_{p}_batch_work(int index)", "{", "    switch (index) {"]
+    for i, spec in enumerate(specs):
+        out += [f"    case {i}:", f"        return {work_macro(spec, p)};"]
+    out += ["    default:", "        return -1;", "    }", "}", ""]
     return out
 
 
@@ -546,14 +608,42 @@ if(SCT_STRICT_WARNINGS)
   target_compile_options(sc_teleop PRIVATE -Wall -Wextra -Wpedantic -Werror)
   set(SCT_FLOAT_IN_BUILD ${{SCT_FLOAT_SOURCES}})
   list(TRANSFORM SCT_FLOAT_IN_BUILD PREPEND "${{CMAKE_CURRENT_SOURCE_DIR}}/")
-  set_source_files_properties(${{SCT_FLOAT_IN_BUILD}} PROPERTIES
-                              COMPILE_OPTIONS "-Wdouble-promotion;-Wfloat-conversion")
+  set_property(SOURCE ${{SCT_FLOAT_IN_BUILD}} APPEND PROPERTY COMPILE_OPTIONS -Wdouble-promotion -Wfloat-conversion)
+endif()
+
+# The batch entries (*_batch.c) vectorize where the compiler may drop errno and trap
+# semantics (the values are the same; codegen/batch.py): -fno-math-errno -fno-trapping-math,
+# and -fopenmp-simd for their SCT_SIMD loops, each where the compiler takes it.
+# SCT_BATCH_NATIVE: also -march=native (a library for the building machine only).
+option(SCT_BATCH_NATIVE "Compile the batch entries with -march=native" OFF)
+include(CheckCCompilerFlag)
+set(SCT_BATCH_IN_BUILD ${{SCT_SOURCES}})
+list(FILTER SCT_BATCH_IN_BUILD INCLUDE REGEX "_batch\\.c$")
+set(SCT_BATCH_OPTIONS "")
+foreach(flag -fno-math-errno -fno-trapping-math -fopenmp-simd)
+  string(MAKE_C_IDENTIFIER "SCT_HAS${{flag}}" has_flag)
+  check_c_compiler_flag(${{flag}} ${{has_flag}})
+  if(${{has_flag}})
+    list(APPEND SCT_BATCH_OPTIONS ${{flag}})
+  endif()
+endforeach()
+if("-fopenmp-simd" IN_LIST SCT_BATCH_OPTIONS)
+  list(APPEND SCT_BATCH_OPTIONS -DSCT_OPENMP_SIMD)
+endif()
+if(SCT_BATCH_NATIVE)
+  check_c_compiler_flag(-march=native SCT_HAS_MARCH_NATIVE)
+  if(SCT_HAS_MARCH_NATIVE)
+    list(APPEND SCT_BATCH_OPTIONS -march=native)
+  endif()
+endif()
+if(SCT_BATCH_IN_BUILD AND SCT_BATCH_OPTIONS)
+  set_property(SOURCE ${{SCT_BATCH_IN_BUILD}} APPEND PROPERTY COMPILE_OPTIONS ${{SCT_BATCH_OPTIONS}})
 endif()
 """
     bs = " \\\n    "
     make = f"""# Generated by sc-teleop {VERSION}. Do not edit: regenerate with `sc-teleop generate`.
 # Builds libsc_teleop.a in $(OBJDIR). Variables: CC, CFLAGS, AR, PRECISION (both|double|float),
-# OBJDIR (default: build). Example: make -C generated PRECISION=float CC=arm-none-eabi-gcc
+# OBJDIR (default: build), BATCH_CFLAGS (the batch entries' own, below). Example: make -C generated PRECISION=float CC=arm-none-eabi-gcc
 CC ?= cc
 AR ?= ar
 CFLAGS ?= -O2
@@ -581,6 +671,15 @@ $(OBJDIR)/libsc_teleop.a: $(OBJS)
 $(OBJDIR)/%.o: %.c sc_teleop.h
 \t@mkdir -p $(OBJDIR)
 \t$(CC) -std=c99 $(CFLAGS) -I. -c $< -o $@
+
+# The batch entries vectorize where the compiler may drop errno and trap semantics (the
+# values are the same; codegen/batch.py), with -fopenmp-simd where the compiler takes it.
+BATCH_CFLAGS ?= -fno-math-errno -fno-trapping-math $(shell $(CC) -fopenmp-simd -E -x c /dev/null \
+    >/dev/null 2>&1 && echo -fopenmp-simd -DSCT_OPENMP_SIMD)
+
+$(OBJDIR)/%_batch.o: %_batch.c sc_teleop.h
+\t@mkdir -p $(OBJDIR)
+\t$(CC) -std=c99 $(CFLAGS) $(BATCH_CFLAGS) -I. -c $< -o $@
 
 clean:
 \trm -rf $(OBJDIR)

@@ -8,7 +8,10 @@ Layout of the output folder (``generated/`` for the default model)::
                            computes them with sct_d_trig (symbolic/trig.py) and calls it
     sct_f_<fn>.c           the same in float (sct_f_<fn>_core, sct_f_<fn>_raw, sct_f_trig:
                            symbolic/trig.py's single-precision steps)
-    sct_d_api.c            checked wrappers sct_d_<fn>(), generic sct_d_call()
+    sct_d_<fn>_batch.c     sct_d_<fn>_batch: n configurations in the lanes of loops that
+                           compilers vectorize, bit for bit sct_d_<fn> (codegen.batch)
+    sct_f_<fn>_batch.c     the same in float
+    sct_d_api.c            checked wrappers sct_d_<fn>(), generic sct_d_call(), sct_d_call_batch()
     sct_f_api.c            the same in float
     sct_info.c             function table (names, sizes) shared by both precisions, and the
                            model's joint limits (sct_phidot_max, sct_phi_min, sct_phi_max)
@@ -53,6 +56,7 @@ from sc_teleop.symbolic.model import Model
 
 from . import CASADI_TESTED, VERSION, casadi_version
 from .api import render_api_c, render_build_files, render_header, render_info_c
+from .batch import render_batch_c
 from .files import prepare_generation, write_generation
 from .schedule import CASADI_BODY, schedule_file
 from .spec import FunctionSpec as FunctionSpec  # the harness takes it from here too
@@ -213,12 +217,16 @@ def emit(model: Model, out_dir: str | Path, progress: Callable[[str], object] | 
     # trig loop (symbolic/trig.py's table of that precision) of raw_entry
     core = flat_functions(model, trig="core")[1]
     files: dict[str, str] = {}
+    work: dict[tuple[str, str], int] = {}
     for p, precision in PRECISIONS.items():
         for spec in specs:
             cname = f"sct_{p}_{spec.name}"
             if progress:
                 progress(f"{cname}.c")
             raw = schedule_file(postprocess(generate_raw(core[spec.name], cname, precision, "_core"), precision))
+            batch, work[p, spec.name] = render_batch_c(model, spec, p, precision, raw)
+            files[f"{cname}_batch.c"] = banner(model, f"{spec.name} ({precision}), lane-parallel batch entry "
+                                                      f"(codegen/batch.py)") + batch
             close = '\n#ifdef __cplusplus\n} /* extern "C" */\n#endif\n'
             if raw.count(close) != 1:
                 raise RuntimeError(f"{cname}: CasADi's closing extern \"C\" block not found")
@@ -227,7 +235,7 @@ def emit(model: Model, out_dir: str | Path, progress: Callable[[str], object] | 
             files[f"{cname}.c"] = banner(model, what) + raw
         files[f"sct_{p}_api.c"] = banner(model, f"checked C API ({precision})") + render_api_c(model, specs, p, precision)
     files["sct_info.c"] = banner(model, "function table") + render_info_c(model, specs)
-    files["sc_teleop.h"] = banner(model, "sc-teleop public API") + render_header(model, specs, flat)
+    files["sc_teleop.h"] = banner(model, "sc-teleop public API") + render_header(model, specs, flat, work)
     sources = sorted(f for f in files if f.endswith(".c"))
     files.update(render_build_files(sources))
     # each file atomically, then the manifest; leftovers of the earlier generation (only

@@ -21,6 +21,7 @@ class Status(enum.IntEnum):
     SCT_E_PARAM = 3
     SCT_E_SINGULAR = 4
     SCT_E_INDEX = 5
+    SCT_E_BATCH = 6
 
     @property
     def meaning(self) -> str:
@@ -35,9 +36,18 @@ _MEANING = {
     Status.SCT_E_PARAM: "param out of range (eps <= 0 for sc_nullspace, lambda == 0 for dls)",
     Status.SCT_E_SINGULAR: "the result is not finite (a non-SC law at a singularity)",
     Status.SCT_E_INDEX: "no function with that index (generic call)",
+    Status.SCT_E_BATCH: "batch call: n < 0, a NULL array, or a work buffer smaller than the function's BATCH_WORK",
 }
 #: (C name, value, meaning) of every status code, in value order
 STATUS = tuple((s.name, int(s), s.meaning) for s in Status)
+
+#: the laws that reject a param, the C condition on ``{param}`` (``{lit}``: the literal
+#: suffix) under which they answer SCT_E_PARAM, and why: the wrappers and the batch entries (codegen.api,
+#: codegen.batch)
+PARAM_REJECT = {
+    "sc_nullspace": ("!({param} > 0.0{lit})", "eps > 0: sbar <= 1/eps"),
+    "dls": ("{param} == 0.0{lit}", "lambda != 0: pivots >= lambda^2"),
+}
 
 INPUT_DOC = {
     "quat": ("base attitude, unit quaternion [w, x, y, z], base -> inertial (normalized by the API; "

@@ -12,27 +12,47 @@ set(SCT_COMMON_SOURCES
 set(SCT_DOUBLE_SOURCES
     sct_d_api.c
     sct_d_closed_forms.c
+    sct_d_closed_forms_batch.c
     sct_d_dls.c
+    sct_d_dls_batch.c
     sct_d_gjacobian.c
+    sct_d_gjacobian_batch.c
     sct_d_joint_positions.c
+    sct_d_joint_positions_batch.c
     sct_d_kinematics.c
+    sct_d_kinematics_batch.c
     sct_d_momentum.c
+    sct_d_momentum_batch.c
     sct_d_nullspace.c
+    sct_d_nullspace_batch.c
     sct_d_pinv.c
+    sct_d_pinv_batch.c
     sct_d_sc_nullspace.c
-    sct_d_sc_pinv.c)
+    sct_d_sc_nullspace_batch.c
+    sct_d_sc_pinv.c
+    sct_d_sc_pinv_batch.c)
 set(SCT_FLOAT_SOURCES
     sct_f_api.c
     sct_f_closed_forms.c
+    sct_f_closed_forms_batch.c
     sct_f_dls.c
+    sct_f_dls_batch.c
     sct_f_gjacobian.c
+    sct_f_gjacobian_batch.c
     sct_f_joint_positions.c
+    sct_f_joint_positions_batch.c
     sct_f_kinematics.c
+    sct_f_kinematics_batch.c
     sct_f_momentum.c
+    sct_f_momentum_batch.c
     sct_f_nullspace.c
+    sct_f_nullspace_batch.c
     sct_f_pinv.c
+    sct_f_pinv_batch.c
     sct_f_sc_nullspace.c
-    sct_f_sc_pinv.c)
+    sct_f_sc_nullspace_batch.c
+    sct_f_sc_pinv.c
+    sct_f_sc_pinv_batch.c)
 
 set(SCT_SOURCES ${SCT_COMMON_SOURCES})
 if(SCT_PRECISION STREQUAL "BOTH" OR SCT_PRECISION STREQUAL "DOUBLE")
@@ -61,6 +81,34 @@ if(SCT_STRICT_WARNINGS)
   target_compile_options(sc_teleop PRIVATE -Wall -Wextra -Wpedantic -Werror)
   set(SCT_FLOAT_IN_BUILD ${SCT_FLOAT_SOURCES})
   list(TRANSFORM SCT_FLOAT_IN_BUILD PREPEND "${CMAKE_CURRENT_SOURCE_DIR}/")
-  set_source_files_properties(${SCT_FLOAT_IN_BUILD} PROPERTIES
-                              COMPILE_OPTIONS "-Wdouble-promotion;-Wfloat-conversion")
+  set_property(SOURCE ${SCT_FLOAT_IN_BUILD} APPEND PROPERTY COMPILE_OPTIONS -Wdouble-promotion -Wfloat-conversion)
+endif()
+
+# The batch entries (*_batch.c) vectorize where the compiler may drop errno and trap
+# semantics (the values are the same; codegen/batch.py): -fno-math-errno -fno-trapping-math,
+# and -fopenmp-simd for their SCT_SIMD loops, each where the compiler takes it.
+# SCT_BATCH_NATIVE: also -march=native (a library for the building machine only).
+option(SCT_BATCH_NATIVE "Compile the batch entries with -march=native" OFF)
+include(CheckCCompilerFlag)
+set(SCT_BATCH_IN_BUILD ${SCT_SOURCES})
+list(FILTER SCT_BATCH_IN_BUILD INCLUDE REGEX "_batch\.c$")
+set(SCT_BATCH_OPTIONS "")
+foreach(flag -fno-math-errno -fno-trapping-math -fopenmp-simd)
+  string(MAKE_C_IDENTIFIER "SCT_HAS${flag}" has_flag)
+  check_c_compiler_flag(${flag} ${has_flag})
+  if(${has_flag})
+    list(APPEND SCT_BATCH_OPTIONS ${flag})
+  endif()
+endforeach()
+if("-fopenmp-simd" IN_LIST SCT_BATCH_OPTIONS)
+  list(APPEND SCT_BATCH_OPTIONS -DSCT_OPENMP_SIMD)
+endif()
+if(SCT_BATCH_NATIVE)
+  check_c_compiler_flag(-march=native SCT_HAS_MARCH_NATIVE)
+  if(SCT_HAS_MARCH_NATIVE)
+    list(APPEND SCT_BATCH_OPTIONS -march=native)
+  endif()
+endif()
+if(SCT_BATCH_IN_BUILD AND SCT_BATCH_OPTIONS)
+  set_property(SOURCE ${SCT_BATCH_IN_BUILD} APPEND PROPERTY COMPILE_OPTIONS ${SCT_BATCH_OPTIONS})
 endif()

@@ -59,6 +59,7 @@ extern const double sct_phi_max[SCT_N];
 #define SCT_E_PARAM 3   /* param out of range (eps <= 0 for sc_nullspace, lambda == 0 for dls) */
 #define SCT_E_SINGULAR 4   /* the result is not finite (a non-SC law at a singularity) */
 #define SCT_E_INDEX 5   /* no function with that index (generic call) */
+#define SCT_E_BATCH 6   /* batch call: n < 0, a NULL array, or a work buffer smaller than the function's BATCH_WORK */
 
 typedef double sct_d_real;
 typedef float sct_f_real;
@@ -69,6 +70,25 @@ typedef sct_f_real sct_real;
 #else
 typedef sct_d_real sct_real;
 #define SCT_FN(name) sct_d_##name
+#endif
+
+/* Batch entries: sct_<p>_<fn>_batch(n, inputs..., outputs..., status, work, work_size)
+ * evaluates n configurations: input k is an array of n rows of its size (row-major; a scalar
+ * input n values), output k likewise, status[i] the status of row i; row i of every output
+ * and status[i] are bit for bit what sct_<p>_<fn> gives for row i of the inputs. The rows
+ * are evaluated in blocks of SCT_<P>_BATCH_LANES, the configurations of a block in the lanes
+ * of loops that compilers vectorize (codegen/batch.py); work is the caller's buffer for one
+ * block, at least SCT_<P>_<FN>_BATCH_WORK elements (work_size: its elements). No allocation,
+ * no static state: calls on disjoint rows with their own work buffers may run in parallel.
+ * Outputs must not overlap inputs. Returns SCT_OK (also for n = 0, nothing read or
+ * written), or SCT_E_BATCH (nothing written) for n < 0, a NULL array or a work buffer
+ * smaller than SCT_<P>_<FN>_BATCH_WORK. Define SCT_<P>_BATCH_LANES (a positive integer)
+ * when compiling the library and its callers to change the block size. */
+#ifndef SCT_D_BATCH_LANES
+#define SCT_D_BATCH_LANES 32   /* configurations per block of the double batch entries */
+#endif
+#ifndef SCT_F_BATCH_LANES
+#define SCT_F_BATCH_LANES 32   /* configurations per block of the float batch entries */
 #endif
 
 /* kinematics: Forward kinematics (symbolic/MATH.md section 1).
@@ -87,6 +107,12 @@ typedef sct_d_real sct_real;
 #define SCT_KINEMATICS_N_OUT 15   /* scalars out, concatenated */
 int sct_d_kinematics(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_real p_e[3], sct_d_real R_e[9], sct_d_real r_0g[3]);
 int sct_f_kinematics(const sct_f_real quat[4], const sct_f_real phi[7], sct_f_real p_e[3], sct_f_real R_e[9], sct_f_real r_0g[3]);
+/* kinematics on n rows, in blocks of SCT_<P>_BATCH_LANES lanes (see Batch entries above);
+ * work: SCT_<P>_KINEMATICS_BATCH_WORK elements */
+#define SCT_D_KINEMATICS_BATCH_WORK (45L * SCT_D_BATCH_LANES)
+#define SCT_F_KINEMATICS_BATCH_WORK (45L * SCT_F_BATCH_LANES)
+int sct_d_kinematics_batch(long n, const sct_d_real *quat, const sct_d_real *phi, sct_d_real *p_e, sct_d_real *R_e, sct_d_real *r_0g, int *status, sct_d_real *work, long work_size);
+int sct_f_kinematics_batch(long n, const sct_f_real *quat, const sct_f_real *phi, sct_f_real *p_e, sct_f_real *R_e, sct_f_real *r_0g, int *status, sct_f_real *work, long work_size);
 
 /* joint_positions: Joint points p_1..p_n, the arm's polyline with kinematics' p_e (symbolic/MATH.md section 1).
  *
@@ -102,6 +128,12 @@ int sct_f_kinematics(const sct_f_real quat[4], const sct_f_real phi[7], sct_f_re
 #define SCT_JOINT_POSITIONS_N_OUT 21   /* scalars out, concatenated */
 int sct_d_joint_positions(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_real p_j[21]);
 int sct_f_joint_positions(const sct_f_real quat[4], const sct_f_real phi[7], sct_f_real p_j[21]);
+/* joint_positions on n rows, in blocks of SCT_<P>_BATCH_LANES lanes (see Batch entries above);
+ * work: SCT_<P>_JOINT_POSITIONS_BATCH_WORK elements */
+#define SCT_D_JOINT_POSITIONS_BATCH_WORK (51L * SCT_D_BATCH_LANES)
+#define SCT_F_JOINT_POSITIONS_BATCH_WORK (51L * SCT_F_BATCH_LANES)
+int sct_d_joint_positions_batch(long n, const sct_d_real *quat, const sct_d_real *phi, sct_d_real *p_j, int *status, sct_d_real *work, long work_size);
+int sct_f_joint_positions_batch(long n, const sct_f_real *quat, const sct_f_real *phi, sct_f_real *p_j, int *status, sct_f_real *work, long work_size);
 
 /* momentum: Momentum matrices H_b, H_bphi (eq. 1) and Ht_w, Ht_wphi (eq. 2).
  *
@@ -120,6 +152,12 @@ int sct_f_joint_positions(const sct_f_real quat[4], const sct_f_real phi[7], sct
 #define SCT_MOMENTUM_N_OUT 108   /* scalars out, concatenated */
 int sct_d_momentum(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_real H_b[36], sct_d_real H_bphi[42], sct_d_real Ht_w[9], sct_d_real Ht_wphi[21]);
 int sct_f_momentum(const sct_f_real quat[4], const sct_f_real phi[7], sct_f_real H_b[36], sct_f_real H_bphi[42], sct_f_real Ht_w[9], sct_f_real Ht_wphi[21]);
+/* momentum on n rows, in blocks of SCT_<P>_BATCH_LANES lanes (see Batch entries above);
+ * work: SCT_<P>_MOMENTUM_BATCH_WORK elements */
+#define SCT_D_MOMENTUM_BATCH_WORK (206L * SCT_D_BATCH_LANES)
+#define SCT_F_MOMENTUM_BATCH_WORK (206L * SCT_F_BATCH_LANES)
+int sct_d_momentum_batch(long n, const sct_d_real *quat, const sct_d_real *phi, sct_d_real *H_b, sct_d_real *H_bphi, sct_d_real *Ht_w, sct_d_real *Ht_wphi, int *status, sct_d_real *work, long work_size);
+int sct_f_momentum_batch(long n, const sct_f_real *quat, const sct_f_real *phi, sct_f_real *H_b, sct_f_real *H_bphi, sct_f_real *Ht_w, sct_f_real *Ht_wphi, int *status, sct_f_real *work, long work_size);
 
 /* gjacobian: Generalized Jacobian J = J_m - J_b H_b^-1 H_bphi (symbolic/MATH.md section 3).
  *
@@ -135,6 +173,12 @@ int sct_f_momentum(const sct_f_real quat[4], const sct_f_real phi[7], sct_f_real
 #define SCT_GJACOBIAN_N_OUT 42   /* scalars out, concatenated */
 int sct_d_gjacobian(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_real J[42]);
 int sct_f_gjacobian(const sct_f_real quat[4], const sct_f_real phi[7], sct_f_real J[42]);
+/* gjacobian on n rows, in blocks of SCT_<P>_BATCH_LANES lanes (see Batch entries above);
+ * work: SCT_<P>_GJACOBIAN_BATCH_WORK elements */
+#define SCT_D_GJACOBIAN_BATCH_WORK (72L * SCT_D_BATCH_LANES)
+#define SCT_F_GJACOBIAN_BATCH_WORK (72L * SCT_F_BATCH_LANES)
+int sct_d_gjacobian_batch(long n, const sct_d_real *quat, const sct_d_real *phi, sct_d_real *J, int *status, sct_d_real *work, long work_size);
+int sct_f_gjacobian_batch(long n, const sct_f_real *quat, const sct_f_real *phi, sct_f_real *J, int *status, sct_f_real *work, long work_size);
 
 /* closed_forms: det(A), adj(A), n, c, c^T c for A = J J^T (symbolic/MATH.md section 4); never divides.
  *
@@ -154,6 +198,12 @@ int sct_f_gjacobian(const sct_f_real quat[4], const sct_f_real phi[7], sct_f_rea
 #define SCT_CLOSED_FORMS_N_OUT 48   /* scalars out, concatenated */
 int sct_d_closed_forms(const sct_d_real quat[4], const sct_d_real phi[7], sct_d_real det_A[1], sct_d_real adj_A[36], sct_d_real n_cof[7], sct_d_real c[3], sct_d_real cTc[1]);
 int sct_f_closed_forms(const sct_f_real quat[4], const sct_f_real phi[7], sct_f_real det_A[1], sct_f_real adj_A[36], sct_f_real n_cof[7], sct_f_real c[3], sct_f_real cTc[1]);
+/* closed_forms on n rows, in blocks of SCT_<P>_BATCH_LANES lanes (see Batch entries above);
+ * work: SCT_<P>_CLOSED_FORMS_BATCH_WORK elements */
+#define SCT_D_CLOSED_FORMS_BATCH_WORK (481L * SCT_D_BATCH_LANES)
+#define SCT_F_CLOSED_FORMS_BATCH_WORK (481L * SCT_F_BATCH_LANES)
+int sct_d_closed_forms_batch(long n, const sct_d_real *quat, const sct_d_real *phi, sct_d_real *det_A, sct_d_real *adj_A, sct_d_real *n_cof, sct_d_real *c, sct_d_real *cTc, int *status, sct_d_real *work, long work_size);
+int sct_f_closed_forms_batch(long n, const sct_f_real *quat, const sct_f_real *phi, sct_f_real *det_A, sct_f_real *adj_A, sct_f_real *n_cof, sct_f_real *c, sct_f_real *cTc, int *status, sct_f_real *work, long work_size);
 
 /* pinv: phidot = J^T A^-1 (l S) (eqs. 6, 10). Status SCT_E_SINGULAR (and zero outputs) where the result is not finite.
  *
@@ -174,6 +224,12 @@ int sct_f_closed_forms(const sct_f_real quat[4], const sct_f_real phi[7], sct_f_
 #define SCT_PINV_PARAM 0.0   /* default param */
 int sct_d_pinv(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d_real S[6], sct_d_real ell, sct_d_real param, sct_d_real phidot[7], sct_d_real w0[3]);
 int sct_f_pinv(const sct_f_real quat[4], const sct_f_real phi[7], const sct_f_real S[6], sct_f_real ell, sct_f_real param, sct_f_real phidot[7], sct_f_real w0[3]);
+/* pinv on n rows, in blocks of SCT_<P>_BATCH_LANES lanes (see Batch entries above);
+ * work: SCT_<P>_PINV_BATCH_WORK elements */
+#define SCT_D_PINV_BATCH_WORK (124L * SCT_D_BATCH_LANES)
+#define SCT_F_PINV_BATCH_WORK (124L * SCT_F_BATCH_LANES)
+int sct_d_pinv_batch(long n, const sct_d_real *quat, const sct_d_real *phi, const sct_d_real *S, const sct_d_real *ell, const sct_d_real *param, sct_d_real *phidot, sct_d_real *w0, int *status, sct_d_real *work, long work_size);
+int sct_f_pinv_batch(long n, const sct_f_real *quat, const sct_f_real *phi, const sct_f_real *S, const sct_f_real *ell, const sct_f_real *param, sct_f_real *phidot, sct_f_real *w0, int *status, sct_f_real *work, long work_size);
 
 /* nullspace: phidot = (E - n c^T Ht_wphi/(c^T c)) J^T A^-1 (l S) (eqs. 9, 11). SCT_E_SINGULAR where not finite.
  *
@@ -194,6 +250,12 @@ int sct_f_pinv(const sct_f_real quat[4], const sct_f_real phi[7], const sct_f_re
 #define SCT_NULLSPACE_PARAM 0.0   /* default param */
 int sct_d_nullspace(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d_real S[6], sct_d_real ell, sct_d_real param, sct_d_real phidot[7], sct_d_real w0[3]);
 int sct_f_nullspace(const sct_f_real quat[4], const sct_f_real phi[7], const sct_f_real S[6], sct_f_real ell, sct_f_real param, sct_f_real phidot[7], sct_f_real w0[3]);
+/* nullspace on n rows, in blocks of SCT_<P>_BATCH_LANES lanes (see Batch entries above);
+ * work: SCT_<P>_NULLSPACE_BATCH_WORK elements */
+#define SCT_D_NULLSPACE_BATCH_WORK (124L * SCT_D_BATCH_LANES)
+#define SCT_F_NULLSPACE_BATCH_WORK (124L * SCT_F_BATCH_LANES)
+int sct_d_nullspace_batch(long n, const sct_d_real *quat, const sct_d_real *phi, const sct_d_real *S, const sct_d_real *ell, const sct_d_real *param, sct_d_real *phidot, sct_d_real *w0, int *status, sct_d_real *work, long work_size);
+int sct_f_nullspace_batch(long n, const sct_f_real *quat, const sct_f_real *phi, const sct_f_real *S, const sct_f_real *ell, const sct_f_real *param, sct_f_real *phidot, sct_f_real *w0, int *status, sct_f_real *work, long work_size);
 
 /* sc_pinv: SC pseudoinverse, phidot = l J^T adj(A) S (eq. 14). Never divides.
  *
@@ -214,6 +276,12 @@ int sct_f_nullspace(const sct_f_real quat[4], const sct_f_real phi[7], const sct
 #define SCT_SC_PINV_PARAM 0.0   /* default param */
 int sct_d_sc_pinv(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d_real S[6], sct_d_real ell, sct_d_real param, sct_d_real phidot[7], sct_d_real w0[3]);
 int sct_f_sc_pinv(const sct_f_real quat[4], const sct_f_real phi[7], const sct_f_real S[6], sct_f_real ell, sct_f_real param, sct_f_real phidot[7], sct_f_real w0[3]);
+/* sc_pinv on n rows, in blocks of SCT_<P>_BATCH_LANES lanes (see Batch entries above);
+ * work: SCT_<P>_SC_PINV_BATCH_WORK elements */
+#define SCT_D_SC_PINV_BATCH_WORK (124L * SCT_D_BATCH_LANES)
+#define SCT_F_SC_PINV_BATCH_WORK (124L * SCT_F_BATCH_LANES)
+int sct_d_sc_pinv_batch(long n, const sct_d_real *quat, const sct_d_real *phi, const sct_d_real *S, const sct_d_real *ell, const sct_d_real *param, sct_d_real *phidot, sct_d_real *w0, int *status, sct_d_real *work, long work_size);
+int sct_f_sc_pinv_batch(long n, const sct_f_real *quat, const sct_f_real *phi, const sct_f_real *S, const sct_f_real *ell, const sct_f_real *param, sct_f_real *phidot, sct_f_real *w0, int *status, sct_f_real *work, long work_size);
 
 /* sc_nullspace: SC null-space law, phidot = l (E - sbar n c^T Ht_wphi) J^T adj(A) S, sbar = 1/max(c^T c, eps) (eq. 13).
  *
@@ -234,6 +302,12 @@ int sct_f_sc_pinv(const sct_f_real quat[4], const sct_f_real phi[7], const sct_f
 #define SCT_SC_NULLSPACE_PARAM 0.01   /* default param */
 int sct_d_sc_nullspace(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d_real S[6], sct_d_real ell, sct_d_real param, sct_d_real phidot[7], sct_d_real w0[3]);
 int sct_f_sc_nullspace(const sct_f_real quat[4], const sct_f_real phi[7], const sct_f_real S[6], sct_f_real ell, sct_f_real param, sct_f_real phidot[7], sct_f_real w0[3]);
+/* sc_nullspace on n rows, in blocks of SCT_<P>_BATCH_LANES lanes (see Batch entries above);
+ * work: SCT_<P>_SC_NULLSPACE_BATCH_WORK elements */
+#define SCT_D_SC_NULLSPACE_BATCH_WORK (124L * SCT_D_BATCH_LANES)
+#define SCT_F_SC_NULLSPACE_BATCH_WORK (124L * SCT_F_BATCH_LANES)
+int sct_d_sc_nullspace_batch(long n, const sct_d_real *quat, const sct_d_real *phi, const sct_d_real *S, const sct_d_real *ell, const sct_d_real *param, sct_d_real *phidot, sct_d_real *w0, int *status, sct_d_real *work, long work_size);
+int sct_f_sc_nullspace_batch(long n, const sct_f_real *quat, const sct_f_real *phi, const sct_f_real *S, const sct_f_real *ell, const sct_f_real *param, sct_f_real *phidot, sct_f_real *w0, int *status, sct_f_real *work, long work_size);
 
 /* dls: Damped least squares, phidot = J^T (A + lambda^2 E)^-1 (l S) (refs [8, 9]).
  *
@@ -254,6 +328,12 @@ int sct_f_sc_nullspace(const sct_f_real quat[4], const sct_f_real phi[7], const 
 #define SCT_DLS_PARAM 0.05   /* default param */
 int sct_d_dls(const sct_d_real quat[4], const sct_d_real phi[7], const sct_d_real S[6], sct_d_real ell, sct_d_real param, sct_d_real phidot[7], sct_d_real w0[3]);
 int sct_f_dls(const sct_f_real quat[4], const sct_f_real phi[7], const sct_f_real S[6], sct_f_real ell, sct_f_real param, sct_f_real phidot[7], sct_f_real w0[3]);
+/* dls on n rows, in blocks of SCT_<P>_BATCH_LANES lanes (see Batch entries above);
+ * work: SCT_<P>_DLS_BATCH_WORK elements */
+#define SCT_D_DLS_BATCH_WORK (127L * SCT_D_BATCH_LANES)
+#define SCT_F_DLS_BATCH_WORK (127L * SCT_F_BATCH_LANES)
+int sct_d_dls_batch(long n, const sct_d_real *quat, const sct_d_real *phi, const sct_d_real *S, const sct_d_real *ell, const sct_d_real *param, sct_d_real *phidot, sct_d_real *w0, int *status, sct_d_real *work, long work_size);
+int sct_f_dls_batch(long n, const sct_f_real *quat, const sct_f_real *phi, const sct_f_real *S, const sct_f_real *ell, const sct_f_real *param, sct_f_real *phidot, sct_f_real *w0, int *status, sct_f_real *work, long work_size);
 
 /* Function table: names and sizes of inputs and outputs, in declared order. */
 typedef struct {
@@ -274,6 +354,18 @@ extern const sct_function_info sct_functions[SCT_N_FUNCTIONS];
 /* Generic call by table index: inputs and outputs concatenated in declared order. */
 int sct_d_call(int index, const sct_d_real *in, sct_d_real *out);
 int sct_f_call(int index, const sct_f_real *in, sct_f_real *out);
+
+/* Generic batch call by table index: in[k] is input k's array (n rows), out[k] output
+ * k's, in declared order, as the function's sct_<p>_<fn>_batch takes them. Returns
+ * SCT_E_INDEX for an unknown index, else what the function's batch entry returns.
+ * sct_<p>_batch_work(index): the elements of work it needs (SCT_<P>_<FN>_BATCH_WORK),
+ * -1 for an unknown index. */
+int sct_d_call_batch(int index, long n, const sct_d_real *const *in, sct_d_real *const *out, int *status,
+                     sct_d_real *work, long work_size);
+int sct_f_call_batch(int index, long n, const sct_f_real *const *in, sct_f_real *const *out, int *status,
+                     sct_f_real *work, long work_size);
+long sct_d_batch_work(int index);
+long sct_f_batch_work(int index);
 
 /* A short English description of a status code. */
 const char *sct_status_string(int status);

@@ -653,3 +653,69 @@ int sct_d_call(int index, const sct_d_real *in, sct_d_real *out)
         return SCT_E_INDEX;
     }
 }
+
+int sct_d_call_batch(int index, long n, const sct_d_real *const *in, sct_d_real *const *out, int *status,
+                     sct_d_real *work, long work_size)
+{
+    if (index < 0 || index >= SCT_N_FUNCTIONS) {
+        return SCT_E_INDEX;
+    }
+    if (n == 0) {
+        return SCT_OK;
+    }
+    if (in == 0 || out == 0) {
+        return SCT_E_BATCH;
+    }
+    switch (index) {
+    case 0:
+        return sct_d_kinematics_batch(n, in[0], in[1], out[0], out[1], out[2], status, work, work_size);
+    case 1:
+        return sct_d_joint_positions_batch(n, in[0], in[1], out[0], status, work, work_size);
+    case 2:
+        return sct_d_momentum_batch(n, in[0], in[1], out[0], out[1], out[2], out[3], status, work, work_size);
+    case 3:
+        return sct_d_gjacobian_batch(n, in[0], in[1], out[0], status, work, work_size);
+    case 4:
+        return sct_d_closed_forms_batch(n, in[0], in[1], out[0], out[1], out[2], out[3], out[4], status, work, work_size);
+    case 5:
+        return sct_d_pinv_batch(n, in[0], in[1], in[2], in[3], in[4], out[0], out[1], status, work, work_size);
+    case 6:
+        return sct_d_nullspace_batch(n, in[0], in[1], in[2], in[3], in[4], out[0], out[1], status, work, work_size);
+    case 7:
+        return sct_d_sc_pinv_batch(n, in[0], in[1], in[2], in[3], in[4], out[0], out[1], status, work, work_size);
+    case 8:
+        return sct_d_sc_nullspace_batch(n, in[0], in[1], in[2], in[3], in[4], out[0], out[1], status, work, work_size);
+    case 9:
+        return sct_d_dls_batch(n, in[0], in[1], in[2], in[3], in[4], out[0], out[1], status, work, work_size);
+    default:
+        return SCT_E_INDEX;
+    }
+}
+
+long sct_d_batch_work(int index)
+{
+    switch (index) {
+    case 0:
+        return SCT_D_KINEMATICS_BATCH_WORK;
+    case 1:
+        return SCT_D_JOINT_POSITIONS_BATCH_WORK;
+    case 2:
+        return SCT_D_MOMENTUM_BATCH_WORK;
+    case 3:
+        return SCT_D_GJACOBIAN_BATCH_WORK;
+    case 4:
+        return SCT_D_CLOSED_FORMS_BATCH_WORK;
+    case 5:
+        return SCT_D_PINV_BATCH_WORK;
+    case 6:
+        return SCT_D_NULLSPACE_BATCH_WORK;
+    case 7:
+        return SCT_D_SC_PINV_BATCH_WORK;
+    case 8:
+        return SCT_D_SC_NULLSPACE_BATCH_WORK;
+    case 9:
+        return SCT_D_DLS_BATCH_WORK;
+    default:
+        return -1;
+    }
+}

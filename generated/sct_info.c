@@ -94,6 +94,8 @@ const char *sct_status_string(int status)
         return "the result is not finite (a non-SC law at a singularity)";
     case SCT_E_INDEX:
         return "no function with that index (generic call)";
+    case SCT_E_BATCH:
+        return "batch call: n < 0, a NULL array, or a work buffer smaller than the function's BATCH_WORK";
     default:
         return "unknown status";
     }
