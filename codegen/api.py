@@ -14,7 +14,7 @@ from sc_teleop.symbolic.laws import LAW_PARAM
 from sc_teleop.symbolic.model import Model
 
 from . import VERSION, casadi_version
-from .batch import BATCH_LANES, batch_args, lanes_macro, work_macro
+from .batch import BATCH_CFLAGS, BATCH_LANES, SIMD_CFLAGS, batch_args, lanes_macro, work_macro
 from .spec import FUNCTION_DOC, INPUT_DOC, OUTPUT_DOC, PARAM_REJECT, QUAT_TOL_C, STATUS, FunctionSpec
 
 #: lanes of one block of the trig loops (sct_d_trig, sct_f_trig)
@@ -234,6 +234,9 @@ def render_header(model: Model, specs: list[FunctionSpec], flat: dict[str, ca.Fu
         "                     sct_f_real *work, long work_size);",
         "long sct_d_batch_work(int index);",
         "long sct_f_batch_work(int index);",
+        "/* the largest SCT_<P>_<FN>_BATCH_WORK: a work buffer for every function */",
+        *(f"#define SCT_{p.upper()}_BATCH_WORK_MAX ({max(v for (q, _), v in work.items() if q == p)}L * {lanes_macro(p)})"
+          for p in ("d", "f")),
         "",
         "/* A short English description of a status code. */",
         "const char *sct_status_string(int status);",
@@ -620,15 +623,15 @@ include(CheckCCompilerFlag)
 set(SCT_BATCH_IN_BUILD ${{SCT_SOURCES}})
 list(FILTER SCT_BATCH_IN_BUILD INCLUDE REGEX "_batch\\.c$")
 set(SCT_BATCH_OPTIONS "")
-foreach(flag -fno-math-errno -fno-trapping-math -fopenmp-simd)
+foreach(flag {" ".join(BATCH_CFLAGS)} {SIMD_CFLAGS[0]})
   string(MAKE_C_IDENTIFIER "SCT_HAS${{flag}}" has_flag)
   check_c_compiler_flag(${{flag}} ${{has_flag}})
   if(${{has_flag}})
     list(APPEND SCT_BATCH_OPTIONS ${{flag}})
   endif()
 endforeach()
-if("-fopenmp-simd" IN_LIST SCT_BATCH_OPTIONS)
-  list(APPEND SCT_BATCH_OPTIONS -DSCT_OPENMP_SIMD)
+if("{SIMD_CFLAGS[0]}" IN_LIST SCT_BATCH_OPTIONS)
+  list(APPEND SCT_BATCH_OPTIONS {" ".join(SIMD_CFLAGS[1:])})
 endif()
 if(SCT_BATCH_NATIVE)
   check_c_compiler_flag(-march=native SCT_HAS_MARCH_NATIVE)
@@ -674,8 +677,8 @@ $(OBJDIR)/%.o: %.c sc_teleop.h
 
 # The batch entries vectorize where the compiler may drop errno and trap semantics (the
 # values are the same; codegen/batch.py), with -fopenmp-simd where the compiler takes it.
-BATCH_CFLAGS ?= -fno-math-errno -fno-trapping-math $(shell $(CC) -fopenmp-simd -E -x c /dev/null \
-    >/dev/null 2>&1 && echo -fopenmp-simd -DSCT_OPENMP_SIMD)
+SIMD_CFLAGS := $(shell $(CC) {SIMD_CFLAGS[0]} -E -x c /dev/null >/dev/null 2>&1 && echo {" ".join(SIMD_CFLAGS)})
+BATCH_CFLAGS ?= {" ".join(BATCH_CFLAGS)} $(SIMD_CFLAGS)
 
 $(OBJDIR)/%_batch.o: %_batch.c sc_teleop.h
 \t@mkdir -p $(OBJDIR)

@@ -73,6 +73,12 @@ BATCH_LANES = {"double": 32, "float": 32}
 #: (2069 statements), 1000 was the fastest sc_nullspace on an AMD EPYC (Zen 3, AVX2)
 PHASE_STATEMENTS = 1000
 
+#: the batch files' own compiler flags (values unchanged: module docstring), and those of their
+#: SCT_SIMD loops where the compiler takes them: the generated Makefile and CMakeLists.txt,
+#: and the harness's cross builds
+BATCH_CFLAGS = ("-fno-math-errno", "-fno-trapping-math")
+SIMD_CFLAGS = ("-fopenmp-simd", "-DSCT_OPENMP_SIMD")
+
 _VAR = re.compile(r"\bt\d+\b")
 _ASSIGN = re.compile(r"^(t\d+)=(.*);$")
 _LOAD = re.compile(r"^arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0$")
@@ -418,6 +424,12 @@ def _entry(spec: FunctionSpec, lay: Layout, pr: Precision) -> list[str]:
     ]
     for name, size in spec.inputs:
         out.append(f"        rows_in(work + {lay.inputs[name]}*B, {name} + i0*{size}, {size}, m);")
+    out.append("        if (i0 + B < n) {      /* the next block's rows, while this one computes */")
+    for name, size in spec.inputs:
+        out.append(f"            prefetch({name} + (i0 + B)*{size}, (n - i0 - B < B ? n - i0 - B : B)*{size}, 0);")
+    for name, rows, cols in spec.outputs:
+        out.append(f"            prefetch({name} + (i0 + B)*{rows * cols}, (n - i0 - B < B ? n - i0 - B : B)*{rows * cols}, 1);")
+    out.append("        }")
     out.append("        lanes(work);")
     for name, rows, cols in spec.outputs:
         out.append(f"        rows_out({name} + i0*{rows * cols}, work + {lay.outputs[name]}*B, {rows * cols}, m);")
@@ -428,9 +440,30 @@ def _entry(spec: FunctionSpec, lay: Layout, pr: Precision) -> list[str]:
 
 def _transposes(pr: Precision) -> list[str]:
     """rows_in, rows_out: a block's rows of one input (output) to (from) its blocks of the
-    work buffer; the padding of a last partial block is zero."""
+    work buffer; the padding of a last partial block is zero. prefetch: a block's rows asked
+    for ahead of their use (a hint, GCC and clang; nothing elsewhere), so that a batch larger
+    than the caches does not wait for memory at each block."""
     R, lit = pr.real, pr.lit
     return [
+        "#if defined(__GNUC__)",
+        "#define SCT_PREFETCH(p, write) __builtin_prefetch((p), (write))",
+        "#else",
+        "#define SCT_PREFETCH(p, write) ((void)(p), (void)(write))",
+        "#endif",
+        "",
+        "/* a hint: the k values at p (their cache lines) will be read (write 0) or written (1) */",
+        f"static void prefetch(const {R} *p, long k, int write)",
+        "{",
+        "    long i;",
+        f"    for (i = 0; i < k; i += 64 / (long)sizeof({R})) {{",
+        "        if (write) {",
+        "            SCT_PREFETCH(p + i, 1);",
+        "        } else {",
+        "            SCT_PREFETCH(p + i, 0);",
+        "        }",
+        "    }",
+        "}",
+        "",
         "/* rows 0..m-1 of a (k values each) into the k blocks of d: value j of row l at d[j*B + l];",
         " * lanes m..B-1 zero */",
         f"static void rows_in({R} *restrict d, const {R} *restrict a, int k, int m)",

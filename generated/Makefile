@@ -71,7 +71,8 @@ $(OBJDIR)/%.o: %.c sc_teleop.h
 
 # The batch entries vectorize where the compiler may drop errno and trap semantics (the
 # values are the same; codegen/batch.py), with -fopenmp-simd where the compiler takes it.
-BATCH_CFLAGS ?= -fno-math-errno -fno-trapping-math $(shell $(CC) -fopenmp-simd -E -x c /dev/null     >/dev/null 2>&1 && echo -fopenmp-simd -DSCT_OPENMP_SIMD)
+SIMD_CFLAGS := $(shell $(CC) -fopenmp-simd -E -x c /dev/null >/dev/null 2>&1 && echo -fopenmp-simd -DSCT_OPENMP_SIMD)
+BATCH_CFLAGS ?= -fno-math-errno -fno-trapping-math $(SIMD_CFLAGS)
 
 $(OBJDIR)/%_batch.o: %_batch.c sc_teleop.h
 	@mkdir -p $(OBJDIR)

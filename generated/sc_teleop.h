@@ -366,6 +366,9 @@ int sct_f_call_batch(int index, long n, const sct_f_real *const *in, sct_f_real 
                      sct_f_real *work, long work_size);
 long sct_d_batch_work(int index);
 long sct_f_batch_work(int index);
+/* the largest SCT_<P>_<FN>_BATCH_WORK: a work buffer for every function */
+#define SCT_D_BATCH_WORK_MAX (481L * SCT_D_BATCH_LANES)
+#define SCT_F_BATCH_WORK_MAX (481L * SCT_F_BATCH_LANES)
 
 /* A short English description of a status code. */
 const char *sct_status_string(int status);

@@ -2152,6 +2152,25 @@ static void lanes(sct_f_real *restrict w)
     step_4(w);
 }
 
+#if defined(__GNUC__)
+#define SCT_PREFETCH(p, write) __builtin_prefetch((p), (write))
+#else
+#define SCT_PREFETCH(p, write) ((void)(p), (void)(write))
+#endif
+
+/* a hint: the k values at p (their cache lines) will be read (write 0) or written (1) */
+static void prefetch(const sct_f_real *p, long k, int write)
+{
+    long i;
+    for (i = 0; i < k; i += 64 / (long)sizeof(sct_f_real)) {
+        if (write) {
+            SCT_PREFETCH(p + i, 1);
+        } else {
+            SCT_PREFETCH(p + i, 0);
+        }
+    }
+}
+
 /* rows 0..m-1 of a (k values each) into the k blocks of d: value j of row l at d[j*B + l];
  * lanes m..B-1 zero */
 static void rows_in(sct_f_real *restrict d, const sct_f_real *restrict a, int k, int m)
@@ -2207,6 +2226,15 @@ int sct_f_dls_batch(long n, const sct_f_real *quat, const sct_f_real *phi, const
         rows_in(work + 11*B, S + i0*6, 6, m);
         rows_in(work + 17*B, ell + i0*1, 1, m);
         rows_in(work + 18*B, param + i0*1, 1, m);
+        if (i0 + B < n) {      /* the next block's rows, while this one computes */
+            prefetch(quat + (i0 + B)*4, (n - i0 - B < B ? n - i0 - B : B)*4, 0);
+            prefetch(phi + (i0 + B)*7, (n - i0 - B < B ? n - i0 - B : B)*7, 0);
+            prefetch(S + (i0 + B)*6, (n - i0 - B < B ? n - i0 - B : B)*6, 0);
+            prefetch(ell + (i0 + B)*1, (n - i0 - B < B ? n - i0 - B : B)*1, 0);
+            prefetch(param + (i0 + B)*1, (n - i0 - B < B ? n - i0 - B : B)*1, 0);
+            prefetch(phidot + (i0 + B)*7, (n - i0 - B < B ? n - i0 - B : B)*7, 1);
+            prefetch(w0 + (i0 + B)*3, (n - i0 - B < B ? n - i0 - B : B)*3, 1);
+        }
         lanes(work);
         rows_out(phidot + i0*7, work + 37*B, 7, m);
         rows_out(w0 + i0*3, work + 44*B, 3, m);

@@ -486,6 +486,25 @@ static void lanes(sct_f_real *restrict w)
     step_3(w);
 }
 
+#if defined(__GNUC__)
+#define SCT_PREFETCH(p, write) __builtin_prefetch((p), (write))
+#else
+#define SCT_PREFETCH(p, write) ((void)(p), (void)(write))
+#endif
+
+/* a hint: the k values at p (their cache lines) will be read (write 0) or written (1) */
+static void prefetch(const sct_f_real *p, long k, int write)
+{
+    long i;
+    for (i = 0; i < k; i += 64 / (long)sizeof(sct_f_real)) {
+        if (write) {
+            SCT_PREFETCH(p + i, 1);
+        } else {
+            SCT_PREFETCH(p + i, 0);
+        }
+    }
+}
+
 /* rows 0..m-1 of a (k values each) into the k blocks of d: value j of row l at d[j*B + l];
  * lanes m..B-1 zero */
 static void rows_in(sct_f_real *restrict d, const sct_f_real *restrict a, int k, int m)
@@ -538,6 +557,11 @@ int sct_f_joint_positions_batch(long n, const sct_f_real *quat, const sct_f_real
         const int m = n - i0 < B ? (int)(n - i0) : B;
         rows_in(work + 0*B, quat + i0*4, 4, m);
         rows_in(work + 4*B, phi + i0*7, 7, m);
+        if (i0 + B < n) {      /* the next block's rows, while this one computes */
+            prefetch(quat + (i0 + B)*4, (n - i0 - B < B ? n - i0 - B : B)*4, 0);
+            prefetch(phi + (i0 + B)*7, (n - i0 - B < B ? n - i0 - B : B)*7, 0);
+            prefetch(p_j + (i0 + B)*21, (n - i0 - B < B ? n - i0 - B : B)*21, 1);
+        }
         lanes(work);
         rows_out(p_j + i0*21, work + 29*B, 21, m);
         for (l = 0; l < m; ++l) {

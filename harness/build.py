@@ -5,6 +5,7 @@ however many processes ask for it at the same time (harness.paths.cached_build).
 from __future__ import annotations
 
 import os
+import platform
 import shutil
 import subprocess
 import sys
@@ -38,8 +39,22 @@ def build_dir(sanitize: bool = False, generated: str | Path | None = None) -> Pa
     gen = generated_dir(generated)
     if not gen.is_dir():
         raise BuildError(f"{gen}: no such folder (run `sc-teleop generate --out {gen}` first)")
-    # the folders themselves too: CMake binds a build folder to its source paths
-    return cache_dir(kind, tree_hash(gen, C_SOURCES, f"sanitize={sanitize}", str(gen), str(C_SOURCES)))
+    # the folders themselves too: CMake binds a build folder to its source paths; and the
+    # CPU: the batch entries are compiled for this machine (-march=native, harness/c)
+    return cache_dir(kind, tree_hash(gen, C_SOURCES, f"sanitize={sanitize}", str(gen), str(C_SOURCES),
+                                     machine_id()))
+
+
+def machine_id() -> str:
+    """What -march=native means here: the ISA and the CPU's model and feature flags."""
+    text = ""
+    try:
+        with open("/proc/cpuinfo") as f:
+            text = f.read()
+    except OSError:
+        pass
+    lines = [ln for ln in text.splitlines() if ln.split(":")[0].strip() in ("model name", "flags", "Features", "CPU part")]
+    return platform.machine() + "\n" + "\n".join(sorted(set(lines)))
 
 
 def harness_path(sanitize: bool = False, generated: str | Path | None = None) -> Path:

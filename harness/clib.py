@@ -26,7 +26,13 @@ Inputs, for an input of size s (``lib.functions`` gives s):
 * one evaluation: shape (s,) (lists are fine); a scalar input (s = 1) also as a number;
 * a batch of N: shape (N, s); a scalar input as (N,) or (N, 1). Inputs of one call may mix
   batched and single ones: a single input is used for every row (broadcast); all batched
-  inputs must have the same N. The N evaluations are looped in C (one foreign call).
+  inputs must have the same N. The N evaluations are one call of the batch entry
+  ``sct_<p>_call_batch`` (codegen/batch.py: the configurations in SIMD lanes, bit for bit the
+  per-call function's results); ``threads=k`` splits a batch into k chunks of whole blocks
+  (multiples of ``Library.lanes`` rows), each evaluated in its own Python thread with its
+  own work buffer (ctypes releases the GIL during the foreign call, so the chunks run on k
+  cores); every row is evaluated alone, so the results do not depend on k. One evaluation
+  calls the per-call function ``sct_<p>_call``.
 
 Outputs: a dict of output name -> numpy array, shape (rows,) for a vector, (rows, cols) for
 a matrix (row-major, as the C), () for a 1x1, each with a leading N for a batch, plus
@@ -41,7 +47,8 @@ rounded to float32 and returns float32 arrays.
 
 For loops that call one function many times with one row at a time (the simulator's RK4),
 ``Library.evaluator(name)`` gives preallocated input and output buffers and a call with
-no conversion (``Evaluator``). ``Library.loop_step(law, ...)`` binds the operator loop's
+no conversion (``Evaluator``); ``Library.evaluator(name, n=N, threads=k)`` the same for a
+batch of N rows through the batch entry. ``Library.loop_step(law, ...)`` binds the operator loop's
 step ``sct_loop_step`` (harness/c/sct_loop.h: law, rate scaling, joint-limit safe stop, RK4
 over one control period), the same C that teleop_loop and the console run (``LoopStep``).
 """
@@ -50,6 +57,8 @@ from __future__ import annotations
 
 import ctypes
 import inspect
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -132,17 +141,34 @@ def _expected(size: int) -> str:
 class Evaluator:
     """One function of the library with preallocated buffers, for hot loops.
 
-    ``inp`` holds the inputs concatenated in declared order (``inputs[name]`` are views into
-    it), ``out`` the outputs (``outputs[name]``: views shaped as ``FunctionInfo.output_shape``).
-    ``ev()`` evaluates ``out`` from ``inp`` through ``sct_<p>_call`` and returns the status."""
+    One row (``n`` None): ``inp`` holds the inputs concatenated in declared order
+    (``inputs[name]`` are views into it), ``out`` the outputs (``outputs[name]``: views shaped
+    as ``FunctionInfo.output_shape``); ``ev()`` evaluates ``out`` from ``inp`` through
+    ``sct_<p>_call`` and returns the status.
 
-    def __init__(self, lib: Library, info: FunctionInfo):
+    A batch of ``n`` rows: ``inputs[name]`` is an (n, size) array, ``outputs[name]`` (n,) +
+    the output's shape, ``status`` (n,); ``ev()`` evaluates them through the batch entry
+    (``threads``: as ``Library.call``) and returns ``status``."""
+
+    def __init__(self, lib: Library, info: FunctionInfo, n: int | None = None, threads: int = 1):
         dt = PRECISIONS[lib.precision]
         self.info = info
-        self.inp = np.zeros(info.in_total, dt)
-        self.out = np.zeros(info.out_total, dt)
         self.inputs: dict[str, np.ndarray] = {}
         self.outputs: dict[str, np.ndarray] = {}
+        if n is not None:
+            if n < 0:
+                raise ValueError(f"{info.name}: a batch of n = {n} rows")
+            self.inputs = {name: np.zeros((n, s), dt) for name, s in info.inputs}
+            flat = [np.zeros((n, r * c), dt) for _, r, c in info.outputs]
+            self.outputs = {name: a.reshape((n,) + _shape(r, c)) for a, (name, r, c) in zip(flat, info.outputs,
+                                                                                          strict=True)}
+            self.status = np.zeros(n, np.intc)
+            plan = lib._batch_plan(info, list(self.inputs.values()), flat, self.status, threads)
+            self._batch: tuple[Library, list[_Chunk]] | None = (lib, plan)
+            return
+        self._batch = None
+        self.inp = np.zeros(info.in_total, dt)
+        self.out = np.zeros(info.out_total, dt)
         off = 0
         for name, s in info.inputs:
             self.inputs[name] = self.inp[off:off + s]
@@ -154,9 +180,26 @@ class Evaluator:
         self._call = lib._call
         self._args = (info.index, self.inp.ctypes.data, self.out.ctypes.data)
 
-    def __call__(self) -> int:
+    def __call__(self) -> Any:
+        if self._batch is not None:
+            lib, plan = self._batch
+            lib._run_plan(self.info, plan)
+            return self.status
         status: int = self._call(*self._args)
         return status
+
+
+@dataclass
+class _Chunk:
+    """One foreign call of the batch entry: rows ``start`` .. ``start + n`` of the arrays
+    (pointer arrays into them), with its own work buffer."""
+
+    start: int
+    n: int
+    ins: Any
+    outs: Any
+    status: int
+    work: np.ndarray
 
 
 #: sct_loop_step's states (harness/c/sct_loop.h SCT_LOOP_*), by value
@@ -263,8 +306,8 @@ class Function:
         self.__doc__ = (f"sct_{_PREFIX[lib.precision]}_{info.name}({ins}) -> {outs}, status "
                         "(see sc_teleop.h for the meaning of each).")
 
-    def __call__(self, *args: ArrayLike, **kwargs: ArrayLike) -> Result:
-        return self._lib.call(self.info.name, *args, **kwargs)
+    def __call__(self, *args: ArrayLike, threads: int = 1, **kwargs: ArrayLike) -> Result:
+        return self._lib.call(self.info.name, *args, threads=threads, **kwargs)
 
     def __repr__(self) -> str:
         return f"<sc_teleop function {self.info.name}{self.__signature__}>"
@@ -300,10 +343,17 @@ class Library:
         call.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p]
         call.restype = ctypes.c_int
         self._call = call
-        batch = getattr(dll, f"sct_shared_batch_{p}")
-        batch.argtypes = [ctypes.c_int, ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+        batch = getattr(dll, f"sct_{p}_call_batch")
+        batch.argtypes = [ctypes.c_int, ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p,
+                          ctypes.c_void_p, ctypes.c_long]
         batch.restype = ctypes.c_int
         self._batch = batch
+        work = getattr(dll, f"sct_{p}_batch_work")
+        work.argtypes = [ctypes.c_int]
+        work.restype = ctypes.c_long
+        #: configurations per block of the batch entries (SCT_<P>_BATCH_LANES)
+        self.lanes: int = getattr(dll, f"sct_shared_batch_lanes_{p}")()
+        self._pools: dict[int, ThreadPoolExecutor] = {}
         table = (_CFunctionInfo * dll.sct_shared_n_functions()).in_dll(dll, "sct_functions")
         self.functions: list[FunctionInfo] = []
         for index, t in enumerate(table):
@@ -314,6 +364,7 @@ class Library:
             if (info.in_total, info.out_total) != (t.in_total, t.out_total):
                 raise BuildError(f"{self.path}: the table's totals of {info.name} do not match its sizes")
             self.functions.append(info)
+        self._work = [int(work(f.index)) for f in self.functions]
         self._info = {f.name: f for f in self.functions}
         reserved = set(dir(type(self))) | set(vars(self))
         for info in self.functions:
@@ -341,35 +392,79 @@ class Library:
         answer: bytes = self._dll.sct_status_string(code)
         return answer.decode()
 
-    def evaluator(self, name: str) -> Evaluator:
-        """Preallocated buffers and a conversion-free call of ``name`` (see Evaluator)."""
-        return Evaluator(self, self.info(name))
+    def evaluator(self, name: str, n: int | None = None, threads: int = 1) -> Evaluator:
+        """Preallocated buffers and a conversion-free call of ``name``, one row or (``n``) a
+        batch of n rows (see Evaluator)."""
+        return Evaluator(self, self.info(name), n, threads)
 
     def loop_step(self, law: str, dt: float, S: ArrayLike, ell: float, param: float = 0.0, **limits: Any) -> LoopStep:
         """The operator loop's step over ``law`` (see LoopStep; ``limits``: phidot_max,
         phi_min, phi_max, rk4)."""
         return LoopStep(self, law, dt, S, ell, param, **limits)
 
-    def call_rows(self, name: str, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def call_rows(self, name: str, rows: np.ndarray, threads: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """N evaluations of ``name`` from ``rows`` (N, in_total), the inputs concatenated in
-        declared order: (outputs concatenated (N, out_total), status (N,))."""
+        declared order, through the batch entry (``threads``: as ``call``): (outputs
+        concatenated (N, out_total), status (N,))."""
         info = self.info(name)
         with np.errstate(over="ignore", invalid="ignore"):
             rows = np.ascontiguousarray(rows, dtype=self._dtype)
         if rows.ndim != 2 or rows.shape[1] != info.in_total:
             raise ValueError(f"{name}: rows have shape {rows.shape}, expected (N, {info.in_total})")
-        return self._run(info, rows)
+        ins, off = [], 0
+        for _, size in info.inputs:
+            ins.append(np.ascontiguousarray(rows[:, off:off + size]))
+            off += size
+        outs, status = self._run(info, ins, rows.shape[0], threads)
+        return (np.hstack(outs) if outs else np.empty((rows.shape[0], 0), self._dtype)), status
 
-    def _run(self, info: FunctionInfo, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n = rows.shape[0]
-        out = np.empty((n, info.out_total), self._dtype)
+    def _run(self, info: FunctionInfo, ins: list[np.ndarray], n: int,
+             threads: int) -> tuple[list[np.ndarray], np.ndarray]:
+        """The batch entry on ``ins`` (contiguous (n, size) arrays, declared order): (each
+        output as (n, rows * cols), status (n,))."""
+        outs = [np.empty((n, r * c), self._dtype) for _, r, c in info.outputs]
         status = np.empty(n, np.intc)
-        if n:
-            self._batch(info.index, n, rows.ctypes.data, out.ctypes.data, status.ctypes.data)
-        return out, status
+        self._run_plan(info, self._batch_plan(info, ins, outs, status, threads))
+        return outs, status
 
-    def call(self, name: str, *args: ArrayLike, **kwargs: ArrayLike) -> Result:
-        """Evaluate ``name`` on its inputs (by position or by name); see the module docstring."""
+    def _batch_plan(self, info: FunctionInfo, ins: Sequence[np.ndarray], outs: Sequence[np.ndarray],
+                    status: np.ndarray, threads: int) -> list[_Chunk]:
+        """The foreign calls of one batch: ``threads`` chunks of whole blocks (fewer for a
+        small batch), each with pointers into the arrays and a work buffer of its own."""
+        if not isinstance(threads, int) or threads < 1:
+            raise ValueError(f"threads must be a positive integer, got {threads!r}")
+        n = len(status)
+        blocks = -(-n // self.lanes)
+        per = -(-blocks // min(threads, max(blocks, 1))) * self.lanes if n else 0
+        plan = []
+        for start in range(0, n, per or 1):
+            m = min(per, n - start)
+            in_ptr = (ctypes.c_void_p * max(len(ins), 1))(*(a.ctypes.data + start * a.strides[0] for a in ins))
+            out_ptr = (ctypes.c_void_p * max(len(outs), 1))(*(a.ctypes.data + start * a.strides[0] for a in outs))
+            plan.append(_Chunk(start, m, in_ptr, out_ptr, status.ctypes.data + start * status.strides[0],
+                               np.empty(max(self._work[info.index], 1), self._dtype)))
+        return plan
+
+    def _run_plan(self, info: FunctionInfo, plan: list[_Chunk]) -> None:
+        def one(c: _Chunk) -> int:
+            st: int = self._batch(info.index, c.n, c.ins, c.outs, c.status, c.work.ctypes.data, len(c.work))
+            return st
+
+        if len(plan) > 1:
+            pool = self._pools.get(len(plan))
+            if pool is None:
+                pool = self._pools[len(plan)] = ThreadPoolExecutor(max_workers=len(plan),
+                                                                   thread_name_prefix="sc_teleop-batch")
+            answers = list(pool.map(one, plan))
+        else:
+            answers = [one(c) for c in plan]
+        bad = [a for a in answers if a != Status.SCT_OK]
+        if bad:
+            raise RuntimeError(f"{info.name}: the batch entry answered {Status(bad[0]).name} ({_MEANING[bad[0]]})")
+
+    def call(self, name: str, *args: ArrayLike, threads: int = 1, **kwargs: ArrayLike) -> Result:
+        """Evaluate ``name`` on its inputs (by position or by name); a batch through the batch
+        entry, split over ``threads`` threads; see the module docstring."""
         info = self.info(name)
         names = [n for n, _ in info.inputs]
         if len(args) > len(names):
@@ -392,20 +487,24 @@ class Library:
                                      f"(batched inputs need the same N)")
                 batch = batch or (rows, iname)
             arrays.append(a)
-        n = batch[0] if batch is not None else 1
-        buf = np.empty((n, info.in_total), self._dtype)
-        off = 0
-        for a, (_, size) in zip(arrays, info.inputs, strict=True):
-            buf[:, off:off + size] = a
-            off += size
-        out, status = self._run(info, buf)
         res: Result = {}
-        off = 0
-        for oname, r, c in info.outputs:
-            block = out[:, off:off + r * c]
-            off += r * c
-            res[oname] = block.reshape((n,) + _shape(r, c)) if batch is not None else block[0].reshape(_shape(r, c))
-        res["status"] = status.astype(int) if batch is not None else Status(int(status[0]))
+        if batch is None:           # one evaluation: the per-call function
+            buf = np.ascontiguousarray(np.concatenate([a.reshape(-1) for a in arrays]), self._dtype)
+            out = np.empty(info.out_total, self._dtype)
+            st = self._call(info.index, buf.ctypes.data, out.ctypes.data)
+            off = 0
+            for oname, r, c in info.outputs:
+                res[oname] = out[off:off + r * c].reshape(_shape(r, c))
+                off += r * c
+            res["status"] = Status(int(st))
+            return res
+        n = batch[0]
+        ins = [np.ascontiguousarray(np.broadcast_to(a, (n, size))) for a, (_, size) in zip(arrays, info.inputs,
+                                                                                          strict=True)]
+        outs, status = self._run(info, ins, n, threads)
+        for block, (oname, r, c) in zip(outs, info.outputs, strict=True):
+            res[oname] = block.reshape((n,) + _shape(r, c))
+        res["status"] = status.astype(int)
         return res
 
     def _convert(self, fn: str, name: str, size: int, value: ArrayLike) -> tuple[np.ndarray, int | None]:

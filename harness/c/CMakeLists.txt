@@ -12,6 +12,9 @@ if(SCT_SANITIZE)
 endif()
 
 set(SCT_STRICT_WARNINGS ON CACHE BOOL "" FORCE)
+# The batch entries for this machine's vector unit: the build is for the machine it is made
+# on (harness/build.py keys its folder by the CPU too).
+set(SCT_BATCH_NATIVE ON CACHE BOOL "" FORCE)
 add_subdirectory(${SCT_GENERATED_DIR} generated)
 
 # The one reader of lines and numbers, shared by sct_harness and teleop_loop.
@@ -20,7 +23,7 @@ set_target_properties(sct_parse PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON 
 target_compile_options(sct_parse PRIVATE -Wall -Wextra -Wpedantic -Werror)
 target_include_directories(sct_parse PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 
-add_executable(sct_harness sct_harness.c)
+add_executable(sct_harness sct_harness.c sct_batch_rows.c)
 set_target_properties(sct_harness PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 target_compile_options(sct_harness PRIVATE -Wall -Wextra -Wpedantic -Werror)
 target_link_libraries(sct_harness PRIVATE sc_teleop sct_parse)

@@ -2,11 +2,14 @@
  *
  *   sct_harness --list
  *       one line per function: name, inputs (name[size]) and outputs (name[rows x cols])
- *   sct_harness [--precision double|float] FUNCTION  < rows
+ *   sct_harness [--precision double|float] [--batch] FUNCTION  < rows
  *       one evaluation per input line: whitespace-separated numbers, the function's
  *       inputs concatenated in declared order (quat w x y z, phi 1..n, S 1..6, ell,
  *       param). One output line per input line: the outputs concatenated (matrices
  *       row-major) with round-trip precision (%.17g double, %.9g float), then the status.
+ *       --batch: all rows in one call of the batch entry (sct_<p>_call_batch), printed
+ *       the same way after the last line; the same text as without it (the batch entries
+ *       are bit for bit the per-call functions).
  *
  * A malformed line (too few or too many numbers, a token that is not a number, a line
  * longer than SCT_MAX_LINE) gives a message naming its line number on stderr and no
@@ -20,6 +23,7 @@
 
 #include "sc_teleop.h"
 #include "sct_parse.h"
+#include "sct_batch_rows.h"
 
 #define SCT_MAX_LINE 65536
 #define SCT_MAX_VALUES 1024
@@ -68,7 +72,8 @@ int main(int argc, char **argv)
     const char *precision = "double";
     const char *fname = NULL;
     const sct_function_info *fi;
-    int index, a, use_float, errors = 0;
+    int index, a, use_float, batch = 0, errors = 0;
+    sct_rows rows = {0, 0, 0, 0};
     long lineno = 0;
 
     for (a = 1; a < argc; ++a) {
@@ -78,6 +83,8 @@ int main(int argc, char **argv)
         } else if (strcmp(argv[a], "--help") == 0 || strcmp(argv[a], "-h") == 0) {
             usage(stdout);
             return 0;
+        } else if (strcmp(argv[a], "--batch") == 0) {
+            batch = 1;
         } else if (strcmp(argv[a], "--precision") == 0 && a + 1 < argc) {
             precision = argv[++a];
         } else if (argv[a][0] == '-') {
@@ -138,6 +145,13 @@ int main(int argc, char **argv)
             ++errors;
             continue;
         }
+        if (batch) {
+            if (sct_rows_add(&rows, values, count) != 0) {
+                fprintf(stderr, "sct_harness: out of memory at line %ld\n", lineno);
+                return 2;
+            }
+            continue;
+        }
         if (use_float) {
             for (k = 0; k < count; ++k) {
                 in_f[k] = (float)values[k];
@@ -157,6 +171,15 @@ int main(int argc, char **argv)
     if (ferror(stdin)) {
         fprintf(stderr, "sct_harness: read error after line %ld\n", lineno);
         return 2;
+    }
+    if (batch) {
+        int st = sct_rows_print_batch(&rows, index, use_float, stdout);
+        sct_rows_free(&rows);
+        if (st != SCT_OK) {
+            fprintf(stderr, "sct_harness: the batch entry of %s answered %d (%s)\n", fi->name, st,
+                    sct_status_string(st));
+            return 2;
+        }
     }
     return errors ? 2 : 0;
 }

@@ -53,7 +53,8 @@ WASM = "sct_console.wasm"
 #: what the module exports besides the generated API's sct_d_call and sct_status_string
 EXPORTS = ("sct_d_call", "sct_status_string", "sct_console_scratch", "sct_console_scratch_size", "sct_console_n",
            "sct_console_n_functions", "sct_console_function_name", "sct_console_out_total", "sct_console_n_states",
-           "sct_console_state_name", "sct_console_limits", "sct_console_step")
+           "sct_console_state_name", "sct_console_limits", "sct_console_step", "sct_console_batch_area",
+           "sct_console_batch_rows", "sct_console_batch")
 CLANG_FLAGS = ("--target=wasm32-wasi", "-O2", "-std=c99", "-ffp-contract=off", "-Wall", "-Wextra", "-Wpedantic",
                "-Werror", "-nostdlib", "-Wl,--no-entry", "-Wl,--strip-all")
 #: the Debian packages of the wasm toolchain

@@ -5,6 +5,9 @@
  *   node node_run.js DIR eval K N_IN N_OUT IN.bin OUT.bin
  *       rows of N_IN float64 (little-endian) -> per row N_OUT outputs and the status of
  *       function K (SCT.Sim.callIndex: sct_d_call through the page's scratch area), as float64
+ *   node node_run.js DIR batch K N_IN N_OUT IN.bin OUT.bin
+ *       the same through the batch entry (sct_console_batch: sct_d_call_batch on as many rows
+ *       at a time as the module's batch area holds)
  *   node node_run.js DIR replay RUN STEPS
  *       SCT.replay of SCT_MODEL.runs[RUN] (the page's replay), STEPS steps; prints JSON
  *       {t: [...], x: [[quat, phi], ...], states: [...]} (x[0] the start)
@@ -42,6 +45,24 @@ const wasm = vm.runInThisContext("SCT_WASM_BASE64");
       result[r * (nOut + 1) + nOut] = status;
     }
     fs.writeFileSync(rest[4], Buffer.from(result.buffer));
+  } else if (mode === "batch") {
+    const [k, nIn, nOut] = rest.slice(0, 3).map(Number);
+    const buf = fs.readFileSync(rest[3]);
+    const rows = new Float64Array(buf.buffer, buf.byteOffset, buf.byteLength / 8);
+    const count = rows.length / nIn;
+    const result = new Float64Array(count * (nOut + 1));
+    const per = mod.sct_console_batch_rows(k);
+    for (let r0 = 0; r0 < count; r0 += per) {
+      const m = Math.min(per, count - r0);
+      const area = new Float64Array(mod.memory.buffer, mod.sct_console_batch_area(), m * Math.max(nIn, nOut + 1));
+      area.set(rows.subarray(r0 * nIn, (r0 + m) * nIn));
+      const st = mod.sct_console_batch(k, m);
+      if (st !== 0) {
+        throw new Error(`function ${k}: sct_console_batch answered ${st}`);
+      }
+      result.set(new Float64Array(mod.memory.buffer, mod.sct_console_batch_area(), m * (nOut + 1)), r0 * (nOut + 1));
+    }
+    fs.writeFileSync(rest[4], Buffer.from(result.buffer));
   } else if (mode === "replay") {
     const run = model.runs.find((r) => r.name === rest[0]);
     if (run === undefined) {
@@ -75,7 +96,7 @@ const wasm = vm.runInThisContext("SCT_WASM_BASE64");
     }
     process.stdout.write(JSON.stringify({ x, phidot, states }));
   } else {
-    throw new Error(`unknown mode ${mode} (eval, replay or drive)`);
+    throw new Error(`unknown mode ${mode} (eval, batch, replay or drive)`);
   }
 })().catch((e) => {
   process.stderr.write(`node_run: ${e.message}\n`);

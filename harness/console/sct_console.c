@@ -115,3 +115,75 @@ int sct_console_step(int law, int limits, const double *cmd, double *state, doub
     out[SCT_N + 5] = (double)r.joint;
     return st;
 }
+
+/* The batch entries (sct_d_call_batch) for the target matrix's wasm32 row
+ * (harness/targets/wasm.py): rows of concatenated inputs in the batch area, at most
+ * sct_console_batch_rows(k) at a time, evaluated in one call; the area then holds per row
+ * the outputs concatenated and the status. */
+#define SCT_CONSOLE_BATCH 32768
+
+static double batch_area[SCT_CONSOLE_BATCH];
+static double batch_arrays[SCT_CONSOLE_BATCH];
+static double batch_work[SCT_D_BATCH_WORK_MAX];
+static int batch_status[SCT_CONSOLE_BATCH];
+
+double *sct_console_batch_area(void)
+{
+    return batch_area;
+}
+
+/* The rows of function k one batch call takes, or -1 for a k out of range. */
+int sct_console_batch_rows(int k)
+{
+    int in, out;
+    if (k < 0 || k >= SCT_N_FUNCTIONS) {
+        return -1;
+    }
+    in = sct_functions[k].in_total;
+    out = sct_functions[k].out_total;
+    return SCT_CONSOLE_BATCH / (in > out + 1 ? in : out + 1);
+}
+
+/* Rows 0..n-1 of the area (in_total each) through sct_d_call_batch; returns its status. */
+int sct_console_batch(int k, int n)
+{
+    const sct_function_info *fi;
+    const double *ins[64];
+    double *outs[64];
+    int j, r, c, off, st;
+    if (n < 0 || n > sct_console_batch_rows(k)) {
+        return SCT_E_BATCH;
+    }
+    fi = &sct_functions[k];
+    for (j = 0, off = 0; j < fi->n_in; off += fi->in_sizes[j], ++j) {
+        ins[j] = batch_arrays + n * off;
+        for (r = 0; r < n; ++r) {
+            for (c = 0; c < fi->in_sizes[j]; ++c) {
+                batch_arrays[n * off + r * fi->in_sizes[j] + c] = batch_area[r * fi->in_total + off + c];
+            }
+        }
+    }
+    for (j = 0, off = 0; j < fi->n_out; off += fi->out_rows[j] * fi->out_cols[j], ++j) {
+        outs[j] = batch_area + n * off;    /* the inputs are copied out: the area holds the outputs */
+    }
+    st = sct_d_call_batch(k, n, ins, outs, batch_status, batch_work, SCT_D_BATCH_WORK_MAX);
+    if (st != SCT_OK) {
+        return st;
+    }
+    /* outputs k as n rows each -> rows of out_total + status: through the arrays area */
+    for (j = 0, off = 0; j < fi->n_out; off += fi->out_rows[j] * fi->out_cols[j], ++j) {
+        int size = fi->out_rows[j] * fi->out_cols[j];
+        for (r = 0; r < n; ++r) {
+            for (c = 0; c < size; ++c) {
+                batch_arrays[r * (fi->out_total + 1) + off + c] = outs[j][r * size + c];
+            }
+        }
+    }
+    for (r = 0; r < n; ++r) {
+        batch_arrays[r * (fi->out_total + 1) + fi->out_total] = (double)batch_status[r];
+    }
+    for (r = 0; r < n * (fi->out_total + 1); ++r) {
+        batch_area[r] = batch_arrays[r];
+    }
+    return SCT_OK;
+}

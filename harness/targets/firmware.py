@@ -257,6 +257,7 @@ class Output:
     rows: dict[int, np.ndarray]        # table index -> (N, out_total) bits
     status: dict[int, np.ndarray]      # table index -> (N,)
     stack: dict[int, int]              # table index -> deepest stack of its calls, bytes
+    batch_differ: dict[int, int]       # table index -> values of the batch entry that differ from per-call
 
 
 def parse_output(text: str, precision: str, out_total: dict[int, int], n_rows: int) -> Output:
@@ -267,6 +268,7 @@ def parse_output(text: str, precision: str, out_total: dict[int, int], n_rows: i
         raise FirmwareError(f"the firmware stopped before its end marker; last output:\n{tail}")
     rows: dict[int, list] = {}
     stack: dict[int, int] = {}
+    batch: dict[int, int] = {}
     cur = None
     for line in lines:
         if line.startswith("F "):
@@ -275,6 +277,9 @@ def parse_output(text: str, precision: str, out_total: dict[int, int], n_rows: i
         elif line.startswith("S "):
             idx, nbytes = line[2:].split()
             stack[int(idx, 16)] = int(nbytes, 16)
+        elif line.startswith("B "):
+            idx, count = line[2:].split()
+            batch[int(idx, 16)] = int(count, 16)
         elif line == "E":
             break
         elif line.startswith(("ERROR", "FAULT")):
@@ -289,7 +294,9 @@ def parse_output(text: str, precision: str, out_total: dict[int, int], n_rows: i
             raise FirmwareError(f"function {i}: the firmware printed {a.shape} values, expected ({n_rows}, {k + 1})")
         status[i] = a[:, 0].astype(int)
         out[i] = a[:, 1:].astype(_BITS[precision])
-    return Output(out, status, stack)
+        if i not in batch:
+            raise FirmwareError(f"function {i}: the firmware printed no batch line")
+    return Output(out, status, stack, batch)
 
 
 def symbol_ranges(elf: Path) -> dict[str, tuple[int, int]]:
@@ -438,7 +445,7 @@ def run_image(gen: Path, model: Model, board: Board, precision: str, smp: hc.Sam
         extra["dispatch_insns"] = counts[-1]
     return TargetResult(target=board.target, isa=board.isa, endianness="little", precision=precision,
                         functions=tuple(names), identical=identical, total=total, max_rel_err=max_rel,
-                        insns_per_call=insns, stack=stack["call"], flash=image_flash,
+                        batch_identical=total - sum(fw.batch_differ.values()), insns_per_call=insns, stack=stack["call"], flash=image_flash,
                         note=f"qemu-system-arm -M {board.name}, {objs.gcc}, newlib-nano", extra=extra)
 
 

@@ -8,6 +8,10 @@ compare's input sets (``harness.compare.make_samples``: random and near-singular
 configurations, S, ell and the law parameter), and its output compared with the x86-64
 build of the same generated/ on the same input text.
 
+The batch entries: the same rows through ``sct_harness --batch`` (``sct_<p>_call_batch``, all
+rows of a function in one call; the batch files with the generated Makefile's own flags),
+compared with the same target's per-call output.
+
 Bit comparison: sct_harness prints round-trip decimals (%.17g double, %.9g float), so two
 outputs are the same bits exactly when they are the same text. An output value counts as
 identical when its text and the status of its row are equal to x86-64's. ``max_rel_err``
@@ -56,8 +60,10 @@ def input_text(rows: np.ndarray) -> str:
     return "\n".join(" ".join(repr(float(x)) for x in r) for r in rows) + "\n"
 
 
-def run_harness(cmd: list[str], name: str, precision: str, text: str, n: int) -> Output:
-    r = subprocess.run([*cmd, "--precision", precision, name], input=text, capture_output=True, text=True)
+def run_harness(cmd: list[str], name: str, precision: str, text: str, n: int, batch: bool = False) -> Output:
+    """sct_harness on the rows ``text`` (``batch``: through the batch entry, --batch)."""
+    r = subprocess.run([*cmd, "--precision", precision, *(["--batch"] if batch else []), name], input=text,
+                       capture_output=True, text=True)
     if r.returncode != 0:
         raise tools.CrossError(f"{Path(cmd[0]).name} sct_harness {name} --precision {precision} failed "
                                f"(exit {r.returncode}): {r.stderr.strip()[-500:]}")
@@ -112,7 +118,7 @@ def run_target(target: linux.LinuxTarget, gen: Path, specs: list[FunctionSpec], 
         for precision in PRECISIONS:
             if progress:
                 progress(f"{target.label}: {len(specs)} functions, {precision}, {len(random)} samples")
-            ident = total = 0
+            ident = total = batch_ident = 0
             worst = 0.0
             per_fn = {}
             for spec in specs:
@@ -120,10 +126,12 @@ def run_target(target: linux.LinuxTarget, gen: Path, specs: list[FunctionSpec], 
                 i, t, e = compare_outputs(got, x86[spec.name, precision], spec, random)
                 per_fn[spec.name] = (i, t, e)
                 ident, total, worst = ident + i, total + t, max(worst, e)
+                batch = run_harness(cmd, spec.name, precision, inputs[spec.name], len(random), batch=True)
+                batch_ident += compare_outputs(batch, got, spec, random)[0]
             note = f"{fused} fused multiply-add instructions in the generated code" if fused else ""
             rows.append(TargetResult(
                 target=target.label, isa=target.isa, endianness=target.endianness, precision=precision,
-                functions=functions, identical=ident, total=total, max_rel_err=worst,
+                functions=functions, identical=ident, total=total, max_rel_err=worst, batch_identical=batch_ident,
                 flash=linux.library_flash(build, PREFIX[precision]), note=note,
                 extra={**meta, "per_function": per_fn}))
         return rows

@@ -13,13 +13,14 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+from sc_teleop.codegen.batch import BATCH_CFLAGS, SIMD_CFLAGS
 from sc_teleop.harness.paths import C_SOURCES, SHIPPED_GENERATED, cache_root
 from sc_teleop.harness.targets.binutils import fused_in_objdump, parse_objdump
 from sc_teleop.harness.targets.tools import digest, find, run, sources, tool
 
 #: what the armhf sct_harness is built from besides the generated library (the cache key
 #: hashes all of them)
-HARNESS_C = ("sct_harness.c", "sct_parse.c", "sct_parse.h")
+HARNESS_C = ("sct_harness.c", "sct_parse.c", "sct_parse.h", "sct_batch_rows.c", "sct_batch_rows.h")
 
 @dataclass(frozen=True)
 class LinuxTarget:
@@ -107,7 +108,7 @@ def build_linux_harness(target: LinuxTarget, generated: str | Path | None = None
     flags = [*target.mflags, *LINUX_CFLAGS]
     version = run([gcc, "--version"]).splitlines()[0]
     harness_srcs = [C_SOURCES / f for f in HARNESS_C if f.endswith(".c")]
-    h = digest(gen, srcs, flags + [version] + [(C_SOURCES / f).read_text() for f in HARNESS_C])
+    h = digest(gen, srcs, flags + [*BATCH_CFLAGS, *SIMD_CFLAGS, version] + [(C_SOURCES / f).read_text() for f in HARNESS_C])
     odir = cache_root() / target.name / h
     exe = odir / "sct_harness"
     objects = {s: odir / (Path(s).stem + ".o") for s in srcs}
@@ -120,7 +121,8 @@ def build_linux_harness(target: LinuxTarget, generated: str | Path | None = None
     def cc(src: Path) -> Path:
         obj = odir / (src.stem + ".o")
         tmp = odir / f"{src.stem}.{os.getpid()}.tmp.o"
-        run([gcc, *flags, "-I", str(gen), "-I", str(C_SOURCES), "-c", str(src), "-o", str(tmp)])
+        own = [*BATCH_CFLAGS, *SIMD_CFLAGS] if src.stem.endswith("_batch") else []    # as the generated Makefile
+        run([gcc, *flags, *own, "-I", str(gen), "-I", str(C_SOURCES), "-c", str(src), "-o", str(tmp)])
         tmp.replace(obj)
         return obj
 

@@ -81,6 +81,9 @@ def failures(rows: list[TargetResult]) -> list[str]:
         elif not r.bit_identical:
             bad.append(f"{r.target} {r.precision}: {r.total - r.identical} of {r.total} values differ from x86-64 "
                        f"(max relative error {r.max_rel_err:.3g})")
+        elif not r.batch_bit_identical:
+            got = "not run" if r.batch_identical is None else f"{r.total - r.batch_identical} of {r.total} values differ"
+            bad.append(f"{r.target} {r.precision}: batch entries vs per-call: {got}")
         elif r.extra.get("fused"):
             bad.append(f"{r.target} {r.precision}: {r.note}")
     return bad
@@ -99,13 +102,14 @@ def _insns(r: TargetResult) -> str:
 def matrix(rows: list[TargetResult]) -> str:
     """The matrix as a markdown table (what the command prints and the report holds)."""
     out = [f"| target | ISA | endianness | precision | functions | bit-identical / total | max rel err "
-           f"| insns per call ({INSNS_FUNCTION}) | stack B | flash B | note |",
-           "|---|---|---|---|---:|---:|---:|---:|---:|---:|---|"]
+           f"| batch = per-call | insns per call ({INSNS_FUNCTION}) | stack B | flash B | note |",
+           "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]
     for r in rows:
         ident = f"{r.identical:,} / {r.total:,}" if r.ran else "not run"
         err = f"{r.max_rel_err:.3g}" if r.ran else "-"
+        batch = f"{r.batch_identical:,} / {r.total:,}" if r.ran and r.batch_identical is not None else "-"
         out.append(f"| {r.target} | {r.isa} | {r.endianness} | {r.precision} | {len(r.functions)} | {ident} | {err} "
-                   f"| {_insns(r)} | {_num(r.stack)} | {_num(r.flash)} | {r.note} |")
+                   f"| {batch} | {_insns(r)} | {_num(r.stack)} | {_num(r.flash)} | {r.note} |")
     return "\n".join(out)
 
 
@@ -149,7 +153,9 @@ def render(rows: list[TargetResult], command: str, samples: int, near: int, seed
         "every function, its S, ell and law parameter), compared with the x86-64 build of the same generated/ "
         "on the same input text. *bit-identical / total*: output values (samples x outputs, every function) "
         "whose round-trip decimal (%.17g double, %.9g float) and row status equal x86-64's; *max rel err*: "
-        "harness.compare's measure of the others. *flash*: text + data (`size`) of the precision's library "
+        "harness.compare's measure of the others. *batch = per-call*: output values of the batch entries "
+        "(`sct_<p>_call_batch`, all rows of a function in one call, on the target) whose bits and row status equal "
+        "the same target's per-call function's. *flash*: text + data (`size`) of the precision's library "
         "objects (`sct_d_*.o` or `sct_f_*.o`, -O2, CasADi's metadata functions included). "
         "A dash: not measured on that target.",
         "",

@@ -21,8 +21,11 @@ class TargetResult:
     units of the output's typical size (harness.compare's measure), 0 when all are equal.
     ``insns_per_call`` (function -> executed instructions per call, where the target can
     count them), ``stack`` (worst stack of a call, bytes) and ``flash`` (code + data of the
-    library as linked, bytes) are None where they do not apply. ``note`` says why a target
-    was not run (a missing toolchain: the install command) or what it ran on."""
+    library as linked, bytes) are None where they do not apply. ``batch_identical`` of
+    ``total`` output values of the batch entries (``sct_<p>_call_batch`` on all the rows of a
+    function at once) equal the same target's per-call values bit for bit, with the rows'
+    statuses (None: not run). ``note`` says why a target was not run (a missing toolchain:
+    the install command) or what it ran on."""
 
     target: str                 # e.g. "mps2-an386 (Cortex-M4F)", "powerpc (qemu-ppc)"
     isa: str                    # e.g. "ARMv7E-M Thumb-2, FPv4-SP", "PowerPC 32"
@@ -37,11 +40,16 @@ class TargetResult:
     flash: int | None = None
     note: str = ""
     ran: bool = True
+    batch_identical: int | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def bit_identical(self) -> bool:
         return self.ran and self.total > 0 and self.identical == self.total
+
+    @property
+    def batch_bit_identical(self) -> bool:
+        return self.ran and self.batch_identical == self.total
 
 
 def max_rel_err(got: np.ndarray, ref: np.ndarray, spec: FunctionSpec, random: np.ndarray) -> float:

@@ -6,7 +6,8 @@ loads it from the built page's own files (model.js, sct_module.js, sim.js) and c
 ``sct_d_call`` on every row of the compare's input sets (``harness.compare.make_samples``,
 as the other targets), writing the outputs as float64. They are compared bit for bit, with
 the status of every row, with the x86-64 build of the same generated/ (libsct_shared
-through the Python API). One row of the target matrix: double, the precision the console
+through the Python API); the same rows through the module's batch entry (sct_d_call_batch,
+``node_run.js batch``) are compared with its per-call outputs. One row of the target matrix: double, the precision the console
 runs (the module carries the float library for sct_loop's float mode, which the page does
 not use).
 """
@@ -47,14 +48,16 @@ def missing() -> list[str]:
     return out
 
 
-def node_eval(page: Path, index: int, rows: np.ndarray, n_out: int, work: Path) -> tuple[np.ndarray, np.ndarray]:
-    """sct_d_call(index) of the page's module on every row: (outputs (N, n_out), status (N,))."""
+def node_eval(page: Path, index: int, rows: np.ndarray, n_out: int, work: Path,
+              mode: str = "eval") -> tuple[np.ndarray, np.ndarray]:
+    """sct_d_call(index) of the page's module on every row (``mode`` "batch": its batch
+    entry, sct_d_call_batch): (outputs (N, n_out), status (N,))."""
     src, dst = work / "in.bin", work / "out.bin"
     np.ascontiguousarray(rows, dtype="<f8").tofile(src)
-    r = subprocess.run(["node", str(NODE_RUN), str(page), "eval", str(index), str(rows.shape[1]), str(n_out),
+    r = subprocess.run(["node", str(NODE_RUN), str(page), mode, str(index), str(rows.shape[1]), str(n_out),
                         str(src), str(dst)], capture_output=True, text=True)
     if r.returncode != 0:
-        raise ConsoleError(f"node {NODE_RUN.name} eval failed (exit {r.returncode}): {r.stderr.strip()[-300:]}")
+        raise ConsoleError(f"node {NODE_RUN.name} {mode} failed (exit {r.returncode}): {r.stderr.strip()[-300:]}")
     got = np.fromfile(dst, dtype="<f8").reshape(len(rows), n_out + 1)
     return got[:, :n_out], got[:, n_out].astype(np.intc)
 
@@ -74,7 +77,7 @@ def wasm_rows(generated: str | Path | None = None, model: Model | None = None, s
                              note=f"not run: {'; '.join(need)}")]
     smp = hc.make_samples(model, samples, near, seed)
     random = ~smp.near
-    ident = total = 0
+    ident = total = batch_ident = 0
     worst = 0.0
     per_fn = {}
     with tempfile.TemporaryDirectory(prefix="sct-wasm-") as tmp:
@@ -100,10 +103,12 @@ def wasm_rows(generated: str | Path | None = None, model: Model | None = None, s
             err = max_rel_err(got, ref, spec, random) if i != t else 0.0
             per_fn[spec.name] = (i, t, err)
             ident, total, worst = ident + i, total + t, max(worst, err)
+            b, b_st = node_eval(work / "page", info.index, rows, info.out_total, work, "batch")
+            batch_ident += int(((b.view(np.uint64) == got.view(np.uint64)) & (b_st == got_st)[:, None]).sum())
     node = subprocess.run(["node", "--version"], capture_output=True, text=True).stdout.strip()
     cc = subprocess.run(["clang", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     return [TargetResult(target=TARGET, isa=ISA, endianness="little", precision="double", functions=functions,
-                         identical=ident, total=total, max_rel_err=worst, flash=size,
+                         identical=ident, total=total, max_rel_err=worst, batch_identical=batch_ident, flash=size,
                          note=f"node {node}; {cc}, `{' '.join(CLANG_FLAGS[:4])}`, wasi-libc; the console's module "
                               f"(both precisions' code)",
                          extra={"per_function": per_fn})]
