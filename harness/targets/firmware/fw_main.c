@@ -67,6 +67,32 @@ static int load_row(unsigned f, unsigned r)
     return 0;
 }
 
+#if defined(FW_COUNT)
+
+int main(void)
+{
+    if (fw_n_functions != SCT_N_FUNCTIONS)
+        return 1;
+    unsigned rows = fw_n_rows < FW_COUNT ? fw_n_rows : FW_COUNT;
+    for (unsigned f = 0; f < SCT_N_FUNCTIONS; ++f)
+        for (unsigned r = 0; r < rows; ++r) {
+            if (load_row(f, r))
+                return 1;
+            fw_mark();
+            int st = SCT_FN(call)((int)f, in, out);
+            fw_mark();
+            fw_sink = st;
+        }
+    fw_mark();
+    int st = SCT_FN(call)(SCT_N_FUNCTIONS, in, out);
+    fw_mark();
+    fw_sink = st;
+    fw_puts("E\n");
+    return 0;
+}
+
+#else
+
 /* The values (and statuses) of function f's batch entry on every row, in blocks of
  * FW_BATCH_ROWS, that differ from the per-call function's on the same row (its bits, or the
  * row's status); -1 if the batch entry refused the call. */
@@ -108,32 +134,6 @@ static long batch_differences(unsigned f)
     }
     return differ;
 }
-
-#if defined(FW_COUNT)
-
-int main(void)
-{
-    if (fw_n_functions != SCT_N_FUNCTIONS)
-        return 1;
-    unsigned rows = fw_n_rows < FW_COUNT ? fw_n_rows : FW_COUNT;
-    for (unsigned f = 0; f < SCT_N_FUNCTIONS; ++f)
-        for (unsigned r = 0; r < rows; ++r) {
-            if (load_row(f, r))
-                return 1;
-            fw_mark();
-            int st = SCT_FN(call)((int)f, in, out);
-            fw_mark();
-            fw_sink = st;
-        }
-    fw_mark();
-    int st = SCT_FN(call)(SCT_N_FUNCTIONS, in, out);
-    fw_mark();
-    fw_sink = st;
-    fw_puts("E\n");
-    return 0;
-}
-
-#else
 
 int main(void)
 {
