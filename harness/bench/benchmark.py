@@ -55,6 +55,7 @@ import numpy as np
 from sc_teleop.codegen.emit import FunctionSpec, flat_functions, instruction_counts
 from sc_teleop.harness import reference as ref
 from sc_teleop.harness.bench.builds import build, list_functions, regen_compile, release_flags, run
+from sc_teleop.harness.bench.flops import lane_ops, peak
 from sc_teleop.harness.bench.measure import (
     Results,
     check_pinocchio,
@@ -62,6 +63,7 @@ from sc_teleop.harness.bench.measure import (
     parse_timings,
     split_args,
     time_api,
+    time_evaluator_batch,
     time_python,
     typical_error,
     write_model,
@@ -147,7 +149,9 @@ def _time_c(res: Results, builds: Builds, specs: list[FunctionSpec], law: str, w
     for tag, _flags, label in FLAG_SETS:
         progress(f"timing the generated C ({label}): {len(specs)} functions x {res.repeats} repeats")
         out = run([str(builds[tag][0] / "sct_bench"), str(work), str(res.repeats), str(res.min_ms)], "sct_bench")
-        res.c[tag] = parse_timings(out)
+        timings = parse_timings(out)
+        res.c[tag] = {k: v for k, v in timings.items() if not k.startswith("batch:")}
+        res.c_batch[tag] = {k.removeprefix("batch:"): v for k, v in timings.items() if k.startswith("batch:")}
     for tag, _flags, label in FLAG_SETS:
         if "sct_pin_bench" in builds[tag][1]:
             progress(f"timing Pinocchio + Eigen ({label}) against sct_d_sc_nullspace")
@@ -175,6 +179,12 @@ def _time_python(res: Results, model: Model, gen: Path, specs: list[FunctionSpec
     progress(f"timing the Python API (harness.clib, {lib.path.name}): batches of {res.api_batch}")
     res.api, res.api_single = time_api(lib, specs, inputs, res.api_batch, min(res.repeats, PY_REPEATS),
                                        PY_CALLS_QUICK if res.quick else 20 * PY_CALLS)
+    law = "sc_nullspace" if "sc_nullspace" in inputs else "sc_pinv"
+    res.flops, res.peak = lane_ops(gen / f"sct_d_{law}_batch.c", model.n), peak()
+    for threads in sorted({1, os.cpu_count() or 1}):
+        progress(f"timing the batch entry of {law} ({threads} thread{'s' if threads > 1 else ''}, Evaluator)")
+        res.api_threads[threads] = time_evaluator_batch(lib, law, inputs[law], res.api_batch, threads,
+                                                        min(res.repeats, PY_REPEATS))
 
 
 def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress: Progress = print,

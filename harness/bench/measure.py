@@ -16,6 +16,7 @@ import numpy as np
 
 from sc_teleop.codegen.emit import FunctionSpec
 from sc_teleop.harness.bench.builds import run
+from sc_teleop.harness.bench.flops import OpCount
 from sc_teleop.harness.bench.probe import BenchError
 from sc_teleop.harness.bench.settings import CHECK_TOL
 from sc_teleop.harness.clib import Library
@@ -104,6 +105,10 @@ class Results:
     repeats: int
     min_ms: float
     c: dict[str, dict[str, Timing]] = field(default_factory=dict)          # tag -> fn -> t
+    c_batch: dict[str, dict[str, Timing]] = field(default_factory=dict)    # tag -> fn -> batch entry, ns/evaluation
+    api_threads: dict[int, Timing] = field(default_factory=dict)           # threads -> law's batch entry (Evaluator)
+    flops: OpCount | None = None                                           # the law's operations per evaluation
+    peak: tuple[float, str] = (0.0, "")                                    # FP operations per ns, how reckoned
     pin: dict[str, dict[str, Timing]] = field(default_factory=dict)        # tag -> {pinocchio, sc_nullspace_direct}
     casadi: dict[str, Timing] = field(default_factory=dict)
     numpy: dict[str, Timing] = field(default_factory=dict)
@@ -161,6 +166,25 @@ def time_api_batch(fn: Callable[..., Any], columns: dict[str, np.ndarray], n: in
     for _ in range(repeats):
         t0 = time.perf_counter_ns()
         fn(**columns)
+        samples.append((time.perf_counter_ns() - t0) / n)
+    return Timing(samples, n)
+
+
+def time_evaluator_batch(lib: Library, law: str, rows: np.ndarray, n: int, threads: int, repeats: int) -> Timing:
+    """ns per evaluation of the batch entry of ``law`` on n rows (``rows`` cycled) through a
+    batch Evaluator (preallocated arrays, one foreign call per thread)."""
+    info = lib.info(law)
+    ev = lib.evaluator(law, n=n, threads=threads)
+    rows = np.resize(rows, (n, info.in_total))
+    off = 0
+    for name, size in info.inputs:
+        ev.inputs[name][:] = rows[:, off:off + size]
+        off += size
+    ev()                                                # warm-up (and the outputs' pages)
+    samples = []
+    for _ in range(repeats):
+        t0 = time.perf_counter_ns()
+        ev()
         samples.append((time.perf_counter_ns() - t0) / n)
     return Timing(samples, n)
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from sc_teleop.harness.bench.measure import Results, Timing
-from sc_teleop.harness.bench.settings import FLAG_SETS, TARGET_REGEN_S, TARGET_SPEEDUP, TARGET_SX
+from sc_teleop.harness.bench.settings import FLAG_SETS, TARGET_BATCH, TARGET_REGEN_S, TARGET_SPEEDUP, TARGET_SX
 
 
 def _ns(t: Timing) -> str:
@@ -24,13 +24,53 @@ def api_table(res: Results) -> list[str]:
              f"per-call C loop of sct_bench above (same run); (Nx) = ns per evaluation / C's:", "",
              "| path | ns per evaluation | evaluations/s | " + " | ".join(f"/ {lbl} per call" for _, _, lbl in FLAG_SETS)
              + " |", "|---|---:|---:|" + "---:|" * len(FLAG_SETS)]
-    paths = [(f"one batch call of N = {res.api_batch} (`lib.{law}(quat=Q, phi=PHI, ...)`, looped in C)", res.api[law]),
+    paths = [(f"one batch call of N = {res.api_batch} (`lib.{law}(quat=Q, phi=PHI, ...)`, the batch entry)",
+              res.api[law]),
              (f"one evaluation per call (`lib.{law}(quat, phi, S, ell, param)`)", res.api_single["call"]),
              ("one evaluation per `Evaluator` call (preallocated buffers)", res.api_single["evaluator"])]
     for label, t in paths:
         lines.append(f"| {label} | {_ns(t)} | {1e9 / t.median:.3g} | "
                      + " | ".join(f"{t.median / c.median:.2f}x" for c in per_call.values()) + " |")
     lines.append("")
+    return lines
+
+
+def batch_table(res: Results) -> list[str]:
+    """The batch table: the law per call and through its batch entry, ns per evaluation, one run."""
+    law = "sc_nullspace" if "sc_nullspace" in res.api else "sc_pinv"
+    tag, flags, label = FLAG_SETS[0]
+    per_call = res.c[tag][law]
+    rows: list[tuple[str, Timing | None]] = [(f"per-call C, `sct_d_{law}` ({flags}, sct_bench, {res.n_inputs} rows cycled)", per_call),
+            (f"C batch entry `sct_d_{law}_batch`, 1 thread ({flags}, sct_bench, {res.n_inputs} rows per call)",
+             res.c_batch.get(tag, {}).get(law))]
+    for threads, t in sorted(res.api_threads.items()):
+        rows.append((f"C batch entry, {threads} thread{'s' if threads > 1 else ''} (libsct_shared, "
+                     f"`lib.evaluator('{law}', n={res.api_batch}, threads={threads})`: preallocated arrays)", t))
+    rows.append((f"Python API batch, 1 thread (`lib.{law}(quat=Q, phi=PHI, ...)`, N = {res.api_batch})",
+                 res.api.get(law)))
+    if law in ("sc_nullspace",) and res.pin.get(tag):
+        rows.append((f"Pinocchio + Eigen per call ({flags})", res.pin[tag]["pinocchio"]))
+    lines = [f"{law}: per call and through the batch entries (codegen/batch.py), ns per evaluation, median "
+             "[min-max over repeats], one run; (Nx) = per-call C / this:", "",
+             "| path | ns per evaluation | per-call C / this |", "|---|---:|---:|"]
+    for lbl, tm in rows:
+        if tm is not None:
+            lines.append(f"| {lbl} | {_ns(tm)} | {per_call.median / tm.median:.2f}x |")
+    lines.append("")
+    if res.flops is not None and res.peak[0] > 0:
+        f, (ops_ns, how) = res.flops, res.peak
+        lines.append(f"FP operations per evaluation of {law}, counted in the emitted lane loops "
+                     f"(generated/sct_d_{law}_batch.c, harness/bench/flops.py; the per-call function performs the "
+                     f"same): {f.total} ({f.add_sub} add/sub, {f.mul} mul, {f.div} div, {f.sqrt} sqrt, {f.select} "
+                     f"selects). Peak: {how}.")
+        lines.append("")
+        lines.append("| path | FP operations/ns | of the peak |")
+        lines.append("|---|---:|---:|")
+        for lbl, tm in rows[:2] + rows[-2:-1]:
+            if tm is not None:
+                rate = f.total / tm.median
+                lines.append(f"| {lbl.split(' (')[0]} | {rate:.2f} | {rate / ops_ns:.1%} |")
+        lines.append("")
     return lines
 
 
@@ -63,6 +103,7 @@ def render(res: Results) -> str:
     lines.append("")
     if res.api:
         lines += api_table(res)
+        lines += batch_table(res)
     if not res.pin:
         rg = res.regen
         lines.append(f"regenerate + compile: {rg['total']:.1f} s (emit {rg['emit']:.1f} s in-process, "
@@ -99,6 +140,10 @@ def render(res: Results) -> str:
     lines.append(f"| sc_nullspace <= {TARGET_SX} SX instructions | {sx} | {ok(sx <= TARGET_SX)} |")
     lines.append(f"| regenerate + compile <= {TARGET_REGEN_S:g} s | {rg['total']:.1f} s | "
                  f"{ok(rg['total'] <= TARGET_REGEN_S)} |")
+    if "sc_nullspace" in res.api:
+        ratio = res.api["sc_nullspace"].median / ours["sc_nullspace"].median
+        lines.append(f"| Python API batch of {res.api_batch} sc_nullspace (1 thread) <= {TARGET_BATCH:g} x per-call C "
+                     f"({FLAG_SETS[0][1]}) | {ratio:.3f} x ({1 / ratio:.2f}x faster) | {ok(ratio <= TARGET_BATCH)} |")
     if res.quick:
         lines.append("")
         lines.append("(quick mode: too few iterations for the timings to mean anything)")
@@ -154,10 +199,14 @@ def render_report(res: Results, table: str) -> str:
         "- CasADi: the `casadi.Function` of symbolic/functions.py called from Python with numpy arguments; "
         "numpy reference: harness/reference, per call.",
         "- Python API: harness/clib.py over libsct_shared.so (the harness's CMake Release build of the same "
-        "generated sources); a batch is one call with N inputs per input name (the benchmark inputs cycled), "
-        "packed into one array and evaluated by a C loop over `sct_d_call` (sct_shared_batch_d); the time "
-        "includes the packing and the output arrays. Single calls: the same inputs, one evaluation per call, "
-        "through `lib.<fn>(...)` and through `Library.evaluator` (preallocated buffers, no conversion).",
+        "generated sources, the batch files with -march=native); a batch is one call with N inputs per input name "
+        "(the benchmark inputs cycled) through the batch entry `sct_d_call_batch` (codegen/batch.py); the time "
+        "includes the inputs' conversion and the output arrays. Single calls: the same inputs, one evaluation per "
+        "call, through `lib.<fn>(...)` and through `Library.evaluator` (preallocated buffers, no conversion).",
+        "- Batch table: sct_bench times each function's batch entry on the same rows as its per-call loop (one "
+        "call per pass over the rows, the inputs split into the entry's arrays beforehand), repeats interleaved "
+        "with the per-call loop; the thread rows are a batch Evaluator of N rows (preallocated arrays; "
+        "`threads=k`: k chunks in k Python threads, each one foreign call).",
         "- SX instructions: `codegen.emit.instruction_counts` (the flattened function that is emitted).",
         "- Regenerate + compile: `codegen.emit.emit` into a temporary folder (in-process: model load, "
         "symbolic build, code generation) plus `make -j` of all generated sources (double and float, -O2).",

@@ -18,3 +18,5 @@ CHECK_TOL = 1e-9
 TARGET_SPEEDUP = 10.0
 TARGET_SX = 4000
 TARGET_REGEN_S = 20.0
+#: the Python API's batch of N_BATCH sc_nullspace (1 thread) against the per-call C, at most
+TARGET_BATCH = 0.3

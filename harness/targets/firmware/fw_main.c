@@ -30,18 +30,6 @@
 
 static sct_real in[FW_MAX_IO];
 static sct_real out[FW_MAX_IO];
-/* rows per call of the batch entry, and its arrays: input k (output k) of the rows at
- * batch_in + FW_BATCH_ROWS * (offset of k in the row) */
-#define FW_BATCH_ROWS 64
-static sct_real batch_in[FW_BATCH_ROWS * FW_MAX_IO];
-static sct_real batch_out[FW_BATCH_ROWS * FW_MAX_IO];
-static int batch_status[FW_BATCH_ROWS];
-#if defined(SCT_FLOAT)
-#define FW_BATCH_WORK SCT_F_BATCH_WORK_MAX
-#else
-#define FW_BATCH_WORK SCT_D_BATCH_WORK_MAX
-#endif
-static sct_real batch_work[FW_BATCH_WORK];
 volatile int fw_sink;
 
 __attribute__((noinline, noipa)) void fw_mark(void)
@@ -92,6 +80,19 @@ int main(void)
 }
 
 #else
+
+/* rows per call of the batch entry, and its arrays: input k (output k) of the rows at
+ * batch_in + FW_BATCH_ROWS * (offset of k in the row) */
+#define FW_BATCH_ROWS 64
+static sct_real batch_in[FW_BATCH_ROWS * FW_MAX_IO];
+static sct_real batch_out[FW_BATCH_ROWS * FW_MAX_IO];
+static int batch_status[FW_BATCH_ROWS];
+#if defined(SCT_FLOAT)
+#define FW_BATCH_WORK SCT_F_BATCH_WORK_MAX
+#else
+#define FW_BATCH_WORK SCT_D_BATCH_WORK_MAX
+#endif
+static sct_real batch_work[FW_BATCH_WORK];
 
 /* The values (and statuses) of function f's batch entry on every row, in blocks of
  * FW_BATCH_ROWS, that differ from the per-call function's on the same row (its bits, or the
