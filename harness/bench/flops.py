@@ -70,17 +70,26 @@ def lane_ops(batch_c: Path, joints: int) -> OpCount:
 
 def peak(cpuinfo: str | None = None) -> tuple[float, str]:
     """(FP operations per ns, how it is reckoned): double lanes of the widest vector unit
-    (/proc/cpuinfo flags: avx512f 8, avx 4, else 2) x 2 FP pipes x clock (cpu MHz). Without
-    contraction an FMA pipe does one operation per lane and cycle; this is the peak of
-    separate adds and multiplies on two pipes, not the FMA peak (twice as high)."""
+    (/proc/cpuinfo flags: avx512f 8, avx 4, else 2) x the vector FP pipes (AMD family >= 0x17,
+    Zen: 2 FMA/multiply + 2 add pipes, 4; otherwise 2, Intel's two FMA ports) x the nominal
+    clock (cpu MHz; a turbo clock is higher). Without contraction a pipe does one add or
+    multiply per lane and cycle: this is the peak of separate adds and multiplies, not the
+    FMA peak (twice as high)."""
     if cpuinfo is None:
         try:
             cpuinfo = Path("/proc/cpuinfo").read_text()
         except OSError:
             cpuinfo = ""
-    flags = next((ln.split(":", 1)[1].split() for ln in cpuinfo.splitlines() if ln.startswith("flags")), [])
-    mhz = next((float(ln.split(":", 1)[1]) for ln in cpuinfo.splitlines() if ln.startswith("cpu MHz")), 0.0)
+    field = {}
+    for ln in cpuinfo.splitlines():
+        if ":" in ln:
+            k, v = ln.split(":", 1)
+            field.setdefault(k.strip(), v.strip())
+    flags = field.get("flags", "").split()
+    mhz = float(field.get("cpu MHz", "0") or 0)
     lanes, unit = (8, "AVX-512") if "avx512f" in flags else (4, "AVX") if "avx" in flags else (2, "SSE2")
-    ops = lanes * 2 * mhz / 1e3
-    return ops, (f"{lanes} double lanes ({unit}) x 2 FP pipes x {mhz:.0f} MHz (/proc/cpuinfo) = {ops:.1f} "
-                 "operations/ns; no FMA (the generated C is not contracted)")
+    zen = field.get("vendor_id") == "AuthenticAMD" and int(field.get("cpu family", "0") or 0) >= 0x17
+    pipes, which = (4, "2 FMA/multiply + 2 add pipes (AMD Zen)") if zen else (2, "2 FP pipes")
+    ops = lanes * pipes * mhz / 1e3
+    return ops, (f"{lanes} double lanes ({unit}) x {which} x {mhz:.0f} MHz (nominal, /proc/cpuinfo) = {ops:.1f} "
+                 "operations/ns; adds and multiplies, no FMA (the generated C is not contracted)")
