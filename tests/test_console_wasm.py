@@ -78,6 +78,7 @@ def test_the_module_gives_the_x86_64_bits_on_the_compare_inputs():
     print(f"{row.target}: {row.identical} of {row.total} values bit-identical to x86-64 ({row.note})")
     assert row.ran, row.note
     assert row.bit_identical, {k: v for k, v in row.extra["per_function"].items() if v[0] != v[1]}
+    assert row.batch_bit_identical, f"batch entries vs per-call: {row.batch_identical} / {row.total}"
     (line,) = [ln for ln in (REPORTS / "targets.md").read_text().splitlines() if ln.startswith(f"| {row.target} | ")]
     cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[9] == f"{row.flash:,}", "stale module size: rerun `sc-teleop targets --report harness/reports/targets.md`"

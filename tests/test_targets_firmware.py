@@ -61,6 +61,7 @@ def test_rows_are_the_board_precisions_on_every_value(rows, model):
 def test_m7_double_is_bit_identical_to_x86_64(rows):
     r = rows[("mps2-an500", "double")]
     assert r.bit_identical, _summary(r)
+    assert r.batch_bit_identical, f"{r.target} {r.precision}: batch entries vs per-call {r.batch_identical} / {r.total}"
     assert r.max_rel_err == 0.0
 
 
@@ -72,6 +73,7 @@ def test_float_firmware_is_bit_identical_to_x86_64(rows, board):
     rounds differently from glibc; with sin/cos by arithmetic every target gives the same bits."""
     r = rows[(board, "float")]
     assert r.bit_identical, _summary(r)
+    assert r.batch_bit_identical, f"{r.target} {r.precision}: batch entries vs per-call {r.batch_identical} / {r.total}"
 
 
 @needs_board
@@ -154,5 +156,9 @@ def test_truncated_output_is_an_error():
         firmware.parse_output("FAULT CFSR 00080000 HFSR 40000000\nE\n", "float", {0: 1}, 1)
     with pytest.raises(firmware.FirmwareError, match=r"function 0: .*\(2, 2\)"):
         firmware.parse_output("F 00\n00 3f800000\nE\n", "float", {0: 1}, 2)
-    out = firmware.parse_output("F 00\n00 3f800000\n04 00000000\nS 00 00000120\nE\n", "float", {0: 1}, 2)
+    with pytest.raises(firmware.FirmwareError, match="no batch line"):
+        firmware.parse_output("F 00\n00 3f800000\n04 00000000\nS 00 00000120\nE\n", "float", {0: 1}, 2)
+    out = firmware.parse_output("F 00\n00 3f800000\n04 00000000\nS 00 00000120\nB 00 00000001\nE\n", "float",
+                                {0: 1}, 2)
     assert out.rows[0].tolist() == [[0x3f800000], [0]] and out.status[0].tolist() == [0, 4] and out.stack == {0: 0x120}
+    assert out.batch_differ == {0: 1}

@@ -115,6 +115,7 @@ def test_bit_identical_to_x86_64(rows, name, precision):
     assert r.functions == tuple(s.name for s in specs)
     assert r.total == (SAMPLES + NEAR) * sum(rr * c for s in specs for _, rr, c in s.outputs)
     assert r.bit_identical, matrix.notes([r])
+    assert r.batch_bit_identical, f"{r.target} {r.precision}: batch entries vs per-call {r.batch_identical} / {r.total}"
     assert r.flash and r.flash > 10_000
 
 
@@ -180,7 +181,8 @@ def test_committed_report_matches_the_builds(rows):
         cells = [c.strip() for c in line[0].strip("|").split("|")]
         ident, total = (int(x.replace(",", "")) for x in cells[5].split(" / "))
         assert ident == total and cells[6] == "0", line[0]
-        assert cells[9] == f"{r.flash:,}", "stale flash: rerun `sc-teleop targets --report harness/reports/targets.md`"
+        assert cells[7] == cells[5], f"batch entries differ from per-call: {line[0]}"
+        assert cells[10] == f"{r.flash:,}", "stale flash: rerun `sc-teleop targets --report harness/reports/targets.md`"
     assert "all bit-identical to x86-64" in text
 
 
