@@ -72,7 +72,7 @@ def test_m4_float_objects_call_only_sqrtf_and_fabsf(tmp_path, opt):
     cos are arithmetic, symbolic/trig.py), no double helper or double math."""
     gcc, nm = tools.tool(tools.M4_TRIPLE, "gcc"), tools.tool(tools.M4_TRIPLE, "nm")
     srcs = [s for s in tools.sources(GENERATED) if s.startswith("sct_f_")]
-    assert "sct_f_api.c" in srcs and len(srcs) == len(tools.function_names(GENERATED)) + 1
+    assert "sct_f_api.c" in srcs and len(srcs) == 2 * len(tools.function_names(GENERATED)) + 1   # per call, batch
     external = set()
     for src in srcs:
         obj = tmp_path / (src[:-2] + ".o")
