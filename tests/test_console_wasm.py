@@ -81,7 +81,7 @@ def test_the_module_gives_the_x86_64_bits_on_the_compare_inputs():
     assert row.batch_bit_identical, f"batch entries vs per-call: {row.batch_identical} / {row.total}"
     (line,) = [ln for ln in (REPORTS / "targets.md").read_text().splitlines() if ln.startswith(f"| {row.target} | ")]
     cells = [c.strip() for c in line.strip("|").split("|")]
-    assert cells[9] == f"{row.flash:,}", "stale module size: rerun `sc-teleop targets --report harness/reports/targets.md`"
+    assert cells[10] == f"{row.flash:,}", "stale module size: rerun `sc-teleop targets --report harness/reports/targets.md`"
 
 
 def test_the_page_replays_run_2_as_reproduce_does(page, model):
