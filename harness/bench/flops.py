@@ -80,7 +80,7 @@ def peak(cpuinfo: str | None = None) -> tuple[float, str]:
             cpuinfo = Path("/proc/cpuinfo").read_text()
         except OSError:
             cpuinfo = ""
-    field = {}
+    field: dict[str, str] = {}
     for ln in cpuinfo.splitlines():
         if ":" in ln:
             k, v = ln.split(":", 1)
