@@ -201,6 +201,10 @@ def inv3_spd(A: ca.SX) -> ca.SX:
 
     Only used for Ht_w, the composite inertia about the system centroid: positive
     definite for every configuration (it contains I0 > 0), so det(Ht_w) > 0 never vanishes.
+
+    1/det is written 0.5 (2/det), the same number (scaling by 2 commutes with rounding for
+    every det whose inverse is a normal number): CasADi rewrites x (1/det) as x / det, which
+    would make six divisions of the one.
     """
     a, b, c = A[0, 0], A[0, 1], A[0, 2]
     d, e, f = A[1, 1], A[1, 2], A[2, 2]
@@ -211,6 +215,6 @@ def inv3_spd(A: ca.SX) -> ca.SX:
     C12 = b * c - a * e
     C22 = a * d - b * b
     det = a * C00 + b * C01 + c * C02
-    inv_det = 1.0 / det
+    inv_det = 0.5 * (2.0 / det)      # 1/det, kept one division (docstring)
     v = [C00 * inv_det, C01 * inv_det, C02 * inv_det, C11 * inv_det, C12 * inv_det, C22 * inv_det]
     return ca.vertcat(ca.horzcat(v[0], v[1], v[2]), ca.horzcat(v[1], v[3], v[4]), ca.horzcat(v[2], v[4], v[5]))
