@@ -22,7 +22,7 @@ import numpy as np
 
 from sc_teleop.codegen.spec import Status
 from sc_teleop.harness.checks.pair import LibraryPair
-from sc_teleop.harness.configs import AlgorithmicSearch, SingularSearch, random_phi
+from sc_teleop.harness.configs import AlgorithmicSearch, Measures, SingularSearch, library_measures, random_phi
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, SC_LAWS
 from sc_teleop.symbolic.model import Model
@@ -219,11 +219,11 @@ class BoundResult:
 
 
 def singular_points(builder: Builder, rng: np.random.Generator, k_kin: int = 6,
-                    k_alg: int = 4) -> tuple[list[tuple[str, np.ndarray, float]], float, SingularSearch]:
+                    k_alg: int = 4, measures: Measures | None = None) -> tuple[list[tuple[str, np.ndarray, float]], float, SingularSearch]:
     """Root-found points of det(A) = 0 and of c = 0 (J regular there): ([(kind, phi,
-    det(A)/typical)], typical det(A), the search)."""
+    det(A)/typical)], typical det(A), the search; ``measures``: configs.library_measures)."""
 
-    ss = SingularSearch(builder)
+    ss = SingularSearch(builder, measures)
     typical = ss.typical_det(rng, 200)
     pts: list[tuple[str, np.ndarray, float]] = []
     while sum(1 for p in pts if p[0] == "det(A) = 0") < k_kin:
@@ -347,7 +347,7 @@ def search_bound(samples: int = 1_000_000, c_samples: int = 100_000, seed: int =
     cand = _screen(libs, builder, phis, res, progress)
     if progress:
         progress("root-finding singular points (det(A) = 0, c = 0)")
-    pts, typical, _ = singular_points(builder, rng)
+    pts, typical, _ = singular_points(builder, rng, measures=library_measures(libs["d"]))
     for kind, p, ratio in pts:
         res.singular_points.append((kind, p, ratio, closed_forms(libs, "d", p)[2]))
     if progress:

@@ -39,11 +39,19 @@ import numpy as np
 from sc_teleop.codegen.emit import generate_raw, postprocess
 from sc_teleop.codegen.spec import Status
 from sc_teleop.harness import process
-from sc_teleop.harness.bisection import bisect
+from sc_teleop.harness.bisection import bisect_many
 from sc_teleop.harness.checks.pair import LibraryPair
 from sc_teleop.harness.clib import RawFunction
 from sc_teleop.harness.compare import api_normalized
-from sc_teleop.harness.configs import AlgorithmicSearch, SingularSearch, random_phi, random_quat
+from sc_teleop.harness.configs import (
+    AlgorithmicSearch,
+    Measures,
+    SingularSearch,
+    casadi_measures,
+    library_measures,
+    random_phi,
+    random_quat,
+)
 from sc_teleop.harness.paths import output_file, write_atomic
 from sc_teleop.harness.progress import reporter
 from sc_teleop.symbolic import closed_forms as cf
@@ -104,68 +112,86 @@ def _f32(x: Any) -> np.ndarray:
     return np.asarray(x, dtype=np.float32).astype(np.float64)
 
 
-def _bisect_out(fdet: Callable[[np.ndarray], float], ps: np.ndarray, u: np.ndarray, target: float,
+def _bisect_out(measure: Callable[[np.ndarray], np.ndarray], PS: np.ndarray, U: np.ndarray, target: np.ndarray,
                 iters: int = 80) -> np.ndarray:
-    """ps + t u with fdet(.) = target, t by bisection in log t (the measure grows ~t^2)."""
+    """Rows ps + t u with measure(.) = target, t by bisection in log t (the measure grows
+    ~t^2), all rows in one halving loop (``measure``: one batch evaluation of many rows)."""
     hi = np.log(0.5)
-    if fdet(ps + np.exp(hi) * u) < target:
-        return ps + np.exp(hi) * u
-    lo, hi = bisect(lambda s: fdet(ps + np.exp(s) * u) < target, -20.0, hi, iters)
-    return ps + np.exp(0.5 * (lo + hi)) * u
+    far = PS + np.exp(hi) * U
+    lo_s, hi_s = bisect_many(lambda s: measure(PS + np.exp(s)[:, None] * U) < target,
+                             np.full(len(PS), -20.0), np.full(len(PS), hi), iters)
+    out = PS + np.exp(0.5 * (lo_s + hi_s))[:, None] * U
+    return np.where((measure(far) < target)[:, None], far, out)
 
 
 def make_samples(per_bin: int, seed: int, det_bins: list[Bin] = DET_BINS, ctc_bins: list[Bin] = CTC_BINS,
-                 progress: Progress | None = None) -> tuple[list[Sample], float]:
-    """(samples, typical det(A)): per_bin samples in every det(A) and c^T c bin."""
+                 progress: Progress | None = None, measures: Measures | None = None) -> tuple[list[Sample], float]:
+    """(samples, typical det(A)): per_bin samples in every det(A) and c^T c bin.
+
+    ``measures``: det(A) and c^T c of many rows (configs.library_measures: the double C's
+    batch entry; CasADi's Function if not given, the same numbers). Each bin draws its
+    candidates in rounds of as many as are missing (a one-at-a-time search would draw them
+    all too) and bisects them together."""
 
     rng = np.random.default_rng(seed)
     model = load_model()
     builder = Builder(model)
-    ss, alg = SingularSearch(builder), AlgorithmicSearch(builder)
+    measures = casadi_measures(builder) if measures is None else measures
+    ss, alg = SingularSearch(builder, measures), AlgorithmicSearch(builder)
     typical = ss.typical_det(rng, 400)
-    det_of = lambda p: float(alg.f(p)[2])   # noqa: E731
-    ctc_of = lambda p: float(alg.f(p)[3])   # noqa: E731
+    det_of = lambda P: measures(P)[0]   # noqa: E731
+    ctc_of = lambda P: measures(P)[1]   # noqa: E731
     raw: list[tuple[str, int, np.ndarray]] = []   # (group, bin, phi)
     for b, (hi, lo) in enumerate(det_bins):
         got = 0
         while got < per_bin:
-            ps = ss.to_singular(random_phi(rng, 1, model.n)[0])
-            if ps is None:
-                continue
-            u = rng.standard_normal(model.n)
-            u /= np.linalg.norm(u)
-            target = typical * 10 ** rng.uniform(np.log10(lo), np.log10(hi))
-            p = _f32(_bisect_out(det_of, ps, u, target))
-            r = det_of(p) / typical
-            if lo <= r <= hi:
-                raw.append(("det", b, p))
-                got += 1
+            ps_l, u_l, t_l = [], [], []
+            while len(ps_l) < per_bin - got:
+                ps = ss.to_singular(random_phi(rng, 1, model.n)[0])
+                if ps is None:
+                    continue
+                u = rng.standard_normal(model.n)
+                u_l.append(u / np.linalg.norm(u))
+                t_l.append(typical * 10 ** rng.uniform(np.log10(lo), np.log10(hi)))
+                ps_l.append(ps)
+            P = _f32(_bisect_out(det_of, np.array(ps_l), np.array(u_l), np.array(t_l)))
+            r = det_of(P) / typical
+            for i in range(len(P)):
+                if lo <= r[i] <= hi:
+                    raw.append(("det", b, P[i]))
+                    got += 1
         if progress:
             progress(f"det(A) bin {b + 1}/{len(det_bins)}: {per_bin} configurations")
     for b, (hi, lo) in enumerate(ctc_bins):
         got = 0
         while got < per_bin:
             if np.isinf(hi):
-                p = _f32(random_phi(rng, 1, model.n)[0])
+                P = _f32(random_phi(rng, per_bin - got, model.n))
             else:
-                pa = alg.solve(random_phi(rng, 1, model.n)[0])
-                if pa is None or det_of(pa) < 1e-2 * typical:
-                    continue
-                u = rng.standard_normal(model.n)
-                u /= np.linalg.norm(u)
-                target = 10 ** rng.uniform(np.log10(lo), np.log10(hi))
-                p = _f32(_bisect_out(ctc_of, pa, u, target))
-            c = ctc_of(p)
-            if lo <= c < hi and det_of(p) >= 1e-2 * typical:
-                raw.append(("cTc", b, p))
-                got += 1
+                pa_l, u_l, t_l = [], [], []
+                while len(pa_l) < per_bin - got:
+                    pa = alg.solve(random_phi(rng, 1, model.n)[0])
+                    if pa is None or det_of(pa[None, :])[0] < 1e-2 * typical:
+                        continue
+                    u = rng.standard_normal(model.n)
+                    u_l.append(u / np.linalg.norm(u))
+                    t_l.append(10 ** rng.uniform(np.log10(lo), np.log10(hi)))
+                    pa_l.append(pa)
+                P = _f32(_bisect_out(ctc_of, np.array(pa_l), np.array(u_l), np.array(t_l)))
+            d, c = measures(P)
+            for i in range(len(P)):
+                if lo <= c[i] < hi and d[i] >= 1e-2 * typical:
+                    raw.append(("cTc", b, P[i]))
+                    got += 1
         if progress:
             progress(f"c^T c bin {b + 1}/{len(ctc_bins)}: {per_bin} configurations")
     k = len(raw)
     quat = _f32(api_normalized(random_quat(rng, k)))
     S = rng.standard_normal((k, 6))
     S = _f32(S / np.linalg.norm(S, axis=1, keepdims=True))
-    out = [Sample(g, b, quat[i], p, S[i], det_of(p) / typical, ctc_of(p)) for i, (g, b, p) in enumerate(raw)]
+    phis = np.array([p for _, _, p in raw]).reshape(k, model.n)
+    d, c = measures(phis)
+    out = [Sample(g, bb, quat[i], p, S[i], d[i] / typical, c[i]) for i, (g, bb, p) in enumerate(raw)]
     return out, typical
 
 
@@ -256,8 +282,8 @@ class Result:
 def run(per_bin: int = 200, seed: int = 0, progress: Progress | None = None, det_bins: list[Bin] = DET_BINS,
         ctc_bins: list[Bin] = CTC_BINS) -> Result:
     """Both SC laws' float errors on ``per_bin`` samples of every bin (module docstring)."""
-    samples, typical = make_samples(per_bin, seed, det_bins, ctc_bins, progress)
     c = LibraryPair.load()
+    samples, typical = make_samples(per_bin, seed, det_bins, ctc_bins, progress, library_measures(c["d"]))
     res = Result(per_bin, seed, typical, samples, list(det_bins), list(ctc_bins))
     quat, phi, S = (np.array([getattr(s, k) for s in samples]) for k in ("quat", "phi", "S"))
     for law in SC_LAWS:
@@ -333,13 +359,13 @@ def diagnose(per_bin: int, seed: int, progress: Progress | None = None) -> tuple
     One loop over the samples evaluates every experiment (DIAG_COLUMNS) on the same
     sample side by side, which is why it is longer than one screen."""
 
-    samples, _ = make_samples(per_bin, seed, DET_BINS, [], progress)
+    c = LibraryPair.load()
+    samples, _ = make_samples(per_bin, seed, DET_BINS, [], progress, library_measures(c["d"]))
     # CasADi's cos and sin (cosf, sinf in the float prototypes below; the float library's
     # trig steps, symbolic/trig.py, agree with them to about 1 ulp)
     b = Builder(load_model(), trig="libm")
     gj = b.gjacobian()
     R0f = ca.Function("R0", [b.sym.quat], [b.R0])
-    c = LibraryPair.load()
     rng = np.random.default_rng(seed + 1)
     tmpdir = tempfile.TemporaryDirectory()
     Jalt = alt_jacobian(b)

@@ -18,6 +18,7 @@ import numpy as np
 from sc_teleop.codegen.spec import QUAT_TOL, QUAT_TOL_C, Status
 from sc_teleop.harness.checks.bound import IDENT, singular_points
 from sc_teleop.harness.checks.pair import PRECISION, LibraryPair
+from sc_teleop.harness.configs import library_measures
 from sc_teleop.harness.paper.simulate import PHI1, S_PAPER
 from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM, SC_LAWS
@@ -163,7 +164,7 @@ class _Checker:
 def exact_singular_checks(lib: LibraryPair, seed: int = 1, k_kin: int = 3, k_alg: int = 2) -> list[Check]:
     """The checks of the module docstring, one Check per case."""
     rng = np.random.default_rng(seed)
-    pts, _, _ = singular_points(Builder(lib.model), rng, k_kin, k_alg)
+    pts, _, _ = singular_points(Builder(lib.model), rng, k_kin, k_alg, library_measures(lib["d"]))
     n = lib.n
     configs = [("arm straight (phi = 0)", np.zeros(n))]
     configs += [(f"{k} root #{j}", p) for j, (k, p, _) in enumerate(pts)]
