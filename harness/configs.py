@@ -128,7 +128,9 @@ class SingularSearch:
             # as many candidates as configurations are missing (each gives at most one, so a
             # one-at-a-time search draws them all too: the same random numbers), then their
             # bisections together
-            ps_l, u_l, target_l = [], [], []
+            ps_l: list[np.ndarray] = []
+            u_l: list[np.ndarray] = []
+            target_l: list[float] = []
             while len(ps_l) < k - len(near):
                 ps = self.to_singular(random_phi(rng, 1, self.n)[0])
                 if ps is None:

@@ -145,7 +145,9 @@ def make_samples(per_bin: int, seed: int, det_bins: list[Bin] = DET_BINS, ctc_bi
     for b, (hi, lo) in enumerate(det_bins):
         got = 0
         while got < per_bin:
-            ps_l, u_l, t_l = [], [], []
+            ps_l: list[np.ndarray] = []
+            u_l: list[np.ndarray] = []
+            t_l: list[float] = []
             while len(ps_l) < per_bin - got:
                 ps = ss.to_singular(random_phi(rng, 1, model.n)[0])
                 if ps is None:
@@ -168,7 +170,9 @@ def make_samples(per_bin: int, seed: int, det_bins: list[Bin] = DET_BINS, ctc_bi
             if np.isinf(hi):
                 P = _f32(random_phi(rng, per_bin - got, model.n))
             else:
-                pa_l, u_l, t_l = [], [], []
+                pa_l: list[np.ndarray] = []
+                u_l = []
+                t_l = []
                 while len(pa_l) < per_bin - got:
                     pa = alg.solve(random_phi(rng, 1, model.n)[0])
                     if pa is None or det_of(pa[None, :])[0] < 1e-2 * typical:
