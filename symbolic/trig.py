@@ -21,11 +21,12 @@ Double (``STEPS``):
   polynomials grow);
 * sin r and cos r by fdlibm's minimax kernels (__kernel_sin, __kernel_cos, |r| <= pi/4,
   below 1 ulp), evaluated by Estrin's scheme (shorter dependency chains than Horner);
-* the quadrant q = k mod 4 from two more roundings (floor(k/2) = round(k/2 - 1/4),
-  floor(k/4) = round(k/4 - 3/8); p = k - 2 floor(k/2), p2 = floor(k/2) - 2 floor(k/4), each
-  in {0, 1}) and the exact selection
-  sin x = (p sa) cos r + ((1 - p) sa) sin r, cos x = (p sb) sin r + ((1 - p) sb) cos r,
-  sa = 1 - 2 p2, sb = sa (1 - 2 p) (the products are by 0 and +-1, so nothing rounds);
+* the quadrant from two more roundings: m = k - 4 round(k/4) in {-2, -1, 0, 1, 2} (x = r +
+  m pi/2 modulo 2 pi; a tie k/4 = j + 1/2 gives m = +-2, the same quadrant), h = round(m/2)
+  in {-1, 0, 1} (the ties m = +-1 round to the even 0), o = m - 2 h (+-1 for an odd m, its
+  sign, else 0), e = (1 - 2 h^2) - o^2 (1, 0, -1 for m = 0, +-1, +-2), and the exact
+  selection sin x = e sin r + o cos r, cos x = e cos r - o sin r (every product is by 0 or
+  +-1 and one term of each sum is zero, so nothing rounds);
 * a guard g = 0 for a finite x, NaN otherwise (|x| <= DBL_MAX), is added to both: the
   clamps would turn a NaN or an infinity into a number, the guard keeps it NaN.
 
@@ -137,19 +138,18 @@ STEPS: Steps = (
     ("w2", "sub", "w1", "hz"),
     ("w3", "add", "w2", "cf"),
     ("cr", "add", "w", "w3"),
-    # quadrant: h = floor(k / 2) = round(k / 2 - 1/4), p = k - 2 h;
-    # h2 = floor(k / 4) = round(k / 4 - 3/8) (from k, in parallel), p2 = h - 2 h2
-    ("kh", "mul", "k", 0.5), ("kh1", "sub", "kh", 0.25), ("h", "round", "kh1", None),
-    ("h_2", "mul", "h", 2.0), ("p", "sub", "k", "h_2"),
-    ("kq", "mul", "k", 0.25), ("kq1", "sub", "kq", 0.375), ("h2", "round", "kq1", None),
-    ("h2_2", "mul", "h2", 2.0), ("p2", "sub", "h", "h2_2"),
-    ("p2_2", "mul", "p2", 2.0), ("sgn_s", "sub", 1.0, "p2_2"),
-    ("p_2", "mul", "p", 2.0), ("alt", "sub", 1.0, "p_2"), ("sgn_c", "mul", "sgn_s", "alt"),
-    ("q", "sub", 1.0, "p"),
-    ("ps", "mul", "p", "sgn_s"), ("qs", "mul", "q", "sgn_s"),
-    ("pc", "mul", "p", "sgn_c"), ("qc", "mul", "q", "sgn_c"),
-    ("s1", "mul", "ps", "cr"), ("s2", "mul", "qs", "sr"), ("s0", "add", "s1", "s2"),
-    ("c1", "mul", "pc", "sr"), ("c2", "mul", "qc", "cr"), ("c0", "add", "c1", "c2"),
+    # quadrant: m = k - 4 round(k / 4) in {-2, -1, 0, 1, 2} (x = r + m pi/2 modulo 2 pi);
+    # h = round(m / 2) in {-1, 0, 1} (a tie m = +-1 rounds to 0), o = m - 2 h (+-1 for an
+    # odd m, else 0), e = (1 - 2 h^2) - o^2 (1, 0, -1 for m = 0, +-1, +-2);
+    # sin x = e sin r + o cos r, cos x = e cos r - o sin r (products by 0 and +-1: exact)
+    ("k4", "mul", "k", 0.25), ("n4", "round", "k4", None),
+    ("n4_4", "mul", "n4", 4.0), ("m", "sub", "k", "n4_4"),
+    ("m2", "mul", "m", 0.5), ("h", "round", "m2", None),
+    ("h_2", "mul", "h", 2.0), ("o", "sub", "m", "h_2"),
+    ("hh", "mul", "h", "h_2"), ("e0", "sub", 1.0, "hh"),
+    ("oo", "mul", "o", "o"), ("e", "sub", "e0", "oo"),
+    ("s1", "mul", "e", "sr"), ("s2", "mul", "o", "cr"), ("s0", "add", "s1", "s2"),
+    ("c1", "mul", "e", "cr"), ("c2", "mul", "o", "sr"), ("c0", "sub", "c1", "c2"),
     # NaN for a non-finite x (which the clamps would have made a number), +0 otherwise
     ("g", "guard", "x", None),
     ("s", "add", "s0", "g"), ("c", "add", "c0", "g"),
@@ -207,7 +207,7 @@ STEPS_F: Steps = (
     ("w2", "sub", "w1", "hz"),
     ("w3", "add", "w2", "cf"),
     ("cr", "add", "w", "w3"),
-) + STEPS[STEPS.index(("kh", "mul", "k", 0.5)):]
+) + STEPS[STEPS.index(("k4", "mul", "k", 0.25)):]
 
 
 @dataclass(frozen=True)

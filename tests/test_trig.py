@@ -310,8 +310,8 @@ def test_float_every_finite_float_gives_bounded_sin_cos():
     checked for all the floats it can see:
     * the clamps leave |xc| <= 1e6, so k is an integer with |k| <= 636620 (checked on random
       bit patterns of every exponent), and r is within +-R_CLAMP_F (min, max);
-    * for every such integer k the quadrant steps give sign factors in {-1, 0, 1}, exactly one
-      of (ps, qs) and of (pc, qc) non-zero, the signs of sin, cos at q = k mod 4: so s0, c0
+    * for every such integer k the quadrant steps give factors o, e in {-1, 0, 1}, exactly one
+      of them non-zero, the signs of sin, cos at q = k mod 4: so s0, c0
       are +-sin r, +-cos r of the kernels exactly (a product by 0 or +-1, a sum with +-0);
     * the kernels for every float r in [2^-13, R_CLAMP_F] (exhaustive: 1.1e8 floats) and on
       samples below (subnormals included: there r z is below half an ulp of r); negative r
@@ -328,14 +328,14 @@ def test_float_every_finite_float_gives_bounded_sin_cos():
     assert max(np.abs(env["s"]).max(), np.abs(env["c"]).max()) <= 1.0
     # quadrant: every integer k
     ks = np.arange(-636620, 636621).astype(F32)
-    q = trig.evaluate_np({"k": ks}, trig.SINGLE, _steps_between("kh", "qc"))
+    q = trig.evaluate_np({"k": ks}, trig.SINGLE, _steps_between("k4", "e"))
     m = np.mod(np.arange(-636620, 636621), 4)
     want_s = {0: (0, 1), 1: (1, 0), 2: (0, -1), 3: (-1, 0)}          # (coefficient of cos r, of sin r)
     want_c = {0: (0, 1), 1: (-1, 0), 2: (0, -1), 3: (1, 0)}          # (coefficient of sin r, of cos r)
     for j in range(4):
         sel = m == j
-        assert np.all(q["ps"][sel] == want_s[j][0]) and np.all(q["qs"][sel] == want_s[j][1])
-        assert np.all(q["pc"][sel] == want_c[j][0]) and np.all(q["qc"][sel] == want_c[j][1])
+        assert np.all(q["o"][sel] == want_s[j][0]) and np.all(q["e"][sel] == want_s[j][1])
+        assert np.all(-q["o"][sel] == want_c[j][0]) and np.all(q["e"][sel] == want_c[j][1])
     # kernels
     kernel = _steps_between("z", "cr")
     worst = 0.0
@@ -401,7 +401,7 @@ def test_float_clamps_are_no_ops_up_to_the_fast_limit():
 
 
 def test_float_table_shares_the_quadrant_and_guard_steps():
-    q = trig.STEPS.index(("kh", "mul", "k", 0.5))
+    q = trig.STEPS.index(("k4", "mul", "k", 0.25))
     assert trig.STEPS_F[-len(trig.STEPS) + q:] == trig.STEPS[q:]
     fast = trig.SINGLE.fast_steps()
     assert {n for n, *_ in trig.STEPS_F} - {n for n, *_ in fast} == set(trig.SINGLE.clamp_steps)
