@@ -128,6 +128,20 @@ class FunctionInfo:
         raise ValueError(f"{self.name}: no output {name!r} (outputs: {', '.join(n for n, _, _ in self.outputs)})")
 
 
+#: the work buffers' alignment [bytes]: the batch entries' lane loops load and store whole
+#: vectors of the structure-of-arrays block (32 B for AVX's 4 doubles), which run slower when
+#: a vector straddles two cache lines
+WORK_ALIGN = 64
+
+
+def _aligned(size: int, dtype: type[np.floating[Any]]) -> np.ndarray:
+    """An uninitialised array of ``size`` elements whose data starts at a WORK_ALIGN boundary."""
+    item = np.dtype(dtype).itemsize
+    raw = np.empty(size + WORK_ALIGN // item, dtype)
+    skip = (-raw.ctypes.data % WORK_ALIGN) // item
+    return raw[skip:skip + size]
+
+
 def _shape(rows: int, cols: int) -> tuple[int, ...]:
     if rows == 1 and cols == 1:
         return ()
@@ -442,7 +456,7 @@ class Library:
             in_ptr = (ctypes.c_void_p * max(len(ins), 1))(*(a.ctypes.data + start * a.strides[0] for a in ins))
             out_ptr = (ctypes.c_void_p * max(len(outs), 1))(*(a.ctypes.data + start * a.strides[0] for a in outs))
             plan.append(_Chunk(start, m, in_ptr, out_ptr, status.ctypes.data + start * status.strides[0],
-                               np.empty(max(self._work[info.index], 1), self._dtype)))
+                               _aligned(max(self._work[info.index], 1), self._dtype)))
         return plan
 
     def _run_plan(self, info: FunctionInfo, plan: list[_Chunk]) -> None:

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from sc_teleop.codegen.spec import QUAT_TOL, Status
+from sc_teleop.harness import clib
 from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.configs import random_phi, random_quat
 from sc_teleop.harness.paths import C_SOURCES, SHIPPED_GENERATED
@@ -247,3 +248,12 @@ def test_native_simd_build_of_the_makefile_is_bit_identical_and_vectorized(libs,
             assert np.array_equal(got[:, -1], ref_st), (precision, info.name)
             assert np.array_equal(got[:, :-1].astype(DTYPE[precision]).view(UINT[precision]),
                                   ref.view(UINT[precision])), (precision, info.name)
+
+
+def test_the_python_api_aligns_its_work_buffers():
+    """The lane loops move whole vectors of the work buffer: the Python API hands every
+    batch entry a buffer starting at a WORK_ALIGN boundary."""
+    for size in (1, 7, 1000, 4097):
+        for dtype in (np.float64, np.float32):
+            a = clib._aligned(size, dtype)
+            assert a.size == size and a.dtype == dtype and a.ctypes.data % clib.WORK_ALIGN == 0

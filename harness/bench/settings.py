@@ -15,7 +15,7 @@ N_BATCH, N_BATCH_QUICK = 100_000, 10_000
 #: Pinocchio + Eigen phidot vs the generated C's, in units of phidot's typical size
 CHECK_TOL = 1e-9
 #: the performance targets (speed-up over Pinocchio, SX instructions, regenerate + compile)
-TARGET_SPEEDUP = 10.0
+TARGET_SPEEDUP = 15.0
 TARGET_SX = 4000
 TARGET_REGEN_S = 20.0
 #: the Python API's batch of N_BATCH sc_nullspace (1 thread) against the per-call C, at most
