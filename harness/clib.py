@@ -134,7 +134,7 @@ class FunctionInfo:
 WORK_ALIGN = 64
 
 
-def _aligned(size: int, dtype: type[np.floating[Any]]) -> np.ndarray:
+def _aligned(size: int, dtype: Any) -> np.ndarray:
     """An uninitialised array of ``size`` elements whose data starts at a WORK_ALIGN boundary."""
     item = np.dtype(dtype).itemsize
     raw = np.empty(size + WORK_ALIGN // item, dtype)
