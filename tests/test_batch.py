@@ -250,9 +250,16 @@ def test_native_simd_build_of_the_makefile_is_bit_identical_and_vectorized(libs,
                                   ref.view(UINT[precision])), (precision, info.name)
 
 
-def test_the_python_api_aligns_its_work_buffers():
+def test_the_python_api_aligns_its_work_buffers(libs):
     """The lane loops move whole vectors of the work buffer: the Python API hands every
     batch entry a buffer starting at a WORK_ALIGN boundary."""
+    lib = libs["double"]
+    info = lib.info("sc_nullspace")
+    n = 5 * lib.lanes
+    ins = [np.zeros((n, size)) for _, size in info.inputs]
+    outs = [np.zeros((n, r * c)) for _, r, c in info.outputs]
+    for chunk in lib._batch_plan(info, ins, outs, np.zeros(n, np.intc), 3):
+        assert chunk.work.ctypes.data % clib.WORK_ALIGN == 0
     for size in (1, 7, 1000, 4097):
         for dtype in (np.float64, np.float32):
             a = clib._aligned(size, dtype)
