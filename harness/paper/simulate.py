@@ -427,33 +427,50 @@ def simulate(model: Model, spec: RunSpec, dt: float = DEFAULT_DT, backend: str |
     n = model.n
     x = np.concatenate([[1.0, 0.0, 0.0, 0.0], np.asarray(spec.phi0, float)])
     v0 = float(np.linalg.norm(be.diag(x, spec)[-6:]))
-    T, X, D = np.zeros(1), x[None, :], np.zeros((0, len(diag_columns(n))))   # len(X) = len(D) + 1
+    Xs, Ds, Ts = [x[None, :]], [], [np.zeros(1)]        # chunks: states, their diagnostics, times
+    done, x_last, t_last = 0, x, 0.0                     # states after the first, the last state and its time
     n_total = max(1, int(math.ceil(spec.t_max / dt - 1e-9)))
     stop = STOP_TIME
-    while len(X) - 1 < n_total:
-        done = len(X) - 1
+    while done < n_total:
         k = min(chunk, n_total - done)
-        Xc, Dc = be.steps(X[-1], dt, k, spec)      # Dc[i]: diagnostics of state done + i
-        hit = next(((i, r) for i in range(k) if (r := _violation(Dc[i], n, v0, done + i == 0))), None)
+        Xc, Dc = be.steps(x_last, dt, k, spec)      # Dc[i]: diagnostics of state done + i
+        hit = _first_violation(Dc, n, v0, done == 0)
         if hit is None:
-            X, D = np.vstack([X, Xc]), np.vstack([D, Dc])
-            T = np.concatenate([T, T[done] + dt * np.arange(1, k + 1)])
+            Tc = t_last + dt * np.arange(1, k + 1)
+            Xs.append(Xc)
+            Ds.append(Dc)
+            Ts.append(Tc)
+            done, x_last, t_last = done + k, Xc[-1], Tc[-1]
             if progress:
-                progress(T[-1])
+                progress(t_last)
             continue
         i, stop = hit
         j = done + i                                # first state that meets the rule
-        X = np.vstack([X, Xc[:i]])[:j]
-        D = np.vstack([D, Dc[:i]])[:j]
-        T = np.concatenate([T, T[done] + dt * np.arange(1, i + 1)])[:j]
         if j == 0:                                  # unstable at the start: nothing to refine
-            X, D, T = x[None, :], Dc[:1], np.zeros(1)
-            return Trajectory(spec=spec, dt=dt, backend=be.name, t=T, x=X, d=D, stop=stop)
+            return Trajectory(spec=spec, dt=dt, backend=be.name, t=np.zeros(1), x=x[None, :], d=Dc[:1], stop=stop)
+        X = np.concatenate([*Xs, Xc[:i]])[:j]
+        D = np.concatenate([*Ds, Dc[:i]])[:j]
+        T = np.concatenate([*Ts, t_last + dt * np.arange(1, i + 1)])[:j]
         xr, dr, hr = _refine(be, spec, X[-1], dt, stop, v0, n)
         X, D, T = np.vstack([X, xr]), np.vstack([D, dr]), np.append(T, T[-1] + hr)
         return Trajectory(spec=spec, dt=dt, backend=be.name, t=T, x=X, d=D, stop=stop)
-    D = np.vstack([D, be.diag(X[-1], spec)])
-    return Trajectory(spec=spec, dt=dt, backend=be.name, t=T, x=X, d=D, stop=stop)
+    D = np.concatenate([*Ds, be.diag(x_last, spec)[None, :]])
+    return Trajectory(spec=spec, dt=dt, backend=be.name, t=np.concatenate(Ts), x=np.concatenate(Xs), d=D, stop=stop)
+
+
+def _first_violation(D: np.ndarray, n: int, v0: float, first: bool) -> tuple[int, str] | None:
+    """(the first row of the diagnostics ``D`` of consecutive states that meets a stop rule,
+    the rule), None if none does; ``first``: row 0 is the start state (no stall rule there).
+    Rows clear of both rules by a relative margin of 1e-9 are screened out together; every
+    other row is judged by ``_violation`` in order, so the answer is ``_violation``'s."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        speed = np.linalg.norm(D[:, :n], axis=1)
+        hand = np.linalg.norm(D[:, -6:], axis=1)
+        clear = np.isfinite(D).all(axis=1) & (speed < UNSTABLE_SPEED * (1 - 1e-9)) & (hand > STALL_RATIO * v0 * (1 + 1e-9))
+    for i in np.flatnonzero(~clear):
+        if r := _violation(D[i], n, v0, first and i == 0):
+            return int(i), r
+    return None
 
 
 def _refine(be: Backend, spec: RunSpec, x_prev: np.ndarray, h: float, reason: str, v0: float, n: int,
