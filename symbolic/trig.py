@@ -31,7 +31,7 @@ Double (``STEPS``):
   clamps would turn a NaN or an infinity into a number, the guard keeps it NaN.
 
 Measured against numpy's sin and cos on 48,009 angles in [-1e6, 1e6] (random, and where
-the rounding of k flips): at most 1.11e-16 absolute (`pytest -s tests/test_trig.py`).
+the rounding of k flips): at most 1.11e-16 absolute (`pytest -s -n 0 tests/test_trig.py`).
 
 Single (``STEPS_F``, every constant a float, every operation in float):
 
@@ -54,7 +54,7 @@ Single (``STEPS_F``, every constant a float, every operation in float):
 Measured against double sin and cos of the same float angles on 210,013 angles in
 [-1e4, 1e4] (random, and next to multiples of pi/4 and pi/2): at most 6.43e-08 absolute
 (1.08 x 2^-24); every finite float gives |sin|, |cos| <= 1, NaN and infinity NaN
-(`pytest -s tests/test_trig.py`).
+(`pytest -s -n 0 tests/test_trig.py`).
 
 Why: libm's sin and cos are calls that a C compiler cannot vectorize, and in
 sc_nullspace they are over a sixth of the time (harness/bench/benchmark.py). On a

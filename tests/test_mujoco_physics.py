@@ -7,7 +7,7 @@ site Jacobian and subtree centroid equal the generated C's to 1e-12 of each matr
 and each law's joint rates with our zero-momentum base velocity
 [v0; w0] = -H_b^{-1} H_bphi phidot give MuJoCo's total linear momentum and angular momentum
 about the system centroid zero to 1e-12 of their scale (harness/dynamics/agreement.py
-``momentum_scale``: mass x speed). ``python -m pytest -s`` prints the worst values."""
+``momentum_scale``: mass x speed). ``python3 -m pytest -s -n 0`` prints the worst values."""
 
 from __future__ import annotations
 
