@@ -38,7 +38,12 @@ Outputs: a dict of output name -> numpy array, shape (rows,) for a vector, (rows
 a matrix (row-major, as the C), () for a 1x1, each with a leading N for a batch, plus
 ``"status"``: the C's status code, a ``Status`` member (an ``IntEnum`` named after the
 header's SCT_* codes, codegen.spec.STATUS) for one evaluation, an int array of N for a batch
-(``np.bincount`` counts it, ``Status(code)`` names a code). A nonzero status
+(``np.bincount`` counts it, ``Status(code)`` names a code). ``out={name: array}`` gives a
+batch arrays to write into instead of new ones (any outputs, and ``"status"`` of dtype
+``np.intc``; each C-contiguous, of the library's dtype and the result's shape; the result
+holds them): a loop over chunks of a study then reuses its memory, where new arrays of a
+large batch cost the operating system's first touch of every page (``sc-teleop bench``
+measures both). A nonzero status
 (``lib.status_string(code)``, e.g. SCT_E_NONFINITE for a NaN input) comes with all-zero
 outputs, as the C API documents; it is not a Python error. A wrong shape, an unknown or
 missing input name or a non-numeric input is a ``ValueError`` naming the input and the
@@ -320,8 +325,9 @@ class Function:
         self.__doc__ = (f"sct_{_PREFIX[lib.precision]}_{info.name}({ins}) -> {outs}, status "
                         "(see sc_teleop.h for the meaning of each).")
 
-    def __call__(self, *args: ArrayLike, threads: int = 1, **kwargs: ArrayLike) -> Result:
-        return self._lib.call(self.info.name, *args, threads=threads, **kwargs)
+    def __call__(self, *args: ArrayLike, threads: int = 1, out: dict[str, np.ndarray] | None = None,
+                 **kwargs: ArrayLike) -> Result:
+        return self._lib.call(self.info.name, *args, threads=threads, out=out, **kwargs)
 
     def __repr__(self) -> str:
         return f"<sc_teleop function {self.info.name}{self.__signature__}>"
@@ -432,14 +438,37 @@ class Library:
         outs, status = self._run(info, ins, rows.shape[0], threads)
         return (np.hstack(outs) if outs else np.empty((rows.shape[0], 0), self._dtype)), status
 
-    def _run(self, info: FunctionInfo, ins: list[np.ndarray], n: int,
-             threads: int) -> tuple[list[np.ndarray], np.ndarray]:
+    def _run(self, info: FunctionInfo, ins: list[np.ndarray], n: int, threads: int,
+             out: dict[str, np.ndarray] | None = None) -> tuple[list[np.ndarray], np.ndarray]:
         """The batch entry on ``ins`` (contiguous (n, size) arrays, declared order): (each
-        output as (n, rows * cols), status (n,))."""
-        outs = [np.empty((n, r * c), self._dtype) for _, r, c in info.outputs]
-        status = np.empty(n, np.intc)
+        output as (n, rows * cols), status (n,)), written into the arrays of ``out`` where
+        it gives them (``_out_arrays``)."""
+        given = self._out_arrays(info, n, out or {})
+        outs = [given.get(name, np.empty((n, r * c), self._dtype)) for name, r, c in info.outputs]
+        status = given.get("status", np.empty(n, np.intc))
         self._run_plan(info, self._batch_plan(info, ins, outs, status, threads))
         return outs, status
+
+    def _out_arrays(self, info: FunctionInfo, n: int, out: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The caller's output arrays of a batch of n as the batch entry writes them ((n,
+        rows * cols) views, status (n,) of C int), each checked: a known name, a writable
+        C-contiguous numpy array of the library's dtype and the batch's shape (status:
+        dtype intc); a ValueError names the first that is not."""
+        shapes = {name: ((n,) + _shape(r, c), self._dtype) for name, r, c in info.outputs}
+        shapes["status"] = ((n,), np.dtype(np.intc))
+        views = {}
+        for name, a in out.items():
+            if name not in shapes:
+                raise ValueError(f"{info.name}: out has {name!r}, not an output (outputs: {', '.join(shapes)})")
+            shape, dtype = shapes[name]
+            if not isinstance(a, np.ndarray) or a.shape != shape or a.dtype != dtype:
+                what = f"{a.dtype} {a.shape}" if isinstance(a, np.ndarray) else type(a).__name__
+                raise ValueError(f"{info.name}: out[{name!r}] must be a numpy array of dtype {np.dtype(dtype)} and shape "
+                                 f"{shape}, got {what}")
+            if not (a.flags.c_contiguous and a.flags.writeable):
+                raise ValueError(f"{info.name}: out[{name!r}] must be C-contiguous and writable")
+            views[name] = a if name == "status" else a.reshape(n, -1)
+        return views
 
     def _batch_plan(self, info: FunctionInfo, ins: Sequence[np.ndarray], outs: Sequence[np.ndarray],
                     status: np.ndarray, threads: int) -> list[_Chunk]:
@@ -476,9 +505,11 @@ class Library:
         if bad:
             raise RuntimeError(f"{info.name}: the batch entry answered {Status(bad[0]).name} ({_MEANING[bad[0]]})")
 
-    def call(self, name: str, *args: ArrayLike, threads: int = 1, **kwargs: ArrayLike) -> Result:
+    def call(self, name: str, *args: ArrayLike, threads: int = 1, out: dict[str, np.ndarray] | None = None,
+             **kwargs: ArrayLike) -> Result:
         """Evaluate ``name`` on its inputs (by position or by name); a batch through the batch
-        entry, split over ``threads`` threads; see the module docstring."""
+        entry, split over ``threads`` threads, its outputs into the arrays of ``out`` where it
+        gives them; see the module docstring."""
         info = self.info(name)
         names = [n for n, _ in info.inputs]
         if len(args) > len(names):
@@ -502,6 +533,8 @@ class Library:
                 batch = batch or (rows, iname)
             arrays.append(a)
         res: Result = {}
+        if batch is None and out is not None:
+            raise ValueError(f"{name}: out is for a batch (inputs with a leading N), not one evaluation")
         if batch is None:           # one evaluation: the per-call function
             buf = np.ascontiguousarray(np.concatenate([a.reshape(-1) for a in arrays]), self._dtype)
             out = np.empty(info.out_total, self._dtype)
@@ -515,10 +548,14 @@ class Library:
         n = batch[0]
         ins = [np.ascontiguousarray(np.broadcast_to(a, (n, size))) for a, (_, size) in zip(arrays, info.inputs,
                                                                                           strict=True)]
-        outs, status = self._run(info, ins, n, threads)
+        for oname, a in (out or {}).items():
+            if any(isinstance(a, np.ndarray) and np.may_share_memory(a, i) for i in ins):
+                raise ValueError(f"{name}: out[{oname!r}] shares memory with an input (the batch entry reads "
+                                 "the inputs while it writes the outputs)")
+        outs, status = self._run(info, ins, n, threads, out)
         for block, (oname, r, c) in zip(outs, info.outputs, strict=True):
             res[oname] = block.reshape((n,) + _shape(r, c))
-        res["status"] = status.astype(int)
+        res["status"] = status if out is not None and "status" in out else status.astype(int)
         return res
 
     def _convert(self, fn: str, name: str, size: int, value: ArrayLike) -> tuple[np.ndarray, int | None]:

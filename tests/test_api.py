@@ -263,3 +263,52 @@ def test_package_root_exports_the_api(libs):
     assert isinstance(lib, sc_teleop.Library) and isinstance(lib.functions[0], sc_teleop.FunctionInfo)
     with pytest.raises(ValueError, match="precision 'half'"):
         sc_teleop.load_library(precision="half")
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_out_arrays_receive_the_batch_bit_for_bit(libs, rows, precision):
+    """out= writes the batch into the caller's arrays: the same bits as new arrays, the
+    result holds the given arrays, and a second call reuses them."""
+    lib = libs[precision]
+    info = lib.info("sc_nullspace")
+    cols = split(info, rows["sc_nullspace"])
+    fresh = lib.sc_nullspace(**cols)
+    dtype = np.float64 if precision == "double" else np.float32
+    out = {"phidot": np.full((N, 7), np.nan, dtype), "w0": np.full((N, 3), np.nan, dtype),
+           "status": np.full(N, -1, np.intc)}
+    got = lib.sc_nullspace(**cols, out=out)
+    for name in ("phidot", "w0"):
+        assert got[name] is out[name] or got[name].base is out[name]
+        assert np.array_equal(got[name].view(np.uint8), fresh[name].view(np.uint8)), name
+    assert got["status"] is out["status"] and np.array_equal(got["status"], fresh["status"])
+    partial = lib.sc_nullspace(**cols, out={"w0": out["w0"]}, threads=2)
+    assert np.array_equal(partial["phidot"], fresh["phidot"]) and partial["w0"].base is out["w0"]
+    assert partial["status"].dtype == fresh["status"].dtype
+
+
+@pytest.mark.parametrize("out, match", [
+    ({"phi": np.zeros((N, 7))}, r"out has 'phi', not an output \(outputs: phidot, w0, status\)"),
+    ({"phidot": np.zeros((N, 6))}, r"out\['phidot'\] must be a numpy array of dtype float64 and shape \(40, 7\), "
+                                   r"got float64 \(40, 6\)"),
+    ({"phidot": np.zeros((N, 7), np.float32)}, r"out\['phidot'\] must be a numpy array of dtype float64"),
+    ({"phidot": [[0.0] * 7] * N}, r"out\['phidot'\] must be a numpy array .* got list"),
+    ({"status": np.zeros(N, np.int64)}, r"out\['status'\] must be a numpy array of dtype int32 and shape \(40,\)"),
+    ({"phidot": np.zeros((7, N)).T}, r"out\['phidot'\] must be C-contiguous and writable"),
+])
+def test_bad_out_is_a_value_error_naming_the_array(libs, rows, out, match):
+    lib = libs["double"]
+    cols = split(lib.info("sc_nullspace"), rows["sc_nullspace"])
+    with pytest.raises(ValueError, match=match) as e:
+        lib.sc_nullspace(**cols, out=out)
+    assert "\n" not in str(e.value)
+
+
+def test_out_is_refused_for_one_evaluation_and_for_an_input_buffer(libs, rows):
+    lib = libs["double"]
+    with pytest.raises(ValueError, match="out is for a batch"):
+        lib.sc_nullspace([1, 0, 0, 0], np.zeros(7), np.eye(6)[0], 1.0, 0.01, out={"phidot": np.zeros(7)})
+    phi = np.ascontiguousarray(rows["sc_nullspace"][:, 4:11])
+    before = phi.copy()
+    with pytest.raises(ValueError, match=r"out\['phidot'\] shares memory with an input"):
+        lib.sc_nullspace(quat=[1, 0, 0, 0], phi=phi, S=np.eye(6)[0], ell=1.0, param=0.01, out={"phidot": phi})
+    assert np.array_equal(phi, before)

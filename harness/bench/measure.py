@@ -114,6 +114,7 @@ class Results:
     numpy: dict[str, Timing] = field(default_factory=dict)
     api: dict[str, Timing] = field(default_factory=dict)                   # fn -> batch ns per evaluation
     api_single: dict[str, Timing] = field(default_factory=dict)            # "call", "evaluator" (sc_nullspace)
+    api_pairs: tuple[Timing, Timing] | None = None                         # (per-call C, Python API batch), time_paired
     api_batch: int = 0
     api_flags: str = ""
     sx: dict[str, int] = field(default_factory=dict)
@@ -189,17 +190,44 @@ def time_evaluator_batch(lib: Library, law: str, rows: np.ndarray, n: int, threa
     return Timing(samples, n)
 
 
+def time_paired(per_call: Callable[[], float], fn: Callable[..., Any], columns: dict[str, np.ndarray], n: int,
+                repeats: int) -> tuple[Timing, Timing]:
+    """(per-call Timing, batch Timing) of ``repeats`` pairs measured back to back:
+    ``per_call()`` (ns per call of one timed repeat, measured by the caller's program), then
+    one batch call ``fn(**columns)`` of n evaluations; sample r of both is pair r
+    (``ratio_of_pairs``), so a change of the machine's load between pairs cancels."""
+    fn(**columns)                                       # warm-up (and the output arrays' pages)
+    a, b = [], []
+    for _ in range(repeats):
+        a.append(per_call())
+        t0 = time.perf_counter_ns()
+        fn(**columns)
+        b.append((time.perf_counter_ns() - t0) / n)
+    return Timing(a, 1), Timing(b, n)
+
+
+def ratio_of_pairs(a: Timing, b: Timing) -> float:
+    """The median over the pairs of ``time_paired`` of b / a."""
+    return statistics.median(y / x for x, y in zip(a.samples, b.samples, strict=True))
+
+
+def batch_columns(spec: FunctionSpec, rows: np.ndarray, n: int) -> dict[str, np.ndarray]:
+    """The inputs of n evaluations of ``spec`` by name, from ``rows`` (the benchmark inputs,
+    cycled), as a user passes them: (n, size), a scalar input (n,)."""
+    rows = np.resize(rows, (n, spec.in_total))
+    cols, off = {}, 0
+    for name, size in spec.inputs:
+        cols[name] = rows[:, off] if size == 1 else np.ascontiguousarray(rows[:, off:off + size])
+        off += size
+    return cols
+
+
 def time_api(lib: Library, specs: list[FunctionSpec], inputs: dict[str, np.ndarray], n: int, repeats: int,
              calls: int) -> tuple[dict[str, Timing], dict[str, Timing]]:
     """The Python API's timings: ({fn: batch Timing}, {"call", "evaluator": sc_nullspace per call})."""
     batch = {}
     for spec in specs:
-        rows = np.resize(inputs[spec.name], (n, spec.in_total))       # the benchmark inputs, cycled
-        cols, off = {}, 0
-        for name, size in spec.inputs:
-            cols[name] = rows[:, off] if size == 1 else np.ascontiguousarray(rows[:, off:off + size])
-            off += size
-        batch[spec.name] = time_api_batch(getattr(lib, spec.name), cols, n, repeats)
+        batch[spec.name] = time_api_batch(getattr(lib, spec.name), batch_columns(spec, inputs[spec.name], n), n, repeats)
     single = {}
     law = "sc_nullspace" if "sc_nullspace" in inputs else "sc_pinv"
     spec = next(s for s in specs if s.name == law)
