@@ -213,11 +213,13 @@ def ratio_of_pairs(a: Timing, b: Timing) -> float:
 
 def batch_columns(spec: FunctionSpec, rows: np.ndarray, n: int) -> dict[str, np.ndarray]:
     """The inputs of n evaluations of ``spec`` by name, from ``rows`` (the benchmark inputs,
-    cycled), as a user passes them: (n, size), a scalar input (n,)."""
+    cycled), as a study holds them: C-contiguous arrays (n, size), a scalar input (n,) (the
+    API hands them to the batch entry as they are; a strided or broadcast input it copies
+    into new arrays first)."""
     rows = np.resize(rows, (n, spec.in_total))
     cols, off = {}, 0
     for name, size in spec.inputs:
-        cols[name] = rows[:, off] if size == 1 else np.ascontiguousarray(rows[:, off:off + size])
+        cols[name] = np.ascontiguousarray(rows[:, off] if size == 1 else rows[:, off:off + size])
         off += size
     return cols
 
