@@ -28,7 +28,9 @@ Inputs, for an input of size s (``lib.functions`` gives s):
   batched and single ones: a single input is used for every row (broadcast); all batched
   inputs must have the same N. The N evaluations are one call of the batch entry
   ``sct_<p>_call_batch`` (codegen/batch.py: the configurations in SIMD lanes, bit for bit the
-  per-call function's results); ``threads=k`` splits a batch into k chunks of whole blocks
+  per-call function's results; an input used for every row, or one that is not C-contiguous,
+  reaches the C through buffers of STAGE_ROWS rows, a few foreign calls per thread, so no
+  input is copied to N rows); ``threads=k`` splits a batch into k chunks of whole blocks
   (multiples of ``Library.lanes`` rows), each evaluated in its own Python thread with its
   own work buffer (ctypes releases the GIL during the foreign call, so the chunks run on k
   cores); every row is evaluated alone, so the results do not depend on k. One evaluation
@@ -62,7 +64,7 @@ from __future__ import annotations
 
 import ctypes
 import inspect
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cached_property
@@ -132,6 +134,10 @@ class FunctionInfo:
                 return _shape(r, c)
         raise ValueError(f"{self.name}: no output {name!r} (outputs: {', '.join(n for n, _, _ in self.outputs)})")
 
+
+#: rows per foreign call of a batch with staged inputs (``Library._run_staged``): a single
+#: input's buffer of STAGE_ROWS rows stays in the core's cache
+STAGE_ROWS = 2048
 
 #: the work buffers' alignment [bytes]: the batch entries' lane loops load and store whole
 #: vectors of the structure-of-arrays block (32 B for AVX's 4 doubles), which run slower when
@@ -474,36 +480,84 @@ class Library:
                     status: np.ndarray, threads: int) -> list[_Chunk]:
         """The foreign calls of one batch: ``threads`` chunks of whole blocks (fewer for a
         small batch), each with pointers into the arrays and a work buffer of its own."""
-        if not isinstance(threads, int) or threads < 1:
-            raise ValueError(f"threads must be a positive integer, got {threads!r}")
-        n = len(status)
-        blocks = -(-n // self.lanes)
-        per = -(-blocks // min(threads, max(blocks, 1))) * self.lanes if n else 0
         plan = []
-        for start in range(0, n, per or 1):
-            m = min(per, n - start)
+        for start, m in self._thread_ranges(len(status), threads):
             in_ptr = (ctypes.c_void_p * max(len(ins), 1))(*(a.ctypes.data + start * a.strides[0] for a in ins))
             out_ptr = (ctypes.c_void_p * max(len(outs), 1))(*(a.ctypes.data + start * a.strides[0] for a in outs))
             plan.append(_Chunk(start, m, in_ptr, out_ptr, status.ctypes.data + start * status.strides[0],
                                _aligned(max(self._work[info.index], 1), self._dtype)))
         return plan
 
+    def _thread_ranges(self, n: int, threads: int) -> list[tuple[int, int]]:
+        """(first row, rows) of each thread's part of a batch of n: ``threads`` parts of
+        whole blocks (fewer for a small batch)."""
+        if not isinstance(threads, int) or threads < 1:
+            raise ValueError(f"threads must be a positive integer, got {threads!r}")
+        blocks = -(-n // self.lanes)
+        per = -(-blocks // min(threads, max(blocks, 1))) * self.lanes if n else 0
+        return [(start, min(per, n - start)) for start in range(0, n, per or 1)]
+
+    def _in_pool(self, jobs: list[Any], one: Callable[[Any], int]) -> list[int]:
+        """``one`` of every job, each in a thread of its own when there are several."""
+        if len(jobs) <= 1:
+            return [one(j) for j in jobs]
+        pool = self._pools.get(len(jobs))
+        if pool is None:
+            pool = self._pools[len(jobs)] = ThreadPoolExecutor(max_workers=len(jobs), thread_name_prefix="sc_teleop-batch")
+        return list(pool.map(one, jobs))
+
+    def _check_answers(self, info: FunctionInfo, answers: list[int]) -> None:
+        bad = [a for a in answers if a != Status.SCT_OK]
+        if bad:
+            raise RuntimeError(f"{info.name}: the batch entry answered {Status(bad[0]).name} ({_MEANING[bad[0]]})")
+
     def _run_plan(self, info: FunctionInfo, plan: list[_Chunk]) -> None:
         def one(c: _Chunk) -> int:
             st: int = self._batch(info.index, c.n, c.ins, c.outs, c.status, c.work.ctypes.data, len(c.work))
             return st
 
-        if len(plan) > 1:
-            pool = self._pools.get(len(plan))
-            if pool is None:
-                pool = self._pools[len(plan)] = ThreadPoolExecutor(max_workers=len(plan),
-                                                                   thread_name_prefix="sc_teleop-batch")
-            answers = list(pool.map(one, plan))
-        else:
-            answers = [one(c) for c in plan]
-        bad = [a for a in answers if a != Status.SCT_OK]
-        if bad:
-            raise RuntimeError(f"{info.name}: the batch entry answered {Status(bad[0]).name} ({_MEANING[bad[0]]})")
+        self._check_answers(info, self._in_pool(plan, one))
+
+    def _run_staged(self, info: FunctionInfo, ins: list[tuple[np.ndarray, bool]], n: int, threads: int,
+                    out: dict[str, np.ndarray] | None) -> tuple[list[np.ndarray], np.ndarray]:
+        """The batch entry on inputs of which some are single rows used for every row or
+        not C-contiguous (``ins``: (array, handed over as it is), declared order; a single
+        input as (1, size)): each thread evaluates its rows STAGE_ROWS at a time, the staged
+        inputs copied into buffers of STAGE_ROWS rows of its own (a single row once), so no
+        input is copied to N rows. Every row is evaluated alone: the same bytes as one call."""
+        given = self._out_arrays(info, n, out or {})
+        outs = [given.get(name, np.empty((n, r * c), self._dtype)) for name, r, c in info.outputs]
+        status = given.get("status", np.empty(n, np.intc))
+
+        def one(part: tuple[int, int]) -> int:
+            start, rows = part
+            stage = [None if direct else np.empty((min(STAGE_ROWS, rows), a.shape[1]), self._dtype)
+                     for a, direct in ins]
+            for (a, _), b in zip(ins, stage, strict=True):
+                if b is not None and a.shape[0] == 1:
+                    b[:] = a                                  # a single row, for every row
+            work = _aligned(max(self._work[info.index], 1), self._dtype)
+            out_ptr = (ctypes.c_void_p * max(len(outs), 1))()
+            in_ptr = (ctypes.c_void_p * max(len(ins), 1))()
+            for s0 in range(start, start + rows, STAGE_ROWS):
+                m = min(STAGE_ROWS, start + rows - s0)
+                for k, ((a, _), b) in enumerate(zip(ins, stage, strict=True)):
+                    if b is None:
+                        in_ptr[k] = a.ctypes.data + s0 * a.strides[0]
+                    else:
+                        if a.shape[0] != 1:
+                            b[:m] = a[s0:s0 + m]
+                        in_ptr[k] = b.ctypes.data
+                for k, o in enumerate(outs):
+                    out_ptr[k] = o.ctypes.data + s0 * o.strides[0]
+                st: int = self._batch(info.index, m, in_ptr, out_ptr, status.ctypes.data + s0 * status.strides[0],
+                                      work.ctypes.data, len(work))
+                if st != Status.SCT_OK:
+                    return st
+            return int(Status.SCT_OK)
+
+        self._check_answers(info, self._in_pool(self._thread_ranges(n, threads), one))
+        return outs, status
 
     def call(self, name: str, *args: ArrayLike, threads: int = 1, out: dict[str, np.ndarray] | None = None,
              **kwargs: ArrayLike) -> Result:
@@ -546,13 +600,15 @@ class Library:
             res["status"] = Status(int(st))
             return res
         n = batch[0]
-        ins = [np.ascontiguousarray(np.broadcast_to(a, (n, size))) for a, (_, size) in zip(arrays, info.inputs,
-                                                                                          strict=True)]
         for oname, a in (out or {}).items():
-            if any(isinstance(a, np.ndarray) and np.may_share_memory(a, i) for i in ins):
+            if any(isinstance(a, np.ndarray) and np.may_share_memory(a, i) for i in arrays):
                 raise ValueError(f"{name}: out[{oname!r}] shares memory with an input (the batch entry reads "
                                  "the inputs while it writes the outputs)")
-        outs, status = self._run(info, ins, n, threads, out)
+        staged = [(a, a.shape[0] == n and a.flags.c_contiguous) for a in arrays]
+        if all(direct for _, direct in staged):
+            outs, status = self._run(info, arrays, n, threads, out)
+        else:
+            outs, status = self._run_staged(info, staged, n, threads, out)
         for block, (oname, r, c) in zip(outs, info.outputs, strict=True):
             res[oname] = block.reshape((n,) + _shape(r, c))
         res["status"] = status if out is not None and "status" in out else status.astype(int)

@@ -19,7 +19,7 @@ from sc_teleop.codegen.emit import flat_functions
 from sc_teleop.codegen.spec import STATUS, Status
 from sc_teleop.harness import build as build_mod
 from sc_teleop.harness.build import BuildError, ensure_built
-from sc_teleop.harness.clib import Library, load_library
+from sc_teleop.harness.clib import STAGE_ROWS, Library, load_library
 from sc_teleop.harness.compare import (
     api_normalized,
     eval_casadi,
@@ -312,3 +312,26 @@ def test_out_is_refused_for_one_evaluation_and_for_an_input_buffer(libs, rows):
     with pytest.raises(ValueError, match=r"out\['phidot'\] shares memory with an input"):
         lib.sc_nullspace(quat=[1, 0, 0, 0], phi=phi, S=np.eye(6)[0], ell=1.0, param=0.01, out={"phidot": phi})
     assert np.array_equal(phi, before)
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_staged_inputs_give_the_bytes_of_materialized_ones(libs, threads):
+    """Single inputs (used for every row) and strided ones go through buffers of STAGE_ROWS
+    rows, several foreign calls per thread: the same bytes as every input as a C-contiguous
+    (N, size) array, for N over two buffers and not a multiple of the lanes."""
+    lib = libs["double"]
+    n = 2 * STAGE_ROWS + 77
+    rng = np.random.default_rng(11)
+    wide = rng.uniform(-np.pi, np.pi, (n, 9))               # phi as a strided view of wider rows
+    phi, ell = wide[:, 1:8], wide[:, 8]
+    q, S = np.array([0.5, 0.5, 0.5, 0.5]), np.eye(6)[2]
+    assert not phi.flags.c_contiguous and not ell.flags.c_contiguous
+    staged = lib.sc_nullspace(q, phi, S, ell, 0.01, threads=threads)
+    full = lib.sc_nullspace(np.tile(q, (n, 1)), np.ascontiguousarray(phi), np.tile(S, (n, 1)),
+                            np.ascontiguousarray(ell), np.full(n, 0.01))
+    for name in ("phidot", "w0", "status"):
+        assert np.array_equal(staged[name], full[name]), name
+    assert np.array_equal(staged["phidot"].view(np.uint64), full["phidot"].view(np.uint64))
+    out = {"phidot": np.empty((n, 7)), "status": np.empty(n, np.intc)}
+    into = lib.sc_nullspace(q, phi, S, ell, 0.01, threads=threads, out=out)
+    assert into["phidot"].base is out["phidot"] and np.array_equal(into["phidot"], full["phidot"])
