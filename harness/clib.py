@@ -460,7 +460,8 @@ class Library:
         rows * cols) views, status (n,) of C int), each checked: a known name, a writable
         C-contiguous numpy array of the library's dtype and the batch's shape (status:
         dtype intc); a ValueError names the first that is not."""
-        shapes = {name: ((n,) + _shape(r, c), self._dtype) for name, r, c in info.outputs}
+        shapes: dict[str, tuple[tuple[int, ...], np.dtype[Any]]] = {
+            name: ((n,) + _shape(r, c), np.dtype(self._dtype)) for name, r, c in info.outputs}
         shapes["status"] = ((n,), np.dtype(np.intc))
         views = {}
         for name, a in out.items():
@@ -591,11 +592,11 @@ class Library:
             raise ValueError(f"{name}: out is for a batch (inputs with a leading N), not one evaluation")
         if batch is None:           # one evaluation: the per-call function
             buf = np.ascontiguousarray(np.concatenate([a.reshape(-1) for a in arrays]), self._dtype)
-            out = np.empty(info.out_total, self._dtype)
-            st = self._call(info.index, buf.ctypes.data, out.ctypes.data)
+            one = np.empty(info.out_total, self._dtype)
+            st = self._call(info.index, buf.ctypes.data, one.ctypes.data)
             off = 0
             for oname, r, c in info.outputs:
-                res[oname] = out[off:off + r * c].reshape(_shape(r, c))
+                res[oname] = one[off:off + r * c].reshape(_shape(r, c))
                 off += r * c
             res["status"] = Status(int(st))
             return res

@@ -211,7 +211,7 @@ def _time_batch_target(res: Results, builds: Builds, spec: FunctionSpec, gen: Pa
     out["status"] = np.empty(n, np.intc)
 
     def batch(**columns: np.ndarray) -> object:
-        return lib.call(law, out=out, **columns)
+        return getattr(lib, law)(out=out, **columns)
 
     progress(f"timing the per-call C ({FLAG_SETS[0][2]}) and the Python API batch of {law} into reused arrays, "
              f"back to back ({res.repeats} pairs)")
