@@ -80,6 +80,18 @@ def pytest_configure(config):
                                        "sin and cos by arithmetic (not the platform libm's sinf/cosf)")
 
 
+#: the modules that take longest (`pytest --durations=25` with a cold build cache), run first:
+#: the workers (pytest-xdist, one module each at a time) then end together instead of one of
+#: them finishing a long module alone
+LONG_FIRST = ("test_shipped_models.py", "test_targets_isa.py", "test_harness.py", "test_mujoco_physics.py",
+              "test_paper_claims.py", "test_wheel.py", "test_bench.py")
+
+
+def pytest_collection_modifyitems(session, config, items):
+    rank = {name: k for k, name in enumerate(LONG_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))     # stable: each module's order kept
+
+
 @pytest.hookimpl(tryfirst=True)
 def pytest_runtest_setup(item):
     for mark in item.iter_markers("requires"):

@@ -39,7 +39,7 @@ The table goes to stdout and, with the machine's CPU model, compiler and version
 ./out/reports/bench.md (``--out``). The parts: probe.py (the machine), settings.py (what is
 measured with), builds.py, measure.py (inputs, timing loops, results), report.py; this
 module runs them (``run_bench``) and holds the command. ``--quick`` is the smoke mode (few inputs, few
-iterations, the Pinocchio baseline with native flags only); it writes a report only when
+iterations, the native flag set only: no -O2 column); it writes a report only when
 ``--out`` is given. Benchmarks are not unit tests: CI runs only the smoke mode.
 """
 
@@ -108,12 +108,12 @@ Builds = dict[str, tuple[Path, list[str]]]
 
 def _build_all(gen: Path, model_file: str | Path | None, model: Model, with_pin: bool, quick: bool, jobs: int,
                eigen: Path, progress: Progress) -> Builds:
-    """The C timing program with both flag sets, the Pinocchio baseline with both (quick:
-    native only; it takes a minute to compile)."""
+    """The C timing program and the Pinocchio baseline with both flag sets (quick: the
+    native set only; each takes tens of seconds to compile)."""
     tag_prefix = "" if model_file is None else f"{model.name}-"
     builds = {}
-    for tag, flags, _ in FLAG_SETS:
-        targets = ["sct_bench"] + (["sct_pin_bench"] if with_pin and (tag == "native" or not quick) else [])
+    for tag, flags, _ in (FLAG_SETS[:1] if quick else FLAG_SETS):
+        targets = ["sct_bench"] + (["sct_pin_bench"] if with_pin else [])
         progress(f"building {cache_root() / ('bench-' + tag_prefix + tag)} ({flags}): {', '.join(targets)}")
         t0 = time.perf_counter()
         with build_lock(cache_root() / f"bench-{tag_prefix}{tag}", cache_root() / f"bench-pin-{tag}"):
@@ -128,7 +128,7 @@ def _check_outputs(res: Results, builds: Builds, model: Model, spec: FunctionSpe
     baseline against the C (every benchmark input)."""
     law, n_inputs = spec.name, res.n_inputs
     sd = model.to_spacedyn()
-    for tag, _, label in FLAG_SETS:
+    for tag, _, label in res.flag_sets:
         dump = work / f"c_{tag}.bin"
         run([str(builds[tag][0] / "sct_bench"), "--dump", str(work), law, str(dump)], "sct_bench --dump")
         c_out = np.fromfile(dump, dtype="<f8").reshape(n_inputs, spec.out_total + 1)
@@ -151,13 +151,13 @@ def _check_outputs(res: Results, builds: Builds, model: Model, spec: FunctionSpe
 def _time_c(res: Results, builds: Builds, specs: list[FunctionSpec], law: str, work: Path, model_file: Path,
             progress: Progress) -> None:
     """The generated C's timings (sct_bench), then Pinocchio + Eigen against sct_d_<law>."""
-    for tag, _flags, label in FLAG_SETS:
+    for tag, _flags, label in res.flag_sets:
         progress(f"timing the generated C ({label}): {len(specs)} functions x {res.repeats} repeats")
         out = run([str(builds[tag][0] / "sct_bench"), str(work), str(res.repeats), str(res.min_ms)], "sct_bench")
         timings = parse_timings(out)
         res.c[tag] = {k: v for k, v in timings.items() if not k.startswith("batch:")}
         res.c_batch[tag] = {k.removeprefix("batch:"): v for k, v in timings.items() if k.startswith("batch:")}
-    for tag, _flags, label in FLAG_SETS:
+    for tag, _flags, label in res.flag_sets:
         if "sct_pin_bench" in builds[tag][1]:
             progress(f"timing Pinocchio + Eigen ({label}) against sct_d_sc_nullspace")
             out = run([str(builds[tag][0] / "sct_pin_bench"), str(model_file), str(work / f"{law}.bin"),
@@ -236,7 +236,7 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress: Progres
     n_inputs = N_INPUTS_QUICK if quick else N_INPUTS
     repeats = repeats or (REPEATS_QUICK if quick else REPEATS)
     res = Results(info=machine_info(eigen_dir), quick=quick, n_inputs=n_inputs, repeats=repeats,
-                  min_ms=MIN_MS_QUICK if quick else MIN_MS)
+                  min_ms=MIN_MS_QUICK if quick else MIN_MS, flag_sets=FLAG_SETS[:1] if quick else FLAG_SETS)
     res.info["load"] = loadavg()
     res.info["pin_prefix"] = str(pin_prefix)
 

@@ -18,7 +18,7 @@ from sc_teleop.codegen.emit import FunctionSpec
 from sc_teleop.harness.bench.builds import run
 from sc_teleop.harness.bench.flops import OpCount
 from sc_teleop.harness.bench.probe import BenchError
-from sc_teleop.harness.bench.settings import CHECK_TOL
+from sc_teleop.harness.bench.settings import CHECK_TOL, FLAG_SETS
 from sc_teleop.harness.clib import Library
 from sc_teleop.harness.configs import random_phi, random_quat
 from sc_teleop.symbolic.laws import LAW_PARAM
@@ -104,6 +104,7 @@ class Results:
     n_inputs: int
     repeats: int
     min_ms: float
+    flag_sets: tuple[tuple[str, str, str], ...] = FLAG_SETS                # the C builds timed (quick: the first)
     c: dict[str, dict[str, Timing]] = field(default_factory=dict)          # tag -> fn -> t
     c_batch: dict[str, dict[str, Timing]] = field(default_factory=dict)    # tag -> fn -> batch entry, ns/evaluation
     api_threads: dict[int, Timing] = field(default_factory=dict)           # threads -> law's batch entry (Evaluator)

@@ -19,11 +19,11 @@ def _us(t: Timing) -> str:
 def api_table(res: Results) -> list[str]:
     """The Python API's sc_nullspace (or sc_pinv) paths against the per-call C loop."""
     law = "sc_nullspace" if "sc_nullspace" in res.api else "sc_pinv"
-    per_call = {tag: res.c[tag][law] for tag, _, _ in FLAG_SETS}
+    per_call = {tag: res.c[tag][law] for tag, _, _ in res.flag_sets}
     lines = [f"{law} through the Python API (harness.clib; libsct_shared built {res.api_flags}) against the "
              f"per-call C loop of sct_bench above (same run); (Nx) = ns per evaluation / C's:", "",
-             "| path | ns per evaluation | evaluations/s | " + " | ".join(f"/ {lbl} per call" for _, _, lbl in FLAG_SETS)
-             + " |", "|---|---:|---:|" + "---:|" * len(FLAG_SETS)]
+             "| path | ns per evaluation | evaluations/s | " + " | ".join(f"/ {lbl} per call" for _, _, lbl in res.flag_sets)
+             + " |", "|---|---:|---:|" + "---:|" * len(res.flag_sets)]
     paths = [(f"one batch call of N = {res.api_batch} (`lib.{law}(quat=Q, phi=PHI, ...)`, the batch entry)",
               res.api[law]),
              (f"one evaluation per call (`lib.{law}(quat, phi, S, ell, param)`)", res.api_single["call"]),
@@ -87,7 +87,7 @@ def render(res: Results) -> str:
                  f"median per call [min-max over repeats]; (Nx) = time / ours, ours = {ours_label}")
     lines.append("")
     head = ["function", "SX instr", f"{ours_label} ns"]
-    head += [f"{lbl} ns" for _, _, lbl in FLAG_SETS[1:]]
+    head += [f"{lbl} ns" for _, _, lbl in res.flag_sets[1:]]
     head += ["CasADi call us", "numpy reference us"]
     if res.api:
         head += [f"Python API batch ns (N = {res.api_batch})"]
@@ -95,7 +95,7 @@ def render(res: Results) -> str:
     lines.append("|" + "|".join(["---"] + ["---:"] * (len(head) - 1)) + "|")
     for name, t in ours.items():
         row = [name, str(res.sx.get(name, "?")), _ns(t)]
-        for tag, _, _ in FLAG_SETS[1:]:
+        for tag, _, _ in res.flag_sets[1:]:
             o = res.c[tag][name]
             row.append(f"{_ns(o)} ({o.median / t.median:.2f}x)")
         for py in (res.casadi, res.numpy):
