@@ -328,7 +328,7 @@ def register(p: argparse.ArgumentParser) -> None:
     p.add_argument("--repeats", type=int, default=None,
                    help=f"timed repeats per measurement (default {REPEATS}, quick {REPEATS_QUICK})")
     p.add_argument("--quick", action="store_true",
-                   help="smoke mode: few inputs and iterations; writes a report only with --out")
+                   help="smoke mode: few inputs and iterations, the native build only; writes a report only with --out")
     p.add_argument("--out", default=None, help="report file (default ./out/reports/bench.md, bench_<model>.md for --model)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random inputs")
     p.add_argument("--eigen", default=None, metavar="DIR",
