@@ -26,10 +26,8 @@ Everything is measured from what ``generated/`` and ``symbolic/`` hold when it r
   generated sources): ns per evaluation of one batch call of every function on N_BATCH
   inputs (the benchmark inputs cycled; looped in C), and for sc_nullspace also one
   evaluation per call (``lib.sc_nullspace(...)``) and per ``Evaluator`` call; each against
-  the per-call C loop of sct_bench in the same run. The batch target (the law's batch of
-  N_BATCH against the per-call C) is measured back to back: one repeat of sct_bench's
-  per-call loop, then one batch call, the pair repeated; the target is the median of the
-  pairs' ratios (measure.time_paired), so the ratio does not drift with machine load either.
+  the per-call C loop of sct_bench in the same run; the law's batch also into output arrays
+  every call reuses (``out=``).
 * **SX instructions** per function (codegen.emit.instruction_counts).
 * **Regenerate + compile**: ``codegen.emit.emit`` into a temporary folder (in-process,
   model load and symbolic build included) plus ``make -j`` of all generated sources
@@ -67,8 +65,8 @@ from sc_teleop.harness.bench.measure import (
     parse_timings,
     split_args,
     time_api,
+    time_api_batch,
     time_evaluator_batch,
-    time_paired,
     time_python,
     typical_error,
     write_model,
@@ -192,30 +190,22 @@ def _time_python(res: Results, model: Model, gen: Path, specs: list[FunctionSpec
                                                         min(res.repeats, PY_REPEATS))
 
 
-def _time_batch_target(res: Results, builds: Builds, spec: FunctionSpec, gen: Path, model: Model,
-                       inputs: dict[str, np.ndarray], work: Path, progress: Progress) -> None:
-    """The batch target's two times back to back: one repeat of the per-call loop of
-    sct_bench (the first flag set), then one Python API batch call into output arrays the
-    loop reuses (``out=``, as a study's loop over chunks calls it), ``res.repeats`` times
-    (measure.time_paired)."""
-    law = spec.name
-    exe = builds[FLAG_SETS[0][0]][0] / "sct_bench"
-    n = res.api_batch
-
-    def per_call() -> float:
-        return parse_timings(run([str(exe), str(work), "1", str(res.min_ms), law], "sct_bench"))[law].samples[0]
-
+def _time_batch_out(res: Results, spec: FunctionSpec, gen: Path, model: Model, inputs: dict[str, np.ndarray],
+                    progress: Progress) -> None:
+    """The law's Python API batch of N_BATCH into output arrays that every call reuses
+    (``out=``, as a study's loop over chunks calls it): no first touch of new pages."""
+    law, n = spec.name, res.api_batch
     lib = load_library(gen, model=model)
     info = lib.info(law)
     out = {name: np.empty((n,) + info.output_shape(name)) for name, _, _ in info.outputs}
     out["status"] = np.empty(n, np.intc)
+    fn = getattr(lib, law)
 
     def batch(**columns: np.ndarray) -> object:
-        return getattr(lib, law)(out=out, **columns)
+        return fn(out=out, **columns)
 
-    progress(f"timing the per-call C ({FLAG_SETS[0][2]}) and the Python API batch of {law} into reused arrays, "
-             f"back to back ({res.repeats} pairs)")
-    res.api_pairs = time_paired(per_call, batch, batch_columns(spec, inputs[law], n), n, res.repeats)
+    progress(f"timing the Python API batch of {law} into reused output arrays")
+    res.api_out = time_api_batch(batch, batch_columns(spec, inputs[law], n), n, min(res.repeats, PY_REPEATS))
 
 
 def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress: Progress = print,
@@ -271,7 +261,7 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress: Progres
         _check_outputs(res, builds, model, by_name[law], inputs, work, model_txt)
         _time_c(res, builds, specs, law, work, model_txt, progress)
         _time_python(res, model, gen, specs, inputs, progress)
-        _time_batch_target(res, builds, by_name[law], gen, model, inputs, work, progress)
+        _time_batch_out(res, by_name[law], gen, model, inputs, progress)
 
     res.info["load"] += f" at the start, {loadavg()} at the end of the timings"
     progress("SX instruction counts")

@@ -115,7 +115,7 @@ class Results:
     numpy: dict[str, Timing] = field(default_factory=dict)
     api: dict[str, Timing] = field(default_factory=dict)                   # fn -> batch ns per evaluation
     api_single: dict[str, Timing] = field(default_factory=dict)            # "call", "evaluator" (sc_nullspace)
-    api_pairs: tuple[Timing, Timing] | None = None                         # (per-call C, Python API batch), time_paired
+    api_out: Timing | None = None                                          # the law's API batch into reused arrays (out=)
     api_batch: int = 0
     api_flags: str = ""
     sx: dict[str, int] = field(default_factory=dict)
@@ -163,7 +163,7 @@ def time_python(fn: Callable[..., Any], arg_rows: list[tuple[Any, ...]], calls: 
 
 def time_api_batch(fn: Callable[..., Any], columns: dict[str, np.ndarray], n: int, repeats: int) -> Timing:
     """ns per evaluation of one batch call ``fn(**columns)`` of n evaluations."""
-    fn(**{k: v[:8] for k, v in columns.items()})      # warm-up
+    fn(**columns)                                       # warm-up
     samples = []
     for _ in range(repeats):
         t0 = time.perf_counter_ns()
@@ -189,27 +189,6 @@ def time_evaluator_batch(lib: Library, law: str, rows: np.ndarray, n: int, threa
         ev()
         samples.append((time.perf_counter_ns() - t0) / n)
     return Timing(samples, n)
-
-
-def time_paired(per_call: Callable[[], float], fn: Callable[..., Any], columns: dict[str, np.ndarray], n: int,
-                repeats: int) -> tuple[Timing, Timing]:
-    """(per-call Timing, batch Timing) of ``repeats`` pairs measured back to back:
-    ``per_call()`` (ns per call of one timed repeat, measured by the caller's program), then
-    one batch call ``fn(**columns)`` of n evaluations; sample r of both is pair r
-    (``ratio_of_pairs``), so a change of the machine's load between pairs cancels."""
-    fn(**columns)                                       # warm-up (and the output arrays' pages)
-    a, b = [], []
-    for _ in range(repeats):
-        a.append(per_call())
-        t0 = time.perf_counter_ns()
-        fn(**columns)
-        b.append((time.perf_counter_ns() - t0) / n)
-    return Timing(a, 1), Timing(b, n)
-
-
-def ratio_of_pairs(a: Timing, b: Timing) -> float:
-    """The median over the pairs of ``time_paired`` of b / a."""
-    return statistics.median(y / x for x, y in zip(a.samples, b.samples, strict=True))
 
 
 def batch_columns(spec: FunctionSpec, rows: np.ndarray, n: int) -> dict[str, np.ndarray]:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from sc_teleop.harness.bench.measure import Results, Timing, ratio_of_pairs
+from sc_teleop.harness.bench.measure import Results, Timing
 from sc_teleop.harness.bench.settings import FLAG_SETS, TARGET_BATCH, TARGET_REGEN_S, TARGET_SPEEDUP, TARGET_SX
 
 
@@ -48,9 +48,9 @@ def batch_table(res: Results) -> list[str]:
                      f"`lib.evaluator('{law}', n={res.api_batch}, threads={threads})`: preallocated arrays)", t))
     rows.append((f"Python API batch, 1 thread (`lib.{law}(quat=Q, phi=PHI, ...)`, N = {res.api_batch}, new output arrays)",
                  res.api.get(law)))
-    if res.api_pairs is not None:
+    if res.api_out is not None:
         rows.append((f"Python API batch, 1 thread, into reused output arrays (`lib.{law}(..., out=OUT)`, N = "
-                     f"{res.api_batch}; timed back to back with the per-call C, the target below)", res.api_pairs[1]))
+                     f"{res.api_batch})", res.api_out))
     if law in ("sc_nullspace",) and res.pin.get(tag):
         rows.append((f"Pinocchio + Eigen per call ({flags})", res.pin[tag]["pinocchio"]))
     lines = [f"{law}: per call and through the batch entries (codegen/batch.py), ns per evaluation, median "
@@ -143,14 +143,10 @@ def render(res: Results) -> str:
     lines.append(f"| sc_nullspace <= {TARGET_SX} SX instructions | {sx} | {ok(sx <= TARGET_SX)} |")
     lines.append(f"| regenerate + compile <= {TARGET_REGEN_S:g} s | {rg['total']:.1f} s | "
                  f"{ok(rg['total'] <= TARGET_REGEN_S)} |")
-    if "sc_nullspace" in res.api and res.api_pairs is not None:
-        c, api = res.api_pairs
-        ratio = ratio_of_pairs(c, api)
+    if "sc_nullspace" in res.api:
+        ratio = res.api["sc_nullspace"].median / ours["sc_nullspace"].median
         lines.append(f"| Python API batch of {res.api_batch} sc_nullspace (1 thread) <= {TARGET_BATCH:g} x per-call C "
-                     f"({FLAG_SETS[0][1]}), into reused output arrays (`out=`), back to back in {len(c.samples)} pairs | "
-                     f"{ratio:.3f} x "
-                     f"({1 / ratio:.2f}x faster; median of the pairs' ratios; per-call {_ns(c)} ns, batch {_ns(api)} ns) "
-                     f"| {ok(ratio <= TARGET_BATCH)} |")
+                     f"({FLAG_SETS[0][1]}) | {ratio:.3f} x ({1 / ratio:.2f}x faster) | {ok(ratio <= TARGET_BATCH)} |")
     if res.quick:
         lines.append("")
         lines.append("(quick mode: too few iterations for the timings to mean anything)")
