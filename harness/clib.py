@@ -449,11 +449,16 @@ class Library:
         """The batch entry on ``ins`` (contiguous (n, size) arrays, declared order): (each
         output as (n, rows * cols), status (n,)), written into the arrays of ``out`` where
         it gives them (``_out_arrays``)."""
-        given = self._out_arrays(info, n, out or {})
-        outs = [given.get(name, np.empty((n, r * c), self._dtype)) for name, r, c in info.outputs]
-        status = given.get("status", np.empty(n, np.intc))
+        outs, status = self._outputs(info, n, out)
         self._run_plan(info, self._batch_plan(info, ins, outs, status, threads))
         return outs, status
+
+    def _outputs(self, info: FunctionInfo, n: int, out: dict[str, np.ndarray] | None) -> tuple[list[np.ndarray], np.ndarray]:
+        """The arrays a batch of n writes: (each output as (n, rows * cols), status (n,)), the
+        caller's where ``out`` gives them (``_out_arrays``), else new ones."""
+        given = self._out_arrays(info, n, out or {})
+        outs = [given.get(name, np.empty((n, r * c), self._dtype)) for name, r, c in info.outputs]
+        return outs, given.get("status", np.empty(n, np.intc))
 
     def _out_arrays(self, info: FunctionInfo, n: int, out: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """The caller's output arrays of a batch of n as the batch entry writes them ((n,
@@ -526,9 +531,7 @@ class Library:
         input as (1, size)): each thread evaluates its rows STAGE_ROWS at a time, the staged
         inputs copied into buffers of STAGE_ROWS rows of its own (a single row once), so no
         input is copied to N rows. Every row is evaluated alone: the same bytes as one call."""
-        given = self._out_arrays(info, n, out or {})
-        outs = [given.get(name, np.empty((n, r * c), self._dtype)) for name, r, c in info.outputs]
-        status = given.get("status", np.empty(n, np.intc))
+        outs, status = self._outputs(info, n, out)
 
         def one(part: tuple[int, int]) -> int:
             start, rows = part

@@ -69,7 +69,8 @@ def batch_table(res: Results) -> list[str]:
         lines.append("")
         lines.append("| path | FP operations/ns | of the peak |")
         lines.append("|---|---:|---:|")
-        for lbl, tm in rows[:2] + rows[-2:-1]:
+        python = [r for r in rows if r[1] is not None and any(r[1] is t for t in (res.api.get(law), res.api_out))]
+        for lbl, tm in rows[:2] + python:
             if tm is not None:
                 rate = f.total / tm.median
                 lines.append(f"| {lbl.split(' (')[0]} | {rate:.2f} | {rate / ops_ns:.1%} |")
