@@ -19,9 +19,12 @@ from sc_teleop.harness.paper.simulate import (
     PHI1,
     S_PAPER,
     STALL_RATIO,
+    UNSTABLE_SPEED,
     CBackend,
     RunSpec,
     SimulationError,
+    _first_violation,
+    _violation,
     make_backend,
     quat_mul,
     quat_rate,
@@ -178,3 +181,34 @@ def test_sc_pinv_end_effector_twist_is_l_det_A_S(both_backends):
     ve = r2.d[:, -6:]
     want = r2.spec.ell * r2.det_A[:, None] * np.array(S_PAPER)[None, :]
     assert np.abs(ve - want).max() <= 1e-12 * r2.spec.ell
+
+
+@pytest.mark.parametrize("first", [True, False])
+def test_chunk_screen_answers_what_the_rule_answers_row_by_row(first):
+    """simulate's per-chunk screen (_first_violation) gives the first row and rule that
+    _violation gives row by row, for rows at, just inside and just outside both thresholds,
+    non-finite rows and the start row (no stall rule there)."""
+    n, v0 = 7, 0.3
+    rng = np.random.default_rng(5)
+    rows = []
+    for speed in (1.0, UNSTABLE_SPEED * (1 - 1e-15), UNSTABLE_SPEED, UNSTABLE_SPEED * (1 + 1e-15)):
+        for hand in (v0, STALL_RATIO * v0 * (1 + 1e-15), STALL_RATIO * v0, STALL_RATIO * v0 * (1 - 1e-15)):
+            d = rng.standard_normal(n + 13)
+            d[:n] *= speed / np.linalg.norm(d[:n])
+            d[-6:] *= hand / np.linalg.norm(d[-6:])
+            rows.append(d)
+    bad = rng.standard_normal(n + 13)
+    bad[3] = np.nan
+    rows.append(bad)
+    D = np.array(rows)
+
+    def row_by_row(D):
+        return next(((i, r) for i in range(len(D)) if (r := _violation(D[i], n, v0, first and i == 0))), None)
+
+    hits = 0
+    for start in range(len(D)):
+        for order in (D[start:], D[start:][::-1]):
+            want = row_by_row(order)
+            assert _first_violation(order, n, v0, first) == want
+            hits += want is not None
+    assert hits > 0

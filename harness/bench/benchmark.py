@@ -104,13 +104,14 @@ Progress = Callable[[str], None]
 Builds = dict[str, tuple[Path, list[str]]]
 
 
-def _build_all(gen: Path, model_file: str | Path | None, model: Model, with_pin: bool, quick: bool, jobs: int,
+def _build_all(gen: Path, model_file: str | Path | None, model: Model, with_pin: bool,
+               flag_sets: tuple[tuple[str, str, str], ...], jobs: int,
                eigen: Path, progress: Progress) -> Builds:
-    """The C timing program and the Pinocchio baseline with both flag sets (quick: the
+    """The C timing program and the Pinocchio baseline with each of ``flag_sets`` (quick: the
     native set only; each takes tens of seconds to compile)."""
     tag_prefix = "" if model_file is None else f"{model.name}-"
     builds = {}
-    for tag, flags, _ in (FLAG_SETS[:1] if quick else FLAG_SETS):
+    for tag, flags, _ in flag_sets:
         targets = ["sct_bench"] + (["sct_pin_bench"] if with_pin else [])
         progress(f"building {cache_root() / ('bench-' + tag_prefix + tag)} ({flags}): {', '.join(targets)}")
         t0 = time.perf_counter()
@@ -240,7 +241,7 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress: Progres
     with_pin = has_nullspace(model.n)
     specs, _ = flat_functions(model)
     by_name = {s.name: s for s in specs}
-    builds = _build_all(gen, model_file, model, with_pin, quick, jobs, eigen_dir, progress)
+    builds = _build_all(gen, model_file, model, with_pin, res.flag_sets, jobs, eigen_dir, progress)
 
     c_funcs = list_functions(builds["native"][0] / "sct_bench")
     c_names = [name for name, _, _ in c_funcs]

@@ -194,8 +194,8 @@ def time_evaluator_batch(lib: Library, law: str, rows: np.ndarray, n: int, threa
 def batch_columns(spec: FunctionSpec, rows: np.ndarray, n: int) -> dict[str, np.ndarray]:
     """The inputs of n evaluations of ``spec`` by name, from ``rows`` (the benchmark inputs,
     cycled), as a study holds them: C-contiguous arrays (n, size), a scalar input (n,) (the
-    API hands them to the batch entry as they are; a strided or broadcast input it copies
-    into new arrays first)."""
+    API hands them to the batch entry as they are; a strided or single input goes through its
+    staging buffers, harness.clib STAGE_ROWS)."""
     rows = np.resize(rows, (n, spec.in_total))
     cols, off = {}, 0
     for name, size in spec.inputs:
