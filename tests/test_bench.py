@@ -26,8 +26,12 @@ def test_bench_quick_runs_and_writes_the_report(tmp_path, capsys):
         assert re.search(r"^\| -O2 -march=native \| [\d.]+ \[.*\| [\d.]+ \[.*\| [\d.]+x \| [\d.]+x \| [\d.]+ \[",
                          text, re.M)
         assert re.search(r"regenerate \+ compile: [\d.]+ s", text)
-        # the batch target, and the batch into reused output arrays (out=)
-        assert re.search(r"^\| Python API batch of \d+ sc_nullspace \(1 thread\) <= 0.3 x .*\| [\d.]+ x \(", text, re.M)
+        # the batch target (its pairs' table), and the batch into reused output arrays (out=)
+        assert re.search(r"^\| Python API batch of \d+ sc_nullspace \(1 thread\) <= 0.3 x .*timed in pairs.*\| [\d.]+ x \(",
+                         text, re.M)
+        assert re.search(r"^\| per-call C, `sct_d_sc_nullspace` called directly .*libsct_percall.so.*\| [\d.]+ \[",
+                         text, re.M)
+        assert re.search(r"^\| batch / per call: .*\| [\d.]+ x; [\d.]+ \[[\d.]+-[\d.]+\] x \|", text, re.M)
         assert re.search(r"^\| Python API batch, 1 thread, into reused output arrays .*\| [\d.]+ \[", text, re.M)
     assert "Pinocchio + Eigen phidot vs generated C sct_d_sc_nullspace" in report
     assert "CPU:" in report

@@ -6,6 +6,9 @@
 #
 #   $(BUILD)/lib/libsc_teleop.a   the generated library (double), built by generated/Makefile
 #   $(BUILD)/sct_bench            times every generated function (sct_bench.c)
+#   $(BUILD)/libsct_percall.so    sct_d_sc_nullspace per call, timed from Python in the bench's own
+#                                 process (percall.c), over the generated library built again
+#                                 with -fPIC and hidden symbols in $(BUILD)/pic
 #   $(BUILD)/sct_pin_bench        Pinocchio + Eigen sc_nullspace (pin_baseline.cpp), header-only:
 #                                 Pinocchio's templates are compiled here with $(OPT). (The `pin`
 #                                 wheel's precompiled instantiations, PINOCCHIO_ENABLE_TEMPLATE_
@@ -28,7 +31,7 @@ PIN_CXXFLAGS = -std=c++17 $(OPT) -DNDEBUG -w -I. -I$(GEN) -isystem $(EIGEN_INC) 
     -isystem $(PIN_PREFIX)/include $(PIN_DEFS)
 LIB = $(BUILD)/lib/libsc_teleop.a
 
-all: $(BUILD)/sct_bench $(BUILD)/sct_pin_bench
+all: $(BUILD)/sct_bench $(BUILD)/sct_pin_bench $(BUILD)/libsct_percall.so
 
 # Re-archived on every run: an archive updated in place would keep the objects of
 # functions that a regeneration removed.
@@ -39,6 +42,17 @@ lib:
 
 $(BUILD)/sct_bench: sct_bench.c bench_common.h lib
 	$(CC) -std=c99 $(OPT) -Wall -Wextra -Werror -I. -I$(GEN) sct_bench.c $(LIB) -lm -o $@
+
+PIC_LIB = $(BUILD)/pic/libsc_teleop.a
+
+piclib:
+	@mkdir -p $(BUILD)/pic
+	rm -f $(PIC_LIB)
+	$(MAKE) -C $(GEN) OBJDIR=$(abspath $(BUILD))/pic PRECISION=double CC='$(CC)' CFLAGS='$(OPT) -fPIC -fvisibility=hidden'
+
+$(BUILD)/libsct_percall.so: percall.c ours_sc_nullspace.c piclib
+	$(CC) -std=c99 $(OPT) -fPIC -fvisibility=hidden -shared -Wall -Wextra -Werror -I$(GEN) percall.c ours_sc_nullspace.c \
+	    $(PIC_LIB) -lm -o $@
 
 # does not depend on the generated code: regenerating does not recompile it, and the builds of
 # several models with the same flags can share it (PIN_OBJ)
@@ -53,4 +67,4 @@ $(BUILD)/ours_sc_nullspace.o: ours_sc_nullspace.c lib
 $(BUILD)/sct_pin_bench: $(PIN_OBJ) $(BUILD)/ours_sc_nullspace.o lib
 	$(CXX) $(PIN_OBJ) $(BUILD)/ours_sc_nullspace.o $(LIB) -lm -o $@
 
-.PHONY: all lib
+.PHONY: all lib piclib

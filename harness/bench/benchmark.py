@@ -67,6 +67,7 @@ from sc_teleop.harness.bench.measure import (
     time_api,
     time_api_batch,
     time_evaluator_batch,
+    time_paired,
     time_python,
     typical_error,
     write_model,
@@ -112,7 +113,7 @@ def _build_all(gen: Path, model_file: str | Path | None, model: Model, with_pin:
     tag_prefix = "" if model_file is None else f"{model.name}-"
     builds = {}
     for tag, flags, _ in flag_sets:
-        targets = ["sct_bench"] + (["sct_pin_bench"] if with_pin else [])
+        targets = ["sct_bench"] + (["sct_pin_bench", "libsct_percall.so"] if with_pin else [])
         progress(f"building {cache_root() / ('bench-' + tag_prefix + tag)} ({flags}): {', '.join(targets)}")
         t0 = time.perf_counter()
         with build_lock(cache_root() / f"bench-{tag_prefix}{tag}", cache_root() / f"bench-pin-{tag}"):
@@ -209,6 +210,19 @@ def _time_batch_out(res: Results, spec: FunctionSpec, gen: Path, model: Model, i
     res.api_out = time_api_batch(batch, batch_columns(spec, inputs[law], n), n, min(res.repeats, PY_REPEATS))
 
 
+def _time_paired(res: Results, builds: Builds, spec: FunctionSpec, gen: Path, model: Model,
+                 inputs: dict[str, np.ndarray], progress: Progress) -> None:
+    """The batch target's pairs (measure.time_paired): sct_d_sc_nullspace per call with the
+    first flag set, each repeat followed by one Python API batch of N_BATCH (new output
+    arrays, as the batch row above)."""
+    law, n = spec.name, res.api_batch
+    tag = res.flag_sets[0][0]
+    lib = load_library(gen, model=model)
+    progress(f"timing the batch target: sct_d_{law} per call and the Python API batch of {n}, alternating")
+    res.paired = time_paired(builds[tag][0] / "libsct_percall.so", inputs[law], getattr(lib, law),
+                             batch_columns(spec, inputs[law], n), n, res.repeats, res.min_ms)
+
+
 def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress: Progress = print,
               model_file: str | Path | None = None, generated: str | Path | None = None,
               eigen: str | Path | None = None) -> Results:
@@ -263,6 +277,8 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress: Progres
         _time_c(res, builds, specs, law, work, model_txt, progress)
         _time_python(res, model, gen, specs, inputs, progress)
         _time_batch_out(res, by_name[law], gen, model, inputs, progress)
+        if with_pin:
+            _time_paired(res, builds, by_name[law], gen, model, inputs, progress)
 
     res.info["load"] += f" at the start, {loadavg()} at the end of the timings"
     progress("SX instruction counts")

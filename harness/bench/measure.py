@@ -4,6 +4,7 @@ and what a run collects (``Results``)."""
 
 from __future__ import annotations
 
+import ctypes
 import gc
 import statistics
 import time
@@ -116,6 +117,7 @@ class Results:
     api: dict[str, Timing] = field(default_factory=dict)                   # fn -> batch ns per evaluation
     api_single: dict[str, Timing] = field(default_factory=dict)            # "call", "evaluator" (sc_nullspace)
     api_out: Timing | None = None                                          # the law's API batch into reused arrays (out=)
+    paired: tuple[Timing, Timing] | None = None                            # (per call, API batch), alternating (time_paired)
     api_batch: int = 0
     api_flags: str = ""
     sx: dict[str, int] = field(default_factory=dict)
@@ -189,6 +191,42 @@ def time_evaluator_batch(lib: Library, law: str, rows: np.ndarray, n: int, threa
         ev()
         samples.append((time.perf_counter_ns() - t0) / n)
     return Timing(samples, n)
+
+
+def time_paired(percall_lib: Path, rows: np.ndarray, batch: Callable[..., Any], columns: dict[str, np.ndarray],
+                n: int, repeats: int, min_ms: float) -> tuple[Timing, Timing]:
+    """The batch target's two timings taken together: sct_d_sc_nullspace per call (the loop
+    of harness/bench/percall.c, built with the flag set's flags, loaded into this process)
+    and one Python API batch call ``batch(**columns)`` of n evaluations, alternating,
+    ``repeats`` pairs. A machine whose speed changes between seconds (other work, a shared
+    core) moves both timings of a pair alike, so their medians compare the two paths at the
+    same moments; timed minutes apart, in different processes, the ratio moved by more than
+    the target's margin. ``rows``: the inputs as pin_baseline.cpp reads them, (k, 12 + n)."""
+    lib = ctypes.CDLL(str(percall_lib))
+    lib.sctb_percall_row.restype = ctypes.c_int
+    lib.sctb_percall_ns.restype = ctypes.c_double
+    lib.sctb_percall_ns.argtypes = [ctypes.c_void_p, ctypes.c_long, ctypes.c_long]
+    rows = np.ascontiguousarray(rows, dtype=np.float64)
+    if rows.ndim != 2 or rows.shape[1] != lib.sctb_percall_row() or rows.shape[0] < 1:
+        raise BenchError(f"{percall_lib.name}: input rows of shape {rows.shape}, expected (k, {lib.sctb_percall_row()})")
+    k, ptr = rows.shape[0], rows.ctypes.data
+
+    def per_call(calls: int) -> float:
+        ns = float(lib.sctb_percall_ns(ptr, k, calls))
+        if not ns > 0.0:
+            raise BenchError(f"{percall_lib.name}: no timing ({ns})")
+        return ns
+
+    passes = int(min_ms * 1e6 / (per_call(k) * k)) + 1 if min_ms > 0 else 1    # warm-up sizes the repeats
+    calls = passes * k
+    batch(**columns)                                                               # warm-up
+    one, many = [], []
+    for _ in range(repeats):
+        one.append(per_call(calls))
+        t0 = time.perf_counter_ns()
+        batch(**columns)
+        many.append((time.perf_counter_ns() - t0) / n)
+    return Timing(one, calls), Timing(many, n)
 
 
 def batch_columns(spec: FunctionSpec, rows: np.ndarray, n: int) -> dict[str, np.ndarray]:

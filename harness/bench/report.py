@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import statistics
+
 from sc_teleop.harness.bench.measure import Results, Timing
 from sc_teleop.harness.bench.settings import FLAG_SETS, TARGET_BATCH, TARGET_REGEN_S, TARGET_SPEEDUP, TARGET_SX
 
@@ -33,6 +35,26 @@ def api_table(res: Results) -> list[str]:
                      + " | ".join(f"{t.median / c.median:.2f}x" for c in per_call.values()) + " |")
     lines.append("")
     return lines
+
+
+def paired_table(res: Results) -> list[str]:
+    """The batch target's two timings, taken in alternation in one process (measure.time_paired)."""
+    if res.paired is None:
+        return []
+    one, many = res.paired
+    flags = FLAG_SETS[0][1]
+    per_pair = sorted(b / a for a, b in zip(one.samples, many.samples, strict=True))
+    mid = statistics.median(per_pair)
+    return [f"The batch target, timed in pairs: in one process, {len(one.samples)} repeats of the per-call loop, "
+            "each followed by one Python API batch call, so that both timings of a pair see the machine in the same "
+            "state (harness/bench/measure.py time_paired):", "",
+            "| path | ns per evaluation |", "|---|---:|",
+            f"| per-call C, `sct_d_sc_nullspace` called directly ({flags}, libsct_percall.so, {res.n_inputs} rows "
+            f"cycled, {one.calls} calls per repeat) | {_ns(one)} |",
+            f"| Python API batch, 1 thread (`lib.sc_nullspace(quat=Q, phi=PHI, ...)`, N = {many.calls}, new output "
+            f"arrays) | {_ns(many)} |",
+            f"| batch / per call: of the medians; per pair, median [min-max] | {many.median / one.median:.3f} x; "
+            f"{mid:.3f} [{per_pair[0]:.3f}-{per_pair[-1]:.3f}] x |", ""]
 
 
 def batch_table(res: Results) -> list[str]:
@@ -108,6 +130,7 @@ def render(res: Results) -> str:
     if res.api:
         lines += api_table(res)
         lines += batch_table(res)
+        lines += paired_table(res)
     if not res.pin:
         rg = res.regen
         lines.append(f"regenerate + compile: {rg['total']:.1f} s (emit {rg['emit']:.1f} s in-process, "
@@ -144,10 +167,11 @@ def render(res: Results) -> str:
     lines.append(f"| sc_nullspace <= {TARGET_SX} SX instructions | {sx} | {ok(sx <= TARGET_SX)} |")
     lines.append(f"| regenerate + compile <= {TARGET_REGEN_S:g} s | {rg['total']:.1f} s | "
                  f"{ok(rg['total'] <= TARGET_REGEN_S)} |")
-    if "sc_nullspace" in res.api:
-        ratio = res.api["sc_nullspace"].median / ours["sc_nullspace"].median
+    if "sc_nullspace" in res.api and res.paired is not None:
+        ratio = res.paired[1].median / res.paired[0].median
         lines.append(f"| Python API batch of {res.api_batch} sc_nullspace (1 thread) <= {TARGET_BATCH:g} x per-call C "
-                     f"({FLAG_SETS[0][1]}) | {ratio:.3f} x ({1 / ratio:.2f}x faster) | {ok(ratio <= TARGET_BATCH)} |")
+                     f"({FLAG_SETS[0][1]}; timed in pairs, above) | {ratio:.3f} x ({1 / ratio:.2f}x faster) | "
+                     f"{ok(ratio <= TARGET_BATCH)} |")
     if res.quick:
         lines.append("")
         lines.append("(quick mode: too few iterations for the timings to mean anything)")
@@ -211,6 +235,12 @@ def render_report(res: Results, table: str) -> str:
         "call per pass over the rows, the inputs split into the entry's arrays beforehand), repeats interleaved "
         "with the per-call loop; the thread rows are a batch Evaluator of N rows (preallocated arrays; "
         "`threads=k`: k chunks in k Python threads, each one foreign call).",
+        "- Batch target: the per-call rows above and the Python API rows are timed minutes apart in different "
+        "processes, and this machine's speed changes from second to second, so their ratio is not the target's "
+        "measure; the target is the pairs' table: harness/bench/percall.c (sct_d_sc_nullspace called directly, "
+        "the generated library built with the first flag set and -fPIC) loaded into the bench's process with "
+        "ctypes, each repeat of its loop (at least the repeat time above) followed by one Python API batch call; "
+        "the ratio of the two medians.",
         "- SX instructions: `codegen.emit.instruction_counts` (the flattened function that is emitted).",
         "- Regenerate + compile: `codegen.emit.emit` into a temporary folder (in-process: model load, "
         "symbolic build, code generation) plus `make -j` of all generated sources (double and float, -O2).",
