@@ -85,6 +85,8 @@ from sc_teleop.harness.bench.settings import (
     PY_CALLS,
     PY_CALLS_QUICK,
     PY_REPEATS,
+    REGEN_RUNS,
+    REGEN_RUNS_QUICK,
     REPEATS,
     REPEATS_QUICK,
 )
@@ -284,7 +286,9 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress: Progres
     progress("SX instruction counts")
     res.sx = instruction_counts(model)
     progress("regenerate + compile")
-    res.regen = regen_compile(jobs, model, gen)
+    runs = sorted((regen_compile(jobs, model, gen) for _ in range(REGEN_RUNS_QUICK if quick else REGEN_RUNS)),
+                  key=lambda r: r["total"])
+    res.regen = dict(runs[len(runs) // 2], runs=[r["total"] for r in runs])
     if not res.regen["same"]:
         res.notes.append(f"{gen} is not what symbolic/ emits now: the C timings are of {gen}, "
                          "the SX counts and regenerate time of symbolic/")

@@ -3,9 +3,18 @@
 from __future__ import annotations
 
 import statistics
+from typing import Any
 
 from sc_teleop.harness.bench.measure import Results, Timing
-from sc_teleop.harness.bench.settings import FLAG_SETS, TARGET_BATCH, TARGET_REGEN_S, TARGET_SPEEDUP, TARGET_SX
+from sc_teleop.harness.bench.settings import (
+    FLAG_SETS,
+    REGEN_RUNS,
+    REGEN_RUNS_QUICK,
+    TARGET_BATCH,
+    TARGET_REGEN_S,
+    TARGET_SPEEDUP,
+    TARGET_SX,
+)
 
 
 def _ns(t: Timing) -> str:
@@ -16,6 +25,13 @@ def _ns(t: Timing) -> str:
 
 def _us(t: Timing) -> str:
     return f"{t.median / 1e3:.1f} [{t.lo / 1e3:.1f}-{t.hi / 1e3:.1f}]"
+
+
+def _regen_line(rg: dict[str, Any]) -> str:
+    runs = rg.get("runs", [rg["total"]])
+    of = f", the median of {len(runs)} runs ({', '.join(f'{t:.1f}' for t in runs)} s)" if len(runs) > 1 else ""
+    return (f"regenerate + compile: {rg['total']:.1f} s{of} (emit {rg['emit']:.1f} s in-process, "
+            f"make -j{rg['jobs']} of all generated sources at -O2 {rg['compile']:.1f} s)")
 
 
 def api_table(res: Results) -> list[str]:
@@ -133,8 +149,7 @@ def render(res: Results) -> str:
         lines += paired_table(res)
     if not res.pin:
         rg = res.regen
-        lines.append(f"regenerate + compile: {rg['total']:.1f} s (emit {rg['emit']:.1f} s in-process, "
-                     f"make -j{rg['jobs']} of all generated sources at -O2 {rg['compile']:.1f} s)")
+        lines.append(_regen_line(rg))
         return "\n".join(lines)
     lines.append("sc_nullspace against Pinocchio + Eigen (C++), the same law from (quat, phi, S, l, eps) to phidot; "
                  "one process, repeats interleaved with sct_d_sc_nullspace called directly:")
@@ -150,8 +165,7 @@ def render(res: Results) -> str:
                      f"{_ns(rb) if rb else '?'} |")
     lines.append("")
     rg = res.regen
-    lines.append(f"regenerate + compile: {rg['total']:.1f} s (emit {rg['emit']:.1f} s in-process, "
-                 f"make -j{rg['jobs']} of all generated sources at -O2 {rg['compile']:.1f} s)")
+    lines.append(_regen_line(rg))
     lines.append("")
     # targets; the speed-up against the baseline with the same flags, same run
     native = res.pin.get(ours_tag)
@@ -243,7 +257,8 @@ def render_report(res: Results, table: str) -> str:
         "the ratio of the two medians.",
         "- SX instructions: `codegen.emit.instruction_counts` (the flattened function that is emitted).",
         "- Regenerate + compile: `codegen.emit.emit` into a temporary folder (in-process: model load, "
-        "symbolic build, code generation) plus `make -j` of all generated sources (double and float, -O2).",
+        "symbolic build, code generation) plus `make -j` of all generated sources (double and float, -O2); "
+        f"{REGEN_RUNS} runs ({REGEN_RUNS_QUICK} in quick mode), the run of the median total reported.",
     ]
     if res.notes:
         out += ["", "## Notes", ""] + [f"- {n}" for n in res.notes]

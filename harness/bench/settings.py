@@ -10,6 +10,8 @@ REPEATS, REPEATS_QUICK = 21, 3
 MIN_MS, MIN_MS_QUICK = 20.0, 0.0
 PY_CALLS, PY_CALLS_QUICK = 300, 5       # per Python repeat
 PY_REPEATS = 5
+#: runs of regenerate + compile; the report gives the run of the median total
+REGEN_RUNS, REGEN_RUNS_QUICK = 3, 1
 #: evaluations per batch call of the Python API (harness.clib)
 N_BATCH, N_BATCH_QUICK = 100_000, 10_000
 #: Pinocchio + Eigen phidot vs the generated C's, in units of phidot's typical size
