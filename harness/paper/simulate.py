@@ -22,7 +22,8 @@ inside the step where it happens by bisection on the step length, so the reporte
 Two back ends with one interface (``make_backend``): ``casadi`` (the named
 ``casadi.Function`` objects of ``symbolic.functions``, composed symbolically into one RK4
 step Function that ``mapaccum`` repeats ``CHUNK`` times per call), and ``c`` (the
-generated C through its Python API, harness.clib, one call per RK4 stage). Both
+generated C through its Python API, harness.clib: one call per RK4 stage, and per chunk
+one batch call of each diagnostic function over the chunk's states). Both
 integrate the same arithmetic; their trajectories agree to 1e-9.
 
 Null-vector reading (symbolic/MATH.md section 5, open question): ``variant="cofactor"`` is the
@@ -229,6 +230,7 @@ class CBackend:
                                   f"the simulator needs double of {model.path} ({model.sha256[:16]})")
         self.n = model.n
         self.law = law
+        self._lib = lib
         # inputs of every function start with [quat; phi] = the state x
         self._law, self._kin, self._cf, self._gj = (lib.evaluator(f) for f in (law, "kinematics", "closed_forms",
                                                                                  "gjacobian"))
@@ -263,15 +265,30 @@ class CBackend:
         J = self._gj.outputs["J"]
         return np.concatenate([pd, w0, kin["p_e"], kin["r_0g"], np.ravel(cf["det_A"]), np.ravel(self._cTc), J @ pd])
 
+    def _diag_rows(self, xs: np.ndarray, PD: np.ndarray, W0: np.ndarray) -> np.ndarray:
+        """``_diag`` of every row: one batch call of each diagnostic function over the states
+        ``xs`` (the batch entries give the per-call functions' values bit for bit), J phidot
+        row by row as ``_diag`` forms it."""
+        quat, phi = xs[:, :4], xs[:, 4:]
+        kin = self._lib.call("kinematics", quat=quat, phi=phi)
+        cf = self._lib.call("closed_forms", quat=quat, phi=phi)
+        J = self._lib.call("gjacobian", quat=quat, phi=phi)["J"]
+        k = xs.shape[0]
+        cTc = cf["cTc"].reshape(k, 1) if "cTc" in cf else np.zeros((k, 1))    # as _diag's self._cTc
+        Jpd = np.array([J[i] @ PD[i] for i in range(k)]).reshape(k, 6)
+        return np.hstack([PD, W0, kin["p_e"].reshape(k, 3), kin["r_0g"].reshape(k, 3),
+                          cf["det_A"].reshape(k, -1), cTc, Jpd])
+
     def steps(self, x0: np.ndarray, h: float, k: int, spec: RunSpec) -> tuple[np.ndarray, np.ndarray]:
         self._set_command(spec)
-        X, D = np.zeros((k, 4 + self.n)), np.zeros((k, len(diag_columns(self.n))))
+        X, XS = np.zeros((k, 4 + self.n)), np.zeros((k, 4 + self.n))
+        PD, W0 = np.zeros((k, self.n)), np.zeros((k, 3))
         x = np.array(x0, float)
         for i in range(k):
-            xn, pd, w0 = self._step(x, h)
-            D[i] = self._diag(x, pd, w0)
+            xn, PD[i], W0[i] = self._step(x, h)
+            XS[i] = x
             X[i] = x = xn
-        return X, D
+        return X, self._diag_rows(XS, PD, W0)
 
     def diag(self, x: np.ndarray, spec: RunSpec) -> np.ndarray:
         self._set_command(spec)
