@@ -50,8 +50,8 @@ piclib:
 	rm -f $(PIC_LIB)
 	$(MAKE) -C $(GEN) OBJDIR=$(abspath $(BUILD))/pic PRECISION=double CC='$(CC)' CFLAGS='$(OPT) -fPIC -fvisibility=hidden'
 
-$(BUILD)/libsct_percall.so: percall.c ours_sc_nullspace.c piclib
-	$(CC) -std=c99 $(OPT) -fPIC -fvisibility=hidden -shared -Wall -Wextra -Werror -I$(GEN) percall.c ours_sc_nullspace.c \
+$(BUILD)/libsct_percall.so: percall.c ours_sc_nullspace.c bench_common.h piclib
+	$(CC) -std=c99 $(OPT) -fPIC -fvisibility=hidden -shared -Wall -Wextra -Werror -I. -I$(GEN) percall.c ours_sc_nullspace.c \
 	    $(PIC_LIB) -lm -o $@
 
 # does not depend on the generated code: regenerating does not recompile it, and the builds of

@@ -10,7 +10,7 @@
 #include <stdlib.h>
 #include <time.h>
 
-static double sctb_now_ns(void)
+static inline double sctb_now_ns(void)
 {
     struct timespec t;
     clock_gettime(CLOCK_MONOTONIC, &t);
@@ -19,7 +19,7 @@ static double sctb_now_ns(void)
 
 /* A file of little-endian float64 values, rows of `cols` numbers. Returns the row count
  * (0 on error, with a message on stderr); *data is malloc'ed. */
-static long sctb_read_rows(const char *path, int cols, double **data)
+static inline long sctb_read_rows(const char *path, int cols, double **data)
 {
     FILE *f = fopen(path, "rb");
     long bytes, rows;
@@ -50,7 +50,7 @@ static long sctb_read_rows(const char *path, int cols, double **data)
 
 /* Number of calls per timed repeat: whole passes over the inputs, at least min_ms long
  * judging by one pass that took pass_ns. */
-static long sctb_calls_per_repeat(double pass_ns, long n_inputs, double min_ms)
+static inline long sctb_calls_per_repeat(double pass_ns, long n_inputs, double min_ms)
 {
     long passes = 1;
     if (pass_ns > 0.0 && min_ms > 0.0) {

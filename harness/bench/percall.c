@@ -4,12 +4,7 @@
  * moment of the machine (harness/bench/measure.py time_paired). The generated library in it
  * is built with the flag set's flags plus -fPIC, its symbols hidden (calls between its
  * functions bind directly, as in the static sct_bench). Not part of the generated library. */
-#ifndef _POSIX_C_SOURCE
-#define _POSIX_C_SOURCE 199309L
-#endif
-#include <stddef.h>
-#include <time.h>
-
+#include "bench_common.h"
 #include "sc_teleop.h"
 
 #if defined(__GNUC__)
@@ -27,13 +22,6 @@ SCTB_EXPORT double sctb_percall_ns(const double *rows, long n_rows, long calls);
 
 static volatile double sink;
 
-static double now_ns(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return (double)t.tv_sec * 1e9 + (double)t.tv_nsec;
-}
-
 int sctb_percall_row(void)
 {
     return 12 + SCT_N;
@@ -47,7 +35,7 @@ double sctb_percall_ns(const double *rows, long n_rows, long calls)
     if (rows == NULL || n_rows < 1 || calls < 1) {
         return -1.0;
     }
-    t0 = now_ns();
+    t0 = sctb_now_ns();
     for (i = 0; i < calls; ++i) {
         sctb_ours_sc_nullspace(rows + k * width, phidot);
         acc += phidot[0];
@@ -55,7 +43,7 @@ double sctb_percall_ns(const double *rows, long n_rows, long calls)
             k = 0;
         }
     }
-    t0 = now_ns() - t0;
+    t0 = sctb_now_ns() - t0;
     sink = sink + acc;
     return t0 / (double)calls;
 }
