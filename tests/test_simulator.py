@@ -135,18 +135,24 @@ def test_c_in_the_loop_and_casadi_give_the_same_trajectory_to_1e_9(both_backends
         assert err.max() <= 1e-9, (k, na[int(err.argmax())], err.max())
 
 
-def test_c_chunk_diagnostics_are_the_per_state_ones_bit_for_bit(both_backends, model):
+def test_c_chunk_diagnostics_are_the_per_call_ones_bit_for_bit(both_backends, model):
     """The C back end forms a chunk's diagnostics with one batch call of each function over
-    the chunk's states; every row is what the per-state path (``CBackend.diag``: the
-    per-call functions through an Evaluator) gives at that state, bit for bit."""
+    the chunk's states; every row is what one evaluation per function at that state gives
+    (the per-call functions, phidot and w0 of the law there), bit for bit."""
     _, (c, _) = both_backends
+    lib = load_library(model=model)
     for k, tr in c.items():
-        be = make_backend("c", model, tr.spec.law)
-        rows = sorted({0, 1, len(tr.d) // 2, len(tr.d) - 2})
-        for i in rows:
-            d = be.diag(tr.x[i], tr.spec)
-            assert d.shape == tr.d[i].shape, k
-            assert np.array_equal(d.view(np.uint64), tr.d[i].view(np.uint64)), (k, i)
+        s = tr.spec
+        for i in sorted({0, 1, len(tr.d) // 2, len(tr.d) - 2}):
+            q, phi = tr.x[i, :4], tr.x[i, 4:]
+            law = lib.call(s.law, quat=q, phi=phi, S=s.S, ell=s.ell, param=s.param)
+            kin = lib.call("kinematics", quat=q, phi=phi)
+            cf = lib.call("closed_forms", quat=q, phi=phi)
+            J = lib.call("gjacobian", quat=q, phi=phi)["J"]
+            want = np.concatenate([law["phidot"], law["w0"], kin["p_e"], kin["r_0g"], [cf["det_A"]], [cf["cTc"]],
+                                   J @ law["phidot"]])
+            assert want.shape == tr.d[i].shape, k
+            assert np.array_equal(want.view(np.uint64), tr.d[i].view(np.uint64)), (k, i)
 
 
 def test_shared_library_is_refused_for_another_model(model):

@@ -217,7 +217,8 @@ class CasadiBackend:
 
 class CBackend:
     """The generated C in the loop: every law evaluation is one call into libsct_shared
-    through the Python API (harness.clib), with preallocated buffers (``Library.evaluator``)."""
+    through the Python API (harness.clib), with preallocated buffers (``Library.evaluator``);
+    the diagnostics of a chunk's states are one batch call of each diagnostic function."""
 
     name = "c"
 
@@ -232,10 +233,8 @@ class CBackend:
         self.law = law
         self._lib = lib
         # inputs of every function start with [quat; phi] = the state x
-        self._law, self._kin, self._cf, self._gj = (lib.evaluator(f) for f in (law, "kinematics", "closed_forms",
-                                                                                 "gjacobian"))
+        self._law = lib.evaluator(law)
         self._pd, self._w0 = self._law.outputs["phidot"], self._law.outputs["w0"]
-        self._cTc = self._cf.outputs.get("cTc", np.zeros(()))   # the cofactor vector exists for n = 7 only
 
     def _set_command(self, spec: RunSpec) -> None:
         ins = self._law.inputs
@@ -257,24 +256,16 @@ class CBackend:
         xn[:4] = q * (1.0 / math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]))
         return xn, pd1, w01
 
-    def _diag(self, x: np.ndarray, pd: np.ndarray, w0: np.ndarray) -> np.ndarray:
-        for ev in (self._kin, self._cf, self._gj):
-            ev.inp[:] = x
-            ev()
-        kin, cf = self._kin.outputs, self._cf.outputs
-        J = self._gj.outputs["J"]
-        return np.concatenate([pd, w0, kin["p_e"], kin["r_0g"], np.ravel(cf["det_A"]), np.ravel(self._cTc), J @ pd])
-
-    def _diag_rows(self, xs: np.ndarray, PD: np.ndarray, W0: np.ndarray) -> np.ndarray:
-        """``_diag`` of every row: one batch call of each diagnostic function over the states
-        ``xs`` (the batch entries give the per-call functions' values bit for bit), J phidot
-        row by row as ``_diag`` forms it."""
+    def _diag(self, xs: np.ndarray, PD: np.ndarray, W0: np.ndarray) -> np.ndarray:
+        """The diagnostics (diag_layout) of the states ``xs`` (rows) with their phidot and w0:
+        one batch call of each diagnostic function over the rows (the batch entries give the
+        per-call functions' values bit for bit), J phidot row by row."""
         quat, phi = xs[:, :4], xs[:, 4:]
         kin = self._lib.call("kinematics", quat=quat, phi=phi)
         cf = self._lib.call("closed_forms", quat=quat, phi=phi)
         J = self._lib.call("gjacobian", quat=quat, phi=phi)["J"]
         k = xs.shape[0]
-        cTc = cf["cTc"].reshape(k, 1) if "cTc" in cf else np.zeros((k, 1))    # as _diag's self._cTc
+        cTc = cf["cTc"].reshape(k, 1) if "cTc" in cf else np.zeros((k, 1))   # the cofactor vector exists for n = 7 only
         Jpd = np.array([J[i] @ PD[i] for i in range(k)]).reshape(k, 6)
         return np.hstack([PD, W0, kin["p_e"].reshape(k, 3), kin["r_0g"].reshape(k, 3),
                           cf["det_A"].reshape(k, -1), cTc, Jpd])
@@ -288,12 +279,13 @@ class CBackend:
             xn, PD[i], W0[i] = self._step(x, h)
             XS[i] = x
             X[i] = x = xn
-        return X, self._diag_rows(XS, PD, W0)
+        return X, self._diag(XS, PD, W0)
 
     def diag(self, x: np.ndarray, spec: RunSpec) -> np.ndarray:
         self._set_command(spec)
-        _, pd, w0 = self._rates(np.asarray(x, float))
-        return self._diag(np.asarray(x, float), pd, w0)
+        x = np.asarray(x, float)
+        _, pd, w0 = self._rates(x)
+        return self._diag(x[None, :], pd[None, :], w0[None, :])[0]
 
 
 #: a simulator back end (make_backend)
