@@ -58,7 +58,7 @@ def paired_table(res: Results) -> list[str]:
     if res.paired is None:
         return []
     one, many = res.paired
-    flags = FLAG_SETS[0][1]
+    flags = res.flag_sets[0][1]
     per_pair = sorted(b / a for a, b in zip(one.samples, many.samples, strict=True))
     mid = statistics.median(per_pair)
     return [f"The batch target, timed in pairs: in one process, {len(one.samples)} repeats of the per-call loop, "
