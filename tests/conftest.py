@@ -7,17 +7,21 @@ import shutil
 from importlib.util import find_spec
 from pathlib import Path
 
+import casadi
 import numpy as np
 import pytest
 
+from sc_teleop.codegen.emit import emit
 from sc_teleop.harness.bench.probe import EIGEN_INSTALL, BenchError, eigen_include
 from sc_teleop.harness.campaign.cluster import DASK_INSTALL
 from sc_teleop.harness.configs import SingularSearch, random_phi, random_quat
 from sc_teleop.harness.console import build as console_wasm
 from sc_teleop.harness.dynamics.backend import MUJOCO_INSTALL
+from sc_teleop.harness.paths import PACKAGE, SHIPPED_GENERATED, cache_dir, cached_build, tree_hash
 from sc_teleop.harness.targets import linux, tools
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.functions import Builder
+from sc_teleop.symbolic.model import Model
 
 #: the checkout's committed reports (tests hold them current)
 REPORTS = Path(__file__).resolve().parents[1] / "harness" / "reports"
@@ -104,6 +108,19 @@ def pytest_collection_modifyitems(session, config, items):
 def pytest_runtest_setup(item):
     for mark in item.iter_markers("requires"):
         require(*mark.args)
+
+
+def generated_for(model: Model) -> Path:
+    """The generated C of ``model`` that every test module and every run shares: the shipped
+    folder for the default model, else emitted once into the build cache under a key of the
+    model file, the emitter's sources and CasADi's version (harness.build keys a build by its
+    folder, so the builds of it are shared too). Read only: a test that changes generated files
+    works on a copy."""
+    if model.sha256 == load_model().sha256:
+        return SHIPPED_GENERATED
+    sources = sorted(PACKAGE.glob("symbolic/**/*.py")) + sorted(PACKAGE.glob("codegen/**/*.py"))
+    folder = cache_dir("generated", tree_hash(model.sha256, casadi.__version__, *sources))
+    return cached_build(folder, lambda: emit(model, folder))
 
 
 @pytest.fixture(scope="session")

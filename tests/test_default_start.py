@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import generated_for
 
-from sc_teleop.codegen.emit import emit
 from sc_teleop.harness.build import build
 from sc_teleop.harness.console.build import model_data
 from sc_teleop.symbolic import ModelError, load_model
@@ -47,12 +47,10 @@ def _rows(stdout: str) -> list[list[str]]:
 
 
 @pytest.fixture(scope="module")
-def panda_loop(tmp_path_factory):
+def panda_loop():
     """(model, teleop_loop) of a Panda build (as tests/test_shipped_models.py makes one)."""
     model = load_model(PANDA)
-    gen = tmp_path_factory.mktemp("gen-panda")
-    emit(model, gen)
-    return model, build(generated=gen).parent / "teleop_loop"
+    return model, build(generated=generated_for(model)).parent / "teleop_loop"
 
 
 def test_panda_start_is_the_midpoint_of_each_range_and_inside_joint_4s():

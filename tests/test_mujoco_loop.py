@@ -13,11 +13,12 @@ import pytest
 from conftest import require
 
 from sc_teleop.harness import cli
-from sc_teleop.harness.clib import Library, LoopStep, load_library
+from sc_teleop.harness.clib import LOOP_SAFE_STOP, Library, LoopStep, load_library
 from sc_teleop.harness.dynamics import backend
 from sc_teleop.harness.dynamics.engine import LoopSetup, LoopTrajectory, PlantSpec, _plant, closed_loop
 from sc_teleop.harness.dynamics.plant import MujocoPlant
 from sc_teleop.harness.paper import claims as cl
+from sc_teleop.harness.paper import runs
 from sc_teleop.harness.paper.simulate import STOP_STALLED, STOP_TIME, STOP_UNSTABLE, UNSTABLE_SPEED
 from sc_teleop.symbolic.laws import LAW_PARAM
 
@@ -70,6 +71,74 @@ def test_the_bounds_fail_the_worse_designs(model, lib):
     sampled = closed_loop(model, spec, LoopSetup(command="sampled"), lib)
     assert euler.momentum_drift > MOMENTUM_DRIFT, euler.momentum_drift
     assert sampled.off_line.max() > OFF_LINE, sampled.off_line.max()
+
+
+class _DriftingLaw:
+    """The host's loop step with its prediction of joint 1 pushed by ``drift`` rad per period:
+    a law whose own motion leaves the commanded line (the servo follows its predicted rate)."""
+
+    def __init__(self, step: LoopStep, drift: float):
+        self._step, self._drift = step, drift
+        self.phi_next = np.zeros(step.n)
+
+    def step(self, quat, phi):
+        state = self._step.step(quat, phi)
+        self.phi_next = self._step.phi_next.copy()
+        self.phi_next[0] += self._drift
+        return state
+
+    def __getattr__(self, name):
+        return getattr(self._step, name)
+
+
+def test_the_line_is_the_laws_beyond_the_set_ups_share(model, lib, run2):
+    """The closed loop's R2 and C2 hold the law to the kinematic bound (1e-6 of the travel)
+    beyond the set-up's share of the distance from the line (engine.setup_error): the
+    millimetres of a sampled rate or a period's delay are the set-up's, and the share bounds
+    the whole distance; a law whose own motion leaves the line fails the bound."""
+    spec = cl.paper_runs(20.0)["run2"]
+    bound = runs.R2_OFF_LINE
+    assert run2.law_off_line.max() <= bound * run2.travel[-1]
+    assert np.all(run2.off_line <= run2.setup_off_line + bound * run2.travel[-1])
+    for setup in (LoopSetup(command="sampled"), LoopSetup(delay=1)):
+        tr = closed_loop(model, spec, setup, lib)
+        assert tr.off_line.max() > OFF_LINE, (setup, tr.off_line.max())      # off the line by the set-up ...
+        assert tr.law_off_line.max() <= bound * tr.travel[-1], setup          # ... none of it the law's
+    drifting = closed_loop(model, spec, LoopSetup(), lib, wrap_step=lambda s: _DriftingLaw(s, 1e-6))
+    assert drifting.law_off_line.max() > bound * drifting.travel[-1], drifting.law_off_line.max()
+    # runs' R2 reads the same share (its other checks need the runs to their stops)
+    res = runs.ModelRuns("rrc7", model.n, np.asarray(cl.PHI1), tuple(spec.S), spec.ell, 0.0, 1.0,
+                         runs={"pinv": closed_loop(model, cl.paper_runs()["run1"], LoopSetup(), lib), "sc_pinv": run2})
+    [r2] = [c for c in runs.measure(res) if c.id == "R2"]
+    assert r2.ok and "beyond the set-up's error" in r2.what, r2.line()
+
+
+def test_a_run_that_stops_before_its_first_period_ends_has_no_drift(model, lib):
+    """A run that stops at t = 0 integrated nothing: its momentum drift is not a number (never
+    the 0 of a perfect result); a run that MuJoCo diverges ends at its last state before the
+    divergence, not at the state MuJoCo resets to."""
+    at_rest = closed_loop(model, cl.paper_runs(1.0)["run2"], LoopSetup(), lib,
+                          wrap_step=lambda s: _Refusing(s))
+    assert len(at_rest.t) == 1 and np.isnan(at_rest.momentum_drift)
+    diverged = closed_loop(model, cl.paper_runs(1.0)["run2"], LoopSetup(servo="velocity", integrator="RK4"), lib)
+    assert diverged.stop == STOP_UNSTABLE
+    assert len(diverged.t) == 1 and np.isnan(diverged.momentum_drift)
+    assert np.array_equal(diverged.phi[-1], np.asarray(cl.PHI1))
+
+
+class _Refusing:
+    """A loop step that safe-stops at once (its first control step after the start's rates)."""
+
+    def __init__(self, step: LoopStep):
+        self._step, self._calls = step, 0
+
+    def step(self, quat, phi):
+        self._calls += 1
+        state = self._step.step(quat, phi)
+        return state if self._calls == 1 else LOOP_SAFE_STOP
+
+    def __getattr__(self, name):
+        return getattr(self._step, name)
 
 
 def test_rate_limits_hold_up_to_the_servo_overshoot(model, lib):

@@ -15,13 +15,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import unit_screws
+from conftest import generated_for, unit_screws
 
-from sc_teleop.codegen.emit import emit
 from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.configs import random_phi, random_quat
 from sc_teleop.harness.dynamics import agreement as ag
-from sc_teleop.harness.paths import PACKAGE, SHIPPED_GENERATED, cache_dir, cached_build, tree_hash
+from sc_teleop.harness.paths import PACKAGE
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.defaults import ELL_PAPER
 from sc_teleop.symbolic.laws import LAW_NAMES, LAW_PARAM
@@ -48,17 +47,6 @@ def _imported_model(folder: Path) -> Model:
     return load_model(path)
 
 
-def _generated(model: Model) -> Path:
-    """The generated C of ``model``: the shipped folder for the default model, else emitted
-    once into the build cache under a key of the model file and the emitter's sources, so a
-    second run reuses the folder and its build (harness.build keys a build by the folder)."""
-    if model.sha256 == load_model().sha256:
-        return SHIPPED_GENERATED
-    sources = sorted(PACKAGE.glob("symbolic/**/*.py")) + sorted(PACKAGE.glob("codegen/**/*.py"))
-    folder = cache_dir("generated", tree_hash(model.sha256, *sources))
-    return cached_build(folder, lambda: emit(model, folder))
-
-
 @pytest.fixture(scope="module", params=[*SHIPPED, IMPORTED])
 def case(request, tmp_path_factory):
     """(model, its generated C loaded, MuJoCo scene, configurations quat (N, 4), phi (N, n))."""
@@ -66,7 +54,7 @@ def case(request, tmp_path_factory):
         model = _imported_model(tmp_path_factory.mktemp("imported"))
     else:
         model = load_model(MODELS / f"{request.param}.toml")
-    lib = load_library(_generated(model), model=model)
+    lib = load_library(generated_for(model), model=model)
     rng = np.random.default_rng(20261220)
     return model, lib, ag.scene(model), random_quat(rng, CONFIGS), random_phi(rng, CONFIGS, model.n)
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import require
+from conftest import generated_for, require
 
 from sc_teleop.codegen.emit import emit, flat_functions, tree_digest
 from sc_teleop.harness.bench import benchmark, report
@@ -37,11 +37,10 @@ N_SAMPLES = 600
 
 
 @pytest.fixture(scope="module", params=sorted(MODELS))
-def pipeline(request, tmp_path_factory):
+def pipeline(request):
     """(model, generated folder, harness executable) for one shipped model."""
     model = load_model(MODELS[request.param])
-    gen = tmp_path_factory.mktemp(f"gen-{request.param}")
-    emit(model, gen)
+    gen = generated_for(model)
     exe = build(generated=gen)
     return model, gen, exe
 

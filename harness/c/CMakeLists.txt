@@ -7,7 +7,9 @@ option(SCT_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 set(SCT_GENERATED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../../generated" CACHE PATH "folder written by sc-teleop generate")
 
 if(SCT_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  # -g1: the line tables the sanitizers' reports name (after RelWithDebInfo's -g, so it wins;
+  # -g's full debug information takes four times as long to compile the batch files)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all -g1)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -202,9 +202,13 @@ class LoopTrajectory(Trajectory):
     angular_momentum: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # about the centroid [kg m^2/s]
     rate_peak: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))   # max |phidot_i| over [t_k, t_k+1)
     torque_peak: np.ndarray = field(default_factory=lambda: np.zeros(0))      # max |tau_i| over the run [N m]
+    setup_off_line: np.ndarray = field(default_factory=lambda: np.zeros(0))   # E(t_k) [m] (``setup_error``)
     total_mass: float = 0.0
     law_calls: int = 0
     wall: float = 0.0
+
+    #: what ``law_off_line`` measures (claims and runs print it)
+    OFF_LINE_WHAT = "max distance from the line beyond the set-up's error"
 
     @property
     def r_0(self) -> np.ndarray:
@@ -226,9 +230,19 @@ class LoopTrajectory(Trajectory):
         return np.linalg.norm(self._col("v_e")[:, :3], axis=1)
 
     @property
+    def law_off_line(self) -> np.ndarray:
+        """The hand's distance from the commanded line beyond the set-up's share of it,
+        max(0, off_line - setup_off_line) at each control instant (``setup_error``): at most
+        the distance the law's own motion over the periods puts between the hand and the line."""
+        return np.maximum(self.off_line - self.setup_off_line, 0.0)
+
+    @property
     def momentum_drift(self) -> float:
         """max_t |P(t) - P(0)| / (total mass x peak hand speed): the linear momentum the
-        integrator made, relative to the run's scale."""
+        integrator made, relative to the run's scale; NaN for a run that stopped before its
+        first period ended (nothing was integrated: not a perfect result)."""
+        if len(self.t) < 2:
+            return math.nan
         dp = np.linalg.norm(self.linear_momentum - self.linear_momentum[0], axis=1).max()
         return float(dp / max(self.total_mass * self.hand_speed.max(), 1e-300))
 
@@ -301,6 +315,8 @@ def closed_loop(model: Model, spec: RunSpec, setup: LoopSetup | None = None, lib
     cmds = np.zeros((n_total + 1, n))
     peaks = np.zeros((n_total, n))
     issued: list[np.ndarray] = []      # the command computed at each sample
+    sensed = np.empty((n_total, 4 + n))    # per period: the state the loop step saw, and its prediction
+    predicted_x = np.empty((n_total, 4 + n))
     v0, stop, calls, k, advanced = None, STOP_TIME, 0, 0, 0
     quat, phi, J = sense[sl["quat"]], sense[sl["phi"]], gj.outputs["J"]
     predicted = setup.command == "predicted"
@@ -333,19 +349,22 @@ def closed_loop(model: Model, spec: RunSpec, setup: LoopSetup | None = None, lib
         # with a delay, the commands before the first sample are the start's rates
         old, new = (issued[j] if j >= 0 else phidot0 for j in (k - lag - 1, k - lag))
         cmds[k] = new
-        diverged = pl.period(old, new, k_switch, k_sub) == PLANT_DIVERGED
+        sensed[k, :4], sensed[k, 4:] = quat, phi_sensed
+        predicted_x[k, :4], predicted_x[k, 4:] = step.quat_next, step.phi_next
+        if pl.period(old, new, k_switch, k_sub) == PLANT_DIVERGED:
+            # MuJoCo resets its state on a bad acceleration: the run ends at the last state it had
+            stop = STOP_UNSTABLE
+            break
         peaks[k] = pl.peak
         advanced += 1
-        if diverged:
-            stop = STOP_UNSTABLE
-            k += 1
-            states[k] = sense
-            break
         if progress and k % 1000 == 0:
             progress((k + 1) * period)
     rows = k + 1
     X = states[:rows]
     col = {name: X[:, sl[name]] for name in sl}
+    direction = np.asarray(spec.S[:3], float) / max(float(np.linalg.norm(spec.S[:3])), 1e-300)
+    setup_off = setup_error(lib, col["hand"] - col["com"], col["com"], sensed[:advanced], predicted_x[:advanced],
+                            direction)
     det_A, cTc = _measures(lib, n, col["quat"], col["phi"])
     d = np.column_stack([col["phidot"], col["w0"], col["hand"] - col["base"], col["com"] - col["base"], det_A, cTc,
                          col["v_e"]])
@@ -353,11 +372,47 @@ def closed_loop(model: Model, spec: RunSpec, setup: LoopSetup | None = None, lib
                         x=np.column_stack([col["quat"], col["phi"]]), d=d, stop=stop, base=col["base"].copy(),
                         phidot_cmd=cmds[:rows].copy(), linear_momentum=col["P"].copy(),
                         angular_momentum=col["L"].copy(), total_mass=pl.total_mass, law_calls=calls,
-                        rate_peak=peaks[:advanced].copy(),
+                        rate_peak=peaks[:advanced].copy(), setup_off_line=setup_off,
                         torque_peak=pl.torque_peak.copy())
     assert tr.d.shape[1] == len(diag_columns(n))
     tr.wall = time.perf_counter() - t_start
     return tr
+
+
+def setup_error(lib: Library, h: np.ndarray, com: np.ndarray, sensed: np.ndarray, predicted: np.ndarray,
+                direction: np.ndarray) -> np.ndarray:
+    """E(t_K), the share of the hand's distance from the commanded line (unit ``direction``)
+    at each control instant t_K that the set-up made, not the law [m].
+
+    With h_k the hand relative to the system centroid (MuJoCo's, at t_k), f(x) = p_e - r_0g the
+    model's (the generated ``kinematics``), s_k the state the loop step saw at t_k and x_k its
+    prediction of the state at t_k+1 (the zero-momentum model's RK4 under the law), the hand's
+    motion splits exactly into the law's and the rest:
+
+        p(t_K) - p(0) = sum_k<K [f(x_k) - f(s_k)] + sum_k<K e_k + (r_g(t_K) - r_g(0)),
+        e_k = [h_k+1 - f(x_k)] + [f(s_k) - h_k]
+
+    (the servo's tracking, the held command, the sensor noise, the delay, the model's
+    agreement with MuJoCo: e_k; the integrator's momentum: the centroid's drift). The
+    distance from the line is a seminorm (|P v|, P = E - d d^T), so by the triangle
+    inequality off_line(t_K) <= |P sum_k<K [f(x_k) - f(s_k)]| + E(t_K) with
+
+        E(t_K) = sum_k<K |P e_k| + |P (r_g(t_K) - r_g(0))|:
+
+    a distance beyond E is the law's own motion leaving the line (``law_off_line``). ``h`` and
+    ``com`` have a row per instant, ``sensed`` and ``predicted`` (quat, phi) a row per period."""
+    K = len(predicted)
+    P = np.eye(3) - np.outer(direction, direction)
+    out = np.zeros(len(h))
+    if K:
+        f = {}
+        for name, X in (("s", sensed), ("x", predicted)):
+            r = lib.call("kinematics", np.ascontiguousarray(X[:, :4]), np.ascontiguousarray(X[:, 4:]))
+            f[name] = np.asarray(r["p_e"], float).reshape(K, 3) - np.asarray(r["r_0g"], float).reshape(K, 3)
+        e = (h[1:K + 1] - f["x"]) + (f["s"] - h[:K])
+        out[1:K + 1] = np.cumsum(np.linalg.norm(e @ P, axis=1))
+    out += np.linalg.norm((com - com[0]) @ P, axis=1)
+    return out
 
 
 def _norm(v: np.ndarray) -> float:

@@ -88,17 +88,38 @@ SENSITIVITY = (
 
 
 def _angular_drift(tr: LoopTrajectory) -> float:
+    if len(tr.t) < 2:
+        return math.nan
     return float(np.linalg.norm(tr.angular_momentum - tr.angular_momentum[0], axis=1).max())
+
+
+#: a measure of a run that stopped before its first period ended (no motion to measure)
+NO_PERIOD = "none (no period completed)"
+
+
+def _g(x: float) -> str:
+    """A drift as the tables print it; a run that stopped before its first period ended has none."""
+    return f"{x:.3g}" if math.isfinite(x) else NO_PERIOD
+
+
+def _off_mm(tr: LoopTrajectory) -> str:
+    """The hand's largest distance from the line [mm], as the tables print it."""
+    return f"{1e3 * tr.off_line.max():.4g}" if len(tr.t) > 1 else NO_PERIOD
 
 
 def runs_section(model: Model, lib: Library) -> tuple[list[str], dict[str, tuple[LoopTrajectory, Trajectory]]]:
     """The runs table, and each run's (closed loop, kinematic) trajectories."""
     lines = ["## The paper's runs: closed loop (default set-up) beside the kinematic engine", "",
              f"Closed loop: {LoopSetup().describe()}. Kinematic: the zero-momentum simulator, C back end, RK4 "
-             f"step {DEFAULT_DT:g} s times the run's step scale. Each cell: mujoco / kinematic.", "",
-             "| run | law | stop | t end [s] | travel [m] | max distance from the line [mm] | base rotation end [deg] | "
-             "peak joint speed [rad/s] | det(A) end / initial | P drift / (M x peak hand speed) | wall [s] |",
-             "|---|---|---|---|---|---|---|---|---|---:|---:|"]
+             f"step {DEFAULT_DT:g} s times the run's step scale. Each cell: mujoco / kinematic. The set-up's share: "
+             "the part of the closed loop's distance from the line that the servo, the held command, the model's "
+             "agreement with MuJoCo and the integrator made (harness/dynamics/engine.py, setup_error), summed over "
+             "the periods; the rest is the law's own motion, which `reproduce` (C2) and `runs` (R2) hold to the "
+             "kinematic engine's bound with `--engine mujoco`.", "",
+             "| run | law | stop | t end [s] | travel [m] | max distance from the line [mm] | the set-up's share, "
+             "closed loop [mm] | base rotation end [deg] | peak joint speed [rad/s] | det(A) end / initial | "
+             "P drift / (M x peak hand speed) | wall [s] |",
+             "|---|---|---|---|---|---|---:|---|---|---|---:|---:|"]
     out = {}
     for key, spec in cl.paper_runs().items():
         kt: Trajectory = simulate(model, spec, DEFAULT_DT, "c")
@@ -107,10 +128,11 @@ def runs_section(model: Model, lib: Library) -> tuple[list[str], dict[str, tuple
         progress(f"  {key} {spec.law:<12} mujoco {tr.stop} t = {tr.t[-1]:.2f} s ({tr.wall:.1f} s)")
         lines.append(f"| {key} | {spec.law} | {tr.stop} / {kt.stop} | {tr.t[-1]:.3f} / {kt.t[-1]:.3f} | "
                      f"{tr.travel[-1]:.5f} / {kt.travel[-1]:.5f} | {1e3 * tr.off_line.max():.4g} / "
-                     f"{1e3 * kt.off_line.max():.3g} | {math.degrees(tr.base_angle[-1]):.4f} / "
+                     f"{1e3 * kt.off_line.max():.3g} | {1e3 * tr.setup_off_line.max():.4g} | "
+                     f"{math.degrees(tr.base_angle[-1]):.4f} / "
                      f"{math.degrees(kt.base_angle[-1]):.4f} | {tr.joint_speed.max():.4g} / "
                      f"{kt.joint_speed.max():.4g} | {tr.det_A[-1] / tr.det_A[0]:.3g} / "
-                     f"{kt.det_A[-1] / kt.det_A[0]:.3g} | {tr.momentum_drift:.3g} | {tr.wall:.1f} |")
+                     f"{kt.det_A[-1] / kt.det_A[0]:.3g} | {_g(tr.momentum_drift)} | {tr.wall:.1f} |")
     return lines, out
 
 
@@ -123,9 +145,9 @@ def integration_section(model: Model, lib: Library) -> list[str]:
              "[kg m^2/s] | max distance from the line [mm] | wall [s] |", "|---|---|---:|---:|---:|---:|---:|"]
     for what, setup in INTEGRATION:
         tr = closed_loop(model, spec, setup, lib)
-        P = float(np.linalg.norm(tr.linear_momentum, axis=1).max())
-        lines.append(f"| {what} | {tr.stop} at {tr.t[-1]:.3g} s | {P:.3g} | {tr.momentum_drift:.3g} | {_angular_drift(tr):.3g} | "
-                     f"{1e3 * tr.off_line.max():.4g} | {tr.wall:.2f} |")
+        P = float(np.linalg.norm(tr.linear_momentum, axis=1).max()) if len(tr.t) > 1 else math.nan
+        lines.append(f"| {what} | {tr.stop} at {tr.t[-1]:.3g} s | {_g(P)} | {_g(tr.momentum_drift)} | {_g(_angular_drift(tr))} | "
+                     f"{_off_mm(tr)} | {tr.wall:.2f} |")
     progress("  momentum table done")
     return lines
 
@@ -142,7 +164,7 @@ def sensitivity_section(model: Model, lib: Library) -> list[str]:
         a, b = (closed_loop(model, s, setup, lib) for s in specs.values())
         over = [float((t.rate_peak / lim).max() - 1.0) for t in (a, b)]
         lines.append(f"| {what} | {1e3 * a.off_line.max():.4g} / {1e3 * b.off_line.max():.4g} | "
-                     f"{a.travel[-1]:.5f} / {b.travel[-1]:.5f} | {a.momentum_drift:.3g} / {b.momentum_drift:.3g} | "
+                     f"{a.travel[-1]:.5f} / {b.travel[-1]:.5f} | {_g(a.momentum_drift)} / {_g(b.momentum_drift)} | "
                      f"{a.joint_speed.max():.4g} / {b.joint_speed.max():.4g} | "
                      f"{a.torque_peak.max():.4g} / {b.torque_peak.max():.4g} | {over[0]:.3g} / {over[1]:.3g} |")
     progress("  sensitivity table done")

@@ -214,8 +214,10 @@ def measure(tr: dict[str, Trajectory], poses: ca.Function | None = None) -> list
     c.quantities += [
         _q("max joint speed / max over first tenth", r2.joint_speed.max() / r2.joint_speed[tenth].max(), "<=", 3),
         _q("end-effector speed at end / initial", r2.ee_speed[-1] / r2.ee_speed[0], "<=", 1e-3),
-        _q("max distance from the line", r2.off_line.max(), "<=", 1e-6, "m"),
+        _q(r2.OFF_LINE_WHAT, r2.law_off_line.max(), "<=", 1e-6, "m"),
     ]
+    if r2.OFF_LINE_WHAT != Trajectory.OFF_LINE_WHAT:          # the closed loop: the hand's whole distance beside it
+        c.info.append(_info("max distance from the line", r2.off_line.max(), "m"))
     c.info += [_info("travel", r2.travel[-1], "m"), _info("peak joint speed", r2.joint_speed.max(), "rad/s"),
                _info("run end", r2.t[-1], "s")]
     out.append(c)

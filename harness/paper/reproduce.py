@@ -10,7 +10,9 @@ sc_nullspace (symbolic/MATH.md section 5, open question), which exists in the Ca
 dynamics instead (harness/dynamics/engine.py): the CSVs, Figures 1-6 (with the kinematic
 engine's trajectory overlaid, dashed) and claims C1-C8 (the default reading: the unit
 reading is not in the generated C) are those of the MuJoCo runs, and the report adds a
-table of each run beside its kinematic twin.
+table of each run beside its kinematic twin. C2's bound on the line holds there the hand's
+distance beyond the set-up's share (engine.setup_error: the servo, the held command, the
+model's agreement with MuJoCo), the law's own motion.
 """
 
 from __future__ import annotations

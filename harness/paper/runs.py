@@ -34,8 +34,10 @@ The report (``--out DIR``/runs_<model>.md and a figure) lists the runs and R1-R4
 
 ``--engine mujoco`` runs the three laws in the closed loop around MuJoCo's free-floating
 dynamics (harness/dynamics/engine.py) and holds R1-R3 on those runs (R4 compares two
-kinematic back ends and is not measured); the report puts each run beside its kinematic
-twin and the figure overlays the kinematic runs, dashed.
+kinematic back ends and is not measured); R2 there holds the hand's distance from the line
+beyond the set-up's share of it (the servo, the held command, the model's agreement with
+MuJoCo: engine.setup_error) to the same bound, so a FAILS is the law's. The report puts
+each run beside its kinematic twin and the figure overlays the kinematic runs, dashed.
 """
 
 from __future__ import annotations
@@ -210,8 +212,9 @@ def measure(res: ModelRuns) -> list[Check]:
         tr = res.runs.get(law)
         if tr is None:
             continue
-        off = float(tr.off_line.max() / max(abs(tr.travel[-1]), 1e-300))
-        out.append(Check("R2", f"{law}: max distance from the commanded line / travel", off,
+        off = float(tr.law_off_line.max() / max(abs(tr.travel[-1]), 1e-300))
+        what = tr.OFF_LINE_WHAT.replace("the line", "the commanded line")
+        out.append(Check("R2", f"{law}: {what} / travel", off,
                          f"<= {R2_OFF_LINE:g}", off <= R2_OFF_LINE))
         det_ratio = float(tr.det_A[-1] / tr.det_A[0])
         out.append(Check("R3", f"{law}: det(A) at stop / initial (stop: {tr.stop})", det_ratio,

@@ -391,6 +391,16 @@ class Trajectory:
         dp = self.p_e - self.p_e[0]
         return np.linalg.norm(dp - np.outer(dp @ self.direction, self.direction), axis=1)
 
+    #: what ``law_off_line`` measures (claims and runs print it)
+    OFF_LINE_WHAT = "max distance from the line"
+
+    @property
+    def law_off_line(self) -> np.ndarray:
+        """The distance from the commanded line that the law is answerable for: all of it in
+        the zero-momentum simulator (the law's rates integrated by RK4); the closed loop
+        takes out the set-up's share (harness/dynamics/engine.py, LoopTrajectory)."""
+        return self.off_line
+
     def columns(self) -> tuple[list[str], np.ndarray]:
         """The CSV columns: t, phi, phidot, p_e (inertial), base rotation vector, det(A), c^T c,
         and the helpers travel, joint speed, end-effector speed, base angle, quaternion."""
