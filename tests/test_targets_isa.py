@@ -4,7 +4,6 @@ multiply-add in the generated code; the target matrix and `sc-teleop targets`.""
 
 from __future__ import annotations
 
-import argparse
 import re
 import subprocess
 from dataclasses import replace
@@ -152,18 +151,6 @@ def test_failures_name_the_install_command_and_the_differences(rows):
     assert "| not run |" in text and "2 failing" in text
 
 
-def test_command_over_the_isa_rows(tmp_path, capsys):
-    require_all()
-    report = tmp_path / "targets.md"
-    args = argparse.Namespace(samples=SAMPLES, seed=2, model=None, generated=None, report=str(report), quiet=True)
-    rc = matrix.run_matrix(args, sources=(matrix.isa_rows,))
-    out = capsys.readouterr().out
-    assert rc == 0
-    assert out == report.read_text() + "\n"
-    assert f"--samples {SAMPLES} --seed 2 --report {report}" in out
-    assert f"{SAMPLES} random + {matrix.NEAR_MIN} near-singular" in out
-
-
 def test_command_rejects_bad_samples(capsys):
     assert cli_main(["targets", "--samples", "0"]) == 2
     assert "--samples must be at least 1" in capsys.readouterr().err
@@ -187,13 +174,17 @@ def test_committed_report_matches_the_builds(rows):
 
 
 def test_the_whole_command_passes_on_every_target(tmp_path, capsys):
-    """`sc-teleop targets` over every row source (boards, ISAs, the console's module), as CI runs it."""
+    """`sc-teleop targets` over every row source (boards, ISAs, the console's module), as CI runs it:
+    the report it prints is the one it writes, with the command and the input sets."""
     require_all()
     require("qemu-system-arm", "arm-none-eabi", "clang-wasm", "node")
     report = tmp_path / "targets.md"
-    rc = cli_main(["targets", "--samples", "16", "--quiet", "--report", str(report)])
+    rc = cli_main(["targets", "--samples", "16", "--seed", "2", "--quiet", "--report", str(report)])
     out = capsys.readouterr().out
     assert rc == 0, out[-3000:]
+    assert out == report.read_text() + "\n"
+    assert f"--samples 16 --seed 2 --report {report}" in out
+    assert f"16 random + {matrix.NEAR_MIN} near-singular" in out
     n_rows = sum(1 for ln in out.splitlines() if ln.startswith("| ") and (" | little | " in ln or " | big | " in ln))
     assert n_rows == 3 + 2 * len(linux.LINUX_TARGETS) + 1, out[-3000:]      # boards, ISAs, wasm32
     assert f"{n_rows} rows: all bit-identical to x86-64" in out
