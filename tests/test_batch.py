@@ -224,8 +224,19 @@ def test_native_simd_build_of_the_makefile_is_bit_identical_and_vectorized(libs,
     function's bits. GCC 12's SLP vectorizer forms vfmaddsub/vfmsubadd in some per-call
     objects at -march=native on an FMA machine although -std=c99 (and -ffp-contract=off)
     forbid contraction (sct_d_kinematics.o here): there the per-call function's bits are
-    those of the build without FMA (libsct_shared, = CasADi), which the batch must equal."""
+    those of the build without FMA (-O2 for the machine's base ISA, = CasADi), which the batch
+    must equal: batch == per-call is compared with that build's per-call function there."""
     obj = _host_build(tmp_path, "-O2 -march=native")
+    plain: list[Path] = []          # the -O2 build, made when a per-call object holds an FMA
+
+    def per_call_without_fma(precision: str, name: str, text: str) -> str:
+        if not plain:
+            (tmp_path / "plain").mkdir()
+            plain.append(_host_build(tmp_path / "plain", "-O2"))
+        assert _fused(plain[0] / f"sct_{precision[0]}_{name}.o") == 0, (precision, name)
+        return subprocess.run([str(tmp_path / "plain" / "sct_harness"), "--precision", precision, name], input=text,
+                              capture_output=True, text=True, check=True).stdout
+
     make = subprocess.run(["make", "-n", "-C", str(SHIPPED_GENERATED), f"OBJDIR={tmp_path / 'obj2'}"],
                           capture_output=True, text=True).stdout
     assert "-fopenmp-simd -DSCT_OPENMP_SIMD" in make and "-fno-math-errno -fno-trapping-math" in make
@@ -244,8 +255,9 @@ def test_native_simd_build_of_the_makefile_is_bit_identical_and_vectorized(libs,
             per, batch = [subprocess.run([str(exe), "--precision", precision, *flag, info.name], input=text,
                                          capture_output=True, text=True, check=True).stdout for flag in ([], ["--batch"])]
             assert batch.count("\n") == len(rows)
-            if _fused(obj / f"sct_{precision[0]}_{info.name}.o") == 0:
-                assert batch == per, (precision, info.name)
+            if _fused(obj / f"sct_{precision[0]}_{info.name}.o"):
+                per = per_call_without_fma(precision, info.name, text)
+            assert batch == per, (precision, info.name)
             ref, ref_st = lib.call_rows(info.name, rows)
             got = np.array([[float(x) for x in line.split()] for line in batch.splitlines()])
             assert np.array_equal(got[:, -1], ref_st), (precision, info.name)
