@@ -16,11 +16,13 @@ import numpy as np
 import pytest
 
 from sc_teleop.harness.cli import main
+from sc_teleop.harness.configs import random_phi, random_quat
 from sc_teleop.harness.dynamics import backend
 from sc_teleop.harness.dynamics.mjcf import ACTUATORS, BASE_BODY, BASE_JOINT, EE_SITE, KV_DEFAULT, body_name, joint_name, mjcf
 from sc_teleop.harness.paths import PACKAGE
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.errors import UsageError
+from sc_teleop.symbolic.functions import Builder
 from sc_teleop.symbolic.model import Model
 from sc_teleop.symbolic.rotations import rpy, snap
 from sc_teleop.symbolic.urdf import import_urdf, to_toml
@@ -30,8 +32,10 @@ SHIPPED = ("rrc7", "rrc7_reading_b", "panda", "ur5")
 IMPORTED = "ur5_small_base"
 #: MuJoCo diagonalizes ``fullinertia`` (principal moments + iquat): the tensor back, relative to its norm
 INERTIA_TOL = 1e-12
-#: a rotation MuJoCo stores as a quaternion, back as a matrix (entries)
-FRAME_TOL = 1e-15
+#: MuJoCo's forward kinematics of the export against ours: points relative to the reach, rotations
+KINEMATICS_TOL = 1e-12
+#: random base poses and joint angles of the kinematics check
+POSES = 12
 
 needs_mujoco = pytest.mark.requires("mujoco")
 
@@ -91,26 +95,50 @@ def test_masses_exact_and_inertia_tensors_to_1e_12(loaded):
 
 
 @needs_mujoco
-def test_frames_are_spacedyn_link_frames(loaded):
-    """Symbolic/MATH.md section 1: the base frame at the base centroid (not turned onto the
-    principal axes of a full I0), link i at p_i turned by Rx Ry Rz(Qi), its centroid at
-    -cc(:,i,i), the next joint at cc(:,i,i+1) - cc(:,i,i), the end effector at ce - cc(:,n,n)."""
+def test_the_tree_is_a_chain_from_the_base_at_its_centroid(loaded):
+    model, m = loaded
+    base, links, _ = _ids(model, m)
+    assert m.body_parentid[base] == 0 and m.body_ipos[base].tolist() == [0.0, 0.0, 0.0]
+    for i, b in enumerate(links):
+        assert m.body_parentid[b] == (base if i == 0 else links[i - 1])
+    assert m.site_bodyid[backend.mujoco().mj_name2id(m, backend.mujoco().mjtObj.mjOBJ_SITE, EE_SITE)] == links[-1]
+
+
+@needs_mujoco
+def test_mujocos_kinematics_of_the_export_are_ours(loaded):
+    """The export against quantities it was not made from: at random base poses and joint
+    angles, MuJoCo's own forward kinematics of the MJCF put the joint points, the hand (its
+    point and frame) and the system centroid, relative to the base centroid, where our
+    kinematics does (the CasADi functions of symbolic/MATH.md section 1: kinematics,
+    joint_positions), to KINEMATICS_TOL of the arm's reach: every frame, offset, hinge axis
+    and link mass of the export in one comparison (a wrong one moves a point or the hand)."""
     model, m = loaded
     mo = backend.mujoco()
-    base, links, _ = _ids(model, m)
-    assert m.body_pos[base].tolist() == [0.0, 0.0, 0.0] and m.body_quat[base].tolist() == [1.0, 0.0, 0.0, 0.0]
-    assert m.body_ipos[base].tolist() == [0.0, 0.0, 0.0]
-    pos = model.c0
-    for i, (b, lk) in enumerate(zip(links, model.links, strict=True)):
-        assert m.body_parentid[b] == (base if i == 0 else links[i - 1])
-        np.testing.assert_array_equal(m.body_pos[b], pos)
-        np.testing.assert_allclose(_quat_to_R(m.body_quat[b]), snap(rpy(lk.Qi)), rtol=0, atol=FRAME_TOL)
-        np.testing.assert_array_equal(m.body_ipos[b], -lk.cc_own)
-        pos = (lk.cc_next if lk.cc_next is not None else model.ce) - lk.cc_own
+    base, _, hinges = _ids(model, m)
     site = mo.mj_name2id(m, mo.mjtObj.mjOBJ_SITE, EE_SITE)
-    assert m.site_bodyid[site] == links[-1]
-    np.testing.assert_array_equal(m.site_pos[site], model.ce - model.links[-1].cc_own)
-    np.testing.assert_allclose(_quat_to_R(m.site_quat[site]), snap(rpy(model.Qe)), rtol=0, atol=FRAME_TOL)
+    fns = Builder(model).functions()
+    # MuJoCo's compiler takes a site rotated within its own tolerance of its body as in the
+    # body's frame (site_sameframe) and its kinematics then drops that rotation: UR5's hand
+    # carries its URDF's rounding residue (4.9e-12 rad about x), which the entries may lose
+    local = snap(rpy(model.Qe))
+    same = int(m.site_sameframe[site]) in (int(mo.mjtSameFrame.mjSAMEFRAME_BODY), int(mo.mjtSameFrame.mjSAMEFRAME_BODYROT))
+    rot_tol = KINEMATICS_TOL + (3.0 * float(np.abs(local - np.eye(3)).max()) if same else 0.0)
+    d = mo.MjData(m)
+    rng = np.random.default_rng(8)
+    reach = 0.0
+    for quat, phi in zip(random_quat(rng, POSES), random_phi(rng, POSES, model.n), strict=True):
+        d.qpos[:3], d.qpos[3:7], d.qpos[7:] = rng.normal(0.0, 2.0, 3), quat, phi
+        mo.mj_kinematics(m, d)
+        mo.mj_comPos(m, d)
+        r0 = d.xpos[base].copy()
+        p_e, R_e, r_0g = (np.array(v) for v in fns["kinematics"](quat, phi))
+        p_j = np.array(fns["joint_positions"](quat, phi))
+        reach = max(reach, float(np.abs(p_e).max()), float(np.abs(p_j).max()))
+        tol = KINEMATICS_TOL * max(reach, 1.0)
+        assert np.abs(d.site_xpos[site] - r0 - p_e.ravel()).max() <= tol
+        assert np.abs(d.site_xmat[site].reshape(3, 3) - R_e).max() <= rot_tol
+        assert np.abs(d.xanchor[hinges] - r0 - p_j.T).max() <= tol
+        assert np.abs(d.subtree_com[base] - r0 - r_0g.ravel()).max() <= tol
 
 
 @needs_mujoco
