@@ -4,6 +4,7 @@ harness and the docs (one name means one thing everywhere)."""
 from __future__ import annotations
 
 import enum
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 #: accepted | |q|^2 - 1 | of the quaternion input (SCT_QUAT_TOL): within it quat is
@@ -92,6 +93,14 @@ FUNCTION_DOC = {
 }
 
 
+def _consecutive(sizes: Iterable[tuple[str, int]]) -> tuple[tuple[str, slice], ...]:
+    out, off = [], 0
+    for name, size in sizes:
+        out.append((name, slice(off, off + size)))
+        off += size
+    return tuple(out)
+
+
 @dataclass(frozen=True)
 class FunctionSpec:
     """One generated function: input sizes and output shapes, in declared order."""
@@ -107,6 +116,18 @@ class FunctionSpec:
     @property
     def out_total(self) -> int:
         return sum(r * c for _, r, c in self.outputs)
+
+    @property
+    def in_slices(self) -> tuple[tuple[str, slice], ...]:
+        """(name, its entries) of each input in the inputs concatenated in declared order (the
+        per-call argument block, a row of a batch): the one place the offsets are made."""
+        return _consecutive((name, size) for name, size in self.inputs)
+
+    @property
+    def out_slices(self) -> tuple[tuple[str, slice], ...]:
+        """(name, its entries) of each output in the outputs concatenated in declared order
+        (row-major rows x cols each)."""
+        return _consecutive((name, r * c) for name, r, c in self.outputs)
 
     @property
     def is_law(self) -> bool:

@@ -68,7 +68,6 @@ import weakref
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from functools import cached_property
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -76,7 +75,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sc_teleop.codegen.spec import STATUS, Status
+from sc_teleop.codegen.spec import STATUS, FunctionSpec, Status
 from sc_teleop.harness.build import BuildError, check_generated, ensure_built, generated_dir, shared_library_path
 from sc_teleop.symbolic.model import Model, load_model
 
@@ -111,23 +110,12 @@ class _CFunctionInfo(ctypes.Structure):
 
 
 @dataclass(frozen=True)
-class FunctionInfo:
-    """One function of the library's table: its index for ``sct_<p>_call``, its inputs
-    (name, size) and outputs (name, rows, cols) in declared order (the fields of
-    codegen.emit.FunctionSpec)."""
+class FunctionInfo(FunctionSpec):
+    """One function of the library's table: a codegen.spec.FunctionSpec (its inputs (name,
+    size) and outputs (name, rows, cols) in declared order, their totals and slices) with its
+    index for ``sct_<p>_call``."""
 
-    name: str
-    index: int
-    inputs: tuple[tuple[str, int], ...]
-    outputs: tuple[tuple[str, int, int], ...]
-
-    @cached_property
-    def in_total(self) -> int:
-        return sum(s for _, s in self.inputs)
-
-    @cached_property
-    def out_total(self) -> int:
-        return sum(r * c for _, r, c in self.outputs)
+    index: int = -1
 
     def output_shape(self, name: str) -> tuple[int, ...]:
         """The shape of one evaluation's output ``name``: (), (rows,) or (rows, cols)."""
@@ -145,6 +133,12 @@ STAGE_ROWS = 2048
 #: vectors of the structure-of-arrays block (32 B for AVX's 4 doubles), which run slower when
 #: a vector straddles two cache lines
 WORK_ALIGN = 64
+
+
+def _pointers(rows: Sequence[tuple[np.ndarray, int]]) -> ctypes.Array[ctypes.c_void_p]:
+    """The C array of pointers a batch entry takes: to row r of each (array, r), in order (one
+    entry at least: C has no empty arrays)."""
+    return (ctypes.c_void_p * max(len(rows), 1))(*(a.ctypes.data + r * a.strides[0] for a, r in rows))
 
 
 def _aligned(size: int, dtype: Any) -> np.ndarray:
@@ -200,14 +194,10 @@ class Evaluator:
         self._batch = None
         self.inp = np.zeros(info.in_total, dt)
         self.out = np.zeros(info.out_total, dt)
-        off = 0
-        for name, s in info.inputs:
-            ins[name] = self.inp[off:off + s]
-            off += s
-        off = 0
-        for name, r, c in info.outputs:
-            outs[name] = self.out[off:off + r * c].reshape(_shape(r, c))
-            off += r * c
+        for name, cols in info.in_slices:
+            ins[name] = self.inp[cols]
+        for (name, cols), (_, r, c) in zip(info.out_slices, info.outputs, strict=True):
+            outs[name] = self.out[cols].reshape(_shape(r, c))
         self._call = lib._call
         self._args = (info.index, self.inp.ctypes.data, self.out.ctypes.data)
 
@@ -482,10 +472,7 @@ class Library:
             rows = np.ascontiguousarray(rows, dtype=self._dtype)
         if rows.ndim != 2 or rows.shape[1] != info.in_total:
             raise ValueError(f"{name}: rows have shape {rows.shape}, expected (N, {info.in_total})")
-        ins, off = [], 0
-        for _, size in info.inputs:
-            ins.append(np.ascontiguousarray(rows[:, off:off + size]))
-            off += size
+        ins = [np.ascontiguousarray(rows[:, cols]) for _, cols in info.in_slices]
         outs, status = self._run(info, ins, rows.shape[0], threads)
         return (np.hstack(outs) if outs else np.empty((rows.shape[0], 0), self._dtype)), status
 
@@ -533,9 +520,8 @@ class Library:
         small batch), each with pointers into the arrays and a work buffer of its own."""
         plan = []
         for start, m in self._thread_ranges(len(status), threads):
-            in_ptr = (ctypes.c_void_p * max(len(ins), 1))(*(a.ctypes.data + start * a.strides[0] for a in ins))
-            out_ptr = (ctypes.c_void_p * max(len(outs), 1))(*(a.ctypes.data + start * a.strides[0] for a in outs))
-            plan.append(_Chunk(start, m, in_ptr, out_ptr, status.ctypes.data + start * status.strides[0],
+            plan.append(_Chunk(start, m, _pointers([(a, start) for a in ins]), _pointers([(a, start) for a in outs]),
+                               status.ctypes.data + start * status.strides[0],
                                _aligned(max(self._work[info.index], 1), self._dtype)))
         return plan
 
@@ -585,19 +571,14 @@ class Library:
                 if b is not None and a.shape[0] == 1:
                     b[:] = a                                  # a single row, for every row
             work = _aligned(max(self._work[info.index], 1), self._dtype)
-            out_ptr = (ctypes.c_void_p * max(len(outs), 1))()
-            in_ptr = (ctypes.c_void_p * max(len(ins), 1))()
             for s0 in range(start, start + rows, STAGE_ROWS):
                 m = min(STAGE_ROWS, start + rows - s0)
-                for k, ((a, _), b) in enumerate(zip(ins, stage, strict=True)):
-                    if b is None:
-                        in_ptr[k] = a.ctypes.data + s0 * a.strides[0]
-                    else:
-                        if a.shape[0] != 1:
-                            b[:m] = a[s0:s0 + m]
-                        in_ptr[k] = b.ctypes.data
-                for k, o in enumerate(outs):
-                    out_ptr[k] = o.ctypes.data + s0 * o.strides[0]
+                src = []
+                for (a, _), b in zip(ins, stage, strict=True):
+                    if b is not None and a.shape[0] != 1:
+                        b[:m] = a[s0:s0 + m]
+                    src.append((a, s0) if b is None else (b, 0))
+                in_ptr, out_ptr = _pointers(src), _pointers([(o, s0) for o in outs])
                 st: int = self._batch(info.index, m, in_ptr, out_ptr, status.ctypes.data + s0 * status.strides[0],
                                       work.ctypes.data, len(work))
                 if st != Status.SCT_OK:
@@ -642,10 +623,8 @@ class Library:
             buf = np.ascontiguousarray(np.concatenate([a.reshape(-1) for a in arrays]), self._dtype)
             one = np.empty(info.out_total, self._dtype)
             st = self._call(info.index, buf.ctypes.data, one.ctypes.data)
-            off = 0
-            for oname, r, c in info.outputs:
-                res[oname] = one[off:off + r * c].reshape(_shape(r, c))
-                off += r * c
+            for (oname, cols), (_, r, c) in zip(info.out_slices, info.outputs, strict=True):
+                res[oname] = one[cols].reshape(_shape(r, c))
             res["status"] = Status(int(st))
             return res
         n = batch[0]

@@ -159,11 +159,8 @@ def run_harness(exe: Path, name: str, precision: str, rows: np.ndarray) -> tuple
 
 def eval_casadi(f: ca.Function, rows: np.ndarray) -> np.ndarray:
     fm = f.map(len(rows))
-    args, off = [], 0
-    for i in range(f.n_in()):
-        s = f.size1_in(i)
-        args.append(rows[:, off:off + s].T)
-        off += s
+    sizes = [f.size1_in(i) for i in range(f.n_in())]
+    args = [rows[:, start:start + s].T for start, s in zip(np.cumsum([0, *sizes[:-1]]), sizes, strict=True)]
     outs = fm(*args)
     outs = outs if isinstance(outs, (list, tuple)) else [outs]
     return np.vstack([np.array(o) for o in outs]).T
@@ -173,10 +170,7 @@ def eval_reference(spacedyn: dict[str, Any], spec: FunctionSpec, rows: np.ndarra
     fn = getattr(ref, spec.name)
     res = []
     for r in rows:
-        args, off = [], 0
-        for _, s in spec.inputs:
-            args.append(r[off] if s == 1 else r[off:off + s])
-            off += s
+        args = [r[cols.start] if cols.stop - cols.start == 1 else r[cols] for _, cols in spec.in_slices]
         out = fn(spacedyn, *args)
         res.append(np.concatenate([np.asarray(out[o], float).reshape(-1) for o, _, _ in spec.outputs]))
     return np.array(res)

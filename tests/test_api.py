@@ -61,11 +61,7 @@ def rows(model, flat):
 
 def split(info, rows: np.ndarray) -> dict[str, np.ndarray]:
     """The columns of rows (N, in_total) per input, as the API takes them."""
-    out, off = {}, 0
-    for name, s in info.inputs:
-        out[name] = rows[:, off] if s == 1 else rows[:, off:off + s]
-        off += s
-    return out
+    return {name: rows[:, cols.start] if cols.stop - cols.start == 1 else rows[:, cols] for name, cols in info.in_slices}
 
 
 def flatten(info, res, n: int | None) -> np.ndarray:
@@ -173,10 +169,8 @@ def test_nonfinite_input_gives_the_status_and_zero_outputs(libs, rows, precision
     lib = libs[precision]
     for info in lib.functions:
         x = rows[info.name][:6].copy()
-        off = 0
-        for k, (_name, s) in enumerate(info.inputs):
-            x[k % 6, off] = (np.nan, np.inf, -np.inf)[k % 3]
-            off += s
+        for k, (_name, cols) in enumerate(info.in_slices):
+            x[k % 6, cols.start] = (np.nan, np.inf, -np.inf)[k % 3]
         bad = {k % 6 for k in range(len(info.inputs))}
         res = lib.call(info.name, **split(info, x))
         out = flatten(info, res, 6)

@@ -146,10 +146,8 @@ def test_batch_evaluator_is_the_batch_entry_with_preallocated_arrays(libs, model
     rows = adversarial_rows(model, info, 77, "double", seed=2)
     ref, ref_st = lib.call_rows("dls", rows)
     ev = lib.evaluator("dls", n=77, threads=2)
-    off = 0
-    for name, s in info.inputs:
-        ev.inputs[name][:] = rows[:, off:off + s]
-        off += s
+    for name, cols in info.in_slices:
+        ev.inputs[name][:] = rows[:, cols]
     assert np.array_equal(ev(), ref_st)
     got = np.hstack([ev.outputs[name].reshape(77, -1) for name, _, _ in info.outputs])
     assert np.array_equal(got.view(np.uint64), ref.view(np.uint64))

@@ -67,12 +67,7 @@ def copy(ev: Evaluations) -> Evaluations:
 
 def block(ev: Evaluations, output: str) -> slice:
     """The columns of ``output`` in the concatenated outputs."""
-    off = 0
-    for name, r, c in ev.spec.outputs:
-        if name == output:
-            return slice(off, off + r * c)
-        off += r * c
-    raise KeyError(output)
+    return dict(ev.spec.out_slices)[output]
 
 
 def typical(ev: Evaluations, smp, output: str) -> float:

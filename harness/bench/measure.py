@@ -180,10 +180,8 @@ def time_evaluator_batch(lib: Library, law: str, rows: np.ndarray, n: int, threa
     info = lib.info(law)
     ev = lib.evaluator(law, n=n, threads=threads)
     rows = np.resize(rows, (n, info.in_total))
-    off = 0
-    for name, size in info.inputs:
-        ev.inputs[name][:] = rows[:, off:off + size]
-        off += size
+    for name, cols in info.in_slices:
+        ev.inputs[name][:] = rows[:, cols]
     ev()                                                # warm-up (and the outputs' pages)
     samples = []
     for _ in range(repeats):
@@ -235,11 +233,8 @@ def batch_columns(spec: FunctionSpec, rows: np.ndarray, n: int) -> dict[str, np.
     API hands them to the batch entry as they are; a strided or single input goes through its
     staging buffers, harness.clib STAGE_ROWS)."""
     rows = np.resize(rows, (n, spec.in_total))
-    cols, off = {}, 0
-    for name, size in spec.inputs:
-        cols[name] = np.ascontiguousarray(rows[:, off] if size == 1 else rows[:, off:off + size])
-        off += size
-    return cols
+    return {name: np.ascontiguousarray(rows[:, cols.start] if cols.stop - cols.start == 1 else rows[:, cols])
+            for name, cols in spec.in_slices}
 
 
 def time_api(lib: Library, specs: list[FunctionSpec], inputs: dict[str, np.ndarray], n: int, repeats: int,
@@ -263,11 +258,8 @@ def split_args(spec: FunctionSpec, rows: np.ndarray) -> list[tuple[Any, ...]]:
     """Rows of concatenated inputs as per-call arguments (a float for a scalar input)."""
     out = []
     for r in rows:
-        args, off = [], 0
-        for _, s in spec.inputs:
-            args.append(float(r[off]) if s == 1 else r[off:off + s].copy())
-            off += s
-        out.append(tuple(args))
+        out.append(tuple(float(r[cols.start]) if cols.stop - cols.start == 1 else r[cols].copy()
+                         for _, cols in spec.in_slices))
     return out
 
 

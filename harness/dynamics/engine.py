@@ -319,6 +319,7 @@ def closed_loop(model: Model, spec: RunSpec, setup: LoopSetup | None = None, lib
     predicted_x = np.empty((n_total, 4 + n))
     v0, stop, calls, k, advanced = None, STOP_TIME, 0, 0, 0
     quat, phi, J = sense[sl["quat"]], sense[sl["phi"]], gj.outputs["J"]
+    q_in, phi_in = gj.inputs["quat"], gj.inputs["phi"]
     predicted = setup.command == "predicted"
     for k in range(n_total + 1):
         states[k] = sense
@@ -331,8 +332,8 @@ def closed_loop(model: Model, spec: RunSpec, setup: LoopSetup | None = None, lib
             stop = STOP_UNSTABLE if step.law_status == Status.SCT_E_SINGULAR else _LOOP_STOPS[state]
             break
         cmd = (step.phi_next - phi_sensed) / period if predicted else step.phidot.copy()
-        gj.inp[:4] = quat
-        gj.inp[4:4 + n] = phi_sensed
+        q_in[:] = quat
+        phi_in[:] = phi_sensed
         gj()
         v_cmd = _norm(J @ cmd)
         if not _norm(cmd) <= UNSTABLE_SPEED:          # also a command that is not finite
