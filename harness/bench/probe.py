@@ -26,7 +26,7 @@ def pinocchio_prefix() -> Path:
     """The cmeel prefix of the `pin` wheel: include/pinocchio, lib/libpinocchio_default.so."""
     candidates: list[Path] = []
     try:
-        import cmeel  # type: ignore[import-untyped]  # noqa: F401, PLC0415
+        import cmeel  # noqa: F401, PLC0415 (optional: the pip wheels' prefix)
 
         candidates += [Path(p).parent / "cmeel.prefix" for p in cmeel.__path__]
     except ImportError:
