@@ -26,6 +26,7 @@ from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.compare import Report, check, evaluate, make_samples
 from sc_teleop.harness.configs import SingularSearch
 from sc_teleop.harness.paper.runs import render, run_model
+from sc_teleop.harness.paths import BUILT_STAMP
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.functions import Builder, UnsupportedForModel
 from sc_teleop.symbolic.laws import NULLSPACE_JOINTS, has_nullspace
@@ -46,8 +47,11 @@ def pipeline(request):
 
 
 def test_generate_is_deterministic(pipeline, tmp_path):
+    """A fresh emission is the shared one (made by another process, perhaps another run)."""
     model, gen, _ = pipeline
     emit(model, tmp_path)
+    if (gen / BUILT_STAMP).exists():            # the build cache's mark of a finished emission
+        (tmp_path / BUILT_STAMP).touch()
     assert tree_digest(tmp_path) == tree_digest(gen)
 
 
