@@ -119,7 +119,7 @@ def test_mujocos_kinematics_of_the_export_are_ours(loaded):
     fns = Builder(model).functions()
     # MuJoCo's compiler takes a site rotated within its own tolerance of its body as in the
     # body's frame (site_sameframe) and its kinematics then drops that rotation: UR5's hand
-    # carries its URDF's rounding residue (4.9e-12 rad about x), which the entries may lose
+    # carries its URDF's rounding residue (a rotation about x of a few 1e-12 rad), which the entries may lose
     local = snap(rpy(model.Qe))
     same = int(m.site_sameframe[site]) in (int(mo.mjtSameFrame.mjSAMEFRAME_BODY), int(mo.mjtSameFrame.mjSAMEFRAME_BODYROT))
     rot_tol = KINEMATICS_TOL + (3.0 * float(np.abs(local - np.eye(3)).max()) if same else 0.0)
