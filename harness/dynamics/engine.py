@@ -363,9 +363,6 @@ def closed_loop(model: Model, spec: RunSpec, setup: LoopSetup | None = None, lib
     rows = k + 1
     X = states[:rows]
     col = {name: X[:, sl[name]] for name in sl}
-    direction = np.asarray(spec.S[:3], float) / max(float(np.linalg.norm(spec.S[:3])), 1e-300)
-    setup_off = setup_error(lib, col["hand"] - col["com"], col["com"], sensed[:advanced], predicted_x[:advanced],
-                            direction)
     det_A, cTc = _measures(lib, n, col["quat"], col["phi"])
     d = np.column_stack([col["phidot"], col["w0"], col["hand"] - col["base"], col["com"] - col["base"], det_A, cTc,
                          col["v_e"]])
@@ -373,8 +370,9 @@ def closed_loop(model: Model, spec: RunSpec, setup: LoopSetup | None = None, lib
                         x=np.column_stack([col["quat"], col["phi"]]), d=d, stop=stop, base=col["base"].copy(),
                         phidot_cmd=cmds[:rows].copy(), linear_momentum=col["P"].copy(),
                         angular_momentum=col["L"].copy(), total_mass=pl.total_mass, law_calls=calls,
-                        rate_peak=peaks[:advanced].copy(), setup_off_line=setup_off,
-                        torque_peak=pl.torque_peak.copy())
+                        rate_peak=peaks[:advanced].copy(), torque_peak=pl.torque_peak.copy())
+    tr.setup_off_line = setup_error(lib, col["hand"] - col["com"], col["com"], sensed[:advanced],
+                                    predicted_x[:advanced], tr.direction)
     assert tr.d.shape[1] == len(diag_columns(n))
     tr.wall = time.perf_counter() - t_start
     return tr
