@@ -6,6 +6,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Any
 
 #: accepted | |q|^2 - 1 | of the quaternion input (SCT_QUAT_TOL): within it quat is
 #: normalized, beyond it the call returns SCT_E_QUAT; the C text is this literal
@@ -122,6 +123,12 @@ class FunctionSpec:
         """(name, its entries) of each input in the inputs concatenated in declared order (the
         per-call argument block, a row of a batch): the one place the offsets are made."""
         return _consecutive((name, size) for name, size in self.inputs)
+
+    def split_inputs(self, rows: Any) -> list[tuple[str, Any]]:
+        """(name, its part) of each input of ``rows`` (..., in_total), the inputs concatenated
+        in declared order: rows[..., entries], a size-1 input as rows[..., entry] (a number
+        per row, as the API and the reference take a scalar)."""
+        return [(name, rows[..., c.start] if c.stop - c.start == 1 else rows[..., c]) for name, c in self.in_slices]
 
     @property
     def out_slices(self) -> tuple[tuple[str, slice], ...]:

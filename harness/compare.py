@@ -170,7 +170,7 @@ def eval_reference(spacedyn: dict[str, Any], spec: FunctionSpec, rows: np.ndarra
     fn = getattr(ref, spec.name)
     res = []
     for r in rows:
-        args = [r[cols.start] if cols.stop - cols.start == 1 else r[cols] for _, cols in spec.in_slices]
+        args = [part for _, part in spec.split_inputs(r)]
         out = fn(spacedyn, *args)
         res.append(np.concatenate([np.asarray(out[o], float).reshape(-1) for o, _, _ in spec.outputs]))
     return np.array(res)

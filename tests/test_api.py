@@ -61,7 +61,7 @@ def rows(model, flat):
 
 def split(info, rows: np.ndarray) -> dict[str, np.ndarray]:
     """The columns of rows (N, in_total) per input, as the API takes them."""
-    return {name: rows[:, cols.start] if cols.stop - cols.start == 1 else rows[:, cols] for name, cols in info.in_slices}
+    return dict(info.split_inputs(rows))
 
 
 def flatten(info, res, n: int | None) -> np.ndarray:

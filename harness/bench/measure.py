@@ -233,8 +233,7 @@ def batch_columns(spec: FunctionSpec, rows: np.ndarray, n: int) -> dict[str, np.
     API hands them to the batch entry as they are; a strided or single input goes through its
     staging buffers, harness.clib STAGE_ROWS)."""
     rows = np.resize(rows, (n, spec.in_total))
-    return {name: np.ascontiguousarray(rows[:, cols.start] if cols.stop - cols.start == 1 else rows[:, cols])
-            for name, cols in spec.in_slices}
+    return {name: np.ascontiguousarray(part) for name, part in spec.split_inputs(rows)}
 
 
 def time_api(lib: Library, specs: list[FunctionSpec], inputs: dict[str, np.ndarray], n: int, repeats: int,
@@ -258,8 +257,7 @@ def split_args(spec: FunctionSpec, rows: np.ndarray) -> list[tuple[Any, ...]]:
     """Rows of concatenated inputs as per-call arguments (a float for a scalar input)."""
     out = []
     for r in rows:
-        out.append(tuple(float(r[cols.start]) if cols.stop - cols.start == 1 else r[cols].copy()
-                         for _, cols in spec.in_slices))
+        out.append(tuple(float(part) if np.ndim(part) == 0 else part.copy() for _, part in spec.split_inputs(r)))
     return out
 
 
