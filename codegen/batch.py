@@ -63,6 +63,7 @@ from dataclasses import dataclass
 from sc_teleop.symbolic import trig
 from sc_teleop.symbolic.model import Model
 
+from .blocks import fewest_live_cuts, live_counts, scoped
 from .cexpr import expression
 from .schedule import CASADI_BODY
 from .spec import PARAM_REJECT, FunctionSpec
@@ -150,33 +151,10 @@ def parse_core(text: str) -> tuple[list[Statement], list[str]]:
 
 def phase_cuts(stmts: list[Statement], per_phase: int | None = None) -> list[int]:
     """The first statement of each phase (0 first): ``len / per_phase`` phases (rounded),
-    each cut at the position of fewest live values within a quarter phase of an even cut."""
-    n = len(stmts)
-    phases = max(1, round(n / (per_phase or PHASE_STATEMENTS)))
-    live = _live_counts(stmts)
-    cuts = [0]
-    for c in range(1, phases):
-        mid, half = c * n // phases, n // (4 * phases)
-        cuts.append(min(range(mid - half, mid + half + 1), key=lambda k: (live[k], abs(k - mid))))
-    return cuts
-
-
-def _live_counts(stmts: list[Statement]) -> list[int]:
-    """live[k]: values defined before statement k and read at k or after."""
-    last: dict[str, int] = {}
-    for k, s in enumerate(stmts):
-        for v in s.uses:
-            last[v] = k
-    delta = [0] * (len(stmts) + 1)
-    for k, s in enumerate(stmts):
-        if s.lhs is not None and s.lhs in last:
-            delta[k + 1] += 1
-            delta[last[s.lhs] + 1] -= 1
-    live, cur = [], 0
-    for k in range(len(stmts)):
-        cur += delta[k]
-        live.append(cur)
-    return live
+    each cut at the position of fewest live values within a quarter phase of an even cut
+    (codegen.blocks' rule)."""
+    phases = max(1, round(len(stmts) / (per_phase or PHASE_STATEMENTS)))
+    return fewest_live_cuts(live_counts([s.lhs for s in stmts], [s.uses for s in stmts]), phases)
 
 
 def cross_slots(stmts: list[Statement], cuts: list[int]) -> tuple[dict[str, int], int]:
@@ -341,18 +319,19 @@ def _core_phases(spec: FunctionSpec, stmts: list[Statement], lay: Layout, cuts: 
         loops.append(out)
 
         local: set[str] = set()
+        body: list[str] = []
 
-        def operand(m: re.Match[str], p: int = p, local: set[str] = local, out: list[str] = out) -> str:
+        def operand(m: re.Match[str], p: int = p, local: set[str] = local, body: list[str] = body) -> str:
             v = m[0]
             if owner[v] != p and v not in local:      # an input or a value of an earlier phase: read once
-                out.append(f"        const {pr.real} {v} = {home[v]};")
+                body.append(f"        const {pr.real} {v} = {home[v]};")
                 local.add(v)
             return v
 
         for s in stmts[bounds[p]:bounds[p + 1]]:
             if s.store is not None:
                 value = _VAR.sub(operand, s.uses[0])
-                out.append(f"        {_at(outs[s.store[0]] + s.store[1])} = {value};")
+                body.append(f"        {_at(outs[s.store[0]] + s.store[1])} = {value};")
                 continue
             assert s.lhs is not None
             if s.load is not None:          # read where it is used (the block's inputs never change)
@@ -360,10 +339,11 @@ def _core_phases(spec: FunctionSpec, stmts: list[Statement], lay: Layout, cuts: 
                 home[s.lhs] = f"{_at(args[s.load[0]] + s.load[1])}"
                 continue
             owner[s.lhs] = p
-            out.append(f"        const {pr.real} {s.lhs} = {_VAR.sub(operand, expression(s.rhs, pr.precision))};")
+            body.append(f"        const {pr.real} {s.lhs} = {_VAR.sub(operand, expression(s.rhs, pr.precision))};")
             if s.lhs in slots:
                 home[s.lhs] = f"{_at(lay.slots + slots[s.lhs])}"
-                out.append(f"        {home[s.lhs]} = {s.lhs};")
+                body.append(f"        {home[s.lhs]} = {s.lhs};")
+        out.extend(scoped(body, "        "))
         out.append("    }")
     return loops
 
