@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import shutil
+import subprocess
 from importlib.util import find_spec
 from pathlib import Path
 
@@ -14,6 +17,7 @@ import pytest
 from sc_teleop.codegen.emit import emit
 from sc_teleop.harness.bench.probe import EIGEN_INSTALL, BenchError, eigen_include
 from sc_teleop.harness.campaign.cluster import DASK_INSTALL
+from sc_teleop.harness.cli import main as cli_main
 from sc_teleop.harness.configs import SingularSearch, random_phi, random_quat
 from sc_teleop.harness.console import build as console_wasm
 from sc_teleop.harness.dynamics.backend import MUJOCO_INSTALL
@@ -108,6 +112,19 @@ def pytest_collection_modifyitems(session, config, items):
 def pytest_runtest_setup(item):
     for mark in item.iter_markers("requires"):
         require(*mark.args)
+
+
+def cli_in_process(*argv: str) -> subprocess.CompletedProcess[str]:
+    """`sc-teleop ARGV` run by the CLI's main in this process: its exit status (an uncaught
+    exception propagates, failing the test), standard output and error. The cases of one
+    kind run here by the dozen; a few tests of each command run the real process."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            rc = cli_main(list(argv))
+        except SystemExit as e:                  # argparse's own exit
+            rc = e.code if isinstance(e.code, int) else 1
+    return subprocess.CompletedProcess(["sc-teleop", *argv], rc, out.getvalue(), err.getvalue())
 
 
 def generated_for(model: Model) -> Path:

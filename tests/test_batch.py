@@ -19,6 +19,7 @@ import pytest
 
 from sc_teleop.codegen.spec import QUAT_TOL, Status
 from sc_teleop.harness import clib
+from sc_teleop.harness.build import build_dir, ensure_built
 from sc_teleop.harness.clib import load_library
 from sc_teleop.harness.configs import random_phi, random_quat
 from sc_teleop.harness.paths import C_SOURCES, SHIPPED_GENERATED
@@ -222,17 +223,18 @@ def test_native_simd_build_of_the_makefile_is_bit_identical_and_vectorized(libs,
     function's bits. GCC 12's SLP vectorizer forms vfmaddsub/vfmsubadd in some per-call
     objects at -march=native on an FMA machine although -std=c99 (and -ffp-contract=off)
     forbid contraction (sct_d_kinematics.o here): there the per-call function's bits are
-    those of the build without FMA (-O2 for the machine's base ISA, = CasADi), which the batch
-    must equal: batch == per-call is compared with that build's per-call function there."""
+    those of a build without FMA (for the machine's base ISA, = CasADi), which the batch must
+    equal: batch == per-call is compared there with the per-call function of the shared
+    harness build, whose per-call objects are for the base ISA (only its batch files get
+    -march=native: SCT_BATCH_NATIVE)."""
     obj = _host_build(tmp_path, "-O2 -march=native")
-    plain: list[Path] = []          # the -O2 build, made when a per-call object holds an FMA
+    base = build_dir()
+    base_exe = ensure_built()
 
     def per_call_without_fma(precision: str, name: str, text: str) -> str:
-        if not plain:
-            (tmp_path / "plain").mkdir()
-            plain.append(_host_build(tmp_path / "plain", "-O2"))
-        assert _fused(plain[0] / f"sct_{precision[0]}_{name}.o") == 0, (precision, name)
-        return subprocess.run([str(tmp_path / "plain" / "sct_harness"), "--precision", precision, name], input=text,
+        base_obj = base / "generated" / "CMakeFiles" / "sc_teleop.dir" / f"sct_{precision[0]}_{name}.c.o"
+        assert _fused(base_obj) == 0, (precision, name)
+        return subprocess.run([str(base_exe), "--precision", precision, name], input=text,
                               capture_output=True, text=True, check=True).stdout
 
     make = subprocess.run(["make", "-n", "-C", str(SHIPPED_GENERATED), f"OBJDIR={tmp_path / 'obj2'}"],

@@ -12,10 +12,10 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
+from conftest import cli_in_process
 from test_model_file import TEXT, edit, five_joints, six_joints
 
 REPO = Path(__file__).resolve().parents[1]
@@ -55,8 +55,10 @@ COMMANDS = ("generate", "compare", "reproduce")
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
+    """Every case through every command (in this process: conftest.cli_in_process; the real
+    process runs below and in tests/test_model_file.py)."""
     folder = tmp_path_factory.mktemp("bad_models_cli")
-    jobs = {}
+    out = {}
     for cid, (make, _) in CASES.items():
         path = folder / f"{cid}.toml"
         if make is not MISSING:
@@ -64,12 +66,9 @@ def results(tmp_path_factory):
             assert data != TEXT, cid
             (path.write_text(data, encoding="utf-8") if isinstance(data, str) else path.write_bytes(data))
         for cmd in COMMANDS:
-            out = folder / f"out-{cid}-{cmd}"
-            jobs[cid, cmd] = (path, out, [sys.executable, "-m", "sc_teleop.harness.cli", *_command(cmd, path, out)])
-    with ThreadPoolExecutor(max_workers=4) as pool:
-        futs = {k: pool.submit(subprocess.run, argv, capture_output=True, text=True, cwd=REPO, timeout=120)
-                for k, (_, _, argv) in jobs.items()}
-        return {k: (jobs[k][0], jobs[k][1], f.result()) for k, f in futs.items()}
+            dest = folder / f"out-{cid}-{cmd}"
+            out[cid, cmd] = (path, dest, cli_in_process(*_command(cmd, path, dest)))
+    return out
 
 
 def test_enough_cases():

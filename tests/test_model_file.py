@@ -17,11 +17,11 @@ import math
 import re
 import subprocess
 import sys
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import cli_in_process
 
 import sc_teleop.symbolic as symbolic
 from sc_teleop.symbolic import ModelError, load_model
@@ -520,12 +520,11 @@ def test_load_model_rejects_malformed_file_with_one_line_error(tmp_path, request
 
 @pytest.fixture(scope="module")
 def cli_results(tmp_path_factory):
-    """Run `sc-teleop info --model FILE` for every case, a few processes at a time."""
+    """`sc-teleop info --model FILE` for every case (in this process: conftest.cli_in_process;
+    the real process runs in the tests above and in tests/test_model_errors_cli.py)."""
     folder = tmp_path_factory.mktemp("bad_models")
     paths = {p.id: _write_case(folder, p.id, p.values[0]) for p in BAD}
-    with ThreadPoolExecutor(max_workers=4) as pool:
-        futs = {cid: pool.submit(_cli, "info", "--model", str(path)) for cid, path in paths.items()}
-        return {cid: (paths[cid], f.result()) for cid, f in futs.items()}
+    return {cid: (path, cli_in_process("info", "--model", str(path))) for cid, path in paths.items()}
 
 
 @pytest.mark.parametrize("make, field", BAD)

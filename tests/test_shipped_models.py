@@ -126,12 +126,17 @@ def test_reproduce_style_runs_default_model():
 
 
 def test_bench_smoke(pipeline):
+    """The benchmark's builds, checks and timings for the model (the regenerate + compile
+    timing is the default model's, tests/test_bench.py; this model's emission is checked by
+    test_generate_is_deterministic)."""
     model, gen, _ = pipeline
     require("pinocchio", "eigen", *(["g++"] if has_nullspace(model.n) else []))
-    res = benchmark.run_bench(1, True, progress=lambda m: None, model_file=MODELS[model.name], generated=gen)
+    res = benchmark.run_bench(1, True, progress=lambda m: None, model_file=MODELS[model.name], generated=gen,
+                              regen=False)
     assert set(res.c["native"]) == set(Builder(model).functions())
     assert bool(res.pin) == has_nullspace(model.n)
-    assert "sc_" in report.render(res)
+    text = report.render(res)
+    assert "sc_" in text and "regenerate + compile: not measured" in text and not res.regen
 
 
 def test_square_jacobian_sc_pinv_is_det_adj():

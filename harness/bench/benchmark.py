@@ -228,12 +228,13 @@ def _time_paired(res: Results, builds: Builds, spec: FunctionSpec, gen: Path, mo
 
 def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress: Progress = print,
               model_file: str | Path | None = None, generated: str | Path | None = None,
-              eigen: str | Path | None = None) -> Results:
+              eigen: str | Path | None = None, regen: bool = True) -> Results:
     """The whole benchmark for ``model_file`` (default models/rrc7.toml) and the C in
     ``generated`` (default generated/; for another model the folder
     `sc-teleop generate --model ... --out DIR` wrote). The Pinocchio + Eigen baseline is
     the sc_nullspace law and runs for n = 7 models; for other n the generated sc_pinv is
-    checked against the numpy reference instead."""
+    checked against the numpy reference instead. ``regen=False`` leaves out the timing of
+    regenerate + compile (the report says it was not measured)."""
 
     gen = Path(generated).resolve() if generated is not None else GENERATED
     if not (gen / "Makefile").exists():
@@ -286,11 +287,18 @@ def run_bench(repeats: int | None, quick: bool, seed: int = 0, progress: Progres
     res.info["load"] += f" at the start, {loadavg()} at the end of the timings"
     progress("SX instruction counts")
     res.sx = instruction_counts(model)
+    if not regen:
+        return _notes(res, model, gen, with_pin)
     progress("regenerate + compile")
     runs = sorted((regen_compile(jobs, model, gen) for _ in range(REGEN_RUNS_QUICK if quick else REGEN_RUNS)),
                   key=lambda r: r["total"])
     res.regen = dict(runs[len(runs) // 2], runs=[r["total"] for r in runs])
-    if not res.regen["same"]:
+    return _notes(res, model, gen, with_pin)
+
+
+def _notes(res: Results, model: Model, gen: Path, with_pin: bool) -> Results:
+    """``res`` with the notes on what its numbers are of."""
+    if res.regen and not res.regen["same"]:
         res.notes.append(f"{gen} is not what symbolic/ emits now: the C timings are of {gen}, "
                          "the SX counts and regenerate time of symbolic/")
     if not with_pin:

@@ -28,6 +28,8 @@ def _us(t: Timing) -> str:
 
 
 def _regen_line(rg: dict[str, Any]) -> str:
+    if not rg:
+        return "regenerate + compile: not measured in this run"
     runs = rg.get("runs", [rg["total"]])
     of = f", the median of {len(runs)} runs ({', '.join(f'{t:.1f}' for t in runs)} s)" if len(runs) > 1 else ""
     return (f"regenerate + compile: {rg['total']:.1f} s{of} (emit {rg['emit']:.1f} s in-process, "
@@ -179,8 +181,9 @@ def render(res: Results) -> str:
     lines.append(f"| sc_nullspace >= {TARGET_SPEEDUP:g}x faster than Pinocchio + Eigen ({FLAG_SETS[0][1]}) | "
                  f"{speedup:.2f}x | {ok(speedup >= TARGET_SPEEDUP)} |")
     lines.append(f"| sc_nullspace <= {TARGET_SX} SX instructions | {sx} | {ok(sx <= TARGET_SX)} |")
-    lines.append(f"| regenerate + compile <= {TARGET_REGEN_S:g} s | {rg['total']:.1f} s | "
-                 f"{ok(rg['total'] <= TARGET_REGEN_S)} |")
+    if rg:
+        lines.append(f"| regenerate + compile <= {TARGET_REGEN_S:g} s | {rg['total']:.1f} s | "
+                     f"{ok(rg['total'] <= TARGET_REGEN_S)} |")
     if "sc_nullspace" in res.api and res.paired is not None:
         ratio = res.paired[1].median / res.paired[0].median
         lines.append(f"| Python API batch of {res.api_batch} sc_nullspace (1 thread) <= {TARGET_BATCH:g} x per-call C "
