@@ -98,7 +98,8 @@ def test_wheel_commands_run_from_an_empty_folder(wheel_env):
     _run([cli, "build", "--generated", "g"], work, env)
     cmp_ = _run([cli, "compare", "--generated", "g", "--samples", "200", "--quiet"], work, env).stdout
     assert cmp_.rstrip().splitlines()[-1].endswith(" passed, 0 failed"), cmp_[-500:]
-    rep = _run([cli, "reproduce", "--out", "r", "--quiet", "--no-csv"], work, env).stdout
+    # the runs cut at 20 s of simulated time: the command from package data, not the paper's numbers
+    rep = _run([cli, "reproduce", "--out", "r", "--quiet", "--no-csv", "--t-max", "20"], work, env).stdout
     assert (work / "r" / "reproduce.md").is_file() and (work / "r" / "figures" / "figure1.png").is_file()
     assert "wrote r/reproduce.md" in rep
     assert sorted(p.name for p in work.iterdir()) == ["g", "r"], "a command wrote outside the folders it was given"
