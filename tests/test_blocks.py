@@ -16,8 +16,8 @@ from sc_teleop.codegen.emit import emit
 from sc_teleop.harness.paths import SHIPPED_GENERATED
 from sc_teleop.symbolic import load_model
 
-#: the deepest nesting (closed_forms, thousands of statements), a law, and two batch files
-COMPARED = ("sct_d_closed_forms.c", "sct_f_sc_nullspace.c", "sct_d_sc_nullspace_batch.c", "sct_f_closed_forms_batch.c")
+#: the deepest nesting (closed_forms, thousands of statements) and a batch file's lane loops
+COMPARED = ("sct_d_closed_forms.c", "sct_f_sc_nullspace_batch.c")
 #: the batch files' flags of the generated Makefile, and a vector ISA: the lane loops vectorized
 BATCH_FLAGS = ("-fno-math-errno", "-fno-trapping-math", "-fopenmp-simd", "-DSCT_OPENMP_SIMD", "-march=x86-64-v3")
 

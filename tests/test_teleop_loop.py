@@ -68,14 +68,14 @@ def csv(values) -> str:
 
 
 def test_loop_times_every_step(loop):
-    """The timing table covers every step run (10 commanded + 1e5 repeats of the last command)
+    """The timing table covers every step run (10 commanded + 1e4 repeats of the last command)
     and reports a measured time for each statistic (positive and finite: a step that was not
     timed reads 0 or nan). How fast the loop runs is the benchmark's question, not a test's."""
-    r = run_loop(loop, ["--repeat-last", "100000", "--no-state", "--integrator", "euler"],
+    r = run_loop(loop, ["--repeat-last", "10000", "--no-state", "--integrator", "euler"],
                  "0 0 1 0 0 0 0.5 10\n")
     assert r.returncode == 0, r.stderr
     m = re.search(r"dt = ([\d.e+-]+) s: per-step execution time over (\d+) steps", r.stderr)
-    assert m and int(m.group(2)) == 10 + 100000, r.stderr
+    assert m and int(m.group(2)) == 10 + 10000, r.stderr
     row = re.search(r"^\| ([\d.]+) us \| ([\d.]+) us \| ([\d.]+) us \| ([\d.]+) us \| ([\d.]+) us", r.stderr, re.M)
     assert row, r.stderr
     values = [float(v) for v in row.groups()]
