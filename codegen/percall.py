@@ -7,8 +7,8 @@ written for a flight build; the statements themselves, their operands, operation
 order (codegen.schedule) are kept, so the values are bit for bit those of CasADi's code:
 
 * ``sct_<p>_<fn>_f0``: the statements, each a value defined once (the scheduler's single
-  assignment; a ``const`` of its block, or declared before the blocks where a later block
-  reads it: codegen.blocks), reading ``arg[k][i]`` and writing ``res[k][i]`` directly: the caller
+  assignment; declared in the innermost block that holds its reads: codegen.blocks),
+  reading ``arg[k][i]`` and writing ``res[k][i]`` directly: the caller
   (``sct_<p>_<fn>_raw``, from the checked wrapper of sct_<p>_api.c) passes every array;
 * CasADi's helpers written in place, and its comparisons as selects (codegen.cexpr);
 * ``sct_<p>_<fn>_raw(arg, res)``: cos and sin of the joint angles by ``sct_<p>_trig``
@@ -58,8 +58,8 @@ def render_percall_c(model: Model, spec: FunctionSpec, p: str, precision: str, s
         '#include "sc_teleop.h"',
         "",
         f"/* {spec.name}({core_in}) -> ({outs}): CasADi's SX statements with cos and sin of the",
-        "   joint angles as inputs, in codegen/schedule.py's order, each value defined once (a block's own",
-        "   values in the block, those read in later blocks before the first: codegen/blocks.py) */",
+        "   joint angles as inputs, in codegen/schedule.py's order, each value defined once, in the innermost",
+        "   block that holds its reads (codegen/blocks.py) */",
         f"static void sct_{p}_{spec.name}_f0(const {real} *const arg[], {real} *const res[])",
         "{",
         *body,

@@ -5,8 +5,8 @@
 #include "sc_teleop.h"
 
 /* kinematics(quat, cphi, sphi) -> (p_e, R_e, r_0g): CasADi's SX statements with cos and sin of the
-   joint angles as inputs, in codegen/schedule.py's order, each value defined once (a block's own
-   values in the block, those read in later blocks before the first: codegen/blocks.py) */
+   joint angles as inputs, in codegen/schedule.py's order, each value defined once, in the innermost
+   block that holds its reads (codegen/blocks.py) */
 static void sct_d_kinematics_f0(const sct_d_real *const arg[], sct_d_real *const res[])
 {
     sct_d_real t0;

@@ -5,8 +5,8 @@
 #include "sc_teleop.h"
 
 /* momentum(quat, cphi, sphi) -> (H_b, H_bphi, Ht_w, Ht_wphi): CasADi's SX statements with cos and sin of the
-   joint angles as inputs, in codegen/schedule.py's order, each value defined once (a block's own
-   values in the block, those read in later blocks before the first: codegen/blocks.py) */
+   joint angles as inputs, in codegen/schedule.py's order, each value defined once, in the innermost
+   block that holds its reads (codegen/blocks.py) */
 static void sct_f_momentum_f0(const sct_f_real *const arg[], sct_f_real *const res[])
 {
     sct_f_real t14;
