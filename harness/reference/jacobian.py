@@ -15,12 +15,7 @@ __all__ = ["gjacobian"]
 def _manipulator_jacobian(f: Arrays) -> np.ndarray:
     """J_m = [J_Te; J_Re] of the end-effector point with the base held fixed."""
     p, z, p_e = f["p"], f["z"], f["p_e"]
-    n = p.shape[0]
-    J_m = np.zeros((6, n))
-    for j in range(n):
-        J_m[0:3, j] = np.cross(z[j], p_e - p[j])
-        J_m[3:6, j] = z[j]
-    return J_m
+    return np.vstack([np.cross(z, p_e - p).T, z.T])     # columns z_j x (p_e - p_j); z_j
 
 
 def _gjacobian(mdl: Model, f: Arrays, mom: Arrays | None = None) -> np.ndarray:

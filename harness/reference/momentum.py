@@ -24,17 +24,18 @@ def _velocity_maps(mdl: Model, f: Arrays) -> np.ndarray:
     r, p, z = f["r"], f["p"], f["z"]
     G = np.zeros((n + 1, 6, 6 + n))
     E = np.eye(3)
+    # z_j x (r_k - p_j) for every body k and joint j at once (row by row the same products)
+    z_x_rp = np.cross(z[None, :, :], r[:, None, :] - p[None, :, :])      # (n+1, n, 3)
     for k in range(n + 1):
         r_0k = r[k] - r[0]
         # Base motion moves every body rigidly: v = v0 + w0 x r_0k, omega = w0.
         G[k, 0:3, 0:3] = E
         G[k, 0:3, 3:6] = -skew(r_0k)
         G[k, 3:6, 3:6] = E
-        # Joint j (1-based) moves body k only if it lies between the base and k.
-        for j in range(1, k + 1):
-            zj = z[j - 1]
-            G[k, 0:3, 5 + j] = np.cross(zj, r[k] - p[j - 1])  # J_Tk column j
-            G[k, 3:6, 5 + j] = zj  # J_Rk column j
+        # Joint j (1-based) moves body k only if it lies between the base and k:
+        # J_Tk column j = z_j x (r_k - p_j), J_Rk column j = z_j.
+        G[k, 0:3, 6:6 + k] = z_x_rp[k, :k].T
+        G[k, 3:6, 6:6 + k] = z[:k].T
     return G
 
 
