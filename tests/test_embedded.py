@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import re
 import shutil
-import subprocess
 from pathlib import Path
 
 import pytest
@@ -66,18 +65,18 @@ def test_m4_measurements_are_consistent(m4):
 
 @needs_m4
 @pytest.mark.parametrize("opt", m4f.OPT_LEVELS)
-def test_m4_float_objects_call_only_sqrtf_and_fabsf(tmp_path, opt):
-    """`arm-none-eabi-nm -u` of every float object (compiled here, as a firmware would):
-    besides the library's own sct_f_* symbols only sqrtf and fabsf; no sinf or cosf (sin and
-    cos are arithmetic, symbolic/trig.py), no double helper or double math."""
-    gcc, nm = tools.tool(tools.M4_TRIPLE, "gcc"), tools.tool(tools.M4_TRIPLE, "nm")
+def test_m4_float_objects_call_only_sqrtf_and_fabsf(opt):
+    """`arm-none-eabi-nm -u` of every float object (each source compiled alone with the flight
+    flags, as a firmware would): besides the library's own sct_f_* symbols only sqrtf and
+    fabsf; no sinf or cosf (sin and cos are arithmetic, symbolic/trig.py), no double helper or
+    double math."""
+    nm = tools.tool(tools.M4_TRIPLE, "nm")
+    objs = m4f.float_objects(GENERATED, opt)
     srcs = [s for s in tools.sources(GENERATED) if s.startswith("sct_f_")]
     assert "sct_f_api.c" in srcs and len(srcs) == 2 * len(tools.function_names(GENERATED)) + 1   # per call, batch
     external = set()
     for src in srcs:
-        obj = tmp_path / (src[:-2] + ".o")
-        subprocess.run([gcc, *m4f.M4_CPU, opt, *m4f.M4_COMMON, "-I", str(GENERATED), "-c", str(GENERATED / src),
-                        "-o", str(obj)], check=True, capture_output=True, cwd=tmp_path)
+        obj = objs[src]
         undef = binutils.undefined_symbols(nm, obj)
         assert not {"sinf", "cosf", "sin", "cos"} & undef, (src, undef)
         assert not any(m4f.is_double_helper(s) or m4f.is_double_math(s) for s in undef), (src, undef)

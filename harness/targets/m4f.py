@@ -315,6 +315,18 @@ def _float_sources(gen: Path, names: list[str]) -> list[str]:
     return srcs
 
 
+def float_objects(generated: str | Path | None = None, opt: str = OPT_LEVELS[0],
+                  jobs: int | None = None) -> dict[str, Path]:
+    """Source -> object of every float source of ``generated`` (default: the shipped
+    generated/) compiled alone at ``opt`` with the flight flags: the objects build_m4
+    analyses, from the same cache."""
+    gen = Path(generated).resolve() if generated is not None else SHIPPED_GENERATED
+    tools = _Binutils(*(tool(M4_TRIPLE, t) for t in ("gcc", "objdump", "nm", "size")))
+    version = run([tools.gcc, "--version"]).splitlines()[0]
+    srcs = _float_sources(gen, function_names(gen))
+    return _compile(gen, tools, opt, srcs, version, jobs or os.cpu_count() or 2, None).objs
+
+
 def build_m4(generated: str | Path | None = None, opts: tuple[str, ...] | list[str] = OPT_LEVELS,
              jobs: int | None = None, progress: Progress | None = None) -> M4Report:
     """The Cortex-M4F analysis of the float library of ``generated`` (default: the shipped
