@@ -212,6 +212,7 @@ def test_pinv_stops_at_the_singularity_and_sc_pinv_passes_it(driver, url):
     _open(driver, url)
     _select(driver, "start", "phi1")
     _select(driver, "law", "pinv")
+    _select(driver, "warp", "10")               # the same steps, ten of them per frame interval
     assert driver.find_element(By.ID, "limits").is_selected()
     _hold(driver, keys)
     try:
