@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import urllib.request
@@ -18,10 +19,11 @@ import pytest
 from conftest import REPORTS
 
 from sc_teleop.harness.build import build
+from sc_teleop.harness.console import build as console_build
 from sc_teleop.harness.console.build import STATIC, WASM
 from sc_teleop.harness.paper.claims import paper_runs
 from sc_teleop.harness.paper.simulate import simulate
-from sc_teleop.harness.paths import CONSOLE_SOURCES
+from sc_teleop.harness.paths import CONSOLE_SOURCES, SHIPPED_GENERATED
 from sc_teleop.harness.targets.wasm import wasm_rows
 from sc_teleop.symbolic.defaults import DEFAULT_DT
 
@@ -71,6 +73,35 @@ def test_the_module_imports_nothing(page):
     info = json.loads(r.stdout)
     assert info["imports"] == []
     assert {"memory", "sct_d_call", "sct_console_step"} <= set(info["exports"])
+
+
+def test_the_module_is_compiled_once_per_content(tmp_path, monkeypatch):
+    """The same sources in another folder give the cached module, copied (no clang run); a
+    failed compile is not cached (it fails again, compiling again)."""
+    runs = []
+    real = subprocess.run
+
+    def spy(cmd, *args, **kwargs):
+        if "-o" in cmd:
+            runs.append(cmd)
+        return real(cmd, *args, **kwargs)
+
+    monkeypatch.setattr(console_build.subprocess, "run", spy)
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    first = console_build.compile_wasm(SHIPPED_GENERATED, tmp_path / "a")     # compiled, or cached by another test
+    gen = tmp_path / "generated"
+    shutil.copytree(SHIPPED_GENERATED, gen)
+    runs.clear()
+    second = console_build.compile_wasm(gen, tmp_path / "b")
+    assert runs == [] and second.read_bytes() == first.read_bytes()
+    api = gen / "sct_d_api.c"
+    api.write_text(api.read_text() + "\nint sct_broken(void) { return ; ; ) }\n")
+    for k in (1, 2):
+        with pytest.raises(console_build.ConsoleError, match="clang for wasm32 failed"):
+            console_build.compile_wasm(gen, tmp_path / "b")
+        assert len(runs) == k
+    assert second.read_bytes() == first.read_bytes(), "a failed compile leaves the page's module"
 
 
 def test_the_module_gives_the_x86_64_bits_on_the_compare_inputs():

@@ -28,6 +28,7 @@ import base64
 import functools
 import http.server
 import json
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -41,7 +42,7 @@ from sc_teleop.harness.dynamics.mjcf import base_box
 from sc_teleop.harness.paper.claims import paper_runs
 from sc_teleop.harness.paper.runs import PINV_STEP, SC_NULLSPACE_STEP, experiment
 from sc_teleop.harness.paper.simulate import PHI1, PHI2
-from sc_teleop.harness.paths import C_SOURCES, CONSOLE_SOURCES, output_folder
+from sc_teleop.harness.paths import C_SOURCES, CONSOLE_SOURCES, cache_dir, cached_build, output_folder, prune, tree_hash, write_atomic
 from sc_teleop.symbolic import load_model
 from sc_teleop.symbolic.defaults import DEFAULT_DT
 from sc_teleop.symbolic.errors import UsageError
@@ -85,17 +86,32 @@ def clang() -> str:
 
 
 def compile_wasm(generated: Path, out: Path) -> Path:
-    """sct_console.wasm from the generated folder (module docstring)."""
+    """sct_console.wasm from the generated folder (module docstring) into ``out``: compiled
+    once per content of its sources and headers, the flags, clang's version and wasi-libc
+    (a folder of the build cache's console/), then copied."""
+    cc = clang()
     sources = sorted(generated.glob("*.c")) + [C_SOURCES / "sct_loop.c", CONSOLE_SOURCES / "sct_console.c"]
-    cmd = [clang(), *CLANG_FLAGS, *(f"-Wl,--export={e}" for e in EXPORTS), f"-I{generated}", f"-I{C_SOURCES}",
-           *map(str, sources), "-lc", "-o", str(out / WASM)]
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    if r.returncode != 0:
-        first = next((line for line in r.stderr.splitlines() if "error" in line), r.stderr.strip()[:200])
-        if "wasm32-wasi" in r.stderr and ("libc" in r.stderr or "stdlib.h" in r.stderr or "math.h" in r.stderr):
-            first += f" (wasi-libc: {INSTALL})"
-        raise ConsoleError(f"clang for wasm32 failed: {first}")
-    return out / WASM
+    headers = sorted(generated.glob("*.h")) + sorted(C_SOURCES.glob("*.h")) + sorted(CONSOLE_SOURCES.glob("*.h"))
+    r = subprocess.run([cc, "--version"], capture_output=True, text=True)
+    libc = WASI_LIBC.stat()
+    folder = cache_dir("console", tree_hash(r.stdout, *CLANG_FLAGS, *EXPORTS, f"{libc.st_size} {libc.st_mtime_ns}",
+                                            *sources, *headers))
+
+    def make() -> None:
+        tmp = folder / f"{WASM}.{os.getpid()}.tmp"
+        cmd = [cc, *CLANG_FLAGS, *(f"-Wl,--export={e}" for e in EXPORTS), f"-I{generated}", f"-I{C_SOURCES}",
+               *map(str, sources), "-lc", "-o", str(tmp)]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0:
+            first = next((line for line in r.stderr.splitlines() if "error" in line), r.stderr.strip()[:200])
+            if "wasm32-wasi" in r.stderr and ("libc" in r.stderr or "stdlib.h" in r.stderr or "math.h" in r.stderr):
+                first += f" (wasi-libc: {INSTALL})"
+            raise ConsoleError(f"clang for wasm32 failed: {first}")
+        tmp.replace(folder / WASM)
+
+    cached_build(folder, make)
+    prune("console")
+    return write_atomic(out / WASM, (folder / WASM).read_bytes())
 
 
 def model_data(model: Model) -> dict[str, Any]:
