@@ -93,10 +93,13 @@ def test_wheel_commands_run_from_an_empty_folder(wheel_env):
     info = _run([cli, "info"], work, env).stdout
     assert "rrc7" in info and "n = 7" in info
     gen = _run([cli, "generate", "--out", "g", "--quiet"], work, env).stdout
-    shipped = sorted(p.name for p in (wheel_env["site"] / "generated").iterdir())
-    assert f"generated {len(shipped)} files" in gen and sorted(p.name for p in (work / "g").iterdir()) == shipped
-    _run([cli, "build", "--generated", "g"], work, env)
-    cmp_ = _run([cli, "compare", "--generated", "g", "--samples", "200", "--quiet"], work, env).stdout
+    shipped = {p.name: p.read_bytes() for p in (wheel_env["site"] / "generated").iterdir()}
+    assert f"generated {len(shipped)} files" in gen
+    assert {p.name: p.read_bytes() for p in (work / "g").iterdir()} == shipped, "the emission is the shipped C"
+    # the shipped C from package data (the emission above is the same bytes), built once for
+    # these commands and the campaign's
+    _run([cli, "build"], work, env)
+    cmp_ = _run([cli, "compare", "--samples", "200", "--quiet"], work, env).stdout
     assert cmp_.rstrip().splitlines()[-1].endswith(" passed, 0 failed"), cmp_[-500:]
     # the runs cut at 20 s of simulated time: the command from package data, not the paper's numbers
     rep = _run([cli, "reproduce", "--out", "r", "--quiet", "--no-csv", "--t-max", "20"], work, env).stdout
