@@ -186,6 +186,12 @@ class _Objects:
     api_dis: dict[str, Disasm]
 
 
+def _toolchain() -> tuple[_Binutils, str]:
+    """The arm-none-eabi programs and the compiler's version line."""
+    tools = _Binutils(*(tool(M4_TRIPLE, t) for t in ("gcc", "objdump", "nm", "size")))
+    return tools, run([tools.gcc, "--version"]).splitlines()[0]
+
+
 def _compile(gen: Path, tools: _Binutils, opt: str, srcs: list[str], version: str, jobs: int,
              progress: Progress | None) -> _Objects:
     """Every float source compiled alone at ``opt``; objects are cached by (flags, compiler,
@@ -321,8 +327,7 @@ def float_objects(generated: str | Path | None = None, opt: str = OPT_LEVELS[0],
     generated/) compiled alone at ``opt`` with the flight flags: the objects build_m4
     analyses, from the same cache."""
     gen = Path(generated).resolve() if generated is not None else SHIPPED_GENERATED
-    tools = _Binutils(*(tool(M4_TRIPLE, t) for t in ("gcc", "objdump", "nm", "size")))
-    version = run([tools.gcc, "--version"]).splitlines()[0]
+    tools, version = _toolchain()
     srcs = _float_sources(gen, function_names(gen))
     return _compile(gen, tools, opt, srcs, version, jobs or os.cpu_count() or 2, None).objs
 
@@ -332,10 +337,9 @@ def build_m4(generated: str | Path | None = None, opts: tuple[str, ...] | list[s
     """The Cortex-M4F analysis of the float library of ``generated`` (default: the shipped
     generated/) at each level of ``opts`` (module docstring)."""
     gen = Path(generated).resolve() if generated is not None else SHIPPED_GENERATED
-    tools = _Binutils(*(tool(M4_TRIPLE, t) for t in ("gcc", "objdump", "nm", "size")))
+    tools, version = _toolchain()
     names = function_names(gen)
     srcs = _float_sources(gen, names)
-    version = run([tools.gcc, "--version"]).splitlines()[0]
     jobs = jobs or os.cpu_count() or 2
     problems: list[str] = []
     reports: list[FnReport] = []
