@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from sc_teleop.harness import process
 from sc_teleop.harness.build import check_generated
 from sc_teleop.harness.cli import MODEL_HELP
 from sc_teleop.harness.dynamics.mjcf import base_box
@@ -92,9 +93,9 @@ def compile_wasm(generated: Path, out: Path) -> Path:
     cc = clang()
     sources = sorted(generated.glob("*.c")) + [C_SOURCES / "sct_loop.c", CONSOLE_SOURCES / "sct_console.c"]
     headers = sorted(generated.glob("*.h")) + sorted(C_SOURCES.glob("*.h")) + sorted(CONSOLE_SOURCES.glob("*.h"))
-    r = subprocess.run([cc, "--version"], capture_output=True, text=True)
+    version = process.run([cc, "--version"], ConsoleError)
     libc = WASI_LIBC.stat()
-    folder = cache_dir("console", tree_hash(r.stdout, *CLANG_FLAGS, *EXPORTS, f"{libc.st_size} {libc.st_mtime_ns}",
+    folder = cache_dir("console", tree_hash(version, *CLANG_FLAGS, *EXPORTS, f"{libc.st_size} {libc.st_mtime_ns}",
                                             *sources, *headers))
 
     def make() -> None:
