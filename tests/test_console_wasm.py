@@ -95,8 +95,9 @@ def test_the_module_is_compiled_once_per_content(tmp_path, monkeypatch):
     runs.clear()
     second = console_build.compile_wasm(gen, tmp_path / "b")
     assert runs == [] and second.read_bytes() == first.read_bytes()
-    api = gen / "sct_d_api.c"
-    api.write_text(api.read_text() + "\nint sct_broken(void) { return ; ; ) }\n")
+    # broken in the header every source includes: each translation unit fails at once
+    header = gen / "sc_teleop.h"
+    header.write_text(header.read_text() + "\nint sct_broken(void) { return ; ; ) }\n")
     for k in (1, 2):
         with pytest.raises(console_build.ConsoleError, match="clang for wasm32 failed"):
             console_build.compile_wasm(gen, tmp_path / "b")
