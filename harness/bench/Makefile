@@ -4,11 +4,13 @@
 #   make -C harness/bench BUILD=/abs/dir OPT='-O2 -march=native' GEN=/abs/generated \
 #        PIN_PREFIX=/abs/cmeel.prefix [EIGEN_INC=/usr/include/eigen3] [targets]
 #
-#   $(BUILD)/lib/libsc_teleop.a   the generated library (double), built by generated/Makefile
+#   $(BUILD)/lib/libsc_teleop.a   the generated library (double), built by generated/Makefile with
+#                                 -fPIC and hidden symbols: one set of objects for every program
+#                                 below (on a default-PIE toolchain such as Debian's gcc they are
+#                                 the same instructions as without those flags)
 #   $(BUILD)/sct_bench            times every generated function (sct_bench.c)
 #   $(BUILD)/libsct_percall.so    sct_d_sc_nullspace per call, timed from Python in the bench's own
-#                                 process (percall.c), over the generated library built again
-#                                 with -fPIC and hidden symbols in $(BUILD)/pic
+#                                 process (percall.c), over the same library
 #   $(BUILD)/sct_pin_bench        Pinocchio + Eigen sc_nullspace (pin_baseline.cpp), header-only:
 #                                 Pinocchio's templates are compiled here with $(OPT). (The `pin`
 #                                 wheel's precompiled instantiations, PINOCCHIO_ENABLE_TEMPLATE_
@@ -38,21 +40,14 @@ all: $(BUILD)/sct_bench $(BUILD)/sct_pin_bench $(BUILD)/libsct_percall.so
 lib:
 	@mkdir -p $(BUILD)/lib
 	rm -f $(LIB)
-	$(MAKE) -C $(GEN) OBJDIR=$(abspath $(BUILD))/lib PRECISION=double CC='$(CC)' CFLAGS='$(OPT)'
+	$(MAKE) -C $(GEN) OBJDIR=$(abspath $(BUILD))/lib PRECISION=double CC='$(CC)' CFLAGS='$(OPT) -fPIC -fvisibility=hidden'
 
 $(BUILD)/sct_bench: sct_bench.c bench_common.h lib
 	$(CC) -std=c99 $(OPT) -Wall -Wextra -Werror -I. -I$(GEN) sct_bench.c $(LIB) -lm -o $@
 
-PIC_LIB = $(BUILD)/pic/libsc_teleop.a
-
-piclib:
-	@mkdir -p $(BUILD)/pic
-	rm -f $(PIC_LIB)
-	$(MAKE) -C $(GEN) OBJDIR=$(abspath $(BUILD))/pic PRECISION=double CC='$(CC)' CFLAGS='$(OPT) -fPIC -fvisibility=hidden'
-
-$(BUILD)/libsct_percall.so: percall.c ours_sc_nullspace.c bench_common.h piclib
+$(BUILD)/libsct_percall.so: percall.c ours_sc_nullspace.c bench_common.h lib
 	$(CC) -std=c99 $(OPT) -fPIC -fvisibility=hidden -shared -Wall -Wextra -Werror -I. -I$(GEN) percall.c ours_sc_nullspace.c \
-	    $(PIC_LIB) -lm -o $@
+	    $(LIB) -lm -o $@
 
 # does not depend on the generated code: regenerating does not recompile it, and the builds of
 # several models with the same flags can share it (PIN_OBJ)
@@ -67,4 +62,4 @@ $(BUILD)/ours_sc_nullspace.o: ours_sc_nullspace.c lib
 $(BUILD)/sct_pin_bench: $(PIN_OBJ) $(BUILD)/ours_sc_nullspace.o lib
 	$(CXX) $(PIN_OBJ) $(BUILD)/ours_sc_nullspace.o $(LIB) -lm -o $@
 
-.PHONY: all lib piclib
+.PHONY: all lib

@@ -45,7 +45,8 @@ def build(tag: str, flags: str, targets: list[str], jobs: int, gen: Path = GENER
     if shutil.which("make") is None:
         raise BenchError("make not found on PATH")
     eigen = eigen_include(eigen)
-    tools = f"{flags}\n{os.environ.get('CC', 'cc')}\n{os.environ.get('CXX', 'c++')}\n{cpu_info()}\n{eigen}\n"
+    tools = (f"{flags}\n{os.environ.get('CC', 'cc')}\n{os.environ.get('CXX', 'c++')}\n{cpu_info()}\n{eigen}\n"
+             + (BENCH_SRC / "Makefile").read_text())                 # the recipe: its flags too
     bdir = _fresh_dir(cache_root() / f"bench-{prefix}{tag}", tools + f"{gen}\n")
     pin_dir = _fresh_dir(cache_root() / f"bench-pin-{tag}", tools)
     cmd = ["make", "-C", str(BENCH_SRC), f"-j{jobs}", f"BUILD={bdir}", f"OPT={flags}", f"GEN={gen}",

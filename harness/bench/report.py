@@ -227,7 +227,9 @@ def render_report(res: Results, table: str) -> str:
         "",
         "- Inputs: uniform random unit quaternions, phi ~ U[-pi, pi], unit S, ell ~ U[0.5, 3], param eps = 0.01 "
         "(sc_nullspace) / lambda = 0.05 (dls), precomputed; the loops cycle over them.",
-        "- C: the generated library (double) built by generated/Makefile with each flag set; "
+        "- C: the generated library (double) built by generated/Makefile with each flag set plus -fPIC "
+        "-fvisibility=hidden (one set of objects for sct_bench, the Pinocchio program and libsct_percall.so; "
+        "with a default-PIE gcc the same instructions as without the two flags); "
         "harness/bench/sct_bench.c calls every function through `sct_d_call` (a switch to the checked "
         "wrapper `sct_d_<fn>`, input validation and quaternion normalization included), "
         "clock_gettime(CLOCK_MONOTONIC) around whole passes; an accumulator of the outputs keeps the calls. "
@@ -255,7 +257,7 @@ def render_report(res: Results, table: str) -> str:
         "- Batch target: the per-call rows above and the Python API rows are timed minutes apart in different "
         "processes, and this machine's speed changes from second to second, so their ratio is not the target's "
         "measure; the target is the pairs' table: harness/bench/percall.c (sct_d_sc_nullspace called directly, "
-        "the generated library built with the first flag set and -fPIC) loaded into the bench's process with "
+        "over the library of the first flag set) loaded into the bench's process with "
         "ctypes, each repeat of its loop (at least the repeat time above) followed by one Python API batch call; "
         "the ratio of the two medians.",
         "- SX instructions: `codegen.emit.instruction_counts` (the flattened function that is emitted).",
