@@ -133,7 +133,10 @@ def parse_answer(lay: Layout, data: bytes) -> Answer:
 
 def build_image(generated: Path, board: fw.Board) -> Path:
     """The PIL image for ``board`` from ``generated`` (both precisions) and sct_loop.c, in the
-    build cache keyed by every source, the flags and the compiler."""
+    build cache keyed by every source, the flags and the compiler. The float library's objects
+    are the float firmware's of the board (harness.targets.firmware.build_objects: the same
+    flags; its ``-DSCT_FLOAT`` selects only the header's generic names, which the library's
+    sources do not use), the rest is compiled here."""
     gcc = tools.tool(fw.TRIPLE, "gcc")
     version = process.run([gcc, "--version"], PilError).splitlines()[0]
     srcs = [generated / s for s in tools.sources(generated)]
@@ -147,10 +150,14 @@ def build_image(generated: Path, board: fw.Board) -> Path:
         return elf
     objs = folder / "obj"
     objs.mkdir(parents=True, exist_ok=True)
+    shared = fw.build_objects(generated, board, "float").library if "float" in board.precisions else []
+    reused = {o.stem: str(o) for o in shared}
     paths = [*srcs, *own, C_SOURCES / "sct_loop.c"]
     inc = ["-I", str(generated), "-I", str(C_SOURCES), "-I", str(fw.FIRMWARE_SOURCES)]
 
     def cc(src: Path) -> str:
+        if src.stem in reused:
+            return reused[src.stem]
         o = objs / f"{src.stem}.o"
         tmp = o.with_name(f"{o.stem}.tmp{os.getpid()}.o")
         process.run([gcc, *flags, *inc, "-c", str(src), "-o", str(tmp)], PilError, cwd=objs)
