@@ -12,10 +12,12 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import generated_for
 
 from sc_teleop.harness import paths
 from sc_teleop.harness.build import build_dir
-from sc_teleop.harness.paths import SHIPPED_GENERATED
+from sc_teleop.harness.paths import PACKAGE, SHIPPED_GENERATED
+from sc_teleop.symbolic import load_model
 
 
 def test_same_folder_same_build_dir_other_place_or_content_another(tmp_path):
@@ -43,7 +45,17 @@ def test_prune_keeps_the_newest(tmp_path, monkeypatch):
 
 # --- safe in parallel: one build however many processes ask at once ---------------------------
 
-LOAD = "import sc_teleop; sc_teleop.load_library()"
+#: the smallest shipped model (n = 6): the cold build the processes share is the shortest
+UR5 = PACKAGE / "models" / "ur5.toml"
+
+
+@pytest.fixture(scope="module")
+def ur5_generated() -> Path:
+    return generated_for(load_model(UR5))
+
+
+def _load(generated: Path) -> str:
+    return f"import sc_teleop; sc_teleop.load_library({str(generated)!r})"
 
 
 def _at_once(cmds: list[list[str]], cache: Path) -> list[subprocess.CompletedProcess[str]]:
@@ -56,16 +68,17 @@ def _at_once(cmds: list[list[str]], cache: Path) -> list[subprocess.CompletedPro
     return out
 
 
-def test_four_processes_on_a_cold_then_warm_cache_build_once(tmp_path):
+def test_four_processes_on_a_cold_then_warm_cache_build_once(tmp_path, ur5_generated):
     """Four processes load the library at once on an empty cache, then two load it and two run
     `sc-teleop build` at once on the warm cache: all succeed, one build folder, one build."""
     cache = tmp_path / "cache"
-    cold = _at_once([[sys.executable, "-c", LOAD]] * 4, cache)
+    load = [sys.executable, "-c", _load(ur5_generated)]
+    cold = _at_once([load] * 4, cache)
     assert all(r.returncode == 0 for r in cold), [r.stderr[-2000:] for r in cold]
     assert sum(r.stderr.count("building ") for r in cold) == 1, [r.stderr for r in cold]
     assert len([d for d in (cache / "harness").iterdir() if d.is_dir()]) == 1
-    cli = [sys.executable, "-m", "sc_teleop.harness.cli", "build"]
-    warm = _at_once([[sys.executable, "-c", LOAD]] * 2 + [cli] * 2, cache)
+    cli = [sys.executable, "-m", "sc_teleop.harness.cli", "build", "--generated", str(ur5_generated)]
+    warm = _at_once([load] * 2 + [cli] * 2, cache)
     assert all(r.returncode == 0 for r in warm), [r.stderr[-2000:] for r in warm]
     assert sum(r.stderr.count("building ") for r in warm) == 0
     assert len([d for d in (cache / "harness").iterdir() if d.is_dir()]) == 1
