@@ -96,16 +96,23 @@ def pytest_configure(config):
                                        "sin and cos by arithmetic (not the platform libm's sinf/cosf)")
 
 
-#: the modules that take longest (`pytest --durations=25` with a cold build cache), run first:
-#: the workers (pytest-xdist, one module each at a time) then end together instead of one of
+#: the modules that take longest (wall time of each module with a cold build cache), run first:
+#: the workers (pytest-xdist, one group each at a time) then end together instead of one of
 #: them finishing a long module alone
-LONG_FIRST = ("test_shipped_models.py", "test_targets_isa.py", "test_harness.py", "test_mujoco_physics.py",
-              "test_paper_claims.py", "test_wheel.py", "test_bench.py")
+LONG_FIRST = ("test_shipped_models.py", "test_targets_isa.py", "test_misra.py", "test_console_browser.py",
+              "test_wheel.py", "test_mujoco_physics.py", "test_campaign.py", "test_paper_claims.py",
+              "test_harness.py", "test_embedded.py", "test_bench.py")
+#: modules run on the worker of another module, whose session data they share (module ->
+#: group): the paper's runs at the default step (harness.paper.reproduce.cached_runs)
+SHARED_GROUP = {"test_simulator.py": "test_paper_claims.py"}
 
 
+@pytest.hookimpl(tryfirst=True)     # before pytest-xdist reads the groups
 def pytest_collection_modifyitems(session, config, items):
     rank = {name: k for k, name in enumerate(LONG_FIRST)}
     items.sort(key=lambda item: rank.get(item.path.name, len(rank)))     # stable: each module's order kept
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group(SHARED_GROUP.get(item.path.name, item.path.name)))
 
 
 @pytest.hookimpl(tryfirst=True)
