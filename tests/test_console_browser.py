@@ -48,6 +48,11 @@ LINE_REL = 1e-8
 GAUGE_LINE_REL = 1e-8
 #: a rendered page has shading, text and plots: far more than a handful of colours
 MIN_COLOURS = 50
+#: the window: 960 x 600 (the page's WebGL view is drawn in software, SwiftShader, each frame:
+#: a smaller window costs less CPU); with SC_TELEOP_SCREENSHOT=PATH, which writes the
+#: screenshot of test_gauges_show_finite_numbers_and_page_is_not_blank to PATH, the 1280 x 800
+#: of the manual's picture (harness/reports/console.png)
+WINDOW = "1280,800" if os.environ.get("SC_TELEOP_SCREENSHOT") else "960,600"
 #: simulated time of the replayed run 3 at the screenshot [s]: its early joint-speed peak and
 #: most of its travel are behind it (harness/reports/reproduce.md, C3)
 REPLAY_SHOT_T = 60.0
@@ -98,7 +103,7 @@ def driver():
 
     options = webdriver.ChromeOptions()
     options.binary_location = "/usr/bin/chromium"
-    for arg in ("--headless=new", "--no-sandbox", "--enable-unsafe-swiftshader", "--window-size=1280,800"):
+    for arg in ("--headless=new", "--no-sandbox", "--enable-unsafe-swiftshader", f"--window-size={WINDOW}"):
         options.add_argument(arg)
     options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     d = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=options)
