@@ -102,7 +102,7 @@ def pytest_configure(config):
 LONG_FIRST = ("test_shipped_models.py", "test_targets_isa.py", "test_misra.py", "test_console_browser.py",
               "test_wheel.py", "test_mujoco_physics.py", "test_campaign.py", "test_paper_claims.py",
               "test_harness.py", "test_embedded.py", "test_bench.py")
-#: modules run on the worker of another module, whose session data they share (module ->
+#: modules run on the worker of another module, whose worker-wide data they share (module ->
 #: group): the paper's runs at the default step (harness.paper.reproduce.cached_runs)
 SHARED_GROUP = {"test_simulator.py": "test_paper_claims.py"}
 
